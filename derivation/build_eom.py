@@ -1,0 +1,89 @@
+"""Write the generated equation-of-motion modules of the ``bicycle`` package.
+
+Usage::
+
+    python derivation/build_eom.py [--out DIR]
+
+writes ``_whipple_generated.py`` (from ``derivation/whipple.py``) and
+``_seed_generated.py`` (from ``derivation/seed.py``) into DIR (default:
+``fmu_src/bicycle``).  The committed modules must equal what this script
+writes; ``tests/test_generated.py`` checks it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import sympy as sm
+import sympy.physics.mechanics as me
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+
+from codegen import Function, generate_module  # noqa: E402
+
+DEFAULT_OUT = HERE.parent / "fmu_src" / "bicycle"
+
+
+def whipple_module() -> str:
+    """Source text of ``_whipple_generated.py``."""
+    import whipple
+
+    d = whipple.derive()
+    q_names = ["yaw", "roll", "pitch", "steer", "chi_r", "chi_f"]
+    u_names = ["u_roll", "u_steer", "u_rear", "u_yaw", "u_pitch", "u_front"]
+    q = sm.symbols(q_names, real=True)
+    u = sm.symbols(u_names, real=True)
+    sub = dict(zip(d.q, q)) | dict(zip(d.u, u))
+
+    def s(expr):
+        return me.msubs(expr, sub)
+
+    yaw, roll, pitch, steer = q[:4]
+    inputs = whipple.INPUT_SYMBOLS
+    mass = s(d.mass_matrix)
+    upper = [mass[i, j] for i in range(6) for j in range(i, 6)]
+    functions = [
+        Function("holonomic", [roll, pitch, steer],
+                 [s(d.holonomic), s(d.holonomic_dpitch)],
+                 "Height of the front contact point above the ground and its pitch derivative."),
+        Function("constraint", [roll, pitch, steer], list(s(d.constraint)),
+                 "Front-contact velocity constraint matrix A (3 x 6, row-major): A u = 0."),
+        Function("dynamics", [roll, pitch, steer, *u, *inputs],
+                 [*s(d.constraint_dot_u), *upper, *s(d.forcing)],
+                 "A'u (3), the upper triangle of the mass matrix M (21, row-major) and the\n"
+                 "forcing F (6) of Kane's equations M u' = F before the front-contact\n"
+                 "constraints are imposed."),
+        Function("energy", [roll, pitch, steer, *u],
+                 [s(d.kinetic_energy), s(d.potential_energy)],
+                 "Kinetic and potential energy (potential zero with all mass centres on the ground)."),
+        Function("front_contact", [yaw, roll, pitch, steer], list(s(d.front_contact)),
+                 "Front contact point (X, Y) relative to the rear contact point, inertial axes."),
+        Function("mass_centres", [yaw, roll, pitch, steer], list(s(d.mass_centres)),
+                 "Mass centres (X, Y, Z) of rear wheel, rear frame, front frame, front wheel,\n"
+                 "relative to the rear contact point, inertial axes (12 values)."),
+    ]
+    header = ("Nonlinear Carvallo-Whipple bicycle: Kane's equations, generated code.\n\n"
+              "Derived by derivation/whipple.py (sympy.physics.mechanics); the arguments\n"
+              "are the paper's coordinates (radians), generalized speeds\n"
+              "u = (roll rate, steer rate, rear wheel rate, yaw rate, pitch rate,\n"
+              "front wheel rate) and inputs (steer torque, roll torque, drive torque,\n"
+              "lateral force).  ``k`` is the tuple returned by ``constants(p)``, p being\n"
+              "the 26 Meijaard (2007) parameters in bicycle.parameters order.")
+    return generate_module(header, whipple.PARAMETER_SYMBOLS, functions)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Write the generated modules."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output directory")
+    args = parser.parse_args(argv)
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "_whipple_generated.py").write_text(whipple_module())
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,249 @@
+"""Dormand-Prince 5(4) integrator with error control, exact step ends and event location.
+
+Pure Python (no scipy), because it runs inside the FMU.  Its complete state
+is ``(t, y, f, h)`` (time, state, derivative at (t, y), next step size): with
+the same state and the same right-hand side it reproduces its results bit for
+bit, which is what FMI's get/set FMU state needs.
+
+Coefficients: J. R. Dormand and P. J. Prince, "A family of embedded
+Runge-Kutta formulae", J. Comput. Appl. Math. 6 (1980) 19-26 (the RK5(4)7M
+pair, first same as last).  Step-size control and initial step: E. Hairer,
+S. P. Norsett, G. Wanner, Solving Ordinary Differential Equations I, 2nd ed.,
+section II.4.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+
+__all__ = ["DormandPrince", "IntegrationError"]
+
+Rhs = Callable[[float, Sequence[float]], list[float]]
+
+# Butcher tableau (rows of a), nodes c, 5th-order weights b, error weights e = b - b*.
+_C = (0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0, 1.0)
+_A = (
+    (),
+    (1 / 5,),
+    (3 / 40, 9 / 40),
+    (44 / 45, -56 / 15, 32 / 9),
+    (19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729),
+    (9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656),
+    (35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84),
+)
+_E = (71 / 57600, 0.0, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40)
+
+_SAFETY = 0.9
+_FAC_MIN = 0.2
+_FAC_MAX = 5.0
+_EVENT_TOL = 1e-9  # s
+
+
+class IntegrationError(ArithmeticError):
+    """The integrator cannot continue (step size underflow or non-finite derivatives)."""
+
+
+class DormandPrince:
+    """Explicit Runge-Kutta 5(4) with error control.
+
+    Parameters
+    ----------
+    fun : callable
+        ``fun(t, y) -> list`` of derivatives.
+    t0 : float
+        Initial time.
+    y0 : sequence of float
+        Initial state.
+    rtol, atol : float
+        Relative and absolute tolerances of the local error.
+    h0 : float, optional
+        First step size; None picks one (Hairer et al., II.4).
+    """
+
+    def __init__(self, fun: Rhs, t0: float, y0: Sequence[float], *, rtol: float = 1e-8,
+                 atol: float = 1e-10, h0: float | None = None) -> None:
+        if not (rtol > 0.0 and math.isfinite(rtol)):
+            msg = f"rtol = {rtol!r}: must be positive and finite"
+            raise ValueError(msg)
+        if not (atol > 0.0 and math.isfinite(atol)):
+            msg = f"atol = {atol!r}: must be positive and finite"
+            raise ValueError(msg)
+        self.fun = fun
+        self.rtol = rtol
+        self.atol = atol
+        self.t = float(t0)
+        self.y = [float(v) for v in y0]
+        self.f = fun(self.t, self.y)
+        self._check(self.f, self.t)
+        self.h = h0 if h0 is not None else self._initial_step()
+        self.n_steps = 0
+        self.n_rejected = 0
+
+    # -- state for FMI get/set -------------------------------------------------
+    def get_state(self) -> tuple:
+        """Everything that determines the future: (t, y, f, h, counters)."""
+        return (self.t, tuple(self.y), tuple(self.f), self.h, self.n_steps, self.n_rejected)
+
+    def set_state(self, state: tuple) -> None:
+        """Restore a state returned by :meth:`get_state`."""
+        t, y, f, h, n_steps, n_rejected = state
+        self.t, self.y, self.f, self.h = float(t), list(y), list(f), float(h)
+        self.n_steps, self.n_rejected = int(n_steps), int(n_rejected)
+
+    # -- internals ----------------------------------------------------------------
+    @staticmethod
+    def _check(f: Sequence[float], t: float) -> None:
+        if not all(math.isfinite(v) for v in f):
+            msg = f"non-finite derivative at t = {t!r}"
+            raise IntegrationError(msg)
+
+    def _norm(self, e: Sequence[float], y0: Sequence[float], y1: Sequence[float]) -> float:
+        atol, rtol = self.atol, self.rtol
+        s = 0.0
+        for ei, a, b in zip(e, y0, y1):
+            sc = atol + rtol * max(abs(a), abs(b))
+            s += (ei / sc) ** 2
+        return math.sqrt(s / len(e))
+
+    def _initial_step(self) -> float:
+        y0, f0 = self.y, self.f
+        d0 = math.sqrt(sum((v / (self.atol + self.rtol * abs(v))) ** 2 for v in y0) / len(y0))
+        d1 = math.sqrt(sum((fv / (self.atol + self.rtol * abs(v))) ** 2
+                           for fv, v in zip(f0, y0)) / len(y0))
+        h0 = 1e-6 if d0 < 1e-5 or d1 < 1e-5 else 0.01 * d0 / d1
+        y1 = [v + h0 * fv for v, fv in zip(y0, f0)]
+        f1 = self.fun(self.t + h0, y1)
+        d2 = math.sqrt(sum(((a - b) / (self.atol + self.rtol * abs(v))) ** 2
+                           for a, b, v in zip(f1, f0, y0)) / len(y0)) / h0
+        dmax = max(d1, d2)
+        h1 = max(1e-6, h0 * 1e-3) if dmax <= 1e-15 else (0.01 / dmax) ** 0.2
+        return min(100.0 * h0, h1)
+
+    def _stages(self, t: float, y: Sequence[float], f: Sequence[float],
+                h: float) -> tuple[list[float], list[float], list[list[float]]]:
+        """One Dormand-Prince step: (y_new, f_new, stage derivatives)."""
+        fun = self.fun
+        k = [list(f)]
+        n = len(y)
+        for i in range(1, 7):
+            a = _A[i]
+            yi = list(y)
+            for j, aij in enumerate(a):
+                if aij != 0.0:
+                    kj = k[j]
+                    ha = h * aij
+                    for m in range(n):
+                        yi[m] += ha * kj[m]
+            k.append(fun(t + _C[i] * h, yi))
+        # stage 7 is evaluated at the 5th-order solution (FSAL): yi is y_new
+        return yi, k[6], k
+
+    def _error(self, h: float, k: list[list[float]]) -> list[float]:
+        n = len(k[0])
+        e = [0.0] * n
+        for j, ej in enumerate(_E):
+            if ej != 0.0:
+                kj = k[j]
+                for m in range(n):
+                    e[m] += h * ej * kj[m]
+        return e
+
+    def single_step(self, h: float) -> tuple[list[float], list[float]]:
+        """One step of size ``h`` from the current state without error control (event location)."""
+        y_new, f_new, _ = self._stages(self.t, self.y, self.f, h)
+        return y_new, f_new
+
+    def step(self, t_limit: float) -> bool:
+        """Take one accepted step, not beyond ``t_limit``; True if it landed on ``t_limit``."""
+        t, y, f = self.t, self.y, self.f
+        h_proposal = self.h
+        while True:
+            remaining = t_limit - t
+            clipped = h_proposal >= remaining * (1.0 - 1e-12)
+            h = remaining if clipped else h_proposal
+            if h <= 1e-14 * max(1.0, abs(t)):
+                msg = f"step size {h!r} too small at t = {t!r}"
+                raise IntegrationError(msg)
+            y_new, f_new, k = self._stages(t, y, f, h)
+            err = self._norm(self._error(h, k), y, y_new)
+            if not math.isfinite(err) or not all(math.isfinite(v) for v in f_new):
+                h_proposal = h * _FAC_MIN
+                self.n_rejected += 1
+                continue
+            if err <= 1.0:
+                fac = _FAC_MAX if err == 0.0 else min(_FAC_MAX, max(_FAC_MIN, _SAFETY * err ** -0.2))
+                h_next = h * fac
+                if clipped:
+                    h_next = max(h_next, h_proposal)
+                self.t = t_limit if clipped else t + h
+                self.y, self.f, self.h = y_new, f_new, h_next
+                self.n_steps += 1
+                return clipped
+            self.n_rejected += 1
+            h_proposal = h * min(1.0, max(_FAC_MIN, _SAFETY * err ** -0.2))
+
+    def advance_to(self, t_end: float,
+                   event: Callable[[float, Sequence[float]], float] | None = None) -> bool:
+        """Integrate to exactly ``t_end``; stop early where ``event(t, y)`` changes sign.
+
+        Returns
+        -------
+        bool
+            True if an event stopped the integration (the state is then at
+            the event, located to about 1e-9 s), False if ``t_end`` was reached.
+        """
+        if t_end < self.t:
+            msg = f"t_end = {t_end!r} is before the current time {self.t!r}"
+            raise ValueError(msg)
+        g0 = event(self.t, self.y) if event is not None else 0.0
+        while self.t < t_end:
+            saved = self.get_state()
+            self.step(t_end)
+            if event is None:
+                continue
+            g1 = event(self.t, self.y)
+            if g0 * g1 < 0.0 or (g1 == 0.0 and g0 != 0.0):
+                self._locate(saved, event, g0, g1)
+                return True
+            g0 = g1
+        return False
+
+    def _locate(self, saved: tuple, event: Callable[[float, Sequence[float]], float],
+                g0: float, g1: float) -> None:
+        """Find the sign change of ``event`` inside the last step (Illinois method).
+
+        Every trial point is one Runge-Kutta step from the start of the last
+        step, so the located state is the integrator's own solution.  The
+        state is left at the first trial point past the crossing.
+        """
+        t_end, y_end, f_end, h_next = self.t, self.y, self.f, self.h
+        self.set_state(saved)
+        t0 = self.t
+        a, b, fa, fb = 0.0, t_end - t0, g0, g1
+        after = (b, y_end, f_end)
+        side = 0
+        for _ in range(200):
+            if b - a <= _EVENT_TOL:
+                break
+            c = (a * fb - b * fa) / (fb - fa)
+            if not a < c < b:
+                c = 0.5 * (a + b)
+            y_c, f_c = self.single_step(c)
+            fc = event(t0 + c, y_c)
+            if fc == 0.0 or fc * fb > 0.0:  # c is past the crossing
+                b, fb = c, fc
+                after = (c, y_c, f_c)
+                if fc == 0.0:
+                    break
+                if side == -1:
+                    fa *= 0.5
+                side = -1
+            else:
+                a, fa = c, fc
+                if side == 1:
+                    fb *= 0.5
+                side = 1
+        h, y_h, f_h = after
+        self.t, self.y, self.f, self.h = t0 + h, y_h, f_h, h_next
+        self.n_steps += 1

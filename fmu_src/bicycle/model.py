@@ -1,0 +1,337 @@
+"""The nonlinear Carvallo-Whipple bicycle with trail: public API.
+
+Four rigid bodies (rear wheel, rear frame with rider, front frame, front
+wheel), knife-edge wheels rolling without slip on flat ground, general inertia
+tensors of the frames, steer-axis tilt and trail; Meijaard et al. (2007)
+parameters, Frosali-Ricci coordinates and sign conventions
+(``docs/conventions.md``).  The equations come from Kane's method
+(``derivation/whipple.py``); see :mod:`bicycle.eom` for how the constraints
+are imposed.
+
+Examples
+--------
+>>> from bicycle import BenchmarkParameters
+>>> from bicycle.model import initial_state, derivatives
+>>> p = BenchmarkParameters.benchmark()
+>>> s = initial_state(p, speed=5.0, roll=0.1)
+>>> d = derivatives(p, s)
+>>> round(d.roll, 12) == round(s.roll_rate, 12)
+True
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Any
+
+import numpy as np
+
+from .eom import Whipple
+from .integrator import DormandPrince
+from .parameters import INPUT_TABLE, STATE_TABLE, BenchmarkParameters
+
+__all__ = [
+    "Inputs",
+    "State",
+    "Trajectory",
+    "accelerations",
+    "derivatives",
+    "energy",
+    "front_contact",
+    "initial_state",
+    "simulate",
+    "speed",
+    "whipple",
+]
+
+STATE_NAMES = tuple(name for name, _, _ in STATE_TABLE)
+INPUT_NAMES = tuple(name for name, _, _ in INPUT_TABLE)
+
+
+class _Fields:
+    """Mapping-style access for the field dataclasses below."""
+
+    def __getitem__(self, name: str) -> float:
+        if name not in self.keys():
+            raise KeyError(name)
+        return getattr(self, name)
+
+    def keys(self) -> tuple[str, ...]:
+        """Field names in table order."""
+        return tuple(f.name for f in dataclasses.fields(self))  # type: ignore[arg-type]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self.keys())
+
+    def as_tuple(self) -> tuple[float, ...]:
+        """Values in table order."""
+        return tuple(getattr(self, n) for n in self.keys())
+
+    def as_array(self) -> np.ndarray:
+        """Values as a float array in table order."""
+        return np.array(self.as_tuple(), dtype=float)
+
+    def to_dict(self) -> dict[str, float]:
+        """Values by name."""
+        return dict(zip(self.keys(), self.as_tuple()))
+
+
+@dataclass(frozen=True)
+class State(_Fields):
+    """State of the bicycle, in ``STATE_TABLE`` order (``docs/conventions.md``).
+
+    ``pitch`` is a dependent coordinate: build consistent states with
+    :func:`initial_state`.  The derivative returned by :func:`derivatives`
+    is a ``State`` as well, each field holding the time derivative of the
+    field of the same name.
+    """
+
+    x: float = 0.0
+    y: float = 0.0
+    yaw: float = 0.0
+    roll: float = 0.0
+    pitch: float = 0.0
+    steer: float = 0.0
+    rear_wheel_angle: float = 0.0
+    front_wheel_angle: float = 0.0
+    roll_rate: float = 0.0
+    steer_rate: float = 0.0
+    rear_wheel_rate: float = 0.0
+
+    @classmethod
+    def from_any(cls, value: State | Mapping[str, float] | Sequence[float] | Any) -> State:
+        """Accept a State, a mapping by name, a sequence in table order, or an object with the fields."""
+        if isinstance(value, State):
+            return value
+        if isinstance(value, Mapping):
+            unknown = sorted(set(value) - set(STATE_NAMES))
+            if unknown:
+                msg = f"unknown state field(s): {', '.join(unknown)}"
+                raise ValueError(msg)
+            return cls(**{k: float(v) for k, v in value.items()})
+        if isinstance(value, (Sequence, np.ndarray)) and not isinstance(value, str):
+            if len(value) != len(STATE_NAMES):
+                msg = f"a state has {len(STATE_NAMES)} values, got {len(value)}"
+                raise ValueError(msg)
+            return cls(*(float(v) for v in value))
+        return cls(**{n: float(getattr(value, n)) for n in STATE_NAMES})
+
+
+@dataclass(frozen=True)
+class Inputs(_Fields):
+    """Generalized inputs (``docs/conventions.md``): torques [N m] and a lateral force [N]."""
+
+    steer_torque: float = 0.0
+    roll_torque: float = 0.0
+    drive_torque: float = 0.0
+    lateral_force: float = 0.0
+
+    @classmethod
+    def from_any(cls, value: Inputs | Mapping[str, float] | Sequence[float] | None) -> Inputs:
+        """Accept Inputs, None (all zero), a mapping by name or a sequence in table order."""
+        if value is None:
+            return cls()
+        if isinstance(value, Inputs):
+            return value
+        if isinstance(value, Mapping):
+            unknown = sorted(set(value) - set(INPUT_NAMES))
+            if unknown:
+                msg = f"unknown input(s): {', '.join(unknown)}"
+                raise ValueError(msg)
+            return cls(**{k: float(v) for k, v in value.items()})
+        return cls(*(float(v) for v in value))
+
+
+@lru_cache(maxsize=64)
+def whipple(params: BenchmarkParameters) -> Whipple:
+    """The (cached) numerical equations for one parameter set."""
+    return Whipple(params)
+
+
+def _check_finite(kind: str, fields: _Fields) -> None:
+    for name, value in fields.to_dict().items():
+        if not math.isfinite(value):
+            msg = f"{kind} {name} = {value!r}: must be finite"
+            raise ValueError(msg)
+
+
+def accelerations(params: BenchmarkParameters, state: Any,
+                  inputs: Any = None) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """All six generalized speeds and their derivatives at ``state``.
+
+    Returns
+    -------
+    speeds, accelerations : tuple of 6 floats each
+        (roll, steer, rear wheel, yaw, pitch, front wheel) rates and their
+        time derivatives.  ``state.pitch`` is used as given.
+    """
+    s = State.from_any(state)
+    i = Inputs.from_any(inputs)
+    _check_finite("state", s)
+    _check_finite("input", i)
+    return whipple(params).accelerations(s.roll, s.pitch, s.steer, s.roll_rate, s.steer_rate,
+                                         s.rear_wheel_rate, i.as_tuple())
+
+
+def derivatives(params: BenchmarkParameters, state: Any, inputs: Any = None) -> State:
+    """Time derivative of every state field.
+
+    Parameters
+    ----------
+    params : BenchmarkParameters
+        The bicycle.
+    state : State, mapping or sequence
+        The state; ``pitch`` is used as given (it should satisfy the
+        holonomic constraint, see :func:`initial_state`).
+    inputs : Inputs, mapping, sequence or None
+        None means no torques and no force.
+
+    Returns
+    -------
+    State
+        ``d.yaw`` is the yaw rate, ``d.pitch`` the pitch rate,
+        ``d.front_wheel_angle`` the front wheel rate, ``d.roll_rate`` the roll
+        acceleration, and so on.
+    """
+    s = State.from_any(state)
+    (u_roll, u_steer, u_rear, u_yaw, u_pitch, u_front), du = accelerations(params, s, inputs)
+    v = params.rR * (u_rear + u_pitch)
+    return State(x=v * math.cos(s.yaw), y=v * math.sin(s.yaw), yaw=u_yaw, roll=u_roll,
+                 pitch=u_pitch, steer=u_steer, rear_wheel_angle=u_rear,
+                 front_wheel_angle=u_front, roll_rate=du[0], steer_rate=du[1],
+                 rear_wheel_rate=du[2])
+
+
+def energy(params: BenchmarkParameters, state: Any) -> tuple[float, float]:
+    """Kinetic and potential energy [J] (potential zero with every mass centre on the ground)."""
+    s = State.from_any(state)
+    wh = whipple(params)
+    u = (s.roll_rate, s.steer_rate, s.rear_wheel_rate,
+         *wh.dependent_speeds(s.roll, s.pitch, s.steer, s.roll_rate, s.steer_rate,
+                              s.rear_wheel_rate))
+    return wh.energy(s.roll, s.pitch, s.steer, u)
+
+
+def speed(params: BenchmarkParameters, state: Any) -> float:
+    """Forward speed of the rear contact point [m/s]."""
+    s = State.from_any(state)
+    wh = whipple(params)
+    _, u_pitch, _ = wh.dependent_speeds(s.roll, s.pitch, s.steer, s.roll_rate, s.steer_rate,
+                                        s.rear_wheel_rate)
+    return wh.rear_contact_speed(s.rear_wheel_rate, u_pitch)
+
+
+def front_contact(params: BenchmarkParameters, state: Any) -> tuple[float, float]:
+    """Front contact point (X, Y) in the inertial frame [m]."""
+    s = State.from_any(state)
+    dx, dy = whipple(params).front_contact(s.yaw, s.roll, s.pitch, s.steer)
+    return s.x + dx, s.y + dy
+
+
+def initial_state(params: BenchmarkParameters, *, speed: float = 0.0, x: float = 0.0,
+                  y: float = 0.0, yaw: float = 0.0, roll: float = 0.0, steer: float = 0.0,
+                  roll_rate: float = 0.0, steer_rate: float = 0.0,
+                  rear_wheel_angle: float = 0.0, front_wheel_angle: float = 0.0) -> State:
+    """A consistent state: pitch from the holonomic constraint, rear wheel rate from ``speed``.
+
+    ``speed`` is the forward speed of the rear contact point [m/s]; the rear
+    wheel rate is ``speed / rR - pitch_rate``.
+    """
+    wh = whipple(params)
+    pitch = wh.pitch(roll, steer)
+    k_roll, k_steer, k_rear = wh.pitch_rate_coefficients(roll, pitch, steer)
+    # speed = rR (u_rear + u_pitch), u_pitch = k_roll u_roll + k_steer u_steer + k_rear u_rear
+    # (k_rear = 0: pitch depends on roll and steer only)
+    u_rear = (speed / params.rR - k_roll * roll_rate - k_steer * steer_rate) / (1.0 + k_rear)
+    return State(x=x, y=y, yaw=yaw, roll=roll, pitch=pitch, steer=steer,
+                 rear_wheel_angle=rear_wheel_angle, front_wheel_angle=front_wheel_angle,
+                 roll_rate=roll_rate, steer_rate=steer_rate, rear_wheel_rate=u_rear)
+
+
+# -- integration ---------------------------------------------------------------
+# The integrated state leaves pitch out: pitch is solved from the holonomic
+# constraint at every evaluation, so the constraint holds to machine precision
+# instead of drifting.
+REDUCED_NAMES = ("x", "y", "yaw", "roll", "steer", "rear_wheel_angle", "front_wheel_angle",
+                 "roll_rate", "steer_rate", "rear_wheel_rate")
+
+
+def reduced_rhs(wh: Whipple, inputs: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0),
+                ) -> Callable[[float, list[float]], list[float]]:
+    """Right-hand side ``f(t, y)`` of the ODE in ``REDUCED_NAMES`` order, inputs held constant."""
+    r_r = wh.rR
+
+    def rhs(_t: float, y: Sequence[float]) -> list[float]:
+        yaw, roll, steer = y[2], y[3], y[4]
+        pitch = wh.pitch(roll, steer)
+        (u_roll, u_steer, u_rear, u_yaw, u_pitch, u_front), du = wh.accelerations(
+            roll, pitch, steer, y[7], y[8], y[9], inputs)
+        v = r_r * (u_rear + u_pitch)
+        return [v * math.cos(yaw), v * math.sin(yaw), u_yaw, u_roll, u_steer, u_rear, u_front,
+                du[0], du[1], du[2]]
+
+    return rhs
+
+
+def to_reduced(state: State) -> list[float]:
+    """The integrated part of a state (pitch left out)."""
+    return [getattr(state, n) for n in REDUCED_NAMES]
+
+
+def from_reduced(wh: Whipple, y: Sequence[float]) -> State:
+    """Full state from the integrated part (pitch solved from the constraint)."""
+    values = dict(zip(REDUCED_NAMES, (float(v) for v in y)))
+    return State(pitch=wh.pitch(values["roll"], values["steer"]), **values)
+
+
+@dataclass
+class Trajectory:
+    """Result of :func:`simulate`: times and states (one row per time, ``STATE_TABLE`` order)."""
+
+    t: np.ndarray
+    states: np.ndarray
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        """Time history of one state field."""
+        return self.states[:, STATE_NAMES.index(name)]
+
+
+def simulate(params: BenchmarkParameters, state: Any, t_end: float, *,
+             dt_output: float = 0.01, inputs: Any = None, rtol: float = 1e-8,
+             atol: float = 1e-10) -> Trajectory:
+    """Integrate the nonlinear model from ``state`` to ``t_end`` with constant inputs.
+
+    Parameters
+    ----------
+    params : BenchmarkParameters
+        The bicycle.
+    state : State or mapping
+        Initial state; its pitch is recomputed from the constraint.
+    t_end : float
+        End time [s].
+    dt_output : float
+        Output interval [s]; the integrator's own steps are error controlled.
+    inputs : Inputs, mapping or None
+        Constant inputs.
+    rtol, atol : float
+        Error tolerances of the Dormand-Prince 5(4) integrator.
+    """
+    wh = whipple(params)
+    s = State.from_any(state)
+    i = Inputs.from_any(inputs)
+    _check_finite("state", s)
+    _check_finite("input", i)
+    solver = DormandPrince(reduced_rhs(wh, i.as_tuple()), 0.0, to_reduced(s), rtol=rtol, atol=atol)
+    n = int(math.floor(t_end / dt_output + 1e-9))
+    times = [k * dt_output for k in range(n + 1)]
+    if times[-1] < t_end - 1e-12:
+        times.append(t_end)
+    rows = [from_reduced(wh, solver.y).as_tuple()]
+    for t in times[1:]:
+        solver.advance_to(t)
+        rows.append(from_reduced(wh, solver.y).as_tuple())
+    return Trajectory(np.array(times), np.array(rows))
