@@ -13,6 +13,7 @@ writes; ``tests/test_generated.py`` checks it.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -77,6 +78,12 @@ def whipple_module() -> str:
 
 def main(argv: list[str] | None = None) -> int:
     """Write the generated modules."""
+    if os.environ.get("PYTHONHASHSEED") != "0":
+        # sympy's output order can depend on string hashing: fix it, so that
+        # the generated text is reproducible (tests/test_generated.py).
+        env = dict(os.environ, PYTHONHASHSEED="0")
+        args = sys.argv[1:] if argv is None else argv
+        os.execve(sys.executable, [sys.executable, __file__, *args], env)
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output directory")
     args = parser.parse_args(argv)

@@ -72,8 +72,8 @@ STATE_TABLE: tuple[tuple[str, str, str], ...] = (
     ("steer", "rad", "Steer angle psi about the steer axis, positive turning left"),
     ("rear_wheel_angle", "rad", "Rear wheel rotation relative to the rear frame, positive rolling forward"),
     ("front_wheel_angle", "rad", "Front wheel rotation relative to the front frame, positive rolling forward"),
-    ("roll_rate", "rad/s", "Roll rate"),
-    ("steer_rate", "rad/s", "Steer rate"),
+    ("roll_rate", "rad/s", "Roll rate of the rear frame"),
+    ("steer_rate", "rad/s", "Steer rate of the front frame relative to the rear frame"),
     ("rear_wheel_rate", "rad/s", "Rear wheel rotation rate relative to the rear frame"),
 )
 

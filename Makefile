@@ -1,0 +1,28 @@
+# Two commands do all set-up on a fresh machine (Python >= 3.11 with venv):
+#   make demo   create .venv, install, run the main job
+#   make test   create .venv, install, run the whole test suite (what CI runs)
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+
+.PHONY: demo test quick-test fmus clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e ".[dev]"
+	touch $(STAMP)
+
+demo: $(STAMP)
+	$(PY) docs/scripts/stability_plot.py --out results/stability.png
+
+test: $(STAMP)
+	$(PY) -m pytest -q
+
+# a quicker local run without the slow tests (CI runs everything)
+quick-test: $(STAMP)
+	$(PY) -m pytest -q -m "not slow"
+
+clean:
+	rm -rf $(VENV) dist results .pytest_cache

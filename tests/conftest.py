@@ -1,0 +1,28 @@
+"""Shared fixtures: the test data folder and the published reference sets."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+DATA_DIR = Path(__file__).parent / "data"
+
+
+@pytest.fixture(scope="session")
+def data_dir() -> Path:
+    """Folder of the tests' reference data (each file cites its published source)."""
+    return DATA_DIR
+
+
+@pytest.fixture(scope="session")
+def meijaard2007(data_dir: Path) -> dict:
+    """Meijaard et al. (2007): Table 1, canonical matrices, Table 2."""
+    return json.loads((data_dir / "meijaard2007.json").read_text())
+
+
+@pytest.fixture(scope="session")
+def basu_mandal2007(data_dir: Path) -> dict:
+    """Basu-Mandal et al. (2007), Table 1: a nonlinear state and its accelerations."""
+    return json.loads((data_dir / "basu_mandal2007.json").read_text())
