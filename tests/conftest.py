@@ -26,3 +26,18 @@ def meijaard2007(data_dir: Path) -> dict:
 def basu_mandal2007(data_dir: Path) -> dict:
     """Basu-Mandal et al. (2007), Table 1: a nonlinear state and its accelerations."""
     return json.loads((data_dir / "basu_mandal2007.json").read_text())
+
+
+@pytest.fixture(scope="session")
+def fmus(tmp_path_factory) -> dict[str, Path]:
+    """The project's FMUs, freshly built by build_fmu.py into a temporary folder."""
+    import sys
+
+    root = Path(__file__).resolve().parents[1]
+    sys.path.insert(0, str(root))
+    try:
+        import build_fmu
+    finally:
+        sys.path.remove(str(root))
+    out = tmp_path_factory.mktemp("dist")
+    return {name: build_fmu.build(spec, out) for name, spec in build_fmu.FMUS.items()}

@@ -38,6 +38,7 @@ _SAFETY = 0.9
 _FAC_MIN = 0.2
 _FAC_MAX = 5.0
 _EVENT_TOL = 1e-9  # s
+_MAX_STEPS = 20000  # per call of advance_to: beyond, the problem is singular or far too stiff
 
 
 class IntegrationError(ArithmeticError):
@@ -197,7 +198,13 @@ class DormandPrince:
             msg = f"t_end = {t_end!r} is before the current time {self.t!r}"
             raise ValueError(msg)
         g0 = event(self.t, self.y) if event is not None else 0.0
+        t_start, taken = self.t, 0
         while self.t < t_end:
+            taken += 1
+            if taken > _MAX_STEPS:
+                msg = (f"more than {_MAX_STEPS} steps between t = {t_start!r} and {self.t!r}: "
+                       "the equations are singular or far too stiff here")
+                raise IntegrationError(msg)
             saved = self.get_state()
             self.step(t_end)
             if event is None:

@@ -27,6 +27,7 @@ from typing import Any
 
 __all__ = [
     "INPUT_TABLE",
+    "OUTPUT_TABLE",
     "PARAMETER_TABLE",
     "STATE_TABLE",
     "BenchmarkParameters",
@@ -82,6 +83,29 @@ INPUT_TABLE: tuple[tuple[str, str, str], ...] = (
     ("roll_torque", "N.m", "Roll torque on the rear frame about the heading axis, positive leaning left"),
     ("drive_torque", "N.m", "Drive torque between rear frame and rear wheel, positive driving forward"),
     ("lateral_force", "N", "Horizontal force at the rear frame mass centre, perpendicular to the heading, positive left"),
+)
+
+# Quantities a simulation reports (bicycle.simulator.Simulator.outputs).
+OUTPUT_TABLE: tuple[tuple[str, str, str], ...] = (
+    ("x", "m", "Rear contact point, inertial X"),
+    ("y", "m", "Rear contact point, inertial Y (left)"),
+    ("yaw", "rad", "Yaw angle of the rear frame heading, counter-clockwise seen from above"),
+    ("roll", "rad", "Roll angle of the rear frame, positive leaning left"),
+    ("pitch", "rad", "Pitch angle of the rear frame from the nominal configuration, positive front down"),
+    ("steer", "rad", "Steer angle about the steer axis, positive turning left"),
+    ("rear_wheel_angle", "rad", "Rear wheel rotation relative to the rear frame, positive rolling forward"),
+    ("front_wheel_angle", "rad", "Front wheel rotation relative to the front frame, positive rolling forward"),
+    ("yaw_rate", "rad/s", "Yaw rate of the rear frame"),
+    ("roll_rate", "rad/s", "Roll rate of the rear frame"),
+    ("pitch_rate", "rad/s", "Pitch rate of the rear frame"),
+    ("steer_rate", "rad/s", "Steer rate of the front frame relative to the rear frame"),
+    ("rear_wheel_rate", "rad/s", "Rear wheel rotation rate relative to the rear frame"),
+    ("speed", "m/s", "Forward speed of the rear contact point"),
+    ("front_contact_x", "m", "Front contact point, inertial X"),
+    ("front_contact_y", "m", "Front contact point, inertial Y"),
+    ("kinetic_energy", "J", "Kinetic energy of the four bodies"),
+    ("potential_energy", "J", "Gravitational potential energy (zero with every mass centre on the ground)"),
+    ("fallen", "", "True once |roll| has reached the roll limit; the simulation has ended there"),
 )
 
 _MASSES = ("mR", "mB", "mH", "mF")

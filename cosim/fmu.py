@@ -1,0 +1,256 @@
+"""One FMI 2.0 co-simulation slave, driven through fmpy's ``FMU2Slave``.
+
+Variables are addressed by name; every FMI call's status is checked (fmpy
+raises on any status worse than warning and this module turns that into an
+:class:`~cosim.errors.FmuCallError` naming the instance, the function, the
+time and the FMU's last log message); the FMU's log messages are collected.
+A discarded step is not an exception: :meth:`Slave.do_step` reports it, with
+whether the slave terminated, so that a master can end the run cleanly.
+"""
+
+from __future__ import annotations
+
+import shutil
+import tempfile
+from ctypes import byref
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException, calloc, free
+from fmpy.fmi2 import (
+    FMU2Slave,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+    fmi2Discard,
+    fmi2Terminated,
+)
+from fmpy.model_description import ModelDescription, ScalarVariable
+
+from .errors import CosimError, FmuCallError
+
+__all__ = ["LogMessage", "Slave", "StepOutcome"]
+
+_STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
+
+
+@dataclass(frozen=True)
+class LogMessage:
+    """A message the FMU logged."""
+
+    status: str
+    category: str
+    text: str
+
+
+@dataclass(frozen=True)
+class StepOutcome:
+    """Result of one ``fmi2DoStep``: ``ok`` or ``discard`` (with ``terminated``)."""
+
+    status: str
+    terminated: bool = False
+    message: str = ""
+
+
+class Slave:
+    """An instantiated co-simulation FMU.
+
+    Parameters
+    ----------
+    path : str or Path
+        The ``.fmu`` file.
+    instance_name : str
+        Name of the instance (used in messages).
+    unzip_dir : Path, optional
+        Folder of an already extracted copy of the FMU.
+    """
+
+    def __init__(self, path: str | Path, instance_name: str, unzip_dir: Path | None = None) -> None:
+        self.path = Path(path)
+        self.name = instance_name
+        if not self.path.is_file():
+            msg = f"{instance_name}: FMU file {self.path} not found"
+            raise CosimError(msg)
+        try:
+            self.model: ModelDescription = read_model_description(str(self.path))
+        except Exception as err:
+            msg = f"{instance_name}: cannot read {self.path}: {err}"
+            raise CosimError(msg) from err
+        if self.model.coSimulation is None:
+            msg = f"{instance_name}: {self.path} is not a co-simulation FMU"
+            raise CosimError(msg)
+        self._own_dir = unzip_dir is None
+        self.unzip_dir = Path(extract(str(self.path), tempfile.mkdtemp(prefix=f"{instance_name}_"))
+                              if unzip_dir is None else unzip_dir)
+        self.variables: dict[str, ScalarVariable] = {v.name: v for v in self.model.modelVariables}
+        self.messages: list[LogMessage] = []
+        self.time: float | None = None
+        self._callbacks = fmi2CallbackFunctions()
+        self._callbacks.logger = fmi2CallbackLoggerTYPE(self._log)
+        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        self._fmu = FMU2Slave(guid=self.model.guid, unzipDirectory=str(self.unzip_dir),
+                              modelIdentifier=self.model.coSimulation.modelIdentifier,
+                              instanceName=instance_name)
+        self._alive = True
+        self.fatal = False  # after fmi2Fatal no function of the FMU may be called (FMI 2.0, 2.1.3)
+        self._call("fmi2Instantiate", self._fmu.instantiate, callbacks=self._callbacks, loggingOn=True)
+
+    # -- logging and status checks ---------------------------------------------------
+    def _log(self, _env: Any, _name: bytes, status: int, category: bytes, message: bytes) -> None:
+        self.messages.append(LogMessage(
+            _STATUS[status] if 0 <= status < len(_STATUS) else str(status),
+            (category or b"").decode("utf-8", "replace"), (message or b"").decode("utf-8", "replace")))
+
+    def _problems(self, since: int) -> list[str]:
+        """Messages above ok logged since index ``since``, errors first."""
+        new = [m for m in self.messages[since:] if m.status != "ok"]
+        return [m.text for m in sorted(new, key=lambda m: m.status != "error")]
+
+    def _call(self, function: str, method: Any, *args: Any, **kwargs: Any) -> Any:
+        if self.fatal:
+            msg = f"{self.name}: {function} not called: the FMU returned fmi2Fatal before"
+            raise CosimError(msg)
+        since = len(self.messages)
+        try:
+            return method(*args, **kwargs)
+        except FMICallException as err:
+            self.fatal = err.status == 4
+            raise FmuCallError(self.name, function, _STATUS[err.status] if 0 <= err.status < 6
+                               else str(err.status), self.time, self._problems(since)) from err
+        except CosimError:
+            raise
+        except Exception as err:  # ctypes or library loading problems
+            raise FmuCallError(self.name, function, "exception", self.time, [str(err)]) from err
+
+    # -- variables -----------------------------------------------------------------
+    def variable(self, name: str) -> ScalarVariable:
+        """The model variable called ``name`` (CosimError naming it if absent)."""
+        try:
+            return self.variables[name]
+        except KeyError:
+            msg = f"{self.name}: no variable {name!r}"
+            raise CosimError(msg) from None
+
+    def set(self, values: dict[str, Any]) -> None:
+        """Set variables by name (Real, Integer, Boolean or String)."""
+        groups: dict[str, tuple[list[int], list[Any]]] = {}
+        for name, value in values.items():
+            var = self.variable(name)
+            vrs, vals = groups.setdefault(var.type, ([], []))
+            vrs.append(var.valueReference)
+            vals.append(value)
+        for kind, (vrs, vals) in groups.items():
+            if kind == "Real":
+                self._call("fmi2SetReal", self._fmu.setReal, vrs, [float(v) for v in vals])
+            elif kind in ("Integer", "Enumeration"):
+                self._call("fmi2SetInteger", self._fmu.setInteger, vrs, [int(v) for v in vals])
+            elif kind == "Boolean":
+                self._call("fmi2SetBoolean", self._fmu.setBoolean, vrs, [bool(v) for v in vals])
+            else:
+                self._call("fmi2SetString", self._fmu.setString, vrs, [str(v) for v in vals])
+
+    def get(self, names: list[str]) -> list[Any]:
+        """Values of the named variables, in order."""
+        out: list[Any] = [None] * len(names)
+        groups: dict[str, list[tuple[int, int]]] = {}
+        for i, name in enumerate(names):
+            var = self.variable(name)
+            groups.setdefault(var.type, []).append((i, var.valueReference))
+        getters = {"Real": ("fmi2GetReal", self._fmu.getReal),
+                   "Integer": ("fmi2GetInteger", self._fmu.getInteger),
+                   "Enumeration": ("fmi2GetInteger", self._fmu.getInteger),
+                   "Boolean": ("fmi2GetBoolean", self._fmu.getBoolean),
+                   "String": ("fmi2GetString", self._fmu.getString)}
+        for kind, pairs in groups.items():
+            function, method = getters[kind]
+            values = self._call(function, method, [vr for _, vr in pairs])
+            for (i, _), value in zip(pairs, values):
+                out[i] = bool(value) if kind == "Boolean" else value
+        return out
+
+    def get_one(self, name: str) -> Any:
+        """Value of one variable."""
+        return self.get([name])[0]
+
+    # -- life cycle -------------------------------------------------------------------
+    def setup(self, start_time: float = 0.0, tolerance: float | None = None,
+              stop_time: float | None = None) -> None:
+        """``fmi2SetupExperiment`` then ``fmi2EnterInitializationMode``."""
+        self.time = start_time
+        self._call("fmi2SetupExperiment", self._fmu.setupExperiment, tolerance=tolerance,
+                   startTime=start_time, stopTime=stop_time)
+        self._call("fmi2EnterInitializationMode", self._fmu.enterInitializationMode)
+
+    def exit_initialization(self) -> None:
+        """``fmi2ExitInitializationMode``."""
+        self._call("fmi2ExitInitializationMode", self._fmu.exitInitializationMode)
+
+    def do_step(self, time: float, step: float) -> StepOutcome:
+        """``fmi2DoStep``; a discard is returned, not raised."""
+        if self.fatal:
+            msg = f"{self.name}: fmi2DoStep not called: the FMU returned fmi2Fatal before"
+            raise CosimError(msg)
+        self.time = time
+        since = len(self.messages)
+        try:
+            self._fmu.doStep(currentCommunicationPoint=time, communicationStepSize=step)
+        except FMICallException as err:
+            if err.status != fmi2Discard:
+                self.fatal = err.status == 4
+                raise FmuCallError(self.name, "fmi2DoStep", _STATUS[err.status], time,
+                                   self._problems(since)) from err
+            terminated = bool(self._call("fmi2GetBooleanStatus", self._fmu.getBooleanStatus,
+                                         fmi2Terminated))
+            last = next((m.text for m in reversed(self.messages) if m.status != "ok"), "")
+            return StepOutcome("discard", terminated, last)
+        self.time = time + step
+        return StepOutcome("ok")
+
+    def get_state(self) -> Any:
+        """``fmi2GetFMUstate``."""
+        return self._call("fmi2GetFMUstate", self._fmu.getFMUstate)
+
+    def set_state(self, state: Any) -> None:
+        """``fmi2SetFMUstate``."""
+        self._call("fmi2SetFMUstate", self._fmu.setFMUstate, state)
+
+    def free_state(self, state: Any) -> None:
+        """``fmi2FreeFMUstate``."""
+        self._call("fmi2FreeFMUstate", self._fmu.freeFMUstate, state)
+
+    def serialize_state(self, state: Any) -> bytes:
+        """``fmi2SerializeFMUstate``."""
+        return self._call("fmi2SerializeFMUstate", self._fmu.serializeFMUstate, state)
+
+    def deserialize_state(self, data: bytes) -> Any:
+        """``fmi2DeSerializeFMUstate``."""
+        return self._call("fmi2DeSerializeFMUstate", self._fmu.deSerializeFMUstate, data)
+
+    def terminate(self) -> None:
+        """``fmi2Terminate``."""
+        self._call("fmi2Terminate", self._fmu.terminate)
+
+    def free(self) -> None:
+        """``fmi2FreeInstance``, and remove the extracted copy if this object made it.
+
+        After fmi2Fatal the instance is abandoned instead: FMI 2.0 allows no
+        further call, not even fmi2FreeInstance.
+        """
+        if self._alive:
+            self._alive = False
+            try:
+                if not self.fatal:
+                    self._fmu.freeInstance()
+            finally:
+                if self._own_dir and not self.fatal:
+                    shutil.rmtree(self.unzip_dir, ignore_errors=True)
+
+    def __enter__(self) -> Slave:
+        return self
+
+    def __exit__(self, *_exc: object) -> None:
+        self.free()

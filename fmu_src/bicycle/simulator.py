@@ -1,0 +1,220 @@
+"""Time stepping of the nonlinear bicycle for a co-simulation slave (no FMI here).
+
+A :class:`Simulator` holds one bicycle's state and advances it to the end of
+each communication step with inputs held constant (zero-order hold):
+
+* an error-controlled Dormand-Prince 5(4) integrator lands exactly on the step
+  end;
+* pitch is not integrated: it is solved from the holonomic constraint at every
+  evaluation, so the front contact stays on the ground to machine precision;
+* when |roll| reaches the roll limit the step stops at the crossing (located
+  to about 1e-9 s): the bicycle has fallen and the simulation ends there;
+* the same when |steer| reaches pi/2, the edge of the model's domain (the
+  paper's psi in (-pi/2, pi/2)): the front wheel stands across the frame, as
+  in a crash where the front wheel folds under, and the rolling constraints
+  are close to their singularity (where the yaw rate they demand is
+  unbounded);
+* a failed step (the equations cannot be evaluated) leaves the state where it
+  was at the start of the step.
+
+Its complete state (integrator included) is a JSON-serializable dict, so a
+restored simulator repeats a step bit for bit.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from .eom import PitchError, Whipple
+from .integrator import DormandPrince, IntegrationError
+from .model import REDUCED_NAMES, State, initial_state, reduced_rhs, to_reduced
+from .parameters import OUTPUT_TABLE, BenchmarkParameters
+
+__all__ = ["OUTPUT_NAMES", "SimulationError", "Simulator", "StepResult"]
+
+OUTPUT_NAMES = tuple(name for name, _, _ in OUTPUT_TABLE)
+_ROLL = REDUCED_NAMES.index("roll")
+_STEER = REDUCED_NAMES.index("steer")
+STEER_LIMIT = 0.5 * math.pi
+# The user's tolerance is the accuracy wanted of the solution; the integrator
+# controls the local error per step, which accumulates over many steps, so it
+# runs ten times tighter.  Absolute and relative tolerances are equal (the
+# states are O(1) in SI units).
+_LOCAL_PER_GLOBAL = 0.1
+
+
+class SimulationError(ValueError):
+    """Invalid settings or start values; the message names the variable and the value."""
+
+
+@dataclass(frozen=True)
+class StepResult:
+    """Outcome of :meth:`Simulator.advance`.
+
+    ``status`` is ``"ok"`` (end reached), ``"fallen"`` (stopped where |roll|
+    reached the limit, at ``time``) or ``"failed"`` (nothing changed; see
+    ``message``).
+    """
+
+    status: str
+    time: float
+    message: str = ""
+
+
+class Simulator:
+    """One bicycle in a co-simulation.
+
+    Parameters
+    ----------
+    params : BenchmarkParameters
+        The bicycle.
+    start : State
+        Initial state (its pitch is recomputed from the constraint).
+    tolerance : float
+        Accuracy wanted, relative (and absolute, per SI unit); the integrator
+        keeps its local error ten times smaller.
+    roll_limit : float
+        |roll| [rad] at which the bicycle has fallen, in (0, pi/2].
+    start_time : float
+        Initial time [s].
+    """
+
+    def __init__(self, params: BenchmarkParameters, start: State, *, tolerance: float = 1e-8,
+                 roll_limit: float = 1.2, start_time: float = 0.0) -> None:
+        if not (math.isfinite(tolerance) and 0.0 < tolerance < 1.0):
+            msg = f"tolerance = {tolerance!r}: must lie in (0, 1)"
+            raise SimulationError(msg)
+        if not (math.isfinite(roll_limit) and 0.0 < roll_limit <= 0.5 * math.pi):
+            msg = f"rollLimit = {roll_limit!r}: must lie in (0, pi/2]"
+            raise SimulationError(msg)
+        if not abs(start.roll) < roll_limit:
+            msg = f"roll_start = {start.roll!r}: must be smaller in magnitude than rollLimit = {roll_limit!r}"
+            raise SimulationError(msg)
+        self.params = params
+        self.roll_limit = roll_limit
+        self.wh = Whipple(params)
+        self._inputs = (0.0, 0.0, 0.0, 0.0)
+        try:
+            self._solver = DormandPrince(reduced_rhs(self.wh, self._inputs), start_time,
+                                         to_reduced(start), rtol=tolerance * _LOCAL_PER_GLOBAL,
+                                         atol=tolerance * _LOCAL_PER_GLOBAL)
+        except (PitchError, IntegrationError, ZeroDivisionError) as err:
+            msg = f"the start values give no valid state: {err}"
+            raise SimulationError(msg) from err
+        self.fallen = False
+        self._outputs = self._compute_outputs()
+
+    @classmethod
+    def from_start_values(cls, params: BenchmarkParameters, *, x: float = 0.0, y: float = 0.0,
+                          yaw: float = 0.0, roll: float = 0.0, steer: float = 0.0,
+                          roll_rate: float = 0.0, steer_rate: float = 0.0, speed: float = 5.0,
+                          **kwargs: Any) -> Simulator:
+        """Build from start values; pitch and rear wheel rate follow from the constraints.
+
+        Raises
+        ------
+        SimulationError
+            If a start value is not finite or the bicycle cannot stand so.
+        """
+        values = {"x_start": x, "y_start": y, "yaw_start": yaw, "roll_start": roll,
+                  "steer_start": steer, "rollRate_start": roll_rate,
+                  "steerRate_start": steer_rate, "speed_start": speed}
+        for name, value in values.items():
+            if not math.isfinite(value):
+                msg = f"{name} = {value!r}: must be finite"
+                raise SimulationError(msg)
+        if not abs(steer) < 0.5 * math.pi:
+            msg = f"steer_start = {steer!r}: must lie in (-pi/2, pi/2)"
+            raise SimulationError(msg)
+        try:
+            start = initial_state(params, speed=speed, x=x, y=y, yaw=yaw, roll=roll, steer=steer,
+                                  roll_rate=roll_rate, steer_rate=steer_rate)
+        except (PitchError, ZeroDivisionError) as err:
+            msg = (f"roll_start = {roll!r}, steer_start = {steer!r}: the front wheel cannot "
+                   f"touch the ground ({err})")
+            raise SimulationError(msg) from err
+        return cls(params, start, **kwargs)
+
+    # -- stepping ---------------------------------------------------------------
+    @property
+    def time(self) -> float:
+        """Current time [s]."""
+        return self._solver.t
+
+    def _event(self, _t: float, y: Sequence[float]) -> float:
+        return min(self.roll_limit - abs(y[_ROLL]), STEER_LIMIT - abs(y[_STEER]))
+
+    def _set_inputs(self, inputs: tuple[float, float, float, float]) -> None:
+        if inputs != self._inputs:
+            self._inputs = inputs
+            self._solver.fun = reduced_rhs(self.wh, inputs)
+            self._solver.f = self._solver.fun(self._solver.t, self._solver.y)
+
+    def advance(self, t_end: float, inputs: Sequence[float] = (0.0, 0.0, 0.0, 0.0)) -> StepResult:
+        """Integrate to ``t_end`` with constant inputs (steer, roll, drive torque, lateral force)."""
+        if self.fallen:
+            return StepResult("failed", self.time,
+                              f"the bicycle has fallen at t = {self.time!r} s; the simulation has ended")
+        saved = self.get_state()
+        try:
+            self._set_inputs(tuple(float(v) for v in inputs))
+            fell = self._solver.advance_to(t_end, self._event)
+            self._outputs = self._compute_outputs()
+        except (PitchError, IntegrationError, ZeroDivisionError, OverflowError) as err:
+            self.set_state(saved)
+            return StepResult("failed", self.time,
+                              f"integration failed between t = {self.time!r} s and {t_end!r} s: {err}")
+        if fell:
+            self.fallen = True
+            self._outputs["fallen"] = True
+            roll, steer = self._solver.y[_ROLL], self._solver.y[_STEER]
+            if self.roll_limit - abs(roll) <= STEER_LIMIT - abs(steer):
+                why = f"|roll| = {abs(roll):.6g} rad reached rollLimit = {self.roll_limit!r} rad"
+            else:
+                why = (f"the front wheel turned across the frame: |steer| reached pi/2 "
+                       f"with roll = {roll:.6g} rad")
+            return StepResult("fallen", self.time,
+                              f"the bicycle fell ({why}) at t = {self.time:.9f} s")
+        return StepResult("ok", self.time)
+
+    # -- outputs ------------------------------------------------------------------
+    def _compute_outputs(self) -> dict[str, float | bool]:
+        wh, y = self.wh, self._solver.y
+        x, yy, yaw, roll, steer, chi_r, chi_f, u_roll, u_steer, u_rear = y
+        pitch = wh.pitch(roll, steer)
+        u_yaw, u_pitch, u_front = wh.dependent_speeds(roll, pitch, steer, u_roll, u_steer, u_rear)
+        fx, fy = wh.front_contact(yaw, roll, pitch, steer)
+        kinetic, potential = wh.energy(roll, pitch, steer,
+                                       (u_roll, u_steer, u_rear, u_yaw, u_pitch, u_front))
+        return {
+            "x": x, "y": yy, "yaw": yaw, "roll": roll, "pitch": pitch, "steer": steer,
+            "rear_wheel_angle": chi_r, "front_wheel_angle": chi_f,
+            "yaw_rate": u_yaw, "roll_rate": u_roll, "pitch_rate": u_pitch, "steer_rate": u_steer,
+            "rear_wheel_rate": u_rear, "speed": wh.rear_contact_speed(u_rear, u_pitch),
+            "front_contact_x": x + fx, "front_contact_y": yy + fy,
+            "kinetic_energy": kinetic, "potential_energy": potential,
+            "fallen": self.fallen,
+        }
+
+    def outputs(self) -> dict[str, float | bool]:
+        """Every quantity of ``OUTPUT_TABLE`` at the current time."""
+        return dict(self._outputs)
+
+    # -- state ---------------------------------------------------------------------
+    def get_state(self) -> dict[str, Any]:
+        """Everything that determines the future (JSON-serializable)."""
+        t, y, f, h, n_steps, n_rejected = self._solver.get_state()
+        return {"t": t, "y": list(y), "f": list(f), "h": h, "n_steps": n_steps,
+                "n_rejected": n_rejected, "inputs": list(self._inputs), "fallen": self.fallen}
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Restore a state from :meth:`get_state`."""
+        self._inputs = tuple(float(v) for v in state["inputs"])
+        self._solver.fun = reduced_rhs(self.wh, self._inputs)
+        self._solver.set_state((state["t"], state["y"], state["f"], state["h"],
+                                state["n_steps"], state["n_rejected"]))
+        self.fallen = bool(state["fallen"])
+        self._outputs = self._compute_outputs()

@@ -1,0 +1,241 @@
+"""Bicycle.fmu: the nonlinear bicycle as an FMI 2.0 co-simulation slave (pythonfmu).
+
+The slave class lives here; ``bicycle_fmu.py``, the script pythonfmu loads,
+only imports it (see there why).  This adapter only speaks FMI: it registers
+the variables (names, units and descriptions come from the tables of
+``bicycle.parameters``) and forwards each FMI call to
+``bicycle.simulator.Simulator``.  The physics package is bundled into the
+FMU's resources and imported under a private module name.
+
+Error handling (pythonfmu maps a Python exception to fmi2Fatal and a False
+``do_step`` to fmi2Discard with terminated = true):
+
+* invalid parameters or start values: logged (naming the variable and the
+  value) and fmi2Fatal from ``fmi2ExitInitializationMode``;
+* a NaN or infinite input, a bad step size, a failed step: logged, the step
+  is refused (Discard, terminated), the last valid state stays readable;
+* a fall (|roll| reaches ``rollLimit``, or the front wheel turns across the
+  frame): the step stops there, the outputs hold the state at the fall,
+  ``fallen`` is true, the log gives the time, and the step returns
+  Discard/terminated.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from pathlib import Path
+from typing import Any
+
+from pythonfmu import DefaultExperiment
+from pythonfmu.enums import Fmi2Status
+
+try:  # inside the FMU, build_fmu.py bundles the support module under this name
+    from bicycle_fmu_support import HALF_PI, FmiSlave, camel, load_package
+except ImportError:  # the source tree
+    from fmi_support import HALF_PI, FmiSlave, camel, load_package
+
+__all__ = ["Bicycle"]
+
+VERSION = "0.1.0"
+PHYSICS = "bicycle_fmu__bicycle"
+
+# References to the globals of every execution of bicycle_fmu.py (see there).
+SCRIPT_GLOBALS: list[dict[str, Any]] = []
+
+# Ranges where physics bounds a parameter (the validation of BenchmarkParameters).
+PARAMETER_RANGES: dict[str, dict[str, str]] = {
+    **{n: {"min": "0"} for n in ("w", "rR", "rF", "mR", "mB", "mH", "mF", "g",
+                                 "IRxx", "IRyy", "IBxx", "IByy", "IBzz",
+                                 "IHxx", "IHyy", "IHzz", "IFxx", "IFyy")},
+    "lambda": {"min": f"-{HALF_PI}", "max": HALF_PI},
+}
+
+START_VALUES: tuple[tuple[str, str, str, float, dict[str, str]], ...] = (
+    ("x_start", "m", "Initial rear contact X", 0.0, {}),
+    ("y_start", "m", "Initial rear contact Y", 0.0, {}),
+    ("yaw_start", "rad", "Initial yaw angle", 0.0, {}),
+    ("roll_start", "rad", "Initial roll angle, positive leaning left (pitch follows from the constraint)",
+     0.0, {"min": f"-{HALF_PI}", "max": HALF_PI}),
+    ("steer_start", "rad", "Initial steer angle, positive turning left", 0.0,
+     {"min": f"-{HALF_PI}", "max": HALF_PI}),
+    ("rollRate_start", "rad/s", "Initial roll rate", 0.0, {}),
+    ("steerRate_start", "rad/s", "Initial steer rate", 0.0, {}),
+    ("speed_start", "m/s", "Initial forward speed of the rear contact (rear wheel rate follows)", 5.0, {}),
+    ("rollLimit", "rad", "Roll magnitude at which the bicycle has fallen and the simulation ends", 1.2,
+     {"min": "0", "max": HALF_PI}),
+    ("tolerance", "1", "Accuracy of the internal integrator (relative, and absolute per SI unit); "
+     "a tolerance given to fmi2SetupExperiment takes precedence", 1e-8, {"min": "1e-14", "max": "0.01"}),
+)
+
+OUTPUT_RANGES: dict[str, dict[str, str]] = {
+    "roll": {"min": f"-{HALF_PI}", "max": HALF_PI},
+    "kineticEnergy": {"min": "0"},
+}
+
+
+class Bicycle(FmiSlave):
+    """Nonlinear Carvallo-Whipple bicycle (Frosali-Ricci model with trail)."""
+
+    author = "bicycle-fmu developers"
+    license = "BSD-3-Clause"
+    version = VERSION
+    copyright = "Copyright (c) 2026 bicycle-fmu developers"
+    description = ("Nonlinear Carvallo-Whipple bicycle (Frosali-Ricci model with trail): four rigid "
+                   "bodies, knife-edge wheels rolling without slip, Meijaard (2007) parameters; "
+                   "X forward, Y left, Z up, roll and steer positive to the left")
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=0.01)
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self.physics = load_package(self.resources, "bicycle", PHYSICS, Path(__file__).parent,
+                                    ("parameters", "simulator"))
+        tables = self.physics.parameters
+        self._output_names: dict[str, str] = {}  # FMI name -> simulator output
+        self._inputs = [camel(n) for n, _, _ in tables.INPUT_TABLE]
+        self._tolerance_override: float | None = None
+        self._start_time = 0.0
+        self._sim: Any = None
+
+        benchmark = tables.BenchmarkParameters.benchmark()
+        for name, unit, text in tables.PARAMETER_TABLE:
+            fmi_name = "lambda" if name == "lam" else name
+            self.parameter(fmi_name, unit, f"{text} (Meijaard 2007)", getattr(benchmark, name),
+                           PARAMETER_RANGES.get(fmi_name))
+        for fmi_name, unit, text, start, ranges in START_VALUES:
+            self.parameter(fmi_name, unit, text, start, ranges)
+        for name, unit, text in tables.INPUT_TABLE:
+            self.input(camel(name), unit, text)
+        for name, unit, text in tables.OUTPUT_TABLE:
+            self._output_names[camel(name)] = name
+            self.output(camel(name), unit, text, boolean=name == "fallen",
+                        ranges=OUTPUT_RANGES.get(camel(name)))
+
+    # -- model structure -------------------------------------------------------------
+    def initial_dependencies(self) -> dict[str, set[str]]:
+        """Which parameters each output depends on at initialization (numerical probing).
+
+        Every parameter is perturbed in turn at a generic start state; an
+        output depends on it if its initial value changes.
+        """
+        generic = dict(self.values, x_start=1.0, y_start=-2.0, yaw_start=0.3, roll_start=0.1,
+                       steer_start=0.05, rollRate_start=0.2, steerRate_start=-0.3, speed_start=4.0)
+        base = self._initial_outputs(generic)
+        deps: dict[str, set[str]] = {name: set() for name in self._output_names}
+        for name in generic:
+            if name in ("rollLimit", "tolerance") or name in self._inputs:
+                continue
+            out = None
+            for sign in (1.0, -1.0):  # some parameters sit at a bound on one side
+                perturbed = dict(generic)
+                perturbed[name] = generic[name] * (1.0 + sign * 1e-3) + sign * 1e-3
+                try:
+                    out = self._initial_outputs(perturbed)
+                    break
+                except ValueError:
+                    continue
+            if out is None:
+                msg = f"cannot perturb {name} to probe dependencies"
+                raise RuntimeError(msg)
+            for fmi_name, a in base.items():
+                if a != out[fmi_name] and abs(a - out[fmi_name]) > 1e-12 * max(1.0, abs(a)):
+                    deps[fmi_name].add(name)
+        return deps
+
+    def _initial_outputs(self, values: dict[str, float]) -> dict[str, float]:
+        out = self._make_simulator(values, values["tolerance"]).outputs()
+        return {fmi: float(out[name]) for fmi, name in self._output_names.items()}
+
+    # -- life cycle ------------------------------------------------------------------
+    def _make_simulator(self, values: dict[str, float], tolerance: float) -> Any:
+        phys = self.physics
+        params = phys.parameters.BenchmarkParameters(**{
+            name: values["lambda" if name == "lam" else name]
+            for name in phys.parameters.BenchmarkParameters.names()})
+        return phys.simulator.Simulator.from_start_values(
+            params, x=values["x_start"], y=values["y_start"], yaw=values["yaw_start"],
+            roll=values["roll_start"], steer=values["steer_start"],
+            roll_rate=values["rollRate_start"], steer_rate=values["steerRate_start"],
+            speed=values["speed_start"], tolerance=tolerance, roll_limit=values["rollLimit"],
+            start_time=self._start_time)
+
+    def _tolerance(self) -> float:
+        if self._tolerance_override is not None:
+            return self._tolerance_override
+        return self.values["tolerance"]
+
+    def _update_outputs(self) -> None:
+        out = self._sim.outputs()
+        self.outputs = {fmi: out[name] for fmi, name in self._output_names.items()}
+
+    def setup_experiment(self, start_time: float, stop_time: float | None,
+                         tolerance: float | None) -> None:
+        """Remember the start time and a tolerance that overrides the parameter."""
+        self._start_time = float(start_time)
+        self._tolerance_override = tolerance
+
+    def exit_initialization_mode(self) -> None:
+        """Validate parameters and start values; compute consistent outputs."""
+        try:
+            self._sim = self._make_simulator(self.values, self._tolerance())
+        except ValueError as err:
+            text = re.sub(r"^lam\b", "lambda", str(err))
+            if self._tolerance_override is not None and text.startswith("tolerance"):
+                text = "the tolerance given to fmi2SetupExperiment: " + text
+            self.fatal(f"invalid parameter: {text}")
+        self._update_outputs()
+
+    def step(self, current_time: float, step_size: float) -> bool:
+        """Advance to ``current_time + step_size`` with the inputs held constant."""
+        if self._sim is None:
+            self.log("fmi2DoStep called before initialization", Fmi2Status.error)
+            return False
+        problem = self._check_step(current_time, step_size)
+        if problem:
+            self.log(problem, Fmi2Status.error)
+            return False
+        result = self._sim.advance(current_time + step_size, [self.values[n] for n in self._inputs])
+        self._update_outputs()
+        if result.status == "ok":
+            return True
+        self.log(result.message, Fmi2Status.discard if result.status == "fallen" else Fmi2Status.error)
+        return False
+
+    def _check_step(self, current_time: float, step_size: float) -> str:
+        if not (math.isfinite(step_size) and step_size > 0.0):
+            return f"communicationStepSize = {step_size!r}: must be positive and finite"
+        for name in self._inputs:
+            value = self.values[name]
+            if not math.isfinite(value):
+                return f"input {name} = {value!r} at t = {current_time!r} s: must be finite"
+        now = self._sim.time
+        if not math.isfinite(current_time) or abs(current_time - now) > 1e-9 * max(1.0, abs(now)):
+            return f"currentCommunicationPoint = {current_time!r} s, but the FMU is at t = {now!r} s"
+        return ""
+
+    # -- FMU state ---------------------------------------------------------------------
+    def _get_fmu_state(self) -> dict[str, Any]:
+        return {"values": dict(self.values), "tolerance_override": self._tolerance_override,
+                "start_time": self._start_time,
+                "simulator": None if self._sim is None else self._sim.get_state()}
+
+    def _set_fmu_state(self, state: dict[str, Any]) -> None:
+        if "__invalid__" in state:
+            self.fatal(f"fmi2SetFMUstate: {state['__invalid__']}")
+        try:
+            values = {k: float(v) for k, v in state["values"].items()}
+            if set(values) != set(self.values):
+                msg = "its variables are not this FMU's"
+                raise ValueError(msg)  # noqa: TRY301
+            self.values = values
+            self._tolerance_override = state["tolerance_override"]
+            self._start_time = float(state["start_time"])
+            if state["simulator"] is None:
+                self._sim = None
+                self.outputs = {}
+                return
+            self._sim = self._make_simulator(self.values, self._tolerance())
+            self._sim.set_state(state["simulator"])
+        except (KeyError, TypeError, ValueError) as err:
+            self.fatal(f"fmi2SetFMUstate: not a state of this FMU ({err})")
+        self._update_outputs()

@@ -1,0 +1,289 @@
+"""FMI plumbing shared by the project's pythonfmu slaves (no physics here).
+
+* :class:`FmiSlave` extends pythonfmu's ``Fmi2Slave`` with what its model
+  description lacks: units (``UnitDefinitions``) and ranges on the variables,
+  ``dependencies`` of the outputs, and ``InitialUnknowns``;
+* it registers variables from (name, unit, description) tables and keeps
+  their values in one dict;
+* it guards the FMI entry points against pythonfmu 0.7.0's handling of Python
+  exceptions (see :meth:`FmiSlave.fatal`);
+* :func:`load_package` imports a bundled package under a private name, so
+  that several FMUs and the host never share modules.
+
+``build_fmu.py`` bundles this file into each FMU under that FMU's own module
+name (``bicycle_fmu_support``, ``rider_fmu_support``).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import importlib.util
+import math
+import sys
+from collections.abc import Callable, Iterable
+from pathlib import Path
+from types import ModuleType
+from typing import Any, NoReturn
+from xml.etree.ElementTree import Element, SubElement
+
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real
+from pythonfmu.enums import Fmi2Status
+
+__all__ = ["HALF_PI", "UNITS", "FmiSlave", "camel", "load_package"]
+
+HALF_PI = f"{math.pi / 2:.16g}"
+
+# SI exponents of the units (FMI 2.0 BaseUnit) and display units (name, factor).
+UNITS: dict[str, tuple[dict[str, str], tuple[tuple[str, float], ...]]] = {
+    "1": ({}, ()),
+    "s": ({"s": "1"}, ()),
+    "m": ({"m": "1"}, ()),
+    "rad": ({"rad": "1"}, (("deg", 180.0 / math.pi),)),
+    "rad/s": ({"rad": "1", "s": "-1"}, (("deg/s", 180.0 / math.pi),)),
+    "1/m": ({"m": "-1"}, ()),
+    "m/s": ({"m": "1", "s": "-1"}, (("km/h", 3.6),)),
+    "m/s2": ({"m": "1", "s": "-2"}, ()),
+    "kg": ({"kg": "1"}, ()),
+    "kg.m2": ({"kg": "1", "m": "2"}, ()),
+    "N": ({"kg": "1", "m": "1", "s": "-2"}, ()),
+    "N.m": ({"kg": "1", "m": "2", "s": "-2"}, ()),
+    "N.m/rad": ({"kg": "1", "m": "2", "s": "-2", "rad": "-1"}, ()),
+    "N.m.s/rad": ({"kg": "1", "m": "2", "s": "-1", "rad": "-1"}, ()),
+    "N.m.s/m": ({"kg": "1", "m": "1", "s": "-1"}, ()),
+    "N.m/m": ({"kg": "1", "m": "1", "s": "-2"}, ()),
+    "J": ({"kg": "1", "m": "2", "s": "-2"}, ()),
+}
+
+_incref = ctypes.pythonapi.Py_IncRef
+_incref.argtypes = [ctypes.py_object]
+_incref.restype = None
+
+
+def camel(name: str) -> str:
+    """FMI name of a physics quantity: ``rear_wheel_rate`` -> ``rearWheelRate``."""
+    head, *tail = name.split("_")
+    return head + "".join(t[:1].upper() + t[1:] for t in tail)
+
+
+def load_package(resources: str | None, package: str, alias: str, fallback: Path,
+                 submodules: Iterable[str] = ()) -> ModuleType:
+    """Import the bundled ``package`` (and ``submodules``) under the private name ``alias``.
+
+    Looks in the FMU's resources folder, then in ``fallback`` (the source
+    tree, for the build); the package must use relative imports only.
+    """
+    if alias in sys.modules:
+        return sys.modules[alias]
+    folders = [Path(resources) / package] if resources else []
+    folders.append(fallback / package)
+    for folder in folders:
+        init = folder / "__init__.py"
+        if init.is_file():
+            spec = importlib.util.spec_from_file_location(
+                alias, init, submodule_search_locations=[str(folder)])
+            module = importlib.util.module_from_spec(spec)
+            sys.modules[alias] = module
+            spec.loader.exec_module(module)
+            for sub in submodules:
+                importlib.import_module(f"{alias}.{sub}")
+            return module
+    msg = f"the {package} package is missing from {[str(f) for f in folders]}"
+    raise ImportError(msg)
+
+
+def _dedupe_sys_path(resources: str | None) -> None:
+    """Keep one copy of the resources folder on sys.path.
+
+    pythonfmu's binary inserts it once per instantiation; without this, a
+    host that creates many instances would see sys.path grow without bound.
+    """
+    if not resources:
+        return
+    seen = False
+    for i in reversed(range(len(sys.path))):
+        if sys.path[i] == resources:
+            if seen:
+                del sys.path[i]
+            seen = True
+
+
+class FmiSlave(Fmi2Slave):
+    """pythonfmu slave with units, ranges and a complete model structure.
+
+    Subclasses register variables with :meth:`parameter`, :meth:`input`,
+    :meth:`output`, and give :meth:`initial_dependencies` (and, for direct
+    feedthrough, :meth:`output_dependencies`).
+    """
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        _dedupe_sys_path(self.resources)
+        self.values: dict[str, Any] = {}
+        self.xml_attributes: dict[str, dict[str, str]] = {}
+        self.outputs: dict[str, Any] = {}
+
+    # -- registration -----------------------------------------------------------------
+    def _getter(self, name: str) -> Callable[[], Any]:
+        return lambda: self.values[name]
+
+    def _setter(self, name: str, kind: type) -> Callable[[Any], None]:
+        def set_value(value: Any) -> None:
+            self.values[name] = kind(value)
+        return set_value
+
+    def parameter(self, name: str, unit: str, description: str, start: Any,
+                  ranges: dict[str, str] | None = None, kind: type = float) -> None:
+        """A fixed parameter (initial exact); ``kind`` float, int or bool."""
+        self.values[name] = kind(start)
+        variable = {float: Real, int: Integer, bool: Boolean}[kind]
+        self.register_variable(variable(
+            name, causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
+            initial=Fmi2Initial.exact, start=kind(start), description=description,
+            getter=self._getter(name), setter=self._setter(name, kind)))
+        if kind is float:
+            self.xml_attributes[name] = {"unit": unit, **(ranges or {})}
+        elif ranges:
+            self.xml_attributes[name] = dict(ranges)
+
+    def input(self, name: str, unit: str, description: str, start: float = 0.0) -> None:
+        """A continuous Real input."""
+        self.values[name] = float(start)
+        self.register_variable(Real(
+            name, causality=Fmi2Causality.input, variability=Fmi2Variability.continuous,
+            start=float(start), description=description, getter=self._getter(name),
+            setter=self._setter(name, float)))
+        self.xml_attributes[name] = {"unit": unit}
+
+    def output(self, name: str, unit: str, description: str, *, boolean: bool = False,
+               ranges: dict[str, str] | None = None) -> None:
+        """An output (continuous Real, or discrete Boolean) read from ``self.outputs``."""
+        if boolean:
+            self.register_variable(Boolean(
+                name, causality=Fmi2Causality.output, variability=Fmi2Variability.discrete,
+                initial=Fmi2Initial.calculated, description=description,
+                getter=lambda: bool(self.outputs.get(name, False))))
+            return
+        self.register_variable(Real(
+            name, causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
+            initial=Fmi2Initial.calculated, description=description,
+            getter=lambda: float(self.outputs.get(name, 0.0))))
+        self.xml_attributes[name] = {"unit": unit, **(ranges or {})}
+
+    def output_names(self) -> list[str]:
+        """Names of the outputs, in registration order."""
+        return [v.name for v in self.vars.values() if v.causality == Fmi2Causality.output]
+
+    # -- model structure ------------------------------------------------------------------
+    def output_dependencies(self) -> dict[str, Iterable[str]]:
+        """Inputs each output depends on directly (default: none, the outputs are states)."""
+        return {name: () for name in self.output_names()}
+
+    def initial_dependencies(self) -> dict[str, Iterable[str]]:
+        """Parameters and inputs each output depends on at initialization."""
+        raise NotImplementedError
+
+    def to_xml(self, model_options: dict[str, str] | None = None) -> Element:
+        """pythonfmu's model description plus units, ranges and the model structure."""
+        root = super().to_xml(model_options or {})
+        units = Element("UnitDefinitions")
+        used = {a["unit"] for a in self.xml_attributes.values() if "unit" in a}
+        for unit, (exponents, displays) in UNITS.items():
+            if unit not in used:
+                continue
+            u = SubElement(units, "Unit", name=unit)
+            SubElement(u, "BaseUnit", exponents)
+            for display, factor in displays:
+                SubElement(u, "DisplayUnit", name=display, factor=f"{factor:.16g}")
+        unknown_units = used - set(UNITS)
+        if unknown_units:
+            msg = f"units without a definition: {sorted(unknown_units)}"
+            raise ValueError(msg)
+        root.insert(list(root).index(root.find("CoSimulation")) + 1, units)
+
+        index = {}
+        for i, sv in enumerate(root.find("ModelVariables"), start=1):
+            index[sv.get("name")] = i
+            for key, value in self.xml_attributes.get(sv.get("name"), {}).items():
+                sv[0].set(key, value)
+
+        def indices(names: Iterable[str]) -> str:
+            return " ".join(str(i) for i in sorted(index[n] for n in names))
+
+        structure = root.find("ModelStructure")
+        direct = self.output_dependencies()
+        for unknown in structure.find("Outputs"):
+            name = root.find("ModelVariables")[int(unknown.get("index")) - 1].get("name")
+            unknown.set("dependencies", indices(direct[name]))
+        initial = SubElement(structure, "InitialUnknowns")
+        dependencies = self.initial_dependencies()
+        for name in self.output_names():
+            SubElement(initial, "Unknown", index=str(index[name]),
+                       dependencies=indices(dependencies[name]))
+        return root
+
+    # -- errors -------------------------------------------------------------------------
+    def fatal(self, message: str) -> NoReturn:
+        """Log ``message`` as an error and end the instance with fmi2Fatal.
+
+        pythonfmu 0.7.0 turns a Python exception into fmi2Fatal, but then
+        releases its references to this instance, its log queue and its class
+        twice (in its exception handler and again in fmi2FreeInstance); a
+        master that frees the instance would corrupt memory.  Each of the
+        three gets one reference that is never released first, so the
+        instance is simply kept (a fatal error is the end of it anyway).
+        """
+        self.log(message, Fmi2Status.error)
+        for obj in (self, self.log_queue, type(self)):
+            _incref(obj)
+        raise RuntimeError(message)
+
+    def _guard(self, function: Callable[..., Any], *args: Any) -> Any:
+        try:
+            return function(*args)
+        except Exception as err:  # noqa: BLE001 - every error must end cleanly
+            self.fatal(f"{function.__name__}: {err}")
+
+    def get_real(self, vrs: list[int]) -> list[float]:  # noqa: D102
+        return self._guard(super().get_real, vrs)
+
+    def get_integer(self, vrs: list[int]) -> list[int]:  # noqa: D102
+        return self._guard(super().get_integer, vrs)
+
+    def get_boolean(self, vrs: list[int]) -> list[bool]:  # noqa: D102
+        return self._guard(super().get_boolean, vrs)
+
+    def get_string(self, vrs: list[int]) -> list[str]:  # noqa: D102
+        return self._guard(super().get_string, vrs)
+
+    def set_real(self, vrs: list[int], values: list[float]) -> None:  # noqa: D102
+        self._guard(super().set_real, vrs, values)
+
+    def set_integer(self, vrs: list[int], values: list[int]) -> None:  # noqa: D102
+        self._guard(super().set_integer, vrs, values)
+
+    def set_boolean(self, vrs: list[int], values: list[bool]) -> None:  # noqa: D102
+        self._guard(super().set_boolean, vrs, values)
+
+    def set_string(self, vrs: list[int], values: list[str]) -> None:  # noqa: D102
+        self._guard(super().set_string, vrs, values)
+
+    @staticmethod
+    def _fmu_state_from_bytes(state: bytes) -> dict[str, Any]:
+        """Decode a serialized state; a malformed one is reported by ``_set_fmu_state``."""
+        try:
+            return Fmi2Slave._fmu_state_from_bytes(state)
+        except Exception as err:  # noqa: BLE001 - reported where an instance can log it
+            return {"__invalid__": f"not a serialized state of this FMU ({err})"}
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        """Run :meth:`step`; any error ends the run with Discard instead of fmi2Fatal."""
+        try:
+            return bool(self.step(current_time, step_size))
+        except Exception as err:  # noqa: BLE001 - every error must end cleanly
+            self.log(f"internal error at t = {current_time!r} s: {type(err).__name__}: {err}",
+                     Fmi2Status.error)
+            return False
+
+    def step(self, current_time: float, step_size: float) -> bool:
+        """Advance one communication step (True: done, False: Discard and terminate)."""
+        raise NotImplementedError

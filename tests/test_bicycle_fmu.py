@@ -1,0 +1,459 @@
+"""Bicycle.fmu, built by build_fmu.py, through fmpy (and OSP libcosim)."""
+
+from __future__ import annotations
+
+import gc
+import json
+import math
+import os
+import re
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy import read_model_description
+from fmpy.validation import validate_fmu
+from scipy.integrate import solve_ivp
+from scipy.linalg import expm
+
+from bicycle import BenchmarkParameters, linear, model
+from cosim.errors import FmuCallError
+from cosim.fmu import Slave
+
+pytestmark = pytest.mark.integration
+
+PARAMETERS = ["w", "c", "lambda", "g", "rR", "mR", "IRxx", "IRyy", "xB", "zB", "mB", "IBxx", "IByy",
+              "IBzz", "IBxz", "xH", "zH", "mH", "IHxx", "IHyy", "IHzz", "IHxz", "rF", "mF", "IFxx",
+              "IFyy"]
+START = ["x_start", "y_start", "yaw_start", "roll_start", "steer_start", "rollRate_start",
+         "steerRate_start", "speed_start", "rollLimit", "tolerance"]
+INPUTS = ["steerTorque", "rollTorque", "driveTorque", "lateralForce"]
+OUTPUTS = ["x", "y", "yaw", "roll", "pitch", "steer", "rearWheelAngle", "frontWheelAngle",
+           "yawRate", "rollRate", "pitchRate", "steerRate", "rearWheelRate", "speed",
+           "frontContactX", "frontContactY", "kineticEnergy", "potentialEnergy", "fallen"]
+STATE_OUTPUTS = [n for n in OUTPUTS if n != "fallen"]
+
+
+@pytest.fixture(scope="module")
+def fmu(fmus) -> Path:
+    return fmus["Bicycle"]
+
+
+@pytest.fixture(scope="module")
+def md(fmu):
+    return read_model_description(str(fmu))
+
+
+def start(fmu: Path, name: str = "bicycle", setup_tolerance: float | None = None, **values) -> Slave:
+    s = Slave(fmu, name)
+    s.setup(0.0, setup_tolerance)
+    if values:
+        s.set(values)
+    s.exit_initialization()
+    return s
+
+
+def run(s: Slave, t_end: float, h: float, names=STATE_OUTPUTS) -> tuple[np.ndarray, np.ndarray]:
+    """Step with fixed h from the slave's time to t_end; rows of outputs including t0."""
+    t0 = s.time
+    n = round((t_end - t0) / h)
+    times, rows = [t0], [s.get(names)]
+    for k in range(n):
+        t = t0 + k * h
+        outcome = s.do_step(t, h)
+        assert outcome.status == "ok", outcome
+        times.append(t0 + (k + 1) * h)
+        rows.append(s.get(names))
+    return np.array(times), np.array(rows, dtype=float)
+
+
+# -- compliance ------------------------------------------------------------------------
+def test_fmpy_validate_finds_no_problems(fmu):
+    assert validate_fmu(str(fmu)) == []
+
+
+def test_model_description_against_fmi2_schema(fmu):
+    from lxml import etree
+    import fmpy
+    xsd = Path(fmpy.__file__).parent / "schema" / "fmi2" / "fmi2ModelDescription.xsd"
+    schema = etree.XMLSchema(etree.parse(str(xsd)))
+    with zipfile.ZipFile(fmu) as z:
+        doc = etree.fromstring(z.read("modelDescription.xml"))
+    assert schema.validate(doc), schema.error_log
+
+
+def test_interface_names(md):
+    by_causality: dict[str, list[str]] = {}
+    for v in md.modelVariables:
+        by_causality.setdefault(v.causality, []).append(v.name)
+    assert by_causality["parameter"] == PARAMETERS + START
+    assert by_causality["input"] == INPUTS
+    assert by_causality["output"] == OUTPUTS
+
+
+def test_variables_described_with_defined_units(md):
+    units = {u.name for u in md.unitDefinitions}
+    assert {"m", "rad", "rad/s", "m/s", "kg", "kg.m2", "N", "N.m", "J", "m/s2"} <= units
+    for v in md.modelVariables:
+        assert v.description and len(v.description) > 8, v.name
+        if v.type == "Real":
+            assert v.unit in units, v.name
+            assert v.variability in ("fixed", "continuous"), v.name
+    unit = {v.name: v.unit for v in md.modelVariables}
+    assert unit["lambda"] == "rad" and unit["IBxx"] == "kg.m2" and unit["g"] == "m/s2"
+    assert unit["steerTorque"] == "N.m" and unit["lateralForce"] == "N"
+    assert unit["speed"] == "m/s" and unit["kineticEnergy"] == "J" and unit["rollRate"] == "rad/s"
+
+
+def test_unit_definitions_si_exponents(md):
+    exps = {u.name: u.baseUnit for u in md.unitDefinitions}
+    assert (exps["N.m"].kg, exps["N.m"].m, exps["N.m"].s) == (1, 2, -2)
+    assert (exps["N"].kg, exps["N"].m, exps["N"].s) == (1, 1, -2)
+    assert exps["rad/s"].rad == 1 and exps["rad/s"].s == -1
+
+
+def test_ranges(md):
+    v = {x.name: x for x in md.modelVariables}
+    for name in ("mR", "mB", "mH", "mF", "rR", "rF", "w", "IRxx", "IFyy"):
+        assert float(v[name].min) == 0.0, name
+    assert math.isclose(float(v["lambda"].max), math.pi / 2)
+    assert math.isclose(float(v["rollLimit"].max), math.pi / 2)
+    assert float(v["kineticEnergy"].min) == 0.0
+
+
+def test_start_values_are_the_benchmark(md):
+    start_values = {v.name: float(v.start) for v in md.modelVariables if v.causality == "parameter"}
+    for name, value in BenchmarkParameters.benchmark().to_dict().items():
+        assert start_values["lambda" if name == "lam" else name] == value
+    assert start_values["speed_start"] == 5.0 and start_values["rollLimit"] == 1.2
+    assert start_values["tolerance"] == 1e-8
+
+
+def test_model_structure(md):
+    index = {v.name: i for i, v in enumerate(md.modelVariables, start=1)}
+    outputs = [u.variable.name for u in md.outputs]
+    assert outputs == OUTPUTS
+    assert all(u.dependencies == [] for u in md.outputs)  # states: no input feeds through
+    initial = {u.variable.name: {d.name for d in u.dependencies} for u in md.initialUnknowns}
+    assert set(initial) == set(OUTPUTS)
+    assert initial["x"] == {"x_start"}
+    assert initial["roll"] == {"roll_start"}
+    assert initial["fallen"] == set()
+    # pitch: the geometry only (roll, steer and the lengths that place the wheels)
+    assert initial["pitch"] == {"roll_start", "steer_start", "w", "c", "lambda", "rR", "rF"}
+    assert {"mB", "IBxx", "g"} <= initial["kineticEnergy"] | initial["potentialEnergy"]
+    assert "g" in initial["potentialEnergy"] and "g" not in initial["kineticEnergy"]
+    assert "speed_start" in initial["rearWheelRate"]
+    assert all(index[n] for n in initial)  # every name is a variable
+
+
+def test_capabilities_and_metadata(md):
+    cs = md.coSimulation
+    assert cs.needsExecutionTool is False
+    assert cs.canGetAndSetFMUstate is True and cs.canSerializeFMUstate is True
+    assert cs.canHandleVariableCommunicationStepSize is True
+    assert cs.canInterpolateInputs is False
+    assert md.author and md.version and md.license and md.description and md.copyright
+    de = md.defaultExperiment
+    assert (float(de.startTime), float(de.stopTime), float(de.stepSize)) == (0.0, 10.0, 0.01)
+
+
+# -- behaviour ---------------------------------------------------------------------------
+def test_outputs_consistent_after_initialization(fmu):
+    p = BenchmarkParameters.benchmark()
+    values = {"roll_start": 0.3, "steer_start": 0.2, "rollRate_start": -0.4, "steerRate_start": 0.7,
+              "speed_start": 4.0, "yaw_start": 0.5, "x_start": 1.0, "y_start": -2.0}
+    with start(fmu, **values) as s:
+        out = dict(zip(OUTPUTS, s.get(OUTPUTS)))
+    ref = model.initial_state(p, speed=4.0, roll=0.3, steer=0.2, roll_rate=-0.4, steer_rate=0.7,
+                              yaw=0.5, x=1.0, y=-2.0)
+    d = model.derivatives(p, ref)
+    kinetic, potential = model.energy(p, ref)
+    fx, fy = model.front_contact(p, ref)
+    assert out["pitch"] == pytest.approx(ref.pitch, abs=1e-15)
+    assert out["speed"] == pytest.approx(4.0, rel=1e-14)
+    assert out["rearWheelRate"] == pytest.approx(ref.rear_wheel_rate, rel=1e-14)
+    assert out["yawRate"] == pytest.approx(d.yaw, rel=1e-12)
+    assert out["pitchRate"] == pytest.approx(d.pitch, rel=1e-12)
+    assert out["kineticEnergy"] == pytest.approx(kinetic, rel=1e-14)
+    assert out["potentialEnergy"] == pytest.approx(potential, rel=1e-14)
+    assert (out["frontContactX"], out["frontContactY"]) == pytest.approx((fx, fy), abs=1e-14)
+    assert out["fallen"] is False
+
+
+@pytest.mark.parametrize(("speed", "t_end"), [(5.0, 10.0), (3.0, 3.0)])
+def test_small_perturbation_follows_linear_theory(fmu, speed, t_end):
+    """Roll rate 1e-4 rad/s: self-stable at 5 m/s, weave-unstable at 3 m/s."""
+    p = BenchmarkParameters.benchmark()
+    with start(fmu, speed_start=speed, rollRate_start=1e-4) as s:
+        t, rows = run(s, t_end, 0.01, ["roll", "steer"])
+    a, _ = linear.state_space(p, speed)
+    x0 = np.array([0.0, 0.0, 1e-4, 0.0])
+    lin = np.array([(expm(a * ti) @ x0)[:2] for ti in t])
+    for j in range(2):
+        peak = np.abs(lin[:, j]).max()
+        assert np.abs(rows[:, j] - lin[:, j]).max() < 0.01 * peak
+    if speed == 3.0:  # the weave grows: the comparison is not trivially small
+        assert np.abs(lin[-1, 0]) > np.abs(lin[:50, 0]).max()
+
+
+def _fall_time_reference(p: BenchmarkParameters, roll_limit: float) -> float:
+    """Fall time by scipy's DOP853 at tight tolerance: |roll| = limit or |steer| = pi/2."""
+    s0 = model.initial_state(p, speed=3.0, roll=0.01)
+    wh = model.whipple(p)
+
+    def event(_t, y):
+        return min(roll_limit - abs(y[3]), math.pi / 2 - abs(y[4]))
+    event.terminal = True
+    sol = solve_ivp(model.reduced_rhs(wh), (0.0, 20.0), model.to_reduced(s0), method="DOP853",
+                    rtol=1e-12, atol=1e-12, events=event)
+    return float(sol.t_events[0][0])
+
+
+def test_weave_grows_until_the_bicycle_falls(fmu):
+    """From 3 m/s with roll 0.01 rad: a clean end with fallen = true and the fall time."""
+    h = 0.01
+    with start(fmu, speed_start=3.0, roll_start=0.01, tolerance=1e-10) as s:
+        t, outcome = 0.0, None
+        for k in range(2000):
+            t = k * h
+            outcome = s.do_step(t, h)
+            if outcome.status != "ok":
+                break
+        assert outcome.status == "discard" and outcome.terminated
+        roll, steer, fallen = s.get(["roll", "steer", "fallen"])
+        assert fallen is True
+        # outputs hold the state at the fall: here the front wheel turned across the
+        # frame (|steer| = pi/2) before |roll| reached 1.2 rad
+        assert abs(abs(steer) - math.pi / 2) < 1e-8 and 0.5 < abs(roll) < 1.2
+        assert "steer" in outcome.message
+        match = re.search(r"at t = ([0-9.]+) s", outcome.message)
+        assert match, outcome.message
+        t_fall = float(match.group(1))
+        assert t <= t_fall <= t + h
+        assert abs(t_fall - _fall_time_reference(BenchmarkParameters.benchmark(), 1.2)) < 1e-6
+        # a further step is refused cleanly, the state stays readable
+        again = s.do_step(t + h, h)
+        assert again.status == "discard" and again.terminated
+        assert s.get_one("roll") == roll
+
+
+def test_energy_conserved_at_default_tolerance(fmu):
+    with start(fmu, speed_start=5.0, roll_start=0.2) as s:
+        _, rows = run(s, 10.0, 0.01, ["kineticEnergy", "potentialEnergy", "roll"])
+    total = rows[:, 0] + rows[:, 1]
+    assert np.abs(total - total[0]).max() / total[0] < 1e-7
+    assert np.ptp(rows[:, 2]) > 0.1  # it really moved
+
+
+def test_communication_step_does_not_set_the_accuracy(fmu):
+    tol = 1e-8
+    finals = []
+    for h in (0.001, 0.01, 0.1):
+        with start(fmu, speed_start=5.0, roll_start=0.2, steerRate_start=0.5) as s:
+            _, rows = run(s, 5.0, h)
+        finals.append(rows[-1])
+    finals = np.array(finals)
+    scale = np.maximum(1.0, np.abs(finals).max(axis=0))
+    assert (np.ptp(finals, axis=0) / scale).max() < tol
+
+
+def test_variable_communication_steps(fmu):
+    """Steps from 1e-5 s to 1 s in one run land on the same state as fixed 10 ms steps."""
+    rng = np.random.default_rng(1)
+    steps = list(rng.choice([1e-5, 3e-4, 0.01, 0.05, 0.3, 1.0], size=40))
+    t_end = float(np.sum(steps))
+    with start(fmu, speed_start=4.5, roll_start=0.1) as s:
+        t = 0.0
+        for h in steps:
+            assert s.do_step(t, h).status == "ok"
+            t += h
+        a = np.array(s.get(STATE_OUTPUTS))
+    with start(fmu, speed_start=4.5, roll_start=0.1) as s:
+        t = 0.0
+        while t < t_end - 1e-12:
+            h = min(0.01, t_end - t)
+            assert s.do_step(t, h).status == "ok"
+            t += h
+        b = np.array(s.get(STATE_OUTPUTS))
+    # many seconds of riding: the global error may grow to a few times the tolerance
+    assert t_end > 5.0
+    assert (np.abs(a - b) / np.maximum(1.0, np.abs(b))).max() < 5e-8
+
+
+def test_setup_experiment_tolerance_takes_precedence(fmu):
+    def final(**kw):
+        setup = kw.pop("setup", None)
+        with start(fmu, setup_tolerance=setup, speed_start=5.0, roll_start=0.2, **kw) as s:
+            _, rows = run(s, 3.0, 0.5, ["roll"])
+        return rows[-1, 0]
+    loose_by_setup = final(setup=1e-3)
+    loose_by_parameter = final(tolerance=1e-3)
+    tight = final(setup=1e-11, tolerance=1e-3)
+    assert loose_by_setup == loose_by_parameter
+    assert loose_by_setup != tight
+    assert abs(final() - tight) < 1e-7
+
+
+def test_state_restore_repeats_a_step_bit_for_bit(fmu):
+    with start(fmu, speed_start=4.0, roll_start=0.15) as s:
+        run(s, 1.0, 0.05)
+        s.set({"steerTorque": 0.3})
+        state = s.get_state()
+        data = s.serialize_state(state)
+        assert s.do_step(1.0, 0.37).status == "ok"
+        first = s.get(OUTPUTS)
+        s.set({"steerTorque": -5.0})
+        run(s, 2.0, 0.1)
+        s.set_state(state)
+        assert s.get_one("steerTorque") == 0.3
+        assert s.do_step(1.0, 0.37).status == "ok"
+        assert s.get(OUTPUTS) == first
+        s.free_state(state)
+    with start(fmu, speed_start=9.0) as fresh:  # different start: everything must come from the state
+        restored = fresh.deserialize_state(data)
+        fresh.set_state(restored)
+        assert fresh.do_step(1.0, 0.37).status == "ok"
+        assert fresh.get(OUTPUTS) == first
+        fresh.free_state(restored)
+
+
+def test_serialized_state_is_plain_json(fmu):
+    with start(fmu) as s:
+        state = s.get_state()
+        data = s.serialize_state(state)
+        s.free_state(state)
+    decoded = json.loads(data.decode("utf-8"))
+    assert decoded["simulator"]["t"] == 0.0
+
+
+# -- bad input ---------------------------------------------------------------------------
+@pytest.mark.parametrize(("name", "value"), [("mB", -85.0), ("lambda", 2.0), ("rF", 0.0),
+                                             ("IBxz", 10.0), ("tolerance", 0.0),
+                                             ("roll_start", 1.3), ("speed_start", math.nan)])
+def test_invalid_parameters_fail_initialization_naming_them(fmu, name, value):
+    s = Slave(fmu, "bicycle")
+    try:
+        s.setup(0.0)
+        s.set({name: value})
+        with pytest.raises(FmuCallError, match="fmi2ExitInitializationMode") as err:
+            s.exit_initialization()
+        errors = [m.text for m in s.messages if m.status == "error"]
+        assert errors and name in errors[0] and (repr(value) in errors[0] or str(value) in errors[0])
+        assert name in str(err.value)
+    finally:
+        s.free()
+
+
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
+def test_non_finite_input_ends_the_run_cleanly(fmu, bad):
+    with start(fmu, speed_start=5.0, roll_start=0.1) as s:
+        run(s, 1.0, 0.1)
+        before = s.get(OUTPUTS)
+        s.set({"steerTorque": bad})
+        outcome = s.do_step(1.0, 0.1)
+        assert outcome.status == "discard" and outcome.terminated
+        assert "steerTorque" in outcome.message and repr(bad) in outcome.message
+        assert s.get(OUTPUTS) == before
+
+
+@pytest.mark.parametrize("h", [0.0, -0.01, math.nan, math.inf])
+def test_bad_step_size_ends_the_run_cleanly(fmu, h):
+    with start(fmu) as s:
+        run(s, 0.5, 0.1)
+        before = s.get(OUTPUTS)
+        outcome = s.do_step(0.5, h)
+        assert outcome.status == "discard" and outcome.terminated
+        assert "communicationStepSize" in outcome.message
+        assert s.get(OUTPUTS) == before
+
+
+def test_step_from_wrong_time_is_refused(fmu):
+    with start(fmu) as s:
+        outcome = s.do_step(0.3, 0.1)
+        assert outcome.status == "discard" and "currentCommunicationPoint" in outcome.message
+
+
+# -- instances ---------------------------------------------------------------------------
+def test_instances_are_independent(fmu):
+    a_alone = None
+    with start(fmu, "a", speed_start=3.0, roll_start=0.05) as a:
+        _, rows = run(a, 1.0, 0.01)
+        a_alone = rows[-1]
+    a = start(fmu, "a", speed_start=3.0, roll_start=0.05)
+    b = start(fmu, "b", speed_start=6.0, roll_start=-0.2, mB=70.0)
+    try:
+        for k in range(100):  # the same communication points as run()
+            b.set({"steerTorque": 1.0})
+            assert a.do_step(k * 0.01, 0.01).status == "ok"
+            assert b.do_step(k * 0.01, 0.01).status == "ok"
+        assert np.array_equal(np.array(a.get(STATE_OUTPUTS)), a_alone)
+        assert b.get_one("speed") != a.get_one("speed")
+    finally:
+        a.free()
+        b.free()
+
+
+def _rss_mb() -> float:
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 1e6
+
+
+@pytest.mark.skipif(not Path("/proc/self/statm").exists(), reason="needs Linux /proc")
+def test_instantiate_and_free_200_times_without_memory_growth(fmu):
+    """RSS after 200 more instantiate/free cycles, once the allocator has warmed up.
+
+    One live instance occupies about 190 kB (benchmarks/fmu_memory.py); a leaked
+    instance per cycle would add 38 MB.  What remains per cycle is pythonfmu's
+    binary keeping a list of the slave class's MRO (one object, under 1 kB).
+    """
+    from fmpy import extract
+    folder = Path(extract(str(fmu)))
+
+    def cycle():
+        s = Slave(fmu, "bicycle", unzip_dir=folder)
+        s.setup(0.0)
+        s.set({"roll_start": 0.1})
+        s.exit_initialization()
+        s.do_step(0.0, 0.01)
+        s.terminate()
+        s.free()
+
+    for _ in range(150):  # warm up the allocator's arenas and the caches
+        cycle()
+    gc.collect()
+    before, objects = _rss_mb(), len(gc.get_objects())
+    for _ in range(200):
+        cycle()
+    gc.collect()
+    growth = _rss_mb() - before
+    assert growth < 1.0, f"{growth:.2f} MB after 200 cycles"
+    assert len(gc.get_objects()) - objects <= 2 * 200
+
+
+# -- another master ------------------------------------------------------------------------
+def test_libcosim_gives_the_same_outputs(fmu, md):
+    libcosim = pytest.importorskip("libcosimpy")
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimObserver import CosimObserver
+    from libcosimpy.CosimSlave import CosimLocalSlave
+
+    names = ["roll", "steer", "x", "y", "yaw", "speed", "kineticEnergy"]
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    h, n = 0.01, 150
+    ex = CosimExecution.from_step_size(step_size=int(round(h * 1e9)))
+    index = ex.add_local_slave(local_slave=CosimLocalSlave(fmu_path=str(fmu), instance_name="bicycle"))
+    ex.real_initial_value(slave_index=index, variable_reference=vr["roll_start"], value=0.1)
+    ex.real_initial_value(slave_index=index, variable_reference=vr["speed_start"], value=4.0)
+    observer = CosimObserver.create_last_value()
+    ex.add_observer(observer=observer)
+    ours = []
+    for _ in range(n):
+        assert ex.step(step_count=1)
+        ours.append(observer.last_real_values(slave_index=index,
+                                              variable_references=[vr[k] for k in names]))
+    del ex, libcosim
+    with start(fmu, roll_start=0.1, speed_start=4.0) as s:
+        _, rows = run(s, n * h, h, names)
+    np.testing.assert_allclose(np.array(ours), rows[1:], rtol=1e-12, atol=1e-12)
