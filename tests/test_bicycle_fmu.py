@@ -457,3 +457,57 @@ def test_libcosim_gives_the_same_outputs(fmu, md):
     with start(fmu, roll_start=0.1, speed_start=4.0) as s:
         _, rows = run(s, n * h, h, names)
     np.testing.assert_allclose(np.array(ours), rows[1:], rtol=1e-12, atol=1e-12)
+
+
+# -- fatal errors in a plain fmpy host --------------------------------------------------------
+FATAL_THEN_REUSE = """
+import sys
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave
+path = sys.argv[1]
+md = read_model_description(path)
+vr = {v.name: v.valueReference for v in md.modelVariables}
+folder = extract(path)
+for i in range(3):  # a fatal initialization, then freeInstance, as a careless host would
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=folder, modelIdentifier="Bicycle", instanceName="b")
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.setReal([vr["mB"]], [-85.0])
+    try:
+        fmu.exitInitializationMode()
+    except FMICallException as err:
+        assert err.status == 4, err.status
+    fmu.freeInstance()
+fmu = FMU2Slave(guid=md.guid, unzipDirectory=folder, modelIdentifier="Bicycle", instanceName="b")
+fmu.instantiate()
+fmu.setupExperiment(startTime=0.0)
+fmu.enterInitializationMode()
+fmu.exitInitializationMode()
+for k in range(10):
+    fmu.doStep(currentCommunicationPoint=k * 0.01, communicationStepSize=0.01)
+print("speed", fmu.getReal([vr["speed"]])[0])
+fmu.terminate()
+fmu.freeInstance()
+"""
+
+
+def test_freeing_a_fatal_instance_does_not_crash_the_host(fmu, tmp_path):
+    """FMI forbids calls after fmi2Fatal, but a host that frees anyway must survive."""
+    import subprocess
+    import sys
+    script = tmp_path / "fatal_then_reuse.py"
+    script.write_text(FATAL_THEN_REUSE)
+    done = subprocess.run([sys.executable, str(script), str(fmu)], capture_output=True, text=True,
+                          timeout=120, check=False)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "speed 5.0" in done.stdout
+
+
+def test_malformed_serialized_state_is_reported(fmu):
+    with start(fmu) as s:
+        state = s.deserialize_state(b"{not json")
+        with pytest.raises(FmuCallError, match="fmi2SetFMUstate") as err:
+            s.set_state(state)
+        assert "not a serialized state" in str(err.value)

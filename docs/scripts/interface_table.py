@@ -1,0 +1,69 @@
+"""The FMUs' interface as Markdown tables, for the README.
+
+Usage::
+
+    python docs/scripts/interface_table.py dist/Bicycle.fmu [dist/Rider.fmu ...] [--update README.md]
+
+prints one table per FMU (name, causality, unit, meaning, default), or with
+``--update`` rewrites the README's blocks between ``<!-- interface:NAME -->``
+and ``<!-- /interface:NAME -->``.  ``tests/test_readme.py`` checks that the
+README holds exactly what this writes for freshly built FMUs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+from pathlib import Path
+
+from fmpy import read_model_description
+
+ORDER = {"parameter": 0, "input": 1, "output": 2}
+
+
+def markdown_table(fmu: Path) -> str:
+    """The table for one FMU."""
+    md = read_model_description(str(fmu))
+    rows = ["| name | causality | unit | meaning | default |", "|---|---|---|---|---|"]
+    variables = sorted(md.modelVariables, key=lambda v: ORDER.get(v.causality, 3))
+    for v in variables:
+        if v.causality not in ORDER:
+            continue
+        start = "" if v.start is None else str(v.start)
+        if v.type == "Boolean" and start:
+            start = start.lower()
+        unit = v.unit or ""
+        text = (v.description or "").replace("|", "\\|")
+        rows.append(f"| `{v.name}` | {v.causality} | {unit} | {text} | {start} |")
+    return "\n".join(rows) + "\n"
+
+
+def update(readme: Path, fmus: list[Path]) -> None:
+    """Rewrite the marked blocks of ``readme``."""
+    text = readme.read_text(encoding="utf-8")
+    for fmu in fmus:
+        name = read_model_description(str(fmu)).modelName
+        pattern = re.compile(rf"(<!-- interface:{name} -->\n).*?(<!-- /interface:{name} -->)", re.S)
+        if not pattern.search(text):
+            msg = f"{readme}: no block <!-- interface:{name} --> ... <!-- /interface:{name} -->"
+            raise SystemExit(msg)
+        text = pattern.sub(lambda m: m.group(1) + markdown_table(fmu) + m.group(2), text)
+    readme.write_text(text, encoding="utf-8")
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Print or update."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("fmus", nargs="+", type=Path)
+    parser.add_argument("--update", type=Path, help="README to rewrite")
+    args = parser.parse_args(argv)
+    if args.update:
+        update(args.update, args.fmus)
+    else:
+        for fmu in args.fmus:
+            print(markdown_table(fmu))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

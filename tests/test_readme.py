@@ -1,0 +1,33 @@
+"""The README tells the truth: its interface tables match the built FMUs, its commands exist."""
+
+from __future__ import annotations
+
+import re
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+README = (ROOT / "README.md").read_text(encoding="utf-8")
+
+sys.path.insert(0, str(ROOT / "docs" / "scripts"))
+from interface_table import markdown_table  # noqa: E402
+
+
+@pytest.mark.integration
+def test_interface_tables_match_the_fmus(fmus):
+    for name, fmu in fmus.items():
+        block = re.search(rf"<!-- interface:{name} -->\n(.*?)<!-- /interface:{name} -->", README, re.S)
+        assert block, f"README has no interface table for {name}"
+        assert block.group(1) == markdown_table(fmu), (
+            f"README's {name} table is stale: python docs/scripts/interface_table.py "
+            f"dist/{name}.fmu --update README.md")
+
+
+def test_setup_commands():
+    assert "make demo" in README and "make test" in README
+    ci = (ROOT / ".ci" / "run").read_text()
+    assert re.search(r"^make test$", ci, re.M)
+    makefile = (ROOT / "Makefile").read_text()
+    assert re.search(r"^demo:", makefile, re.M) and re.search(r"^test:", makefile, re.M)
