@@ -76,6 +76,41 @@ def whipple_module() -> str:
     return generate_module(header, whipple.PARAMETER_SYMBOLS, functions)
 
 
+def seed_module() -> str:
+    """Source text of ``_seed_generated.py`` (the paper's zero-caster model)."""
+    import seed
+
+    eq = seed.equations_of_motion()
+    roll, steer, u_roll, u_rear, u_steer = sm.symbols("roll steer u_roll u_rear u_steer", real=True)
+    sub = {seed.alpha: roll, seed.psi: steer, seed.alphad: u_roll, seed.chid: u_rear,
+           seed.psid: u_steer}
+
+    def s(expr):
+        return expr.subs(sub)
+
+    mass = eq.mass_matrix
+    upper = [s(mass[i, j]) for i in range(3) for j in range(i, 3)]
+    speeds = [roll, steer, u_roll, u_rear, u_steer]
+    functions = [
+        Function("dynamics", [*speeds, *seed.INPUT_SYMBOLS],
+                 [*upper, *(s(f) for f in eq.forcing)],
+                 "The upper triangle of the mass matrix M (6, row-major) and the forcing F (3)\n"
+                 "of M r'' = F, r = (roll, rear wheel angle, steer)."),
+        Function("energy", speeds, [s(eq.kinetic_energy), s(eq.potential_energy)],
+                 "Kinetic and potential energy on the constraints (potential zero with all\n"
+                 "mass centres on the ground)."),
+    ]
+    header = ("Frosali-Ricci zero-caster bicycle (the paper's section 9), generated code.\n\n"
+              "Derived by derivation/seed.py (constrained Lagrangian, nonholonomic Lagrange\n"
+              "equations with the paper's constraints (11)).  Arguments: roll and steer [rad],\n"
+              "base speeds u_roll, u_rear (rear wheel rate chi', forward speed R chi'), u_steer\n"
+              "[rad/s], inputs steer, roll and drive torque [N m].  ``k`` is the tuple returned\n"
+              "by ``constants(p)``, p being the FrosaliRicciParameters fields in order\n"
+              "(R, Rf, l, h, d, eps, m1..m4, I1..I8, g; Rf, d and eps are not used: the model\n"
+              "assumes Rf = R, d = 0, eps = 0).")
+    return generate_module(header, seed.PARAMETER_SYMBOLS, functions)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Write the generated modules."""
     if os.environ.get("PYTHONHASHSEED") != "0":
@@ -89,6 +124,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "_whipple_generated.py").write_text(whipple_module())
+    (args.out / "_seed_generated.py").write_text(seed_module())
     return 0
 
 
