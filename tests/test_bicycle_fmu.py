@@ -395,41 +395,54 @@ def test_instances_are_independent(fmu):
         b.free()
 
 
-def _rss_mb() -> float:
+MEMORY_PROBE = """
+import gc, os, sys
+from pathlib import Path
+from fmpy import extract
+from cosim.fmu import Slave
+fmu = Path(sys.argv[1])
+folder = Path(extract(str(fmu)))
+def rss():
     with open("/proc/self/statm") as f:
         return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 1e6
+def cycle():
+    s = Slave(fmu, "bicycle", unzip_dir=folder)
+    s.setup(0.0)
+    s.set({"roll_start": 0.1})
+    s.exit_initialization()
+    s.do_step(0.0, 0.01)
+    s.terminate()
+    s.free()
+for _ in range(150):  # warm up the allocator's arenas and the caches
+    cycle()
+gc.collect()
+before, objects = rss(), len(gc.get_objects())
+for _ in range(200):
+    cycle()
+gc.collect()
+print(rss() - before, len(gc.get_objects()) - objects)
+"""
 
 
 @pytest.mark.skipif(not Path("/proc/self/statm").exists(), reason="needs Linux /proc")
-def test_instantiate_and_free_200_times_without_memory_growth(fmu):
+def test_instantiate_and_free_200_times_without_memory_growth(fmu, tmp_path):
     """RSS after 200 more instantiate/free cycles, once the allocator has warmed up.
 
-    One live instance occupies about 190 kB (benchmarks/fmu_memory.py); a leaked
+    Measured in a fresh process, so that nothing else the test session does
+    moves the numbers.  One live instance occupies about 190 kB; a leaked
     instance per cycle would add 38 MB.  What remains per cycle is pythonfmu's
     binary keeping a list of the slave class's MRO (one object, under 1 kB).
     """
-    from fmpy import extract
-    folder = Path(extract(str(fmu)))
-
-    def cycle():
-        s = Slave(fmu, "bicycle", unzip_dir=folder)
-        s.setup(0.0)
-        s.set({"roll_start": 0.1})
-        s.exit_initialization()
-        s.do_step(0.0, 0.01)
-        s.terminate()
-        s.free()
-
-    for _ in range(150):  # warm up the allocator's arenas and the caches
-        cycle()
-    gc.collect()
-    before, objects = _rss_mb(), len(gc.get_objects())
-    for _ in range(200):
-        cycle()
-    gc.collect()
-    growth = _rss_mb() - before
+    import subprocess
+    import sys
+    script = tmp_path / "memory_probe.py"
+    script.write_text(MEMORY_PROBE)
+    done = subprocess.run([sys.executable, str(script), str(fmu)], capture_output=True, text=True,
+                          timeout=600, check=False)
+    assert done.returncode == 0, done.stderr[-2000:]
+    growth, objects = (float(v) for v in done.stdout.split())
     assert growth < 1.0, f"{growth:.2f} MB after 200 cycles"
-    assert len(gc.get_objects()) - objects <= 2 * 200
+    assert objects <= 2 * 200
 
 
 # -- another master ------------------------------------------------------------------------
