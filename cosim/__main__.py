@@ -1,0 +1,5 @@
+"""``python -m cosim``."""
+
+from .cli import main
+
+raise SystemExit(main())

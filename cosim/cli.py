@@ -1,0 +1,88 @@
+"""Command line: ``python -m cosim run SCENARIO [options]`` and ``python -m cosim list``.
+
+The parser only maps options onto :func:`cosim.run.run_scenario` (its ``dest``
+names are that function's keywords).  Problems are reported in one line per
+problem on stderr with a non-zero exit status, never as a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections.abc import Callable
+
+from .errors import CosimError
+from .run import run_scenario
+from .scenario import list_scenarios, load_scenario
+
+__all__ = ["main"]
+
+
+def _progress(stream=sys.stderr) -> Callable[[float], None]:  # noqa: ANN001
+    """A text progress bar that appears once a run has taken more than a second."""
+    start = time.perf_counter()
+    shown = [False, -1]
+
+    def report(fraction: float) -> None:
+        elapsed = time.perf_counter() - start
+        if elapsed < 1.0 and fraction < 1.0:
+            return
+        percent = int(100 * fraction)
+        if percent == shown[1] and fraction < 1.0:
+            return
+        shown[0], shown[1] = True, percent
+        bar = "#" * (percent // 4)
+        eta = elapsed / fraction * (1 - fraction) if fraction > 0 else 0.0
+        stream.write(f"\r[{bar:<25}] {percent:3d} %  {elapsed:5.1f} s elapsed, {eta:5.1f} s left")
+        if fraction >= 1.0:
+            stream.write("\n")
+        stream.flush()
+
+    return report
+
+
+def create_command_parser(parser: argparse.ArgumentParser) -> None:
+    """Sub-commands ``run`` and ``list``."""
+    sub = parser.add_subparsers(dest="command", required=True)
+    run = sub.add_parser("run", help="run a scenario and write results and plots")
+    run.add_argument("scenario", help="a bundled scenario's name or a .toml file")
+    run.add_argument("--stop-time", dest="stop_time", type=float, help="stop time [s]")
+    run.add_argument("--step", dest="step", type=float, help="communication step [s]")
+    run.add_argument("--set", dest="set", action="append", metavar="COMPONENT.PARAM=VALUE",
+                     help="override a parameter (repeatable)")
+    run.add_argument("--out", dest="out", default="results", help="results folder (default: results)")
+    run.add_argument("--animate", dest="animate", action="store_true", help="also write an animated GIF")
+    run.add_argument("--algorithm", dest="algorithm", choices=("gauss-seidel", "jacobi"),
+                     help="communication ordering (default: the scenario's)")
+    run.add_argument("--ssp", dest="ssp", help="system package (default: the scenario's, in --dist)")
+    run.add_argument("--without", dest="without", action="append", metavar="COMPONENT",
+                     help="leave a component out, e.g. --without rider (repeatable)")
+    run.add_argument("--dist", dest="dist", default="dist", help="folder of the built FMUs (default: dist)")
+    sub.add_parser("list", help="list the bundled scenarios")
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``python -m cosim`` and ``bicycle-cosim``."""
+    parser = argparse.ArgumentParser(prog="bicycle-cosim", description=__doc__.splitlines()[0])
+    create_command_parser(parser)
+    args = vars(parser.parse_args(argv))
+    command = args.pop("command")
+    try:
+        if command == "list":
+            for name in list_scenarios():
+                print(f"{name:16s} {load_scenario(name).description}")
+            return 0
+        result, files = run_scenario(**args, progress=_progress())
+    except CosimError as err:
+        for line in str(err).splitlines():
+            print(f"error: {line}", file=sys.stderr)
+        return 2
+    print(f"{result.name}: {result.status}" + (f" ({result.message})" if result.message else ""))
+    if result.fell:
+        print(f"the bicycle fell at t = {result.fall_time:.6f} s")
+    print(f"results: {files.csv}  {files.summary}")
+    for picture in (files.time_histories, files.top_view, files.animation):
+        if picture is not None:
+            print(f"plot: {picture}")
+    return 0

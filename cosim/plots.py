@@ -1,0 +1,147 @@
+"""Pictures of a run: time histories, a top view of the path, an animated GIF.
+
+Everything is drawn from the recorded FMU outputs (``bicycle.*``,
+``rider.*``), so it works for any run of the system.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import matplotlib as mpl
+
+mpl.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.animation import FuncAnimation, PillowWriter
+
+from .master import RunResult
+
+__all__ = ["animate", "plot_path", "plot_time_histories"]
+
+
+def _get(result: RunResult, column: str) -> np.ndarray | None:
+    return result.series(column) if column in result.columns else None
+
+
+def _mark_fall(ax: plt.Axes, result: RunResult) -> None:
+    if result.fell and result.fall_time is not None:
+        ax.axvline(result.fall_time, color="tab:red", linestyle=":", label="fall")
+
+
+def plot_time_histories(result: RunResult, path: Path, title: str = "") -> Path:
+    """Roll, steer, speed and torques against time; returns ``path``."""
+    t = result.t
+    panels = [
+        ("roll [rad]", [("bicycle.roll", "roll"), ("rider.rollReference", "roll reference")]),
+        ("steer [rad]", [("bicycle.steer", "steer")]),
+        ("speed [m/s]", [("bicycle.speed", "speed")]),
+        ("torque [N m]", [("rider.steerTorque", "steer torque"), ("rider.driveTorque", "drive torque")]),
+    ]
+    fig, axes = plt.subplots(len(panels), 1, figsize=(8, 9), sharex=True)
+    for ax, (label, curves) in zip(axes, panels):
+        drawn = False
+        for column, name in curves:
+            y = _get(result, column)
+            if y is not None:
+                ax.plot(t, y, label=name, linestyle="--" if "reference" in name else "-")
+                drawn = True
+        if not drawn:
+            ax.text(0.5, 0.5, "not in this run", transform=ax.transAxes, ha="center", color="grey")
+        _mark_fall(ax, result)
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+        if drawn:
+            ax.legend(loc="upper right", fontsize="small")
+    axes[-1].set_xlabel("time [s]")
+    fig.suptitle(title or result.name)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_path(result: RunResult, path: Path, title: str = "") -> Path:
+    """Top view: rear and front contact tracks and the rider's reference path."""
+    fig, ax = plt.subplots(figsize=(8, 6))
+    ref_x, ref_y = _get(result, "rider.pathX"), _get(result, "rider.pathY")
+    if ref_x is not None and ref_y is not None:
+        ax.plot(ref_x, ref_y, color="grey", linestyle="--", linewidth=2, label="reference path")
+    x, y = _get(result, "bicycle.x"), _get(result, "bicycle.y")
+    if x is not None and y is not None:
+        ax.plot(x, y, color="tab:blue", label="rear contact")
+        ax.plot(x[-1], y[-1], "o", color="tab:red" if result.fell else "tab:blue")
+    fx, fy = _get(result, "bicycle.frontContactX"), _get(result, "bicycle.frontContactY")
+    if fx is not None and fy is not None:
+        ax.plot(fx, fy, color="tab:orange", linewidth=0.8, label="front contact")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("X [m]")
+    ax.set_ylabel("Y [m] (left)")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best", fontsize="small")
+    ax.set_title(title or f"{result.name}: top view")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def animate(result: RunResult, path: Path, fps: int = 15, max_frames: int = 240) -> Path:
+    """Animated GIF: the bicycle seen from behind (lean, steer) and from above."""
+    t = result.t
+    roll, steer = _get(result, "bicycle.roll"), _get(result, "bicycle.steer")
+    x, y = _get(result, "bicycle.x"), _get(result, "bicycle.y")
+    fx, fy = _get(result, "bicycle.frontContactX"), _get(result, "bicycle.frontContactY")
+    if roll is None or steer is None or x is None or y is None or fx is None or fy is None:
+        msg = "the run did not record the bicycle's pose"
+        raise ValueError(msg)
+    duration = max(t[-1] - t[0], 1e-9)
+    n = int(min(max_frames, max(2, duration * fps)))
+    frames = np.searchsorted(t, np.linspace(t[0], t[-1], n))
+    frames = np.clip(frames, 0, len(t) - 1)
+
+    fig, (back, top) = plt.subplots(1, 2, figsize=(9, 4.5))
+    height = 1.1  # m, drawn height of the rider's shoulders above the contact line
+    back.set_xlim(-1.2, 1.2)
+    back.set_ylim(-0.05, 1.35)
+    back.set_aspect("equal")
+    back.axhline(0.0, color="k", linewidth=1)
+    back.set_title("from behind")
+    back.set_xticks([])
+    (frame_line,) = back.plot([], [], color="tab:blue", linewidth=4)
+    (bar_line,) = back.plot([], [], color="tab:orange", linewidth=3)
+    label = back.text(-1.1, 1.25, "", fontsize=9)
+    top.plot(x, y, color="lightgrey")
+    ref_x, ref_y = _get(result, "rider.pathX"), _get(result, "rider.pathY")
+    if ref_x is not None and ref_y is not None:
+        top.plot(ref_x, ref_y, color="grey", linestyle="--")
+    span = max(np.ptp(x), np.ptp(y), 2.0)
+    top.set_xlim(x.min() - 0.1 * span, x.min() + 1.1 * span)
+    top.set_ylim(y.min() - 0.6 * span, y.min() + 0.6 * span)
+    top.set_aspect("equal", adjustable="box")
+    top.set_title("from above")
+    (body,) = top.plot([], [], color="tab:blue", linewidth=3)
+    (trace,) = top.plot([], [], color="tab:blue", linewidth=1)
+
+    def draw(i: int) -> tuple:
+        k = frames[i]
+        # from behind: the viewer looks forward, so leaning left (positive roll) goes to the left
+        top_x, top_y = -height * math.sin(roll[k]), height * math.cos(roll[k])
+        frame_line.set_data([0.0, top_x], [0.0, top_y])
+        half = 0.3 * math.cos(steer[k])
+        bar_line.set_data([top_x - half * math.cos(roll[k]), top_x + half * math.cos(roll[k])],
+                          [top_y - half * math.sin(roll[k]), top_y + half * math.sin(roll[k])])
+        label.set_text(f"t = {t[k]:5.2f} s   roll {math.degrees(roll[k]):+5.1f} deg   "
+                       f"steer {math.degrees(steer[k]):+5.1f} deg")
+        body.set_data([x[k], fx[k]], [y[k], fy[k]])
+        trace.set_data(x[: k + 1], y[: k + 1])
+        return frame_line, bar_line, label, body, trace
+
+    anim = FuncAnimation(fig, draw, frames=n, blit=False)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    anim.save(str(path), writer=PillowWriter(fps=fps))
+    plt.close(fig)
+    return path

@@ -1,0 +1,133 @@
+"""Run a scenario end to end: load it and its system, simulate, write results and plots."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from . import plots, results
+from .errors import CosimError, FmuCallError
+from .master import Connection, RunResult, prepare, simulate
+from .scenario import load_scenario
+
+__all__ = ["Outputs", "parse_set", "run_scenario"]
+
+
+@dataclass(frozen=True)
+class Outputs:
+    """Files a run wrote."""
+
+    csv: Path
+    summary: Path
+    time_histories: Path | None
+    top_view: Path | None
+    animation: Path | None
+
+
+def _value(text: str) -> Any:
+    lowered = text.strip().lower()
+    if lowered in ("true", "false"):
+        return lowered == "true"
+    try:
+        return int(text)
+    except ValueError:
+        pass
+    try:
+        value = float(text)
+    except ValueError:
+        return text
+    if not math.isfinite(value):
+        msg = f"--set value {text!r} is not finite"
+        raise CosimError(msg)
+    return value
+
+
+def parse_set(items: Sequence[str] | None) -> dict[str, dict[str, Any]]:
+    """``["rider.maneuver=1", ...]`` -> ``{"rider": {"maneuver": 1}}``."""
+    out: dict[str, dict[str, Any]] = {}
+    for item in items or ():
+        name, sep, value = item.partition("=")
+        component, dot, variable = name.strip().partition(".")
+        if not sep or not dot or not component or not variable or not value.strip():
+            msg = f"--set {item!r}: expected COMPONENT.PARAMETER=VALUE, e.g. bicycle.speed_start=3"
+            raise CosimError(msg)
+        out.setdefault(component, {})[variable] = _value(value)
+    return out
+
+
+def _system(name: str, ssp: str | Path | None, dist: str | Path) -> Any:
+    from .ssp import read_ssp
+
+    path = Path(ssp) if ssp else Path(dist) / name
+    if not path.is_file():
+        msg = f"system {path} not found (build it with: python build_fmu.py)"
+        raise CosimError(msg)
+    return read_ssp(path)
+
+
+def run_scenario(scenario: str, *, stop_time: float | None = None, step: float | None = None,
+                 set: Sequence[str] | None = None, out: str | Path = "results",  # noqa: A002
+                 animate: bool = False, algorithm: str | None = None, ssp: str | Path | None = None,
+                 without: Sequence[str] | None = None, dist: str | Path = "dist",
+                 plot: bool = True, progress: Callable[[float], None] | None = None,
+                 ) -> tuple[RunResult, Outputs]:
+    """Run one scenario and write its results.
+
+    Parameters
+    ----------
+    scenario : str
+        A bundled scenario's name (``python -m cosim list``) or a TOML file.
+    stop_time, step : float, optional
+        Override the scenario's stop time and communication step [s].
+    set : list of str, optional
+        Parameter overrides ``COMPONENT.PARAMETER=VALUE``.
+    out : path
+        Folder for the results (``<scenario>.csv``, ``<scenario>.json``, PNGs).
+    animate : bool
+        Also write an animated GIF.
+    algorithm : str, optional
+        ``gauss-seidel`` or ``jacobi`` (None: the scenario's).
+    ssp : path, optional
+        The system package (None: the scenario's ``system`` in ``dist``).
+    without : list of str, optional
+        Components to leave out (e.g. ``["rider"]``).
+    dist : path
+        Where the built FMUs and the SSP package are.
+    plot : bool
+        Write the PNG plots.
+    progress : callable, optional
+        Called with the fraction done after each step.
+
+    Returns
+    -------
+    RunResult, Outputs
+        What happened, and the files written.  When an FMI call fails the
+        results so far are written first, then the error is raised.
+    """
+    sc = load_scenario(scenario)
+    system = _system(sc.system, ssp, dist)
+    plan = prepare(sc, system.fmus, [Connection(*c) for c in system.connections],
+                   system.parameters, stop_time=stop_time, step=step, algorithm=algorithm,
+                   overrides=parse_set(set), without=tuple(without or ()))
+    folder = Path(out)
+    try:
+        result = simulate(plan, progress=progress)
+    except FmuCallError as err:
+        partial = getattr(err, "result", None)
+        if partial is not None and partial.rows:
+            results.write_csv(partial, folder / f"{sc.name}.csv")
+            results.write_summary(partial, folder / f"{sc.name}.json", sc.description)
+        raise
+    files = Outputs(
+        csv=results.write_csv(result, folder / f"{sc.name}.csv"),
+        summary=results.write_summary(result, folder / f"{sc.name}.json", sc.description),
+        time_histories=plots.plot_time_histories(result, folder / f"{sc.name}_time.png",
+                                                 sc.description) if plot else None,
+        top_view=plots.plot_path(result, folder / f"{sc.name}_path.png", sc.description)
+        if plot else None,
+        animation=plots.animate(result, folder / f"{sc.name}.gif") if animate else None,
+    )
+    return result, files

@@ -1,0 +1,190 @@
+"""Scenarios: user-editable TOML files describing one co-simulation run.
+
+A scenario names the system (an SSP package), the stop time and
+communication step, the ordering (Gauss-Seidel or Jacobi), parameter
+overrides per component, components to leave out, and time-table
+disturbances on unconnected inputs::
+
+    description = "50 N lateral push for 0.1 s at 1 s, riding at 5 m/s"
+    system = "BicycleRider.ssp"
+    stop_time = 10.0
+    step = 0.01
+    algorithm = "gauss-seidel"          # or "jacobi"
+    without = []                        # e.g. ["rider"]
+
+    [parameters.bicycle]
+    speed_start = 5.0
+
+    [[disturbances]]
+    component = "bicycle"
+    variable = "lateralForce"
+    times = [1.0, 1.1]                  # s, increasing
+    values = [50.0, 0.0]                # held from each time to the next
+
+Problems are collected in one pass and reported together
+(:class:`~cosim.errors.ScenarioError`, one per line, each naming the file
+and the entry).  Checks against the FMUs (do the components and variables
+exist?) happen in :func:`cosim.master.prepare`.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .errors import ScenarioError
+
+__all__ = ["SCENARIO_DIR", "Disturbance", "Scenario", "list_scenarios", "load_scenario"]
+
+SCENARIO_DIR = Path(__file__).parent / "scenarios"
+ALGORITHMS = ("gauss-seidel", "jacobi")
+_KEYS = {"description", "system", "stop_time", "step", "algorithm", "without", "parameters",
+         "disturbances", "start_time"}
+
+
+@dataclass(frozen=True)
+class Disturbance:
+    """A piecewise-constant time table on one input: ``values[i]`` from ``times[i]`` on."""
+
+    component: str
+    variable: str
+    times: tuple[float, ...]
+    values: tuple[float, ...]
+
+    def value(self, t: float, before: float) -> float:
+        """The value at time ``t`` (``before`` until the first time)."""
+        out = before
+        for ti, vi in zip(self.times, self.values):
+            if ti <= t + 1e-9:
+                out = vi
+            else:
+                break
+        return out
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One run, as read from a TOML file (see the module docstring)."""
+
+    name: str
+    path: Path | None
+    description: str
+    system: str
+    stop_time: float
+    step: float
+    algorithm: str = "gauss-seidel"
+    start_time: float = 0.0
+    without: tuple[str, ...] = ()
+    parameters: dict[str, dict[str, Any]] = field(default_factory=dict)
+    disturbances: tuple[Disturbance, ...] = ()
+
+
+def _number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def parse_scenario(data: dict[str, Any], name: str, where: str, path: Path | None = None) -> Scenario:
+    """Build a Scenario from TOML data, listing every problem at once."""
+    problems: list[str] = []
+    for key in sorted(set(data) - _KEYS):
+        problems.append(f"{where}: unknown key {key!r}")
+    system = data.get("system", "BicycleRider.ssp")
+    if not isinstance(system, str) or not system:
+        problems.append(f"{where}: system = {system!r}: must be the name of an .ssp file")
+    values = {}
+    for key, default in (("stop_time", None), ("step", None), ("start_time", 0.0)):
+        value = data.get(key, default)
+        if value is None:
+            problems.append(f"{where}: {key} is missing")
+        elif not _number(value):
+            problems.append(f"{where}: {key} = {value!r}: must be a finite number")
+        values[key] = float(value) if _number(value) else math.nan
+    if _number(data.get("step")) and not data["step"] > 0:
+        problems.append(f"{where}: step = {data['step']!r}: must be positive")
+    if (_number(data.get("stop_time")) and math.isfinite(values["start_time"])
+            and not data["stop_time"] > values["start_time"]):
+        problems.append(f"{where}: stop_time = {data['stop_time']!r}: must be after start_time "
+                        f"= {values['start_time']!r}")
+    algorithm = data.get("algorithm", "gauss-seidel")
+    if algorithm not in ALGORITHMS:
+        problems.append(f"{where}: algorithm = {algorithm!r}: must be one of {', '.join(ALGORITHMS)}")
+    without = data.get("without", [])
+    if not isinstance(without, list) or not all(isinstance(w, str) for w in without):
+        problems.append(f"{where}: without = {without!r}: must be a list of component names")
+        without = []
+    parameters = data.get("parameters", {})
+    if not isinstance(parameters, dict) or not all(isinstance(v, dict) for v in parameters.values()):
+        problems.append(f"{where}: [parameters] must hold one table per component")
+        parameters = {}
+    for component, table in parameters.items():
+        for variable, value in table.items():
+            if not (_number(value) or isinstance(value, (bool, str))):
+                problems.append(f"{where}: parameters.{component}.{variable} = {value!r}: "
+                                "must be a finite number, a boolean or a string")
+    disturbances = []
+    raw = data.get("disturbances", [])
+    if not isinstance(raw, list):
+        problems.append(f"{where}: disturbances must be an array of tables ([[disturbances]])")
+        raw = []
+    for i, entry in enumerate(raw, start=1):
+        label = f"{where}, disturbance {i}"
+        if not isinstance(entry, dict):
+            problems.append(f"{label}: must be a table")
+            continue
+        for key in sorted(set(entry) - {"component", "variable", "times", "values"}):
+            problems.append(f"{label}: unknown key {key!r}")
+        component, variable = entry.get("component"), entry.get("variable")
+        times, vals = entry.get("times"), entry.get("values")
+        if not isinstance(component, str) or not isinstance(variable, str):
+            problems.append(f"{label}: needs component and variable (strings)")
+            continue
+        if not (isinstance(times, list) and isinstance(vals, list) and times
+                and len(times) == len(vals)):
+            problems.append(f"{label}: times and values must be non-empty lists of equal length")
+            continue
+        if not all(_number(v) for v in (*times, *vals)):
+            problems.append(f"{label}: times and values must be finite numbers")
+            continue
+        if any(b <= a for a, b in zip(times, times[1:])):
+            problems.append(f"{label}: times must increase")
+            continue
+        disturbances.append(Disturbance(component, variable, tuple(map(float, times)),
+                                        tuple(map(float, vals))))
+    if problems:
+        raise ScenarioError("\n".join(problems))
+    return Scenario(name=name, path=path, description=str(data.get("description", "")),
+                    system=system, stop_time=values["stop_time"], step=values["step"],
+                    algorithm=algorithm, start_time=values["start_time"], without=tuple(without),
+                    parameters={c: dict(t) for c, t in parameters.items()},
+                    disturbances=tuple(disturbances))
+
+
+def _find(name_or_path: str) -> Path:
+    candidate = Path(name_or_path)
+    if candidate.suffix == ".toml" and candidate.is_file():
+        return candidate
+    bundled = SCENARIO_DIR / f"{name_or_path}.toml"
+    if bundled.is_file():
+        return bundled
+    known = ", ".join(list_scenarios())
+    msg = f"unknown scenario {name_or_path!r} (known: {known}; or give a .toml file)"
+    raise ScenarioError(msg)
+
+
+def load_scenario(name_or_path: str) -> Scenario:
+    """Read a bundled scenario by name (``lane-change``) or a TOML file by path."""
+    path = _find(name_or_path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as err:
+        msg = f"{path.name}: not valid TOML ({err})"
+        raise ScenarioError(msg) from err
+    return parse_scenario(data, path.stem, path.name, path)
+
+
+def list_scenarios() -> list[str]:
+    """Names of the bundled scenarios."""
+    return sorted(p.stem for p in SCENARIO_DIR.glob("*.toml"))
