@@ -1,0 +1,13 @@
+"""The rider's control law for the bicycle FMUs (numpy and the standard library only).
+
+The package knows nothing of FMI and does not import the physics package
+``bicycle``: it receives the linearized bicycle as Meijaard's canonical
+matrices (M, C1, K0, K2) and g.  Imports inside the package are relative, so
+it works under any module name.  See ``docs/rider.md``.
+"""
+
+from .control import Commands, Measurements, Rider, RiderSettings
+from .lqr import GainSchedule
+from .manoeuvres import make_path
+
+__all__ = ["Commands", "GainSchedule", "Measurements", "Rider", "RiderSettings", "make_path"]
