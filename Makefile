@@ -1,5 +1,5 @@
 # Two commands do all set-up on a fresh machine (Python >= 3.11 with venv):
-#   make demo   create .venv, install, run the main job
+#   make demo   create .venv, install, build the FMUs, co-simulate the lane change
 #   make test   create .venv, install, run the whole test suite (what CI runs)
 PYTHON ?= python3
 VENV := .venv
@@ -15,7 +15,8 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(PY) docs/scripts/stability_plot.py --out results/stability.png
+	$(PY) build_fmu.py
+	$(PY) -m cosim run lane-change --out results --animate
 
 test: $(STAMP)
 	$(PY) -m pytest -q

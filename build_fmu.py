@@ -1,10 +1,14 @@
-"""Build the project's FMUs with pythonfmu.
+"""Build the project's FMUs with pythonfmu, and the system package that connects them.
 
 Usage::
 
     python build_fmu.py [--out DIR] [--only NAME ...]
 
-writes ``DIR/Bicycle.fmu`` (default DIR: ``dist``).  Each FMU bundles the
+writes ``DIR/Bicycle.fmu``, ``DIR/Rider.fmu`` and ``DIR/BicycleRider.ssp``
+(default DIR: ``dist``).  The SSP package (SSP 1.0) holds both FMUs as the
+components ``bicycle`` and ``rider``, all connections, one parameter set
+bound to both (the 26 Meijaard parameters of the benchmark bicycle), a
+default experiment and the OSP step-size annotation.  Each FMU bundles the
 physics package ``fmu_src/bicycle`` as a project folder; the adapter script
 imports it under a private module name (see ``fmu_src/bicycle_fmu.py``).
 FMUs are built with ``needsExecutionTool="false"`` and FMU-state support,
@@ -52,6 +56,7 @@ class FmuSpec:
 
 FMUS = {
     "Bicycle": FmuSpec("Bicycle", "bicycle_fmu", ("bicycle",)),
+    "Rider": FmuSpec("Rider", "rider_fmu", ("bicycle", "rider")),
 }
 
 
@@ -85,14 +90,44 @@ def build(spec: FmuSpec, out: Path) -> Path:
     return Path(fmu)
 
 
+# The rider senses these bicycle outputs (same names on both sides) and drives these inputs.
+SENSED = ("x", "y", "yaw", "roll", "rollRate", "steer", "steerRate", "speed")
+DRIVEN = ("steerTorque", "driveTorque")
+
+
+def write_system(out: Path, bicycle: Path, rider: Path) -> Path:
+    """Write ``out/BicycleRider.ssp`` connecting the two FMUs."""
+    from bicycle.parameters import BenchmarkParameters
+    from cosim.ssp import write_ssp
+
+    benchmark = {("lambda" if k == "lam" else k): v
+                 for k, v in BenchmarkParameters.benchmark().to_dict().items()}
+    connections = [("bicycle", n, "rider", n) for n in SENSED]
+    connections += [("rider", n, "bicycle", n) for n in DRIVEN]
+    return write_ssp(out / "BicycleRider.ssp", {"bicycle": bicycle, "rider": rider}, connections,
+                     parameter_set=benchmark, start_time=0.0, stop_time=10.0, step_size=0.01,
+                     description="A rider FMU balancing and steering the nonlinear bicycle FMU")
+
+
+def build_all(out: Path) -> dict[str, Path]:
+    """Both FMUs and the system package; returns name -> path."""
+    built = {name: build(spec, out) for name, spec in FMUS.items()}
+    built["BicycleRider"] = write_system(out, built["Bicycle"], built["Rider"])
+    return built
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Build the FMUs and print their paths."""
+    """Build the FMUs (and, when both are built, the SSP package) and print their paths."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=ROOT / "dist", help="output folder (default: dist)")
     parser.add_argument("--only", nargs="+", choices=sorted(FMUS), help="build only these FMUs")
     args = parser.parse_args(argv)
-    for name in args.only or sorted(FMUS):
-        print(build(FMUS[name], args.out))
+    if args.only:
+        for name in args.only:
+            print(build(FMUS[name], args.out))
+    else:
+        for path in build_all(args.out).values():
+            print(path)
     return 0
 
 

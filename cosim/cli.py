@@ -20,21 +20,28 @@ __all__ = ["main"]
 
 
 def _progress(stream=sys.stderr) -> Callable[[float], None]:  # noqa: ANN001
-    """A text progress bar that appears once a run has taken more than a second."""
+    """A progress bar for runs that take more than a second.
+
+    On a terminal it redraws at most every 0.2 s; otherwise (a log file, CI)
+    it prints one line when a run that took more than a second is done.
+    """
     start = time.perf_counter()
-    shown = [False, -1]
+    last = [0.0]
+    tty = stream.isatty()
 
     def report(fraction: float) -> None:
-        elapsed = time.perf_counter() - start
-        if elapsed < 1.0 and fraction < 1.0:
+        now = time.perf_counter()
+        elapsed = now - start
+        if elapsed < 1.0 or (fraction < 1.0 and (not tty or now - last[0] < 0.2)):
+            return
+        last[0] = now
+        if not tty:
+            stream.write(f"run took {elapsed:.1f} s\n")
             return
         percent = int(100 * fraction)
-        if percent == shown[1] and fraction < 1.0:
-            return
-        shown[0], shown[1] = True, percent
-        bar = "#" * (percent // 4)
         eta = elapsed / fraction * (1 - fraction) if fraction > 0 else 0.0
-        stream.write(f"\r[{bar:<25}] {percent:3d} %  {elapsed:5.1f} s elapsed, {eta:5.1f} s left")
+        stream.write(f"\r[{'#' * (percent // 4):<25}] {percent:3d} %  {elapsed:5.1f} s elapsed, "
+                     f"{eta:5.1f} s left")
         if fraction >= 1.0:
             stream.write("\n")
         stream.flush()

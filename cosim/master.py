@@ -130,7 +130,7 @@ def prepare(scenario: Scenario, fmus: dict[str, Path], connections: list[Connect
     """
     from fmpy import read_model_description
 
-    where = scenario.path.name if scenario.path else scenario.name
+    where = scenario.where
     problems: list[str] = []
     dropped = set(scenario.without) | set(without)
     for name in sorted(dropped - set(fmus)):

@@ -80,6 +80,12 @@ class Scenario:
     without: tuple[str, ...] = ()
     parameters: dict[str, dict[str, Any]] = field(default_factory=dict)
     disturbances: tuple[Disturbance, ...] = ()
+    label: str = ""  # how messages name the scenario's file
+
+    @property
+    def where(self) -> str:
+        """The name messages use for this scenario's file."""
+        return self.label or (self.path.name if self.path else self.name)
 
 
 def _number(value: Any) -> bool:
@@ -159,7 +165,7 @@ def parse_scenario(data: dict[str, Any], name: str, where: str, path: Path | Non
                     system=system, stop_time=values["stop_time"], step=values["step"],
                     algorithm=algorithm, start_time=values["start_time"], without=tuple(without),
                     parameters={c: dict(t) for c, t in parameters.items()},
-                    disturbances=tuple(disturbances))
+                    disturbances=tuple(disturbances), label=where)
 
 
 def _find(name_or_path: str) -> Path:

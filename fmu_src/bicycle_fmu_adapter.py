@@ -168,6 +168,36 @@ class Bicycle(FmiSlave):
         out = self._sim.outputs()
         self.outputs = {fmi: out[name] for fmi, name in self._output_names.items()}
 
+    def _provisional_outputs(self) -> None:
+        """Before fmi2ExitInitializationMode: the outputs the current values would give.
+
+        FMI 2.0 lets a master read the InitialUnknowns in Initialization Mode
+        (OSP libcosim does, to pass them on to other FMUs); invalid values
+        give zeros here and their error at fmi2ExitInitializationMode.
+        """
+        key = tuple(sorted(self.values.items()))
+        if getattr(self, "_provisional_key", None) == key:
+            return
+        self._provisional_key = key
+        try:
+            out = self._make_simulator(self.values, self._tolerance()).outputs()
+        except ValueError:
+            self.outputs = {}
+            return
+        self.outputs = {fmi: out[name] for fmi, name in self._output_names.items()}
+
+    def get_real(self, vrs: list[int]) -> list[float]:
+        """Outputs are available in Initialization Mode too."""
+        if self._sim is None:
+            self._provisional_outputs()
+        return super().get_real(vrs)
+
+    def get_boolean(self, vrs: list[int]) -> list[bool]:
+        """Outputs are available in Initialization Mode too."""
+        if self._sim is None:
+            self._provisional_outputs()
+        return super().get_boolean(vrs)
+
     def setup_experiment(self, start_time: float, stop_time: float | None,
                          tolerance: float | None) -> None:
         """Remember the start time and a tolerance that overrides the parameter."""

@@ -205,6 +205,10 @@ class FmiSlave(Fmi2Slave):
             index[sv.get("name")] = i
             for key, value in self.xml_attributes.get(sv.get("name"), {}).items():
                 sv[0].set(key, value)
+            if sv[0].tag == "Real" and sv[0].get("start") is not None:
+                # pythonfmu writes 16 significant digits, which do not always
+                # round-trip (9.2 -> 9.199999999999999); repr does
+                sv[0].set("start", repr(float(self.vars[int(sv.get("valueReference"))].getter())))
 
         def indices(names: Iterable[str]) -> str:
             return " ".join(str(i) for i in sorted(index[n] for n in names))

@@ -41,3 +41,10 @@ def fmus(tmp_path_factory) -> dict[str, Path]:
         sys.path.remove(str(root))
     out = tmp_path_factory.mktemp("dist")
     return {name: build_fmu.build(spec, out) for name, spec in build_fmu.FMUS.items()}
+
+
+@pytest.fixture(scope="session")
+def system(fmus) -> Path:
+    """dist/BicycleRider.ssp, written by build_fmu.py next to the fresh FMUs."""
+    import build_fmu
+    return build_fmu.write_system(fmus["Bicycle"].parent, fmus["Bicycle"], fmus["Rider"])

@@ -563,8 +563,10 @@ def test_libcosim_runs_bicycle_and_rider_as_jacobi(run_with_libcosim, pair_ssp, 
     # the shared parameter set reached the rider too
     assert np.all(got["rider.mB"] == 80.0)
     assert got["rider.meijaardSum"][0] == pytest.approx(sum(parameters.values()), rel=1e-15)
-    # an input's sample at t_k is the value it held during the step ending at t_k
-    assert got["rider.roll"][0] == 0.0
+    # an input's sample at t_k is the value it held during the step ending at t_k; at t = 0
+    # it already holds the bicycle's initial output (libcosim passed it on in Initialization
+    # Mode, where the Bicycle FMU gives its InitialUnknowns)
+    assert got["rider.roll"][0] == got["bicycle.roll"][0] == 0.05
     np.testing.assert_array_equal(got["rider.roll"][1:], got["bicycle.roll"][:-1])
     np.testing.assert_array_equal(got["bicycle.steerTorque"][1:], got["rider.steerTorque"][:-1])
 

@@ -1,0 +1,254 @@
+"""Rider.fmu: the rider's control law as an FMI 2.0 co-simulation slave (pythonfmu).
+
+The slave class lives here; ``rider_fmu.py``, the script pythonfmu loads, only
+imports it (see ``bicycle_fmu.py`` for why).  FMI only: the control law is
+the ``rider`` package, the linearized bicycle it needs comes from the
+``bicycle`` package's ``linear`` module; both are bundled and imported under
+private names.
+
+The outputs are direct feedthrough: ``steerTorque`` etc. follow from the
+inputs set at the current communication point and the rider's internal state
+(the speed loop's integral), which advances in ``fmi2DoStep`` with the inputs
+held.  The outputs' ``dependencies`` list the inputs each one depends on.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from pathlib import Path
+from typing import Any
+
+from pythonfmu import DefaultExperiment
+from pythonfmu.enums import Fmi2Status
+
+try:  # inside the FMU, build_fmu.py bundles the support module under this name
+    from rider_fmu_support import FmiSlave, camel, load_package
+except ImportError:  # the source tree
+    from fmi_support import FmiSlave, camel, load_package
+
+__all__ = ["Rider"]
+
+VERSION = "0.1.0"
+PHYSICS = "rider_fmu__bicycle"
+CONTROL = "rider_fmu__rider"
+
+# References to the globals of every execution of rider_fmu.py (see bicycle_fmu.py).
+SCRIPT_GLOBALS: list[dict[str, Any]] = []
+
+# The bicycle outputs the rider senses (FMI name, the bicycle's output it connects to).
+INPUTS = (("x", "x"), ("y", "y"), ("yaw", "yaw"), ("roll", "roll"), ("rollRate", "roll_rate"),
+          ("steer", "steer"), ("steerRate", "steer_rate"), ("speed", "speed"))
+OUTPUTS = (
+    ("steerTorque", "N.m", "Steer torque the rider applies, positive turning the front frame left "
+     "(saturated at maxSteerTorque)"),
+    ("driveTorque", "N.m", "Drive torque on the rear wheel, positive forward (saturated at maxDriveTorque)"),
+    ("rollReference", "rad", "Roll angle the balance loop tracks, positive leaning left"),
+    ("headingReference", "rad", "Heading the path-following loop asks for (comparable with yaw)"),
+    ("lateralError", "m", "Distance of the rear contact from the reference path, positive to the left"),
+    ("pathX", "m", "Closest point of the reference path to the rear contact, inertial X"),
+    ("pathY", "m", "Closest point of the reference path to the rear contact, inertial Y"),
+)
+
+
+class Rider(FmiSlave):
+    """Rider of the bicycle: balance (LQR or hand-tuned), path following, speed control."""
+
+    author = "bicycle-fmu developers"
+    license = "BSD-3-Clause"
+    version = VERSION
+    copyright = "Copyright (c) 2026 bicycle-fmu developers"
+    description = ("Rider controller for Bicycle.fmu: speed-scheduled LQR (or hand-tuned) balance "
+                   "through steer torque, preview path following (straight, lane change, steady "
+                   "turn, slalom), PI speed control through drive torque; X forward, Y left, Z up")
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=0.01)
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        here = Path(__file__).parent
+        self.physics = load_package(self.resources, "bicycle", PHYSICS, here, ("parameters", "linear"))
+        self.control = load_package(self.resources, "rider", CONTROL, here, ("control",))
+        self._time = 0.0
+        self._rider: Any = None
+        self._cache: tuple[Any, Any] | None = None
+        units = {name: unit for name, unit, _ in self.physics.parameters.OUTPUT_TABLE}
+        texts = {name: text for name, _, text in self.physics.parameters.OUTPUT_TABLE}
+
+        benchmark = self.physics.parameters.BenchmarkParameters.benchmark()
+        for name, unit, text in self.physics.parameters.PARAMETER_TABLE:
+            fmi_name = "lambda" if name == "lam" else name
+            self.parameter(fmi_name, unit, f"Bicycle parameter for the rider's linear model: {text} "
+                           "(Meijaard 2007)", getattr(benchmark, name))
+        defaults = self.control.control.RiderSettings()
+        fields = [name for name, *_ in self.control.control.SETTINGS_TABLE]
+        for name, unit, text, ranges in self.control.control.SETTINGS_TABLE:
+            kind = int if name in ("controller", "maneuver") else float
+            for other in fields:  # the FMU's users know the settings by their FMI names
+                text = re.sub(rf"\b{other}\b", camel(other), text)
+            self.parameter(camel(name), unit, text, getattr(defaults, name), ranges, kind=kind)
+        for fmi_name, physics_name in INPUTS:
+            self.input(fmi_name, units[physics_name], f"Measured {texts[physics_name][0].lower()}"
+                       f"{texts[physics_name][1:]} (connect to the bicycle's {fmi_name})")
+        for name, unit, text in OUTPUTS:
+            self.output(name, unit, text)
+
+    # -- model structure -------------------------------------------------------------
+    def _generic(self) -> dict[str, float]:
+        return dict(self.values, x=1.0, y=0.4, yaw=0.2, roll=0.05, rollRate=-0.1, steer=0.03,
+                    steerRate=0.2, speed=4.2)
+
+    def _probe(self, names: list[str], evaluate) -> dict[str, set[str]]:  # noqa: ANN001
+        base = evaluate(self._generic())
+        deps: dict[str, set[str]] = {name: set() for name, _, _ in OUTPUTS}
+        for name in names:
+            out = None
+            for sign in (1.0, -1.0):
+                values = self._generic()
+                step = 1e-3 if isinstance(values[name], float) else 1
+                values[name] = values[name] * (1.0 + sign * 1e-3) + sign * step
+                try:
+                    out = evaluate(values)
+                    break
+                except ValueError:
+                    continue
+            if out is None:
+                continue  # an integer setting with no valid neighbour (e.g. a mode switch)
+            for output, a in base.items():
+                if a != out[output] and abs(a - out[output]) > 1e-12 * max(1.0, abs(a)):
+                    deps[output].add(name)
+        return deps
+
+    def _evaluate(self, values: dict[str, float], start: dict[str, float] | None = None) -> dict[str, float]:
+        rider = self._make_rider(values, start if start is not None else values)
+        return self._commands(rider, 0.0, values)
+
+    def output_dependencies(self) -> dict[str, set[str]]:
+        """Inputs each output depends on directly (probed at a generic operating point)."""
+        start = self._generic()
+        return self._probe([n for n, _ in INPUTS], lambda v: self._evaluate(v, start))
+
+    def initial_dependencies(self) -> dict[str, set[str]]:
+        """Inputs and parameters each output depends on at initialization."""
+        return self._probe(list(self.values), self._evaluate)
+
+    # -- control law ---------------------------------------------------------------------
+    def _measurements(self, values: dict[str, float]) -> Any:
+        return self.control.control.Measurements(**{p: values[f] for f, p in INPUTS})
+
+    def _make_rider(self, values: dict[str, float], start: dict[str, float]) -> Any:
+        phys, ctrl = self.physics, self.control.control
+        params = phys.parameters.BenchmarkParameters(**{
+            name: values["lambda" if name == "lam" else name]
+            for name in phys.parameters.BenchmarkParameters.names()})
+        settings = ctrl.RiderSettings(**{name: values[camel(name)] for name, *_ in ctrl.SETTINGS_TABLE})
+        return ctrl.Rider(settings, phys.linear.canonical_matrices(params), params.g,
+                          self._measurements(start))
+
+    def _commands(self, rider: Any, t: float, values: dict[str, float]) -> dict[str, float]:
+        m = self._measurements(values)
+        c = rider.commands(t, m)
+        px, py = rider.path_point(m)
+        return {"steerTorque": c.steer_torque, "driveTorque": c.drive_torque,
+                "rollReference": c.roll_reference, "headingReference": c.heading_reference,
+                "lateralError": c.lateral_error, "pathX": px, "pathY": py}
+
+    def _refresh(self) -> None:
+        """Outputs from the inputs as they are now (direct feedthrough), cached.
+
+        Before fmi2ExitInitializationMode the outputs are those a rider built
+        from the current values would give (FMI 2.0 lets a master read them
+        in Initialization Mode); invalid values give zeros here and their
+        error at fmi2ExitInitializationMode.
+        """
+        if self._rider is None:
+            key = tuple(sorted(self.values.items()))
+            if self._cache is not None and self._cache[0] == key:
+                return
+            try:
+                self.outputs = self._evaluate(self.values)
+            except ValueError:
+                self.outputs = {}
+            self._cache = (key, self.outputs)
+            return
+        key = (self._time, tuple(self.values[f] for f, _ in INPUTS), self._rider.drive_integral)
+        if self._cache is not None and self._cache[0] == key:
+            return
+        try:
+            self.outputs = self._commands(self._rider, self._time, self.values)
+        except ValueError as err:  # a non-finite input: keep the last outputs, say why
+            self.log(f"outputs not updated at t = {self._time!r} s: {err}", Fmi2Status.error)
+        self._cache = (key, self.outputs)
+
+    def get_real(self, vrs: list[int]) -> list[float]:
+        """Outputs are computed on demand from the current inputs."""
+        self._refresh()
+        return super().get_real(vrs)
+
+    # -- life cycle ----------------------------------------------------------------------
+    def setup_experiment(self, start_time: float, stop_time: float | None,
+                         tolerance: float | None) -> None:
+        """Remember the start time (the control law has no tolerance to set)."""
+        self._time = float(start_time)
+
+    def exit_initialization_mode(self) -> None:
+        """Build the control law from the parameters; the path starts at the inputs' pose."""
+        try:
+            self._rider = self._make_rider(self.values, self.values)
+        except ValueError as err:
+            text = str(err)
+            for name, *_ in self.control.control.SETTINGS_TABLE:
+                if text.startswith(f"{name} ="):
+                    text = camel(name) + text[len(name):]
+            text = text.replace("lam =", "lambda =", 1) if text.startswith("lam =") else text
+            self.fatal(f"invalid parameter or input: {text}")
+        self._cache = None
+        self._refresh()
+
+    def step(self, current_time: float, step_size: float) -> bool:
+        """Advance the internal state over the step with the inputs held."""
+        if self._rider is None:
+            self.log("fmi2DoStep called before initialization", Fmi2Status.error)
+            return False
+        if not (math.isfinite(step_size) and step_size > 0.0):
+            self.log(f"communicationStepSize = {step_size!r}: must be positive and finite",
+                     Fmi2Status.error)
+            return False
+        for name, _ in INPUTS:
+            if not math.isfinite(self.values[name]):
+                self.log(f"input {name} = {self.values[name]!r} at t = {current_time!r} s: must be "
+                         "finite", Fmi2Status.error)
+                return False
+        if not math.isfinite(current_time) or abs(current_time - self._time) > 1e-9 * max(1.0, abs(self._time)):
+            self.log(f"currentCommunicationPoint = {current_time!r} s, but the FMU is at "
+                     f"t = {self._time!r} s", Fmi2Status.error)
+            return False
+        self._rider.advance(current_time, step_size, self._measurements(self.values))
+        self._time = current_time + step_size
+        return True
+
+    # -- FMU state -------------------------------------------------------------------------
+    def _get_fmu_state(self) -> dict[str, Any]:
+        return {"values": dict(self.values), "time": self._time,
+                "start": None if self._rider is None else
+                {f: getattr(self._rider.start, p) for f, p in INPUTS},
+                "rider": None if self._rider is None else self._rider.get_state()}
+
+    def _set_fmu_state(self, state: dict[str, Any]) -> None:
+        if "__invalid__" in state:
+            self.fatal(f"fmi2SetFMUstate: {state['__invalid__']}")
+        try:
+            values = dict(state["values"])
+            if set(values) != set(self.values):
+                msg = "its variables are not this FMU's"
+                raise ValueError(msg)  # noqa: TRY301
+            self.values = values
+            self._time = float(state["time"])
+            if state["rider"] is None:
+                self._rider = None
+            else:
+                self._rider = self._make_rider(self.values, {**self.values, **state["start"]})
+                self._rider.set_state(state["rider"])
+        except (KeyError, TypeError, ValueError) as err:
+            self.fatal(f"fmi2SetFMUstate: not a state of this FMU ({err})")
+        self._cache = None
+        self._refresh()
