@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import shutil
 import tempfile
-from ctypes import byref
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any

@@ -2,10 +2,8 @@
 
 from __future__ import annotations
 
-import gc
 import json
 import math
-import os
 import re
 import zipfile
 from pathlib import Path
