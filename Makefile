@@ -16,6 +16,7 @@ $(STAMP): pyproject.toml
 
 demo: $(STAMP)
 	$(PY) build_fmu.py
+	$(PY) docs/scripts/stability_plot.py --out results/stability.png
 	$(PY) -m cosim run lane-change --out results --animate
 
 test: $(STAMP)

@@ -93,45 +93,30 @@ class Rider(FmiSlave):
             self.output(name, unit, text)
 
     # -- model structure -------------------------------------------------------------
-    def _generic(self) -> dict[str, float]:
-        return dict(self.values, x=1.0, y=0.4, yaw=0.2, roll=0.05, rollRate=-0.1, steer=0.03,
-                    steerRate=0.2, speed=4.2)
-
-    def _probe(self, names: list[str], evaluate) -> dict[str, set[str]]:  # noqa: ANN001
-        base = evaluate(self._generic())
-        deps: dict[str, set[str]] = {name: set() for name, _, _ in OUTPUTS}
-        for name in names:
-            out = None
-            for sign in (1.0, -1.0):
-                values = self._generic()
-                step = 1e-3 if isinstance(values[name], float) else 1
-                values[name] = values[name] * (1.0 + sign * 1e-3) + sign * step
-                try:
-                    out = evaluate(values)
-                    break
-                except ValueError:
-                    continue
-            if out is None:
-                continue  # an integer setting with no valid neighbour (e.g. a mode switch)
-            for output, a in base.items():
-                if a != out[output] and abs(a - out[output]) > 1e-12 * max(1.0, abs(a)):
-                    deps[output].add(name)
-        return deps
-
-    def _evaluate(self, values: dict[str, float], start: dict[str, float] | None = None) -> dict[str, float]:
-        rider = self._make_rider(values, start if start is not None else values)
-        return self._commands(rider, 0.0, values)
-
     def output_dependencies(self) -> dict[str, set[str]]:
-        """Inputs each output depends on directly (probed at a generic operating point)."""
-        start = self._generic()
-        return self._probe([n for n, _ in INPUTS], lambda v: self._evaluate(v, start))
+        """Inputs each output depends on directly, as the control law declares them."""
+        declared = self.control.control.COMMAND_DEPENDENCIES
+        physics_to_fmi = {p: f for f, p in INPUTS}
+        law = {"steerTorque": "steer_torque", "driveTorque": "drive_torque",
+               "rollReference": "roll_reference", "headingReference": "heading_reference",
+               "lateralError": "lateral_error", "pathX": "path_point", "pathY": "path_point"}
+        return {name: {physics_to_fmi[m] for m in declared[law[name]]} for name, _, _ in OUTPUTS}
 
     def initial_dependencies(self) -> dict[str, set[str]]:
-        """Inputs and parameters each output depends on at initialization."""
-        return self._probe(list(self.values), self._evaluate)
+        """At initialization: those inputs and, conservatively, every parameter.
+
+        Which settings matter depends on the manoeuvre and the balance law
+        chosen, so every parameter is listed (FMI allows listing knowns an
+        unknown may depend on; it forbids leaving one out).
+        """
+        parameters = {v.name for v in self.vars.values() if v.causality.name == "parameter"}
+        return {name: deps | parameters for name, deps in self.output_dependencies().items()}
 
     # -- control law ---------------------------------------------------------------------
+    def _evaluate(self, values: dict[str, float]) -> dict[str, float]:
+        """Outputs of a rider built from ``values`` (start pose = the inputs)."""
+        return self._commands(self._make_rider(values, values), 0.0, values)
+
     def _measurements(self, values: dict[str, float]) -> Any:
         return self.control.control.Measurements(**{p: values[f] for f, p in INPUTS})
 

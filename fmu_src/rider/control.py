@@ -203,6 +203,21 @@ SETTINGS_TABLE: tuple[tuple[str, str, str, dict[str, str] | None], ...] = (
 
 _MEASUREMENTS = ("x", "y", "yaw", "roll", "roll_rate", "steer", "steer_rate", "speed")
 
+# What each output of the law depends on (direct feedthrough), by its structure:
+# the balance loop uses roll, steer and their rates, scheduled with speed; the
+# path loop uses the pose (yaw also tells a turn's lead-in from a lap's end)
+# and the speed; the speed loop uses the speed.  ``path_point`` is the
+# closest point of the path.  tests/test_rider_fmu.py probes the law to
+# check that nothing outside these sets changes an output.
+COMMAND_DEPENDENCIES: dict[str, tuple[str, ...]] = {
+    "steer_torque": _MEASUREMENTS,
+    "drive_torque": ("speed",),
+    "roll_reference": ("x", "y", "yaw", "speed"),
+    "heading_reference": ("x", "y", "yaw", "speed"),
+    "lateral_error": ("x", "y", "yaw"),
+    "path_point": ("x", "y", "yaw"),
+}
+
 
 @dataclass(frozen=True)
 class Measurements:
