@@ -27,7 +27,6 @@ import re
 from pathlib import Path
 from typing import Any
 
-from pythonfmu import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
 try:  # inside the FMU, build_fmu.py bundles the support module under this name
@@ -37,7 +36,6 @@ except ImportError:  # the source tree
 
 __all__ = ["Bicycle"]
 
-VERSION = "0.1.0"
 PHYSICS = "bicycle_fmu__bicycle"
 
 # References to the globals of every execution of bicycle_fmu.py (see there).
@@ -77,14 +75,9 @@ OUTPUT_RANGES: dict[str, dict[str, str]] = {
 class Bicycle(FmiSlave):
     """Nonlinear Carvallo-Whipple bicycle (Frosali-Ricci model with trail)."""
 
-    author = "bicycle-fmu developers"
-    license = "BSD-3-Clause"
-    version = VERSION
-    copyright = "Copyright (c) 2026 bicycle-fmu developers"
     description = ("Nonlinear Carvallo-Whipple bicycle (Frosali-Ricci model with trail): four rigid "
                    "bodies, knife-edge wheels rolling without slip, Meijaard (2007) parameters; "
                    "X forward, Y left, Z up, roll and steer positive to the left")
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=0.01)
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)

@@ -26,7 +26,16 @@ from types import ModuleType
 from typing import Any, NoReturn
 from xml.etree.ElementTree import Element, SubElement
 
-from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real
+from pythonfmu import (
+    Boolean,
+    DefaultExperiment,
+    Fmi2Causality,
+    Fmi2Initial,
+    Fmi2Slave,
+    Fmi2Variability,
+    Integer,
+    Real,
+)
 from pythonfmu.enums import Fmi2Status
 
 __all__ = ["HALF_PI", "UNITS", "FmiSlave", "camel", "load_package"]
@@ -107,13 +116,22 @@ def _dedupe_sys_path(resources: str | None) -> None:
             seen = True
 
 
+VERSION = "0.1.0"
+
+
 class FmiSlave(Fmi2Slave):
     """pythonfmu slave with units, ranges and a complete model structure.
 
     Subclasses register variables with :meth:`parameter`, :meth:`input`,
-    :meth:`output`, and give :meth:`initial_dependencies` (and, for direct
-    feedthrough, :meth:`output_dependencies`).
+    :meth:`output`, give a ``description`` and :meth:`initial_dependencies`
+    (and, for direct feedthrough, :meth:`output_dependencies`).
     """
+
+    author = "bicycle-fmu developers"
+    license = "BSD-3-Clause"
+    version = VERSION
+    copyright = "Copyright (c) 2026 bicycle-fmu developers"
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=0.01)
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)

@@ -19,7 +19,6 @@ import re
 from pathlib import Path
 from typing import Any
 
-from pythonfmu import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
 try:  # inside the FMU, build_fmu.py bundles the support module under this name
@@ -29,7 +28,6 @@ except ImportError:  # the source tree
 
 __all__ = ["Rider"]
 
-VERSION = "0.1.0"
 PHYSICS = "rider_fmu__bicycle"
 CONTROL = "rider_fmu__rider"
 
@@ -54,14 +52,9 @@ OUTPUTS = (
 class Rider(FmiSlave):
     """Rider of the bicycle: balance (LQR or hand-tuned), path following, speed control."""
 
-    author = "bicycle-fmu developers"
-    license = "BSD-3-Clause"
-    version = VERSION
-    copyright = "Copyright (c) 2026 bicycle-fmu developers"
     description = ("Rider controller for Bicycle.fmu: speed-scheduled LQR (or hand-tuned) balance "
                    "through steer torque, preview path following (straight, lane change, steady "
                    "turn, slalom), PI speed control through drive torque; X forward, Y left, Z up")
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=0.01)
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)

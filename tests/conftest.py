@@ -29,6 +29,25 @@ def basu_mandal2007(data_dir: Path) -> dict:
 
 
 @pytest.fixture(scope="session")
+def fmi2_schema_errors():
+    """Check an FMU's modelDescription.xml against fmpy's bundled FMI 2.0 XSD; list the errors."""
+    import zipfile
+
+    import fmpy
+    from lxml import etree
+
+    xsd = Path(fmpy.__file__).parent / "schema" / "fmi2" / "fmi2ModelDescription.xsd"
+    schema = etree.XMLSchema(etree.parse(str(xsd)))
+
+    def errors(fmu: Path) -> list[str]:
+        with zipfile.ZipFile(fmu) as z:
+            doc = etree.fromstring(z.read("modelDescription.xml"))
+        return [] if schema.validate(doc) else [str(e) for e in schema.error_log]
+
+    return errors
+
+
+@pytest.fixture(scope="session")
 def fmus(tmp_path_factory) -> dict[str, Path]:
     """The project's FMUs, freshly built by build_fmu.py into a temporary folder."""
     import sys

@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 import math
 import re
-import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -71,14 +70,8 @@ def test_fmpy_validate_finds_no_problems(fmu):
     assert validate_fmu(str(fmu)) == []
 
 
-def test_model_description_against_fmi2_schema(fmu):
-    from lxml import etree
-    import fmpy
-    xsd = Path(fmpy.__file__).parent / "schema" / "fmi2" / "fmi2ModelDescription.xsd"
-    schema = etree.XMLSchema(etree.parse(str(xsd)))
-    with zipfile.ZipFile(fmu) as z:
-        doc = etree.fromstring(z.read("modelDescription.xml"))
-    assert schema.validate(doc), schema.error_log
+def test_model_description_against_fmi2_schema(fmu, fmi2_schema_errors):
+    assert fmi2_schema_errors(fmu) == []
 
 
 def test_interface_names(md):

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -48,13 +47,8 @@ def test_fmpy_validate_finds_no_problems(fmu):
     assert validate_fmu(str(fmu)) == []
 
 
-def test_model_description_against_fmi2_schema(fmu):
-    from lxml import etree
-    import fmpy
-    xsd = Path(fmpy.__file__).parent / "schema" / "fmi2" / "fmi2ModelDescription.xsd"
-    schema = etree.XMLSchema(etree.parse(str(xsd)))
-    with zipfile.ZipFile(fmu) as z:
-        assert schema.validate(etree.fromstring(z.read("modelDescription.xml"))), schema.error_log
+def test_model_description_against_fmi2_schema(fmu, fmi2_schema_errors):
+    assert fmi2_schema_errors(fmu) == []
 
 
 def test_interface(md):

@@ -35,6 +35,7 @@ from .parameters import BenchmarkParameters
 
 __all__ = [
     "canonical_matrices",
+    "complex_module",
     "capsize_speed",
     "eigenvalues",
     "state_space",
@@ -44,12 +45,13 @@ __all__ = [
 _H = 1e-30
 
 
-@lru_cache(maxsize=1)
-def _complex_generated() -> ModuleType:
-    """A private copy of the generated module whose sin, cos and sqrt are cmath's."""
-    spec = importlib.util.find_spec("bicycle._whipple_generated")
+@lru_cache(maxsize=4)
+def complex_module(name: str) -> ModuleType:
+    """A private copy of the generated module ``name`` whose sin, cos and sqrt are cmath's."""
+    full = f"{__package__}.{name}"
+    spec = importlib.util.find_spec(full)
     if spec is None or spec.loader is None:  # pragma: no cover - packaging error
-        msg = "bicycle._whipple_generated not found"
+        msg = f"{full} not found"
         raise ImportError(msg)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
@@ -89,7 +91,7 @@ def canonical_matrices(params: BenchmarkParameters) -> tuple[np.ndarray, np.ndar
         stiffness matrices for q = (roll, steer) (the paper's signs, left
         positive; the matrices equal Meijaard's).
     """
-    wh = Whipple(params.replace(g=1.0), _complex_generated())
+    wh = Whipple(params.replace(g=1.0), complex_module("_whipple_generated"))
     j0 = _lateral_jacobian(wh, 0.0)
     j1 = _lateral_jacobian(wh, 1.0)
     mass = np.linalg.inv(j1[:, 4:6])

@@ -21,15 +21,15 @@ True
 
 from __future__ import annotations
 
-import dataclasses
 import math
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import lru_cache
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
+from ._fields import NamedFields
 from .eom import Whipple
 from .integrator import DormandPrince
 from .parameters import INPUT_TABLE, STATE_TABLE, BenchmarkParameters
@@ -52,43 +52,18 @@ STATE_NAMES = tuple(name for name, _, _ in STATE_TABLE)
 INPUT_NAMES = tuple(name for name, _, _ in INPUT_TABLE)
 
 
-class _Fields:
-    """Mapping-style access for the field dataclasses below."""
-
-    def __getitem__(self, name: str) -> float:
-        if name not in self.keys():
-            raise KeyError(name)
-        return getattr(self, name)
-
-    def keys(self) -> tuple[str, ...]:
-        """Field names in table order."""
-        return tuple(f.name for f in dataclasses.fields(self))  # type: ignore[arg-type]
-
-    def __iter__(self) -> Iterator[str]:
-        return iter(self.keys())
-
-    def as_tuple(self) -> tuple[float, ...]:
-        """Values in table order."""
-        return tuple(getattr(self, n) for n in self.keys())
-
-    def as_array(self) -> np.ndarray:
-        """Values as a float array in table order."""
-        return np.array(self.as_tuple(), dtype=float)
-
-    def to_dict(self) -> dict[str, float]:
-        """Values by name."""
-        return dict(zip(self.keys(), self.as_tuple()))
-
-
 @dataclass(frozen=True)
-class State(_Fields):
+class State(NamedFields):
     """State of the bicycle, in ``STATE_TABLE`` order (``docs/conventions.md``).
 
     ``pitch`` is a dependent coordinate: build consistent states with
     :func:`initial_state`.  The derivative returned by :func:`derivatives`
     is a ``State`` as well, each field holding the time derivative of the
-    field of the same name.
+    field of the same name.  ``State.from_any`` accepts a State, a mapping by
+    name, a sequence in table order or an object with the fields.
     """
+
+    KIND: ClassVar[str] = "state field"
 
     x: float = 0.0
     y: float = 0.0
@@ -102,48 +77,17 @@ class State(_Fields):
     steer_rate: float = 0.0
     rear_wheel_rate: float = 0.0
 
-    @classmethod
-    def from_any(cls, value: State | Mapping[str, float] | Sequence[float] | Any) -> State:
-        """Accept a State, a mapping by name, a sequence in table order, or an object with the fields."""
-        if isinstance(value, State):
-            return value
-        if isinstance(value, Mapping):
-            unknown = sorted(set(value) - set(STATE_NAMES))
-            if unknown:
-                msg = f"unknown state field(s): {', '.join(unknown)}"
-                raise ValueError(msg)
-            return cls(**{k: float(v) for k, v in value.items()})
-        if isinstance(value, (Sequence, np.ndarray)) and not isinstance(value, str):
-            if len(value) != len(STATE_NAMES):
-                msg = f"a state has {len(STATE_NAMES)} values, got {len(value)}"
-                raise ValueError(msg)
-            return cls(*(float(v) for v in value))
-        return cls(**{n: float(getattr(value, n)) for n in STATE_NAMES})
-
 
 @dataclass(frozen=True)
-class Inputs(_Fields):
+class Inputs(NamedFields):
     """Generalized inputs (``docs/conventions.md``): torques [N m] and a lateral force [N]."""
+
+    KIND: ClassVar[str] = "input"
 
     steer_torque: float = 0.0
     roll_torque: float = 0.0
     drive_torque: float = 0.0
     lateral_force: float = 0.0
-
-    @classmethod
-    def from_any(cls, value: Inputs | Mapping[str, float] | Sequence[float] | None) -> Inputs:
-        """Accept Inputs, None (all zero), a mapping by name or a sequence in table order."""
-        if value is None:
-            return cls()
-        if isinstance(value, Inputs):
-            return value
-        if isinstance(value, Mapping):
-            unknown = sorted(set(value) - set(INPUT_NAMES))
-            if unknown:
-                msg = f"unknown input(s): {', '.join(unknown)}"
-                raise ValueError(msg)
-            return cls(**{k: float(v) for k, v in value.items()})
-        return cls(*(float(v) for v in value))
 
 
 @lru_cache(maxsize=64)
@@ -152,7 +96,7 @@ def whipple(params: BenchmarkParameters) -> Whipple:
     return Whipple(params)
 
 
-def _check_finite(kind: str, fields: _Fields) -> None:
+def _check_finite(kind: str, fields: NamedFields) -> None:
     for name, value in fields.to_dict().items():
         if not math.isfinite(value):
             msg = f"{kind} {name} = {value!r}: must be finite"

@@ -36,9 +36,7 @@ Examples
 
 from __future__ import annotations
 
-import cmath
 import dataclasses
-import importlib.util
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -49,8 +47,10 @@ from typing import Any
 import numpy as np
 
 from . import _seed_generated
+from ._fields import NamedFields
 from .eom import _inverse3
 from .integrator import DormandPrince
+from .linear import complex_module
 from .parameters import FrosaliRicciParameters
 
 __all__ = [
@@ -74,7 +74,7 @@ _HALF_PI = 0.5 * math.pi
 
 
 @dataclass(frozen=True)
-class SeedState:
+class SeedState(NamedFields):
     """State of the zero-caster model (the conventions of ``docs/conventions.md``).
 
     There is no pitch (mu = 0).  The rear wheel angle is the paper's chi, the
@@ -95,6 +95,8 @@ class SeedState:
         alpha', psi', chi' [rad/s].
     """
 
+    KIND = "state field"
+
     x: float = 0.0
     y: float = 0.0
     yaw: float = 0.0
@@ -106,39 +108,9 @@ class SeedState:
     steer_rate: float = 0.0
     rear_wheel_rate: float = 0.0
 
-    @classmethod
-    def from_any(cls, value: Any) -> SeedState:
-        """Accept a SeedState, a mapping by name, a sequence in field order, or an object with the fields.
-
-        An object with more fields (a :class:`bicycle.model.State`, whose pitch
-        this model does not have) contributes the fields of the same name.
-        """
-        if isinstance(value, SeedState):
-            return value
-        if isinstance(value, Mapping):
-            unknown = sorted(set(value) - set(STATE_NAMES))
-            if unknown:
-                msg = f"unknown state field(s): {', '.join(unknown)}"
-                raise ValueError(msg)
-            return cls(**{k: float(v) for k, v in value.items()})
-        if isinstance(value, (Sequence, np.ndarray)) and not isinstance(value, str):
-            if len(value) != len(STATE_NAMES):
-                msg = f"a seed-model state has {len(STATE_NAMES)} values, got {len(value)}"
-                raise ValueError(msg)
-            return cls(*(float(v) for v in value))
-        return cls(**{n: float(getattr(value, n)) for n in STATE_NAMES})
-
-    def as_tuple(self) -> tuple[float, ...]:
-        """Values in field order."""
-        return tuple(getattr(self, n) for n in STATE_NAMES)
-
-    def to_dict(self) -> dict[str, float]:
-        """Values by name."""
-        return dict(zip(STATE_NAMES, self.as_tuple()))
-
 
 @dataclass(frozen=True)
-class SeedInputs:
+class SeedInputs(NamedFields):
     """Generalized inputs [N m]: steer torque (on psi), roll torque (on alpha), drive torque (on chi)."""
 
     steer_torque: float = 0.0
@@ -152,33 +124,15 @@ class SeedInputs:
         A ``lateral_force`` (of :class:`bicycle.model.Inputs`) is accepted
         only when zero: this model has no such input.
         """
-        if value is None:
-            return cls()
-        if isinstance(value, SeedInputs):
-            return value
-        if isinstance(value, Mapping):
-            values = dict(value)
-        elif isinstance(value, Sequence) and not isinstance(value, str):
-            if len(value) != len(INPUT_NAMES):
-                msg = f"the seed model has {len(INPUT_NAMES)} inputs, got {len(value)} values"
-                raise ValueError(msg)
-            values = dict(zip(INPUT_NAMES, value))
-        else:
-            values = {n: getattr(value, n) for n in (*INPUT_NAMES, "lateral_force")
-                      if hasattr(value, n)}
+        if value is None or isinstance(value, (SeedInputs, Sequence, np.ndarray)):
+            return super().from_any(value)
+        values = (dict(value) if isinstance(value, Mapping) else
+                  {n: getattr(value, n) for n in (*INPUT_NAMES, "lateral_force") if hasattr(value, n)})
         lateral = float(values.pop("lateral_force", 0.0))
         if lateral != 0.0:
             msg = f"lateral_force = {lateral!r}: the seed model has no lateral force input"
             raise ValueError(msg)
-        unknown = sorted(set(values) - set(INPUT_NAMES))
-        if unknown:
-            msg = f"unknown input(s): {', '.join(unknown)}"
-            raise ValueError(msg)
-        return cls(**{k: float(v) for k, v in values.items()})
-
-    def as_tuple(self) -> tuple[float, float, float]:
-        """(steer, roll, drive) torque."""
-        return (self.steer_torque, self.roll_torque, self.drive_torque)
+        return super().from_any(values)
 
 
 def check_assumptions(params: FrosaliRicciParameters) -> None:
@@ -320,19 +274,6 @@ def energy(params: FrosaliRicciParameters, state: Any) -> tuple[float, float]:
 # -- linearization -----------------------------------------------------------------
 
 
-@lru_cache(maxsize=1)
-def _complex_generated() -> ModuleType:
-    """A private copy of the generated module whose sin, cos and sqrt are cmath's."""
-    spec = importlib.util.find_spec("bicycle._seed_generated")
-    if spec is None or spec.loader is None:  # pragma: no cover - packaging error
-        msg = "bicycle._seed_generated not found"
-        raise ImportError(msg)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    module.sin, module.cos, module.sqrt = cmath.sin, cmath.cos, cmath.sqrt
-    return module
-
-
 def _lateral_jacobian(seed: _Seed, v: float) -> np.ndarray:
     """d(roll acc, steer acc)/d(roll, steer, roll rate, steer rate, roll torque, steer torque)."""
     u_rear = v / seed.R
@@ -366,7 +307,7 @@ def canonical_matrices(params: FrosaliRicciParameters) -> tuple[np.ndarray, np.n
     -------
     M, C1, K0, K2 : ndarray, shape (2, 2)
     """
-    seed = _Seed(dataclasses.replace(params, g=1.0), _complex_generated())
+    seed = _Seed(dataclasses.replace(params, g=1.0), complex_module("_seed_generated"))
     j0 = _lateral_jacobian(seed, 0.0)
     j1 = _lateral_jacobian(seed, 1.0)
     mass = np.linalg.inv(j1[:, 4:6])
