@@ -34,6 +34,7 @@ from .eom import Whipple
 from .parameters import BenchmarkParameters
 
 __all__ = [
+    "canonical_from_jacobians",
     "canonical_matrices",
     "complex_module",
     "capsize_speed",
@@ -92,8 +93,16 @@ def canonical_matrices(params: BenchmarkParameters) -> tuple[np.ndarray, np.ndar
         positive; the matrices equal Meijaard's).
     """
     wh = Whipple(params.replace(g=1.0), complex_module("_whipple_generated"))
-    j0 = _lateral_jacobian(wh, 0.0)
-    j1 = _lateral_jacobian(wh, 1.0)
+    return canonical_from_jacobians(_lateral_jacobian(wh, 0.0), _lateral_jacobian(wh, 1.0))
+
+
+def canonical_from_jacobians(j0: np.ndarray, j1: np.ndarray) -> tuple[np.ndarray, ...]:
+    """(M, C1, K0, K2) from the lateral Jacobians at v = 0 and v = 1 (with g = 1).
+
+    ``j`` is d(roll acc, steer acc)/d(roll, steer, roll rate, steer rate,
+    roll torque, steer torque): ``M^-1`` is its torque block, ``g K0 + v^2
+    K2 = -M`` times its angle block, ``v C1 = -M`` times its rate block.
+    """
     mass = np.linalg.inv(j1[:, 4:6])
     k0 = -mass @ j0[:, 0:2]
     k2 = -mass @ j1[:, 0:2] - k0

@@ -50,7 +50,7 @@ from . import _seed_generated
 from ._fields import NamedFields
 from .eom import _inverse3
 from .integrator import DormandPrince
-from .linear import complex_module
+from .linear import canonical_from_jacobians, complex_module
 from .parameters import FrosaliRicciParameters
 
 __all__ = [
@@ -308,14 +308,7 @@ def canonical_matrices(params: FrosaliRicciParameters) -> tuple[np.ndarray, np.n
     M, C1, K0, K2 : ndarray, shape (2, 2)
     """
     seed = _Seed(dataclasses.replace(params, g=1.0), complex_module("_seed_generated"))
-    j0 = _lateral_jacobian(seed, 0.0)
-    j1 = _lateral_jacobian(seed, 1.0)
-    mass = np.linalg.inv(j1[:, 4:6])
-    k0 = -mass @ j0[:, 0:2]
-    k2 = -mass @ j1[:, 0:2] - k0
-    c1 = -mass @ j1[:, 2:4]
-    mass = 0.5 * (mass + mass.T)  # symmetric by theory; remove rounding asymmetry
-    return mass, c1, k0, k2
+    return canonical_from_jacobians(_lateral_jacobian(seed, 0.0), _lateral_jacobian(seed, 1.0))
 
 
 # -- simulation --------------------------------------------------------------------
