@@ -285,7 +285,7 @@ def _exact_yaw_rate_from_geometry(roll: float, steer: float, pitch: float, r: fl
     # rolled frame (heading x, lateral y, up z); roll positive to the left
     lx, ly, lz = np.array([1.0, 0.0, 0.0]), np.array([0.0, cr, -sr]), np.array([0.0, sr, cr])
     bx = cp * lx - sp * lz  # rear-frame axis, front end down for positive pitch
-    by, bz = ly, sp * lx + cp * lz
+    by = ly
     axle = -ss * bx + cs * by  # front frame y axis: steered by 'steer' about bz
     hub = r * lz + w * bx
     down = np.array([0.0, 0.0, -1.0])
