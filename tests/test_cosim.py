@@ -173,15 +173,16 @@ def workdir(tmp_path_factory, system):
 
 def test_cli_run_writes_results_and_plots(workdir):
     done = cli("run", "straight-push", "--stop-time", "2", "--set", "bicycle.speed_start=4",
-               "--set", "rider.targetSpeed=4", "--out", "out", cwd=workdir)
+               "--set", "rider.targetSpeed=4", "--out", "out", "--animate", cwd=workdir)
     assert done.returncode == 0, done.stderr
     assert "results:" in done.stdout
     summary = json.loads((workdir / "out" / "straight-push.json").read_text())
     assert summary["fell"] is False and summary["end_time"] == pytest.approx(2.0)
     header = (workdir / "out" / "straight-push.csv").read_text().splitlines()[0]
     assert header.startswith('"time","bicycle.x"') and '"rider.steerTorque"' in header
-    for picture in ("straight-push_time.png", "straight-push_path.png"):
+    for picture in ("straight-push_time.png", "straight-push_path.png", "straight-push.gif"):
         assert (workdir / "out" / picture).stat().st_size > 1000
+    assert (workdir / "out" / "straight-push.gif").read_bytes()[:6] == b"GIF89a"
 
 
 def test_cli_list(workdir):
