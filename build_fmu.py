@@ -98,6 +98,7 @@ DRIVEN = ("steerTorque", "driveTorque")
 def write_system(out: Path, bicycle: Path, rider: Path) -> Path:
     """Write ``out/BicycleRider.ssp`` connecting the two FMUs."""
     from bicycle.parameters import BenchmarkParameters
+
     from cosim.ssp import write_ssp
 
     benchmark = {("lambda" if k == "lam" else k): v

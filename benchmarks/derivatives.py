@@ -9,8 +9,7 @@ import statistics
 import time
 from collections.abc import Callable
 
-from bicycle import BenchmarkParameters
-from bicycle import model
+from bicycle import BenchmarkParameters, model
 
 
 def median_us(fn: Callable[[], object], repeat: int = 25, number: int = 400) -> float:

@@ -22,7 +22,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 import build_fmu  # noqa: E402
 
-TRIVIAL = textwrap.dedent('''
+TRIVIAL = textwrap.dedent("""
     from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
 
 
@@ -36,7 +36,7 @@ TRIVIAL = textwrap.dedent('''
         def do_step(self, current_time, step_size):
             self.y += step_size
             return True
-''')
+""")
 
 
 def ride(fmu_path: Path, steps: int, h: float, starts: dict[str, float]) -> float:

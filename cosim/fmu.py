@@ -14,7 +14,7 @@ import shutil
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Self
 
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException, calloc, free
@@ -248,7 +248,7 @@ class Slave:
                 if self._own_dir and not self.fatal:
                     shutil.rmtree(self.unzip_dir, ignore_errors=True)
 
-    def __enter__(self) -> Slave:
+    def __enter__(self) -> Self:
         return self
 
     def __exit__(self, *_exc: object) -> None:

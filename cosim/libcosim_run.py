@@ -123,7 +123,8 @@ def run_with_libcosim(ssp_path: str | Path, stop_time: float, step_size: float |
                       log_level: str = "warning") -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """Run an SSP package in libcosim's fixed-step (Jacobi) algorithm.
 
-    Parameters:
+    Parameters
+    ----------
         ssp_path        the ``.ssp`` package (validated by :func:`cosim.ssp.read_ssp` first)
         stop_time       end of the run [s]; it starts at the package's start time
         step_size       communication step [s] (None: the package's OSP step size)

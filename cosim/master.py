@@ -133,9 +133,8 @@ def prepare(scenario: Scenario, fmus: dict[str, Path], connections: list[Connect
     where = scenario.where
     problems: list[str] = []
     dropped = set(scenario.without) | set(without)
-    for name in sorted(dropped - set(fmus)):
-        problems.append(f"{where}: without: no component {name!r} in the system "
-                        f"(components: {', '.join(sorted(fmus))})")
+    problems.extend(f"{where}: without: no component {name!r} in the system "
+                    f"(components: {', '.join(sorted(fmus))})" for name in sorted(dropped - set(fmus)))
     kept = {n: p for n, p in fmus.items() if n not in dropped}
     variables = {}
     for name, path in kept.items():

@@ -55,7 +55,7 @@ def summary(result: RunResult, description: str = "") -> dict[str, Any]:
         "communication_steps": max(0, len(result.times) - 1),
         "wall_time": result.wall_time,
         "warnings": [f"{c}: {text}" for c, status, text in result.log
-                     if status not in ("ok",)],
+                     if status != "ok"],
     }
     return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in data.items()}
 

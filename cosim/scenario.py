@@ -29,6 +29,7 @@ exist?) happen in :func:`cosim.master.prepare`.
 
 from __future__ import annotations
 
+import itertools
 import math
 import tomllib
 from dataclasses import dataclass, field
@@ -94,9 +95,7 @@ def _number(value: Any) -> bool:
 
 def parse_scenario(data: dict[str, Any], name: str, where: str, path: Path | None = None) -> Scenario:
     """Build a Scenario from TOML data, listing every problem at once."""
-    problems: list[str] = []
-    for key in sorted(set(data) - _KEYS):
-        problems.append(f"{where}: unknown key {key!r}")
+    problems = [f"{where}: unknown key {key!r}" for key in sorted(set(data) - _KEYS)]
     system = data.get("system", "BicycleRider.ssp")
     if not isinstance(system, str) or not system:
         problems.append(f"{where}: system = {system!r}: must be the name of an .ssp file")
@@ -140,8 +139,8 @@ def parse_scenario(data: dict[str, Any], name: str, where: str, path: Path | Non
         if not isinstance(entry, dict):
             problems.append(f"{label}: must be a table")
             continue
-        for key in sorted(set(entry) - {"component", "variable", "times", "values"}):
-            problems.append(f"{label}: unknown key {key!r}")
+        problems.extend(f"{label}: unknown key {key!r}"
+                        for key in sorted(set(entry) - {"component", "variable", "times", "values"}))
         component, variable = entry.get("component"), entry.get("variable")
         times, vals = entry.get("times"), entry.get("values")
         if not isinstance(component, str) or not isinstance(variable, str):
@@ -154,7 +153,7 @@ def parse_scenario(data: dict[str, Any], name: str, where: str, path: Path | Non
         if not all(_number(v) for v in (*times, *vals)):
             problems.append(f"{label}: times and values must be finite numbers")
             continue
-        if any(b <= a for a, b in zip(times, times[1:])):
+        if any(b <= a for a, b in itertools.pairwise(times)):
             problems.append(f"{label}: times must increase")
             continue
         disturbances.append(Disturbance(component, variable, tuple(map(float, times)),

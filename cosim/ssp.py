@@ -426,7 +426,8 @@ def write_ssp(path: str | Path, components: Mapping[str, str | Path],
               system_name: str = "BicycleRider", parameter_set_name: str = "parameters") -> Path:
     """Write an SSP 1.0 package and return its path.
 
-    Parameters:
+    Parameters
+    ----------
         path                the ``.ssp`` file to write (replaced if it exists)
         components          component name -> FMU file; each FMU goes in as
                             ``resources/<file name>``
@@ -869,7 +870,8 @@ class _Reader:
 def read_ssp(path: str | Path, unzip_dir: str | Path | None = None) -> System:
     """Read and validate an SSP 1.0 package.
 
-    Parameters:
+    Parameters
+    ----------
         path        the ``.ssp`` file
         unzip_dir   folder to extract the package to (None: a new temporary
                     folder, which the caller may remove when done with the

@@ -39,7 +39,7 @@ def whipple_module() -> str:
     u = sm.symbols(u_names, real=True)
     sub = dict(zip(d.q, q)) | dict(zip(d.u, u))
 
-    def s(expr):
+    def s(expr: sm.Basic) -> sm.Basic:
         return me.msubs(expr, sub)
 
     yaw, roll, pitch, steer = q[:4]
@@ -85,7 +85,7 @@ def seed_module() -> str:
     sub = {seed.alpha: roll, seed.psi: steer, seed.alphad: u_roll, seed.chid: u_rear,
            seed.psid: u_steer}
 
-    def s(expr):
+    def s(expr: sm.Basic) -> sm.Basic:
         return expr.subs(sub)
 
     mass = eq.mass_matrix
@@ -118,7 +118,7 @@ def main(argv: list[str] | None = None) -> int:
         # the generated text is reproducible (tests/test_generated.py).
         env = dict(os.environ, PYTHONHASHSEED="0")
         args = sys.argv[1:] if argv is None else argv
-        os.execve(sys.executable, [sys.executable, __file__, *args], env)
+        os.execve(sys.executable, [sys.executable, __file__, *args], env)  # noqa: S606 - re-run itself
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output directory")
     args = parser.parse_args(argv)

@@ -118,7 +118,8 @@ class _Hoister:
         return expr.func(*[self(a) for a in expr.args])
 
 
-def _body(replacements, outputs, printer: _Printer, indent: str) -> list[str]:
+def _body(replacements: Sequence[tuple[sm.Symbol, sm.Expr]], outputs: Sequence[sm.Expr],
+          printer: _Printer, indent: str) -> list[str]:
     lines = [f"{indent}{printer.doprint(rhs, sym)}" for sym, rhs in replacements]
     outs = ", ".join(printer.doprint(o) for o in outputs)
     lines.append(f"{indent}return ({outs},)")
@@ -164,7 +165,7 @@ def generate_module(header: str, parameters: Sequence[sm.Symbol],
 
     for fn, replacements, reduced in bodies:
         arg_names = [str(a) for a in fn.args]
-        lines.append(f"def {fn.name}({', '.join(arg_names + ['k'])}):")
+        lines.append(f"def {fn.name}({', '.join([*arg_names, 'k'])}):")
         lines.append(textwrap.indent(f'"""{fn.doc}"""', "    "))
         used = set().union(*(e.free_symbols for _, e in replacements),
                            *(e.free_symbols for e in reduced)) & set(const_syms)

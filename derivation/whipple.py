@@ -38,13 +38,13 @@ from dataclasses import dataclass
 import sympy as sm
 import sympy.physics.mechanics as me
 
-__all__ = ["Derivation", "derive", "PARAMETER_SYMBOLS", "INPUT_SYMBOLS"]
+__all__ = ["INPUT_SYMBOLS", "PARAMETER_SYMBOLS", "Derivation", "derive"]
 
 # Meijaard et al. (2007), Table 1, in the order of bicycle.parameters.PARAMETER_TABLE.
-PARAMETER_NAMES = (
-    "w c lam g rR mR IRxx IRyy xB zB mB IBxx IByy IBzz IBxz "
-    "xH zH mH IHxx IHyy IHzz IHxz rF mF IFxx IFyy"
-).split()
+PARAMETER_NAMES = [
+    "w", "c", "lam", "g", "rR", "mR", "IRxx", "IRyy", "xB", "zB", "mB", "IBxx", "IByy", "IBzz", "IBxz",
+    "xH", "zH", "mH", "IHxx", "IHyy", "IHzz", "IHxz", "rF", "mF", "IFxx", "IFyy",
+]
 PARAMETER_SYMBOLS = sm.symbols(PARAMETER_NAMES, real=True)
 INPUT_NAMES = ("steer_torque", "roll_torque", "drive_torque", "lateral_force")
 INPUT_SYMBOLS = sm.symbols(INPUT_NAMES, real=True)
@@ -113,7 +113,7 @@ def derive() -> Derivation:
     # to X forward, Z up): rear contact origin, rear hub (0, rR), front hub
     # (w, rF), steer axis through the ground at (w + c, 0), frame mass
     # centres (xB, -zB) and (xH, -zH).
-    def in_steer_frame(vec_x, vec_z):
+    def in_steer_frame(vec_x: sm.Expr, vec_z: sm.Expr) -> tuple[sm.Expr, sm.Expr]:
         """Components along (Hf.x, Hf.z) of a nominal vector (vec_x, vec_z) in Bf."""
         return (vec_x * sm.cos(lam) + vec_z * sm.sin(lam),
                 -vec_x * sm.sin(lam) + vec_z * sm.cos(lam))

@@ -115,13 +115,13 @@ class Bicycle(FmiSlave):
                        steer_start=0.05, rollRate_start=0.2, steerRate_start=-0.3, speed_start=4.0)
         base = self._initial_outputs(generic)
         deps: dict[str, set[str]] = {name: set() for name in self._output_names}
-        for name in generic:
+        for name, value in generic.items():
             if name in ("rollLimit", "tolerance") or name in self._inputs:
                 continue
             out = None
             for sign in (1.0, -1.0):  # some parameters sit at a bound on one side
                 perturbed = dict(generic)
-                perturbed[name] = generic[name] * (1.0 + sign * 1e-3) + sign * 1e-3
+                perturbed[name] = value * (1.0 + sign * 1e-3) + sign * 1e-3
                 try:
                     out = self._initial_outputs(perturbed)
                     break
@@ -191,7 +191,7 @@ class Bicycle(FmiSlave):
             self._provisional_outputs()
         return super().get_boolean(vrs)
 
-    def setup_experiment(self, start_time: float, stop_time: float | None,
+    def setup_experiment(self, start_time: float, stop_time: float | None,  # noqa: ARG002 - FMI's
                          tolerance: float | None) -> None:
         """Remember the start time and a tolerance that overrides the parameter."""
         self._start_time = float(start_time)

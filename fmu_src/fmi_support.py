@@ -194,14 +194,14 @@ class FmiSlave(Fmi2Slave):
     # -- model structure ------------------------------------------------------------------
     def output_dependencies(self) -> dict[str, Iterable[str]]:
         """Inputs each output depends on directly (default: none, the outputs are states)."""
-        return {name: () for name in self.output_names()}
+        return dict.fromkeys(self.output_names(), ())
 
     def initial_dependencies(self) -> dict[str, Iterable[str]]:
         """Parameters and inputs each output depends on at initialization."""
         raise NotImplementedError
 
     def to_xml(self, model_options: dict[str, str] | None = None) -> Element:
-        """pythonfmu's model description plus units, ranges and the model structure."""
+        """Pythonfmu's model description plus units, ranges and the model structure."""
         root = super().to_xml(model_options or {})
         units = Element("UnitDefinitions")
         used = {a["unit"] for a in self.xml_attributes.values() if "unit" in a}
@@ -293,7 +293,7 @@ class FmiSlave(Fmi2Slave):
     def _fmu_state_from_bytes(state: bytes) -> dict[str, Any]:
         """Decode a serialized state; a malformed one is reported by ``_set_fmu_state``."""
         try:
-            return Fmi2Slave._fmu_state_from_bytes(state)
+            return Fmi2Slave._fmu_state_from_bytes(state)  # noqa: SLF001 - the base class's
         except Exception as err:  # noqa: BLE001 - reported where an instance can log it
             return {"__invalid__": f"not a serialized state of this FMU ({err})"}
 

@@ -76,9 +76,10 @@ class Rider(FmiSlave):
         fields = [name for name, *_ in self.control.control.SETTINGS_TABLE]
         for name, unit, text, ranges in self.control.control.SETTINGS_TABLE:
             kind = int if name in ("controller", "maneuver") else float
+            described = text
             for other in fields:  # the FMU's users know the settings by their FMI names
-                text = re.sub(rf"\b{other}\b", camel(other), text)
-            self.parameter(camel(name), unit, text, getattr(defaults, name), ranges, kind=kind)
+                described = re.sub(rf"\b{other}\b", camel(other), described)
+            self.parameter(camel(name), unit, described, getattr(defaults, name), ranges, kind=kind)
         for fmi_name, physics_name in INPUTS:
             self.input(fmi_name, units[physics_name], f"Measured {texts[physics_name][0].lower()}"
                        f"{texts[physics_name][1:]} (connect to the bicycle's {fmi_name})")
@@ -163,8 +164,8 @@ class Rider(FmiSlave):
         return super().get_real(vrs)
 
     # -- life cycle ----------------------------------------------------------------------
-    def setup_experiment(self, start_time: float, stop_time: float | None,
-                         tolerance: float | None) -> None:
+    def setup_experiment(self, start_time: float, stop_time: float | None,  # noqa: ARG002 - FMI's
+                         tolerance: float | None) -> None:  # noqa: ARG002
         """Remember the start time (the control law has no tolerance to set)."""
         self._time = float(start_time)
 
@@ -196,7 +197,8 @@ class Rider(FmiSlave):
                 self.log(f"input {name} = {self.values[name]!r} at t = {current_time!r} s: must be "
                          "finite", Fmi2Status.error)
                 return False
-        if not math.isfinite(current_time) or abs(current_time - self._time) > 1e-9 * max(1.0, abs(self._time)):
+        late = abs(current_time - self._time) > 1e-9 * max(1.0, abs(self._time))
+        if not math.isfinite(current_time) or late:
             self.log(f"currentCommunicationPoint = {current_time!r} s, but the FMU is at "
                      f"t = {self._time!r} s", Fmi2Status.error)
             return False

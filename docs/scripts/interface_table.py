@@ -43,11 +43,12 @@ def update(readme: Path, fmus: list[Path]) -> None:
     text = readme.read_text(encoding="utf-8")
     for fmu in fmus:
         name = read_model_description(str(fmu)).modelName
-        pattern = re.compile(rf"(<!-- interface:{name} -->\n).*?(<!-- /interface:{name} -->)", re.S)
+        pattern = re.compile(rf"(<!-- interface:{name} -->\n).*?(<!-- /interface:{name} -->)", re.DOTALL)
         if not pattern.search(text):
             msg = f"{readme}: no block <!-- interface:{name} --> ... <!-- /interface:{name} -->"
             raise SystemExit(msg)
-        text = pattern.sub(lambda m: m.group(1) + markdown_table(fmu) + m.group(2), text)
+        table = markdown_table(fmu)
+        text = pattern.sub(lambda m, table=table: m.group(1) + table + m.group(2), text)
     readme.write_text(text, encoding="utf-8")
 
 

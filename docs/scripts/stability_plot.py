@@ -15,7 +15,6 @@ import matplotlib as mpl
 mpl.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
-
 from bicycle import BenchmarkParameters
 from bicycle.linear import capsize_speed, eigenvalues, weave_speed
 

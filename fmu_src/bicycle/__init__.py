@@ -2,7 +2,9 @@
 
 Modules
 -------
-parameters
+
+Parameters
+----------
     Meijaard (2007) and Frosali-Ricci parameter sets; tables of parameters,
     states and inputs.
 kinematics

@@ -26,8 +26,11 @@ class NamedFields:
 
     @classmethod
     def from_any(cls, value: Any) -> Any:
-        """Accept an instance, None (all defaults), a mapping by name, a sequence in field
-        order, or any object with attributes of the field names."""
+        """Build from an instance, None, a mapping, a sequence or an object with the fields.
+
+        None gives all defaults; a mapping goes by name, a sequence in field
+        order; any other object contributes its attributes of the field names.
+        """
         if value is None:
             return cls()
         if isinstance(value, cls):

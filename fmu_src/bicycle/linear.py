@@ -36,8 +36,8 @@ from .parameters import BenchmarkParameters
 __all__ = [
     "canonical_from_jacobians",
     "canonical_matrices",
-    "complex_module",
     "capsize_speed",
+    "complex_module",
     "eigenvalues",
     "state_space",
     "weave_speed",
@@ -193,7 +193,7 @@ def capsize_speed(params: BenchmarkParameters, v_max: float = 30.0, dv: float = 
     ValueError
         If no such speed lies between the weave speed and ``v_max``.
     """
-    mass, c1, k0, k2 = canonical_matrices(params)
+    _, _, k0, k2 = canonical_matrices(params)
     g = params.g
 
     def det(v: float) -> float:

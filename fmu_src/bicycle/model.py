@@ -270,7 +270,7 @@ def simulate(params: BenchmarkParameters, state: Any, t_end: float, *,
     _check_finite("state", s)
     _check_finite("input", i)
     solver = DormandPrince(reduced_rhs(wh, i.as_tuple()), 0.0, to_reduced(s), rtol=rtol, atol=atol)
-    n = int(math.floor(t_end / dt_output + 1e-9))
+    n = math.floor(t_end / dt_output + 1e-9)
     times = [k * dt_output for k in range(n + 1)]
     if times[-1] < t_end - 1e-12:
         times.append(t_end)

@@ -72,17 +72,20 @@ STATE_TABLE: tuple[tuple[str, str, str], ...] = (
     ("pitch", "rad", "Pitch angle mu of the rear frame, positive front end down (dependent)"),
     ("steer", "rad", "Steer angle psi about the steer axis, positive turning left"),
     ("rear_wheel_angle", "rad", "Rear wheel rotation relative to the rear frame, positive rolling forward"),
-    ("front_wheel_angle", "rad", "Front wheel rotation relative to the front frame, positive rolling forward"),
+    ("front_wheel_angle", "rad",
+     "Front wheel rotation relative to the front frame, positive rolling forward"),
     ("roll_rate", "rad/s", "Roll rate of the rear frame"),
     ("steer_rate", "rad/s", "Steer rate of the front frame relative to the rear frame"),
     ("rear_wheel_rate", "rad/s", "Rear wheel rotation rate relative to the rear frame"),
 )
 
 INPUT_TABLE: tuple[tuple[str, str, str], ...] = (
-    ("steer_torque", "N.m", "Steer torque between rear and front frame, positive turning the front frame left"),
+    ("steer_torque", "N.m",
+     "Steer torque between rear and front frame, positive turning the front frame left"),
     ("roll_torque", "N.m", "Roll torque on the rear frame about the heading axis, positive leaning left"),
     ("drive_torque", "N.m", "Drive torque between rear frame and rear wheel, positive driving forward"),
-    ("lateral_force", "N", "Horizontal force at the rear frame mass centre, perpendicular to the heading, positive left"),
+    ("lateral_force", "N",
+     "Horizontal force at the rear frame mass centre, perpendicular to the heading, positive left"),
 )
 
 # Quantities a simulation reports (bicycle.simulator.Simulator.outputs).
@@ -94,7 +97,8 @@ OUTPUT_TABLE: tuple[tuple[str, str, str], ...] = (
     ("pitch", "rad", "Pitch angle of the rear frame from the nominal configuration, positive front down"),
     ("steer", "rad", "Steer angle about the steer axis, positive turning left"),
     ("rear_wheel_angle", "rad", "Rear wheel rotation relative to the rear frame, positive rolling forward"),
-    ("front_wheel_angle", "rad", "Front wheel rotation relative to the front frame, positive rolling forward"),
+    ("front_wheel_angle", "rad",
+     "Front wheel rotation relative to the front frame, positive rolling forward"),
     ("yaw_rate", "rad/s", "Yaw rate of the rear frame"),
     ("roll_rate", "rad/s", "Roll rate of the rear frame"),
     ("pitch_rate", "rad/s", "Pitch rate of the rear frame"),
@@ -131,7 +135,7 @@ def _check_finite(obj: Any) -> None:
         value = getattr(obj, field.name)
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             msg = f"{field.name} = {value!r}: must be a real number"
-            raise ValueError(msg)
+            raise ValueError(msg)  # noqa: TRY004 - the contract: ValueError naming the field
         if not math.isfinite(value):
             msg = f"{field.name} = {value!r}: must be finite"
             raise ValueError(msg)
@@ -305,7 +309,7 @@ class BenchmarkParameters:
             raise ValueError(msg) from err
         if not isinstance(data, dict):
             msg = f"{path}: expected a JSON object"
-            raise ValueError(msg)
+            raise ValueError(msg)  # noqa: TRY004 - a malformed file is a bad value
         if "values" in data:
             kind = data.get("parameterization", "Meijaard2007")
             if kind != "Meijaard2007":
@@ -366,7 +370,7 @@ class FrosaliRicciParameters:
 
     R: float
     Rf: float
-    l: float  # noqa: E741 - the paper's symbol
+    l: float
     h: float
     d: float
     eps: float

@@ -386,7 +386,7 @@ def simulate(params: FrosaliRicciParameters, state0: Any, t_end: float, dt_outpu
     _check_state(s)
     solver = DormandPrince(_rhs(params, SeedInputs.from_any(inputs)), 0.0, s.as_tuple(),
                            rtol=rtol, atol=atol)
-    n = int(math.floor(t_end / dt_output + 1e-9))
+    n = math.floor(t_end / dt_output + 1e-9)
     times = [k * dt_output for k in range(n + 1)]
     if times[-1] < t_end - 1e-12:
         times.append(t_end)

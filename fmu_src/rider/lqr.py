@@ -184,7 +184,8 @@ class GainSchedule:
             ratio = -g * k0[0, 1] / k2[0, 1] if k2[0, 1] != 0.0 else math.inf
             where = f"about {math.sqrt(ratio):.4g} m/s" if 0.0 < ratio < math.inf else "some speed"
             msg = (f"the linear model has no steady turn at {where}, within the speed grid "
-                   f"[{float(self.speeds[0])!r}, {float(self.speeds[-1])!r}] m/s (steer does not hold a lean there)")
+                   f"[{float(self.speeds[0])!r}, {float(self.speeds[-1])!r}] m/s "
+                   "(steer does not hold a lean there)")
             raise ValueError(msg)
         q = np.diag([float(x) for x in weights])
         rr = np.array([[float(r)]])

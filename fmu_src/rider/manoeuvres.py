@@ -170,7 +170,10 @@ class LaneChange(_Graph):
 
 
 class Slalom(_Graph):
-    """Sinusoid of ``amplitude`` and ``wavelength`` from ``start``, amplitude ramped in over one wavelength."""
+    """Sinusoid of ``amplitude`` and ``wavelength`` from ``start``.
+
+    The amplitude ramps in over the first wavelength.
+    """
 
     def __init__(self, start: float, amplitude: float, wavelength: float) -> None:
         self.start, self.amplitude, self.wavelength = float(start), float(amplitude), float(wavelength)
