@@ -23,16 +23,31 @@ Error handling (pythonfmu maps a Python exception to fmi2Fatal and a False
 from __future__ import annotations
 
 import math
-import re
 from pathlib import Path
 from typing import Any
 
 from pythonfmu.enums import Fmi2Status
 
 try:  # inside the FMU, build_fmu.py bundles the support module under this name
-    from bicycle_fmu_support import HALF_PI, FmiSlave, camel, load_package
+    from bicycle_fmu_support import (
+        HALF_PI,
+        FmiSlave,
+        benchmark_parameters,
+        camel,
+        fmi_message,
+        load_package,
+        parameter_name,
+    )
 except ImportError:  # the source tree
-    from fmi_support import HALF_PI, FmiSlave, camel, load_package
+    from fmi_support import (
+        HALF_PI,
+        FmiSlave,
+        benchmark_parameters,
+        camel,
+        fmi_message,
+        load_package,
+        parameter_name,
+    )
 
 __all__ = ["Bicycle"]
 
@@ -92,7 +107,7 @@ class Bicycle(FmiSlave):
 
         benchmark = tables.BenchmarkParameters.benchmark()
         for name, unit, text in tables.PARAMETER_TABLE:
-            fmi_name = "lambda" if name == "lam" else name
+            fmi_name = parameter_name(name)
             self.parameter(fmi_name, unit, f"{text} (Meijaard 2007)", getattr(benchmark, name),
                            PARAMETER_RANGES.get(fmi_name))
         for fmi_name, unit, text, start, ranges in START_VALUES:
@@ -142,9 +157,7 @@ class Bicycle(FmiSlave):
     # -- life cycle ------------------------------------------------------------------
     def _make_simulator(self, values: dict[str, float], tolerance: float) -> Any:
         phys = self.physics
-        params = phys.parameters.BenchmarkParameters(**{
-            name: values["lambda" if name == "lam" else name]
-            for name in phys.parameters.BenchmarkParameters.names()})
+        params = benchmark_parameters(phys.parameters.BenchmarkParameters, values)
         return phys.simulator.Simulator.from_start_values(
             params, x=values["x_start"], y=values["y_start"], yaw=values["yaw_start"],
             roll=values["roll_start"], steer=values["steer_start"],
@@ -202,7 +215,7 @@ class Bicycle(FmiSlave):
         try:
             self._sim = self._make_simulator(self.values, self._tolerance())
         except ValueError as err:
-            text = re.sub(r"^lam\b", "lambda", str(err))
+            text = fmi_message(str(err))
             if self._tolerance_override is not None and text.startswith("tolerance"):
                 text = "the tolerance given to fmi2SetupExperiment: " + text
             self.fatal(f"invalid parameter: {text}")

@@ -38,7 +38,8 @@ from pythonfmu import (
 )
 from pythonfmu.enums import Fmi2Status
 
-__all__ = ["HALF_PI", "UNITS", "FmiSlave", "camel", "load_package"]
+__all__ = ["HALF_PI", "UNITS", "FmiSlave", "benchmark_parameters", "camel", "fmi_message",
+           "load_package", "parameter_name"]
 
 HALF_PI = f"{math.pi / 2:.16g}"
 
@@ -72,6 +73,36 @@ def camel(name: str) -> str:
     """FMI name of a physics quantity: ``rear_wheel_rate`` -> ``rearWheelRate``."""
     head, *tail = name.split("_")
     return head + "".join(t[:1].upper() + t[1:] for t in tail)
+
+
+# Meijaard's steer-axis tilt is ``lam`` in Python (``lambda`` is a keyword), ``lambda`` in the FMUs.
+_FMI_PARAMETER = {"lam": "lambda"}
+
+
+def parameter_name(name: str) -> str:
+    """FMI name of one of Meijaard's parameters (``lam`` -> ``lambda``; the rest unchanged)."""
+    return _FMI_PARAMETER.get(name, name)
+
+
+def benchmark_parameters(cls: type, values: dict[str, Any]) -> Any:
+    """Meijaard's parameter set ``cls`` (BenchmarkParameters) from FMI-named ``values``."""
+    return cls(**{name: values[parameter_name(name)] for name in cls.names()})
+
+
+def fmi_message(message: str, names: Iterable[str] = ()) -> str:
+    """A physics error message with the variable it starts with given its FMI name.
+
+    ``names`` are the snake_case settings that have camelCase FMI names; the
+    Meijaard parameters are mapped by :func:`parameter_name`.
+    """
+    head, sep, rest = message.partition(" =")
+    if not sep:
+        return message
+    if head in _FMI_PARAMETER:
+        return _FMI_PARAMETER[head] + sep + rest
+    if head in set(names):
+        return camel(head) + sep + rest
+    return message
 
 
 def load_package(resources: str | None, package: str, alias: str, fallback: Path,

@@ -22,9 +22,16 @@ from typing import Any
 from pythonfmu.enums import Fmi2Status
 
 try:  # inside the FMU, build_fmu.py bundles the support module under this name
-    from rider_fmu_support import FmiSlave, camel, load_package
+    from rider_fmu_support import (
+        FmiSlave,
+        benchmark_parameters,
+        camel,
+        fmi_message,
+        load_package,
+        parameter_name,
+    )
 except ImportError:  # the source tree
-    from fmi_support import FmiSlave, camel, load_package
+    from fmi_support import FmiSlave, benchmark_parameters, camel, fmi_message, load_package, parameter_name
 
 __all__ = ["Rider"]
 
@@ -69,7 +76,7 @@ class Rider(FmiSlave):
 
         benchmark = self.physics.parameters.BenchmarkParameters.benchmark()
         for name, unit, text in self.physics.parameters.PARAMETER_TABLE:
-            fmi_name = "lambda" if name == "lam" else name
+            fmi_name = parameter_name(name)
             self.parameter(fmi_name, unit, f"Bicycle parameter for the rider's linear model: {text} "
                            "(Meijaard 2007)", getattr(benchmark, name))
         defaults = self.control.control.RiderSettings()
@@ -116,9 +123,7 @@ class Rider(FmiSlave):
 
     def _make_rider(self, values: dict[str, float], start: dict[str, float]) -> Any:
         phys, ctrl = self.physics, self.control.control
-        params = phys.parameters.BenchmarkParameters(**{
-            name: values["lambda" if name == "lam" else name]
-            for name in phys.parameters.BenchmarkParameters.names()})
+        params = benchmark_parameters(phys.parameters.BenchmarkParameters, values)
         settings = ctrl.RiderSettings(**{name: values[camel(name)] for name, *_ in ctrl.SETTINGS_TABLE})
         return ctrl.Rider(settings, phys.linear.canonical_matrices(params), params.g,
                           self._measurements(start))
@@ -174,11 +179,7 @@ class Rider(FmiSlave):
         try:
             self._rider = self._make_rider(self.values, self.values)
         except ValueError as err:
-            text = str(err)
-            for name, *_ in self.control.control.SETTINGS_TABLE:
-                if text.startswith(f"{name} ="):
-                    text = camel(name) + text[len(name):]
-            text = text.replace("lam =", "lambda =", 1) if text.startswith("lam =") else text
+            text = fmi_message(str(err), (name for name, *_ in self.control.control.SETTINGS_TABLE))
             self.fatal(f"invalid parameter or input: {text}")
         self._cache = None
         self._refresh()
