@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import shutil
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -109,11 +110,11 @@ def run_scenario(scenario: str, *, stop_time: float | None = None, step: float |
     """
     sc = load_scenario(scenario)
     system = _system(sc.system, ssp, dist)
-    plan = prepare(sc, system.fmus, [Connection(*c) for c in system.connections],
-                   system.parameters, stop_time=stop_time, step=step, algorithm=algorithm,
-                   overrides=parse_set(set), without=tuple(without or ()))
     folder = Path(out)
     try:
+        plan = prepare(sc, system.fmus, [Connection(*c) for c in system.connections],
+                       system.parameters, stop_time=stop_time, step=step, algorithm=algorithm,
+                       overrides=parse_set(set), without=tuple(without or ()))
         result = simulate(plan, progress=progress)
     except FmuCallError as err:
         partial = getattr(err, "result", None)
@@ -121,6 +122,9 @@ def run_scenario(scenario: str, *, stop_time: float | None = None, step: float |
             results.write_csv(partial, folder / f"{sc.name}.csv")
             results.write_summary(partial, folder / f"{sc.name}.json", sc.description)
         raise
+    finally:
+        if system.unzip_dir is not None:  # the FMUs extracted from the package
+            shutil.rmtree(system.unzip_dir, ignore_errors=True)
     files = Outputs(
         csv=results.write_csv(result, folder / f"{sc.name}.csv"),
         summary=results.write_summary(result, folder / f"{sc.name}.json", sc.description),
