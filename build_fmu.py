@@ -12,12 +12,15 @@ default experiment and the OSP step-size annotation.  Each FMU bundles the
 physics package ``fmu_src/bicycle`` as a project folder; the adapter script
 imports it under a private module name (see ``fmu_src/bicycle_fmu.py``).
 FMUs are built with ``needsExecutionTool="false"`` and FMU-state support,
-never with interpolated inputs.
+never with interpolated inputs.  Their linux64 binary is the project's FMI
+front (``fmu_src/front``), compiled here with the system C compiler, in
+front of pythonfmu's binary.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import shutil
 import sys
 import tempfile
@@ -28,6 +31,16 @@ from pythonfmu import FmuBuilder
 
 ROOT = Path(__file__).resolve().parent
 SRC = ROOT / "fmu_src"
+
+
+def _load_front_builder() -> object:
+    spec = importlib.util.spec_from_file_location("_build_front", SRC / "front" / "build_front.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+front = _load_front_builder()
 
 
 @dataclass(frozen=True)
@@ -83,6 +96,7 @@ def build(spec: FmuSpec, out: Path) -> Path:
             documentation_folder=docs if docs.is_dir() else None,
             needsExecutionTool=False, canGetAndSetFMUstate=True, canSerializeFMUstate=True,
             canInterpolateInputs=False)
+    front.add_front(Path(fmu))
     # pythonfmu leaves the script and its modules imported from the staging
     # folder; drop them so that another build in this process starts clean
     for module in (spec.script, *spec.modules.values()):
