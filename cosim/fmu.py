@@ -25,6 +25,7 @@ from fmpy.fmi2 import (
     fmi2CallbackFunctions,
     fmi2CallbackLoggerTYPE,
     fmi2Discard,
+    fmi2LastSuccessfulTime,
     fmi2Terminated,
 )
 from fmpy.model_description import ModelDescription, ScalarVariable
@@ -52,6 +53,7 @@ class StepOutcome:
     status: str
     terminated: bool = False
     message: str = ""
+    time: float | None = None  # after a discard: fmi2LastSuccessfulTime, the time the outputs hold
 
 
 class Slave:
@@ -100,9 +102,11 @@ class Slave:
 
     # -- logging and status checks ---------------------------------------------------
     def _log(self, _env: Any, _name: bytes, status: int, category: bytes, message: bytes) -> None:
+        # the FMI logger is printf-like: the FMUs write a literal '%' as "%%"
+        text = (message or b"").decode("utf-8", "replace").replace("%%", "%")
         self.messages.append(LogMessage(
             _STATUS[status] if 0 <= status < len(_STATUS) else str(status),
-            (category or b"").decode("utf-8", "replace"), (message or b"").decode("utf-8", "replace")))
+            (category or b"").decode("utf-8", "replace"), text))
 
     def _problems(self, since: int) -> list[str]:
         """Messages above ok logged since index ``since``, errors first."""
@@ -204,8 +208,10 @@ class Slave:
                                    self._problems(since)) from err
             terminated = bool(self._call("fmi2GetBooleanStatus", self._fmu.getBooleanStatus,
                                          fmi2Terminated))
+            reached = float(self._call("fmi2GetRealStatus", self._fmu.getRealStatus,
+                                       fmi2LastSuccessfulTime))
             last = next((m.text for m in reversed(self.messages) if m.status != "ok"), "")
-            return StepOutcome("discard", terminated, last)
+            return StepOutcome("discard", terminated, last, reached)
         self.time = time + step
         return StepOutcome("ok")
 

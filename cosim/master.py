@@ -28,7 +28,6 @@ It talks to the FMUs only through FMI (:mod:`cosim.fmu`).  One run:
 from __future__ import annotations
 
 import math
-import re
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -43,7 +42,6 @@ from .scenario import Disturbance, Scenario
 
 __all__ = ["Connection", "Plan", "RunResult", "prepare", "simulate"]
 
-_FALL_TIME = re.compile(r"at t = ([-+0-9.eE]+) s")
 
 
 @dataclass(frozen=True)
@@ -324,8 +322,7 @@ def _step(run: _Run, order: list[str], plan: Plan, t: float, result: RunResult) 
             result.status = "terminated" if outcome.terminated else "discarded"
             result.message = f"{name}: {outcome.message}"
             fallen = run.latest.get((name, "fallen"))
-            match = _FALL_TIME.search(outcome.message)
-            t_end = float(match.group(1)) if match else t + plan.step
+            t_end = outcome.time if outcome.time is not None else t
             if fallen:
                 result.fell, result.fall_time = True, t_end
             _record(result, run, plan, t_end)

@@ -7,17 +7,24 @@ the variables (names, units and descriptions come from the tables of
 ``bicycle.simulator.Simulator``.  The physics package is bundled into the
 FMU's resources and imported under a private module name.
 
-Error handling (pythonfmu maps a Python exception to fmi2Fatal and a False
-``do_step`` to fmi2Discard with terminated = true):
+Error handling (see ``fmi_support``: the slave logs at the status the call
+returns; the project's FMI front has already refused illegal calls, unknown
+value references, wrong types and non-finite values):
 
-* invalid parameters or start values: logged (naming the variable and the
-  value) and fmi2Fatal from ``fmi2ExitInitializationMode``;
-* a NaN or infinite input, a bad step size, a failed step: logged, the step
-  is refused (Discard, terminated), the last valid state stays readable;
+* values outside their declared ranges, invalid parameters or start values:
+  fmi2Error from ``fmi2ExitInitializationMode``, with a message naming the
+  variable and the value; the instance stays in Initialization Mode;
+* a tolerance given to ``fmi2SetupExperiment`` outside the range of the
+  ``tolerance`` parameter: fmi2Error from it;
+* a step the integrator cannot complete: fmi2Discard, terminated, the outputs
+  hold the last valid state and fmi2LastSuccessfulTime its time;
 * a fall (|roll| reaches ``rollLimit``, or the front wheel turns across the
   frame): the step stops there, the outputs hold the state at the fall,
   ``fallen`` is true, the log gives the time, and the step returns
-  Discard/terminated.
+  fmi2Discard/terminated with fmi2LastSuccessfulTime the fall time;
+* an FMU state that is not one of this bicycle (fields, non-finite numbers,
+  roll beyond ``rollLimit``, a configuration the wheels cannot have): fmi2Error
+  from ``fmi2SetFMUstate``, and the instance goes on from its own state.
 """
 
 from __future__ import annotations
@@ -80,6 +87,7 @@ START_VALUES: tuple[tuple[str, str, str, float, dict[str, str]], ...] = (
     ("tolerance", "1", "Accuracy of the internal integrator (relative, and absolute per SI unit); "
      "a tolerance given to fmi2SetupExperiment takes precedence", 1e-8, {"min": "1e-14", "max": "0.01"}),
 )
+TOLERANCE_RANGE = START_VALUES[-1][-1]
 
 OUTPUT_RANGES: dict[str, dict[str, str]] = {
     "roll": {"min": f"-{HALF_PI}", "max": HALF_PI},
@@ -192,49 +200,48 @@ class Bicycle(FmiSlave):
             return
         self.outputs = {fmi: out[name] for fmi, name in self._output_names.items()}
 
-    def get_real(self, vrs: list[int]) -> list[float]:
+    def refresh_outputs(self) -> None:
         """Outputs are available in Initialization Mode too."""
         if self._sim is None:
             self._provisional_outputs()
-        return super().get_real(vrs)
 
-    def get_boolean(self, vrs: list[int]) -> list[bool]:
-        """Outputs are available in Initialization Mode too."""
-        if self._sim is None:
-            self._provisional_outputs()
-        return super().get_boolean(vrs)
-
-    def setup_experiment(self, start_time: float, stop_time: float | None,  # noqa: ARG002 - FMI's
-                         tolerance: float | None) -> None:
+    def setup(self, start_time: float, stop_time: float | None,  # noqa: ARG002 - FMI's
+              tolerance: float | None) -> None:
         """Remember the start time and a tolerance that overrides the parameter."""
+        if tolerance is not None:
+            low, high = (float(v) for v in (TOLERANCE_RANGE["min"], TOLERANCE_RANGE["max"]))
+            if not low <= tolerance <= high:
+                self.refuse(f"fmi2SetupExperiment: tolerance = {tolerance!r} lies outside the range of "
+                            f"the tolerance parameter, [{low!r}, {high!r}]")
+                return
         self._start_time = float(start_time)
         self._tolerance_override = tolerance
 
-    def exit_initialization_mode(self) -> None:
+    def start(self) -> None:
         """Validate parameters and start values; compute consistent outputs."""
         try:
-            self._sim = self._make_simulator(self.values, self._tolerance())
+            sim = self._make_simulator(self.values, self._tolerance())
         except ValueError as err:
-            text = fmi_message(str(err))
-            if self._tolerance_override is not None and text.startswith("tolerance"):
-                text = "the tolerance given to fmi2SetupExperiment: " + text
-            self.fatal(f"invalid parameter: {text}")
+            self.refuse(f"fmi2ExitInitializationMode: invalid parameter: {fmi_message(str(err))}")
+            return
+        self._sim = sim
         self._update_outputs()
+
+    def current_time(self) -> float:
+        """The time of the state the outputs hold."""
+        return self._start_time if self._sim is None else self._sim.time
 
     def step(self, current_time: float, step_size: float) -> bool:
         """Advance to ``current_time + step_size`` with the inputs held constant."""
-        if self._sim is None:
-            self.log("fmi2DoStep called before initialization", Fmi2Status.error)
-            return False
         problem = self._check_step(current_time, step_size)
         if problem:
-            self.log(problem, Fmi2Status.error)
+            self.refuse(problem)
             return False
         result = self._sim.advance(current_time + step_size, [self.values[n] for n in self._inputs])
         self._update_outputs()
         if result.status == "ok":
             return True
-        self.log(result.message, Fmi2Status.discard if result.status == "fallen" else Fmi2Status.error)
+        self.log(result.message, Fmi2Status.discard)
         return False
 
     def _check_step(self, current_time: float, step_size: float) -> str:
@@ -250,28 +257,45 @@ class Bicycle(FmiSlave):
         return ""
 
     # -- FMU state ---------------------------------------------------------------------
-    def _get_fmu_state(self) -> dict[str, Any]:
+    def get_state(self) -> dict[str, Any]:
+        """Values, experiment settings and the simulator's state."""
         return {"values": dict(self.values), "tolerance_override": self._tolerance_override,
                 "start_time": self._start_time,
                 "simulator": None if self._sim is None else self._sim.get_state()}
 
-    def _set_fmu_state(self, state: dict[str, Any]) -> None:
-        if "__invalid__" in state:
-            self.fatal(f"fmi2SetFMUstate: {state['__invalid__']}")
+    def set_state(self, state: Any) -> None:
+        """Restore a state; everything is checked before anything changes."""
         try:
+            if not isinstance(state, dict) or set(state) != {"values", "tolerance_override",
+                                                             "start_time", "simulator"}:
+                msg = "its fields are not this FMU's"
+                raise ValueError(msg)  # noqa: TRY301
             values = {k: float(v) for k, v in state["values"].items()}
             if set(values) != set(self.values):
                 msg = "its variables are not this FMU's"
                 raise ValueError(msg)  # noqa: TRY301
-            self.values = values
-            self._tolerance_override = state["tolerance_override"]
-            self._start_time = float(state["start_time"])
-            if state["simulator"] is None:
-                self._sim = None
-                self.outputs = {}
-                return
-            self._sim = self._make_simulator(self.values, self._tolerance())
-            self._sim.set_state(state["simulator"])
-        except (KeyError, TypeError, ValueError) as err:
-            self.fatal(f"fmi2SetFMUstate: not a state of this FMU ({err})")
-        self._update_outputs()
+            for name, value in values.items():
+                if not math.isfinite(value):
+                    msg = f"{name} = {value!r} is not finite"
+                    raise ValueError(msg)  # noqa: TRY301
+            override = state["tolerance_override"]
+            override = None if override is None else float(override)
+            start_time = float(state["start_time"])
+            if not math.isfinite(start_time):
+                msg = f"its start time = {start_time!r} is not finite"
+                raise ValueError(msg)  # noqa: TRY301
+            sim = None
+            if state["simulator"] is not None:
+                tolerance = override if override is not None else values["tolerance"]
+                sim = self._make_simulator(values, tolerance)
+                sim.set_state(state["simulator"])
+        except (KeyError, TypeError, ValueError, AttributeError) as err:
+            self.refuse(f"fmi2SetFMUstate: not a valid state of this FMU ({fmi_message(str(err))})")
+            return
+        self.values, self._tolerance_override, self._start_time = values, override, start_time
+        self._sim = sim
+        if sim is None:
+            self.outputs = {}
+            self._provisional_key = None
+        else:
+            self._update_outputs()

@@ -5,8 +5,11 @@
   ``dependencies`` of the outputs, and ``InitialUnknowns``;
 * it registers variables from (name, unit, description) tables and keeps
   their values in one dict;
-* it guards the FMI entry points against pythonfmu 0.7.0's handling of Python
-  exceptions (see :meth:`FmiSlave.fatal`);
+* no Python exception leaves it (pythonfmu 0.7.0's binary would answer
+  fmi2Fatal and then release its references twice): every entry point
+  reports how it went by logging at the status the call is to return, which
+  the project's FMI front (``fmu_src/front``) turns into the call's status;
+  Python warnings raised inside go to the FMI log as warnings;
 * :func:`load_package` imports a bundled package under a private name, so
   that several FMUs and the host never share modules.
 
@@ -16,14 +19,14 @@ name (``bicycle_fmu_support``, ``rider_fmu_support``).
 
 from __future__ import annotations
 
-import ctypes
 import importlib.util
 import math
 import sys
+import warnings
 from collections.abc import Callable, Iterable
 from pathlib import Path
 from types import ModuleType
-from typing import Any, NoReturn
+from typing import Any
 from xml.etree.ElementTree import Element, SubElement
 
 from pythonfmu import (
@@ -38,7 +41,7 @@ from pythonfmu import (
 )
 from pythonfmu.enums import Fmi2Status
 
-__all__ = ["HALF_PI", "UNITS", "FmiSlave", "benchmark_parameters", "camel", "fmi_message",
+__all__ = ["FRONT_CHANNEL", "HALF_PI", "UNITS", "FmiSlave", "benchmark_parameters", "camel", "fmi_message",
            "load_package", "parameter_name"]
 
 HALF_PI = f"{math.pi / 2:.16g}"
@@ -64,9 +67,9 @@ UNITS: dict[str, tuple[dict[str, str], tuple[tuple[str, float], ...]]] = {
     "J": ({"kg": "1", "m": "2", "s": "-2"}, ()),
 }
 
-_incref = ctypes.pythonapi.Py_IncRef
-_incref.argtypes = [ctypes.py_object]
-_incref.restype = None
+# The log category on which a slave tells the front the time its outputs hold after a refused
+# step (fmi2LastSuccessfulTime); the front reads it and passes it on to nobody.
+FRONT_CHANNEL = "frontChannel"
 
 
 def camel(name: str) -> str:
@@ -274,39 +277,45 @@ class FmiSlave(Fmi2Slave):
                        dependencies=indices(dependencies[name]))
         return root
 
-    # -- errors -------------------------------------------------------------------------
-    def fatal(self, message: str) -> NoReturn:
-        """Log ``message`` as an error and end the instance with fmi2Fatal.
+    # -- the FMI entry points ------------------------------------------------------------
+    def refuse(self, message: str) -> None:
+        """Log ``message`` at error level: the current FMI call returns fmi2Error.
 
-        pythonfmu 0.7.0 turns a Python exception into fmi2Fatal, but then
-        releases its references to this instance, its log queue and its class
-        twice (in its exception handler and again in fmi2FreeInstance); a
-        master that frees the instance would corrupt memory.  Each of the
-        three gets one reference that is never released first, so the
-        instance is simply kept (a fatal error is the end of it anyway).
+        The caller must leave the instance as it was (a refused call changes nothing).
         """
         self.log(message, Fmi2Status.error)
-        for obj in (self, self.log_queue, type(self)):
-            _incref(obj)
-        raise RuntimeError(message)
 
-    def _guard(self, function: Callable[..., Any], *args: Any) -> Any:
-        try:
-            return function(*args)
-        except Exception as err:  # noqa: BLE001 - every error must end cleanly
-            self.fatal(f"{function.__name__}: {err}")
+    def _guard(self, function: Callable[..., Any], *args: Any, default: Any = None) -> Any:
+        """Run one entry point: no exception escapes, Python warnings go to the FMI log."""
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            try:
+                result = function(*args)
+            except Exception as err:  # noqa: BLE001 - every error must reach the FMI log, never the host
+                self.refuse(f"{function.__name__}: internal error: {type(err).__name__}: {err}")
+                result = default
+        for w in caught:
+            self.log(f"{w.category.__name__}: {w.message}", Fmi2Status.warning)
+        return result
+
+    def refresh_outputs(self) -> None:
+        """Bring ``self.outputs`` up to date before they are read (default: nothing to do)."""
+
+    def _get(self, getter: Callable[[Any, list[int]], list[Any]], vrs: list[int]) -> list[Any]:
+        self.refresh_outputs()
+        return getter(self, vrs)
 
     def get_real(self, vrs: list[int]) -> list[float]:  # noqa: D102
-        return self._guard(super().get_real, vrs)
+        return self._guard(self._get, Fmi2Slave.get_real, vrs, default=[0.0] * len(vrs))
 
     def get_integer(self, vrs: list[int]) -> list[int]:  # noqa: D102
-        return self._guard(super().get_integer, vrs)
+        return self._guard(self._get, Fmi2Slave.get_integer, vrs, default=[0] * len(vrs))
 
     def get_boolean(self, vrs: list[int]) -> list[bool]:  # noqa: D102
-        return self._guard(super().get_boolean, vrs)
+        return self._guard(self._get, Fmi2Slave.get_boolean, vrs, default=[False] * len(vrs))
 
     def get_string(self, vrs: list[int]) -> list[str]:  # noqa: D102
-        return self._guard(super().get_string, vrs)
+        return self._guard(self._get, Fmi2Slave.get_string, vrs, default=[""] * len(vrs))
 
     def set_real(self, vrs: list[int], values: list[float]) -> None:  # noqa: D102
         self._guard(super().set_real, vrs, values)
@@ -320,23 +329,87 @@ class FmiSlave(Fmi2Slave):
     def set_string(self, vrs: list[int], values: list[str]) -> None:  # noqa: D102
         self._guard(super().set_string, vrs, values)
 
+    def setup_experiment(self, start_time: float, stop_time: float | None,  # noqa: D102
+                         tolerance: float | None) -> None:
+        self._guard(self.setup, start_time, stop_time, tolerance)
+
+    def enter_initialization_mode(self) -> None:  # noqa: D102
+        self._guard(lambda: None)
+
+    def exit_initialization_mode(self) -> None:
+        """Refuse values outside their declared ranges, then :meth:`start`."""
+        def check_and_start() -> None:
+            problems = self.range_problems()
+            if problems:
+                self.refuse("fmi2ExitInitializationMode: " + "; ".join(problems))
+                return
+            self.start()
+        self._guard(check_and_start)
+
+    def terminate(self) -> None:  # noqa: D102
+        self._guard(lambda: None)
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        """Run :meth:`step`; on a refused step, tell the front the time the outputs hold."""
+        done = self._guard(self.step, current_time, step_size, default=False)
+        if not done:
+            self.log(repr(float(self.current_time())), category=FRONT_CHANNEL)
+        return bool(done)
+
+    def _get_fmu_state(self) -> Any:
+        return self._guard(self.get_state)
+
+    def _set_fmu_state(self, state: Any) -> None:
+        def restore() -> None:
+            if isinstance(state, dict) and "__invalid__" in state:
+                self.refuse(f"fmi2SetFMUstate: {state['__invalid__']}")
+                return
+            self.set_state(state)
+        self._guard(restore)
+
     @staticmethod
     def _fmu_state_from_bytes(state: bytes) -> dict[str, Any]:
-        """Decode a serialized state; a malformed one is reported by ``_set_fmu_state``."""
+        """Decode a serialized state; a malformed one is refused by ``_set_fmu_state``."""
         try:
             return Fmi2Slave._fmu_state_from_bytes(state)  # noqa: SLF001 - the base class's
         except Exception as err:  # noqa: BLE001 - reported where an instance can log it
             return {"__invalid__": f"not a serialized state of this FMU ({err})"}
 
-    def do_step(self, current_time: float, step_size: float) -> bool:
-        """Run :meth:`step`; any error ends the run with Discard instead of fmi2Fatal."""
-        try:
-            return bool(self.step(current_time, step_size))
-        except Exception as err:  # noqa: BLE001 - every error must end cleanly
-            self.log(f"internal error at t = {current_time!r} s: {type(err).__name__}: {err}",
-                     Fmi2Status.error)
-            return False
+    def range_problems(self) -> list[str]:
+        """The values outside the min/max their variables declare, one message each."""
+        problems = []
+        for name, attributes in self.xml_attributes.items():
+            value = self.values.get(name)
+            if value is None:
+                continue
+            low, high = attributes.get("min"), attributes.get("max")
+            if low is not None and not value >= float(low):
+                problems.append(f"{name} = {value!r} is below its minimum {low}")
+            elif high is not None and not value <= float(high):
+                problems.append(f"{name} = {value!r} is above its maximum {high}")
+        return problems
+
+    # -- what the slaves implement ----------------------------------------------------------
+    def setup(self, start_time: float, stop_time: float | None, tolerance: float | None) -> None:
+        """fmi2SetupExperiment (the front has checked that the times are finite)."""
+        raise NotImplementedError
+
+    def start(self) -> None:
+        """fmi2ExitInitializationMode, once the values lie in their ranges."""
+        raise NotImplementedError
 
     def step(self, current_time: float, step_size: float) -> bool:
-        """Advance one communication step (True: done, False: Discard and terminate)."""
+        """Advance one communication step (True: done, False: refused, Discard and terminate)."""
+        raise NotImplementedError
+
+    def current_time(self) -> float:
+        """The time the outputs hold."""
+        raise NotImplementedError
+
+    def get_state(self) -> dict[str, Any]:
+        """Everything that determines the future (JSON-serializable)."""
+        raise NotImplementedError
+
+    def set_state(self, state: Any) -> None:
+        """Restore a state of :meth:`get_state`; refuse (and change nothing) an invalid one."""
         raise NotImplementedError

@@ -19,8 +19,6 @@ import re
 from pathlib import Path
 from typing import Any
 
-from pythonfmu.enums import Fmi2Status
-
 try:  # inside the FMU, build_fmu.py bundles the support module under this name
     from rider_fmu_support import (
         FmiSlave,
@@ -159,77 +157,90 @@ class Rider(FmiSlave):
             return
         try:
             self.outputs = self._commands(self._rider, self._time, self.values)
-        except ValueError as err:  # a non-finite input: keep the last outputs, say why
-            self.log(f"outputs not updated at t = {self._time!r} s: {err}", Fmi2Status.error)
+        except (ValueError, ArithmeticError) as err:  # keep the last outputs, and refuse them
+            self.refuse(f"outputs cannot be computed at t = {self._time!r} s: {err}")
         self._cache = (key, self.outputs)
 
-    def get_real(self, vrs: list[int]) -> list[float]:
+    def refresh_outputs(self) -> None:
         """Outputs are computed on demand from the current inputs."""
         self._refresh()
-        return super().get_real(vrs)
 
     # -- life cycle ----------------------------------------------------------------------
-    def setup_experiment(self, start_time: float, stop_time: float | None,  # noqa: ARG002 - FMI's
-                         tolerance: float | None) -> None:  # noqa: ARG002
+    def setup(self, start_time: float, stop_time: float | None,  # noqa: ARG002 - FMI's
+              tolerance: float | None) -> None:  # noqa: ARG002
         """Remember the start time (the control law has no tolerance to set)."""
         self._time = float(start_time)
 
-    def exit_initialization_mode(self) -> None:
+    def start(self) -> None:
         """Build the control law from the parameters; the path starts at the inputs' pose."""
         try:
-            self._rider = self._make_rider(self.values, self.values)
-        except ValueError as err:
+            rider = self._make_rider(self.values, self.values)
+        except (ValueError, ArithmeticError) as err:
             text = fmi_message(str(err), (name for name, *_ in self.control.control.SETTINGS_TABLE))
-            self.fatal(f"invalid parameter or input: {text}")
+            self.refuse(f"fmi2ExitInitializationMode: invalid parameter or input: {text}")
+            return
+        self._rider = rider
         self._cache = None
         self._refresh()
+
+    def current_time(self) -> float:
+        """The time of the rider's state."""
+        return self._time
 
     def step(self, current_time: float, step_size: float) -> bool:
         """Advance the internal state over the step with the inputs held."""
         if self._rider is None:
-            self.log("fmi2DoStep called before initialization", Fmi2Status.error)
+            self.refuse("fmi2DoStep called before initialization")
             return False
         if not (math.isfinite(step_size) and step_size > 0.0):
-            self.log(f"communicationStepSize = {step_size!r}: must be positive and finite",
-                     Fmi2Status.error)
+            self.refuse(f"communicationStepSize = {step_size!r}: must be positive and finite")
             return False
         for name, _ in INPUTS:
             if not math.isfinite(self.values[name]):
-                self.log(f"input {name} = {self.values[name]!r} at t = {current_time!r} s: must be "
-                         "finite", Fmi2Status.error)
+                self.refuse(f"input {name} = {self.values[name]!r} at t = {current_time!r} s: must be finite")
                 return False
         late = abs(current_time - self._time) > 1e-9 * max(1.0, abs(self._time))
         if not math.isfinite(current_time) or late:
-            self.log(f"currentCommunicationPoint = {current_time!r} s, but the FMU is at "
-                     f"t = {self._time!r} s", Fmi2Status.error)
+            self.refuse(f"currentCommunicationPoint = {current_time!r} s, but the FMU is at "
+                        f"t = {self._time!r} s")
             return False
         self._rider.advance(current_time, step_size, self._measurements(self.values))
         self._time = current_time + step_size
         return True
 
     # -- FMU state -------------------------------------------------------------------------
-    def _get_fmu_state(self) -> dict[str, Any]:
+    def get_state(self) -> dict[str, Any]:
+        """Values, time, start pose and the control law's state."""
         return {"values": dict(self.values), "time": self._time,
                 "start": None if self._rider is None else
                 {f: getattr(self._rider.start, p) for f, p in INPUTS},
                 "rider": None if self._rider is None else self._rider.get_state()}
 
-    def _set_fmu_state(self, state: dict[str, Any]) -> None:
-        if "__invalid__" in state:
-            self.fatal(f"fmi2SetFMUstate: {state['__invalid__']}")
+    def set_state(self, state: Any) -> None:
+        """Restore a state; everything is checked before anything changes."""
         try:
+            if not isinstance(state, dict) or set(state) != {"values", "time", "start", "rider"}:
+                msg = "its fields are not this FMU's"
+                raise ValueError(msg)  # noqa: TRY301
             values = dict(state["values"])
             if set(values) != set(self.values):
                 msg = "its variables are not this FMU's"
                 raise ValueError(msg)  # noqa: TRY301
-            self.values = values
-            self._time = float(state["time"])
-            if state["rider"] is None:
-                self._rider = None
-            else:
-                self._rider = self._make_rider(self.values, {**self.values, **state["start"]})
-                self._rider.set_state(state["rider"])
-        except (KeyError, TypeError, ValueError) as err:
-            self.fatal(f"fmi2SetFMUstate: not a state of this FMU ({err})")
+            for name, value in values.items():
+                if isinstance(value, float) and not math.isfinite(value):
+                    msg = f"{name} = {value!r} is not finite"
+                    raise ValueError(msg)  # noqa: TRY301
+            time = float(state["time"])
+            if not math.isfinite(time):
+                msg = f"its time = {time!r} is not finite"
+                raise ValueError(msg)  # noqa: TRY301
+            rider = None
+            if state["rider"] is not None:
+                rider = self._make_rider(values, {**values, **state["start"]})
+                rider.set_state(state["rider"])
+        except (KeyError, TypeError, ValueError, AttributeError, ArithmeticError) as err:
+            self.refuse(f"fmi2SetFMUstate: not a valid state of this FMU ({err})")
+            return
+        self.values, self._time, self._rider = values, time, rider
         self._cache = None
         self._refresh()

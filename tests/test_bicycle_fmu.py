@@ -224,9 +224,12 @@ def test_weave_grows_until_the_bicycle_falls(fmu):
         t_fall = float(match.group(1))
         assert t <= t_fall <= t + h
         assert abs(t_fall - _fall_time_reference(BenchmarkParameters.benchmark(), 1.2)) < 1e-6
-        # a further step is refused cleanly, the state stays readable
-        again = s.do_step(t + h, h)
-        assert again.status == "discard" and again.terminated
+        # fmi2LastSuccessfulTime is the fall instant, the time the outputs hold
+        assert outcome.time == pytest.approx(t_fall, abs=1e-9)
+        # the instance is in Step Failed: a further step is an illegal call, refused with
+        # fmi2Error; the state stays readable
+        with pytest.raises(FmuCallError, match="fmi2DoStep is not allowed in state Step Failed"):
+            s.do_step(t + h, h)
         assert s.get_one("roll") == roll
 
 
@@ -315,15 +318,19 @@ def test_serialized_state_is_plain_json(fmu):
         state = s.get_state()
         data = s.serialize_state(state)
         s.free_state(state)
-    decoded = json.loads(data.decode("utf-8"))
+    # the front's header (magic, format, GUID, ...), the slave's JSON, an 8-byte checksum
+    assert data.startswith(b"BFMUSTAT")
+    decoded = json.loads(data[data.index(b"{"):-8].decode("utf-8"))
     assert decoded["simulator"]["t"] == 0.0
 
 
 # -- bad input ---------------------------------------------------------------------------
 @pytest.mark.parametrize(("name", "value"), [("mB", -85.0), ("lambda", 2.0), ("rF", 0.0),
                                              ("IBxz", 10.0), ("tolerance", 0.0),
-                                             ("roll_start", 1.3), ("speed_start", math.nan)])
+                                             ("roll_start", 1.3), ("rollLimit", 2.0),
+                                             ("tolerance", 5e-324)])
 def test_invalid_parameters_fail_initialization_naming_them(fmu, name, value):
+    """fmi2Error naming the variable; the instance stays in Initialization Mode, fixable."""
     s = Slave(fmu, "bicycle")
     try:
         s.setup(0.0)
@@ -332,38 +339,41 @@ def test_invalid_parameters_fail_initialization_naming_them(fmu, name, value):
             s.exit_initialization()
         errors = [m.text for m in s.messages if m.status == "error"]
         assert errors and name in errors[0] and (repr(value) in errors[0] or str(value) in errors[0])
-        assert name in str(err.value)
+        assert name in str(err.value) and "status error" in str(err.value)
+        s.set({name: float(s.variables[name].start)})
+        s.exit_initialization()  # fixed, the same instance goes on
+        assert s.do_step(0.0, 0.01).status == "ok"
     finally:
         s.free()
 
 
 @pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
-def test_non_finite_input_ends_the_run_cleanly(fmu, bad):
+def test_non_finite_input_is_refused_and_the_previous_value_stays(fmu, bad):
     with start(fmu, speed_start=5.0, roll_start=0.1) as s:
         run(s, 1.0, 0.1)
-        before = s.get(OUTPUTS)
-        s.set({"steerTorque": bad})
-        outcome = s.do_step(1.0, 0.1)
-        assert outcome.status == "discard" and outcome.terminated
-        assert "steerTorque" in outcome.message and repr(bad) in outcome.message
-        assert s.get(OUTPUTS) == before
+        s.set({"steerTorque": 0.25})
+        with pytest.raises(FmuCallError, match="status error.*steerTorque = (nan|inf|-inf) refused"):
+            s.set({"steerTorque": bad})
+        assert s.get_one("steerTorque") == 0.25
+        assert s.do_step(1.0, 0.1).status == "ok"
 
 
 @pytest.mark.parametrize("h", [0.0, -0.01, math.nan, math.inf])
-def test_bad_step_size_ends_the_run_cleanly(fmu, h):
+def test_bad_step_size_is_refused_and_changes_nothing(fmu, h):
     with start(fmu) as s:
         run(s, 0.5, 0.1)
         before = s.get(OUTPUTS)
-        outcome = s.do_step(0.5, h)
-        assert outcome.status == "discard" and outcome.terminated
-        assert "communicationStepSize" in outcome.message
+        with pytest.raises(FmuCallError, match="status error.*communicationStepSize"):
+            s.do_step(0.5, h)
         assert s.get(OUTPUTS) == before
+        assert s.do_step(0.5, 0.1).status == "ok"  # the instance goes on
 
 
 def test_step_from_wrong_time_is_refused(fmu):
     with start(fmu) as s:
-        outcome = s.do_step(0.3, 0.1)
-        assert outcome.status == "discard" and "currentCommunicationPoint" in outcome.message
+        with pytest.raises(FmuCallError, match="status error.*currentCommunicationPoint = 0.3"):
+            s.do_step(0.3, 0.1)
+        assert s.do_step(0.0, 0.1).status == "ok"
 
 
 # -- instances ---------------------------------------------------------------------------
@@ -463,7 +473,7 @@ def test_libcosim_gives_the_same_outputs(fmu, md):
     np.testing.assert_allclose(np.array(ours), rows[1:], rtol=1e-12, atol=1e-12)
 
 
-# -- fatal errors in a plain fmpy host --------------------------------------------------------
+# -- refused initialization in a plain fmpy host ------------------------------------------------
 FATAL_THEN_REUSE = """
 import sys
 from fmpy import extract, read_model_description
@@ -482,7 +492,7 @@ for i in range(3):  # a fatal initialization, then freeInstance, as a careless h
     try:
         fmu.exitInitializationMode()
     except FMICallException as err:
-        assert err.status == 4, err.status
+        assert err.status == 3, err.status  # fmi2Error: a refused value, the instance survives
     fmu.freeInstance()
 fmu = FMU2Slave(guid=md.guid, unzipDirectory=folder, modelIdentifier="Bicycle", instanceName="b")
 fmu.instantiate()
@@ -497,8 +507,8 @@ fmu.freeInstance()
 """
 
 
-def test_freeing_a_fatal_instance_does_not_crash_the_host(fmu, tmp_path):
-    """FMI forbids calls after fmi2Fatal, but a host that frees anyway must survive."""
+def test_freeing_a_refused_instance_does_not_crash_the_host(fmu, tmp_path):
+    """Instances whose initialization was refused are freed, and the next one runs."""
     import subprocess
     import sys
     script = tmp_path / "fatal_then_reuse.py"
@@ -511,7 +521,6 @@ def test_freeing_a_fatal_instance_does_not_crash_the_host(fmu, tmp_path):
 
 def test_malformed_serialized_state_is_reported(fmu):
     with start(fmu) as s:
-        state = s.deserialize_state(b"{not json")
-        with pytest.raises(FmuCallError, match="fmi2SetFMUstate") as err:
-            s.set_state(state)
-        assert "not a serialized state" in str(err.value)
+        with pytest.raises(FmuCallError, match="fmi2DeSerializeFMUstate.*status error") as err:
+            s.deserialize_state(b"{not json")
+        assert "too short to be a serialized state" in str(err.value)

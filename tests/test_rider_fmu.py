@@ -204,12 +204,11 @@ def test_invalid_settings_fail_initialization_naming_them(fmu, name, value, text
         s.free()
 
 
-def test_non_finite_input_ends_the_run_cleanly(fmu):
+def test_non_finite_input_is_refused_and_the_previous_value_stays(fmu):
     with start(fmu, {"speed": 5.0}) as s:
         assert s.do_step(0.0, 0.1).status == "ok"
         before = s.get(OUTPUTS)
-        s.set({"roll": math.nan})
+        with pytest.raises(FmuCallError, match="status error.*roll = nan refused"):
+            s.set({"roll": math.nan})
         assert s.get(OUTPUTS) == before  # outputs not silently NaN
-        outcome = s.do_step(0.1, 0.1)
-        assert outcome.status == "discard" and outcome.terminated
-        assert "roll" in outcome.message and "nan" in outcome.message
+        assert s.do_step(0.1, 0.1).status == "ok"

@@ -211,10 +211,76 @@ class Simulator:
                 "n_rejected": n_rejected, "inputs": list(self._inputs), "fallen": self.fallen}
 
     def set_state(self, state: dict[str, Any]) -> None:
-        """Restore a state from :meth:`get_state`."""
-        self._inputs = tuple(float(v) for v in state["inputs"])
-        self._solver.fun = reduced_rhs(self.wh, self._inputs)
-        self._solver.set_state((state["t"], state["y"], state["f"], state["h"],
-                                state["n_steps"], state["n_rejected"]))
+        """Restore a state from :meth:`get_state`; an invalid one changes nothing.
+
+        Raises
+        ------
+        SimulationError
+            If ``state`` is not a state this bicycle can be in (see :meth:`check_state`).
+        """
+        inputs, fun, solver_state = self.check_state(state)
+        self._inputs = inputs
+        self._solver.fun = fun
+        self._solver.set_state(solver_state)
         self.fallen = bool(state["fallen"])
         self._outputs = self._compute_outputs()
+
+    def check_state(self, state: Any) -> tuple[tuple[float, ...], Any, tuple]:
+        """Validate a state from :meth:`get_state` (possibly deserialized from elsewhere).
+
+        A valid state has the keys and lengths of :meth:`get_state`, finite
+        numbers, |roll| within ``roll_limit`` (at it only if fallen), |steer|
+        below pi/2, a configuration where the front wheel touches the ground,
+        and a stored derivative equal to the equations' at that state.
+
+        Returns
+        -------
+        inputs, right-hand side, integrator state
+            What :meth:`set_state` installs.
+        """
+        keys = {"t", "y", "f", "h", "n_steps", "n_rejected", "inputs", "fallen"}
+        if not isinstance(state, dict) or set(state) != keys:
+            msg = "not a state of this bicycle: its fields differ"
+            raise SimulationError(msg)
+        try:
+            t, h = float(state["t"]), float(state["h"])
+            y = [float(v) for v in state["y"]]
+            f = [float(v) for v in state["f"]]
+            inputs = tuple(float(v) for v in state["inputs"])
+            counters = int(state["n_steps"]), int(state["n_rejected"])
+        except (TypeError, ValueError) as err:
+            msg = f"not a state of this bicycle: {err}"
+            raise SimulationError(msg) from err
+        n = len(REDUCED_NAMES)
+        if len(y) != n or len(f) != n or len(inputs) != len(self._inputs):
+            msg = "not a state of this bicycle: its vectors have the wrong length"
+            raise SimulationError(msg)
+        named = {"time": t, "step size": h, **dict(zip(REDUCED_NAMES, y)),
+                 **{f"derivative of {k}": v for k, v in zip(REDUCED_NAMES, f)},
+                 **{f"input {i}": v for i, v in enumerate(inputs)}}
+        for name, value in named.items():
+            if not math.isfinite(value):
+                msg = f"the state's {name} = {value!r} is not finite"
+                raise SimulationError(msg)
+        if h <= 0.0:
+            msg = f"the state's step size = {h!r} must be positive"
+            raise SimulationError(msg)
+        roll, steer = y[_ROLL], y[_STEER]
+        fallen = bool(state["fallen"])
+        if abs(roll) > self.roll_limit * (1.0 + 1e-9) or (not fallen and abs(roll) >= self.roll_limit):
+            msg = f"the state's roll = {roll!r} rad lies beyond rollLimit = {self.roll_limit!r} rad"
+            raise SimulationError(msg)
+        if abs(steer) > STEER_LIMIT * (1.0 + 1e-9):
+            msg = f"the state's steer = {steer!r} rad lies beyond pi/2"
+            raise SimulationError(msg)
+        fun = reduced_rhs(self.wh, inputs)
+        try:
+            expected = fun(t, y)
+        except (PitchError, IntegrationError, ZeroDivisionError, OverflowError) as err:
+            msg = f"the state's configuration is not one of this bicycle ({err})"
+            raise SimulationError(msg) from err
+        scale = max(1.0, *(abs(v) for v in expected))
+        if any(abs(a - b) > 1e-9 * scale for a, b in zip(f, expected)):
+            msg = "the state's stored derivative does not match the equations at its configuration"
+            raise SimulationError(msg)
+        return inputs, fun, (t, y, f, h, *counters)

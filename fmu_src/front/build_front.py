@@ -74,7 +74,7 @@ def model_header(model_description: bytes, python: str | None = None) -> str:
         " - do not edit. */",
         f"#define FRONT_MODEL_IDENTIFIER {_c_string(identifier)}",
         f"#define FRONT_GUID {_c_string(root.get('guid'))}",
-        f"#define FRONT_PYTHON_VERSION \"{sys.version_info.major}.{sys.version_info.minor}\"",
+        f'#define FRONT_PYTHON_VERSION "{sys.version_info.major}.{sys.version_info.minor}"',
         f"#define FRONT_BUILD_PYTHON {_c_string(python)}",
         f"#define FRONT_BUILD_PYTHON_REAL {_c_string(os.path.realpath(python))}",
         f"#define FRONT_BUILD_LIBPYTHON {_c_string(_libpython())}",

@@ -169,7 +169,6 @@ struct front_state {
 static pthread_mutex_t registry_lock = PTHREAD_MUTEX_INITIALIZER;
 static component *instances;
 static bridge_functions bridge;
-static int bridge_loaded;
 
 static component *lookup(fmi2Component c)
 {
@@ -527,32 +526,36 @@ static int ensure_python(void)
     if (!python_ready && !python_problem[0]) {
         char exe[PATH_MAX + 32], lib[PATH_MAX + 32], looked[3 * MESSAGE_SIZE / 4];
         void *handle = NULL;
+        int found = 0;
         Py_IsInitialized_f *running = (Py_IsInitialized_f *)dlsym(RTLD_DEFAULT, "Py_IsInitialized");
         if (running && running()) {
-            handle = RTLD_DEFAULT; /* a Python host, or an FMU loaded before */
+            handle = RTLD_DEFAULT; /* a Python host, or an FMU loaded before (RTLD_DEFAULT is NULL) */
+            found = 1;
             snprintf(exe, sizeof exe, "the running interpreter");
             snprintf(lib, sizeof lib, "the running interpreter");
         } else if (find_python(exe, sizeof exe, lib, sizeof lib, looked, sizeof looked)) {
             handle = dlopen(lib, RTLD_NOW | RTLD_GLOBAL | RTLD_NODELETE);
-            if (!handle) snprintf(python_problem, sizeof python_problem, "cannot load %s: %s", lib, dlerror());
+            found = handle != NULL;
+            if (!found) snprintf(python_problem, sizeof python_problem, "cannot load %s: %s", lib, dlerror());
         } else {
             snprintf(python_problem, sizeof python_problem,
                      "no usable Python (CPython %s with its shared libpython) was found; looked at: %s",
                      FRONT_PYTHON_VERSION, looked);
         }
-        if (handle && start_python(handle, exe, lib)) {
+        if (found && start_python(handle, exe, lib)) {
             Dl_info self;
             char path[PATH_MAX + 64];
             if (dladdr((void *)&fmi2Instantiate, &self) && self.dli_fname) {
                 snprintf(path, sizeof path, "%s", self.dli_fname);
                 parent(path);
                 append(path, sizeof path, "/%s_pythonfmu.so", FRONT_MODEL_IDENTIFIER);
-                python_ready = bridge_loaded = load_bridge(path);
+                python_ready = load_bridge(path);
             } else {
                 snprintf(python_problem, sizeof python_problem, "cannot locate the FMU's binary folder");
             }
         }
     }
+    if (!python_ready && !python_problem[0]) snprintf(python_problem, sizeof python_problem, "Python could not be started");
     int ready = python_ready;
     pthread_mutex_unlock(&python_lock);
     return ready;
@@ -639,6 +642,17 @@ static int check_settable(component *c, const char *function, const front_variab
 }
 
 #define CHECK_ARRAYS() do { if (nvr > 0) { NOT_NULL(vr); NOT_NULL(value); } } while (0)
+
+/* The shortest text that reads back as `v` (like Python's repr), in `buf` of REAL_TEXT bytes. */
+#define REAL_TEXT 32
+static const char *real_text(double v, char *buf)
+{
+    for (int digits = 1; digits <= 17; digits++) {
+        snprintf(buf, REAL_TEXT, "%.*g", digits, v);
+        if (!isfinite(v) || strtod(buf, NULL) == v) break;
+    }
+    return buf;
+}
 
 /* -- FMI functions ------------------------------------------------------------------------- */
 
@@ -779,16 +793,20 @@ fmi2Status fmi2SetupExperiment(fmi2Component cv, fmi2Boolean toleranceDefined, f
 {
     BEGIN(SetupExperiment, MASK_SetupExperiment);
     if (!isfinite(startTime)) {
-        front_log(c, fmi2Error, "fmi2SetupExperiment: startTime = %.17g s must be finite", startTime);
+        char a[REAL_TEXT];
+        front_log(c, fmi2Error, "fmi2SetupExperiment: startTime = %s s must be finite", real_text(startTime, a));
         return fmi2Error;
     }
     if (stopTimeDefined && !(isfinite(stopTime) && stopTime >= startTime)) {
-        front_log(c, fmi2Error, "fmi2SetupExperiment: stopTime = %.17g s must be finite and not before "
-                  "startTime = %.17g s", stopTime, startTime);
+        char a[REAL_TEXT], b[REAL_TEXT];
+        front_log(c, fmi2Error, "fmi2SetupExperiment: stopTime = %s s must be finite and not before "
+                  "startTime = %s s", real_text(stopTime, a), real_text(startTime, b));
         return fmi2Error;
     }
     if (toleranceDefined && !(isfinite(tolerance) && tolerance > 0.0)) {
-        front_log(c, fmi2Error, "fmi2SetupExperiment: tolerance = %.17g must be positive and finite", tolerance);
+        char a[REAL_TEXT];
+        front_log(c, fmi2Error, "fmi2SetupExperiment: tolerance = %s must be positive and finite",
+                  real_text(tolerance, a));
         return fmi2Error;
     }
     fmi2Status s = finish(c, bridge.SetupExperiment(c->inner, toleranceDefined, tolerance, startTime,
@@ -842,7 +860,9 @@ fmi2Status fmi2GetReal(fmi2Component cv, const fmi2ValueReference vr[], size_t n
     fmi2Status s = finish(c, bridge.GetReal(c->inner, vr, nvr, value));
     for (size_t i = 0; s < fmi2Error && i < nvr; i++) {
         if (!isfinite(value[i])) {
-            front_log(c, fmi2Error, "fmi2GetReal: %s = %g is not finite", variable(vr[i])->name, value[i]);
+            char a[REAL_TEXT];
+            front_log(c, fmi2Error, "fmi2GetReal: %s = %s is not finite", variable(vr[i])->name,
+                      real_text(value[i], a));
             s = fmi2Error;
         }
     }
@@ -878,8 +898,9 @@ fmi2Status fmi2SetReal(fmi2Component cv, const fmi2ValueReference vr[], size_t n
     if (!check_set(c, "fmi2SetReal", vr, nvr, T_REAL)) return fmi2Error;
     for (size_t i = 0; i < nvr; i++) {
         if (!isfinite(value[i])) {
-            front_log(c, fmi2Error, "fmi2SetReal: %s = %g refused: values must be finite (%s keeps its value)",
-                      variable(vr[i])->name, value[i], variable(vr[i])->name);
+            char a[REAL_TEXT];
+            front_log(c, fmi2Error, "fmi2SetReal: %s = %s refused: values must be finite (%s keeps its value)",
+                      variable(vr[i])->name, real_text(value[i], a), variable(vr[i])->name);
             return fmi2Error;
         }
     }
@@ -968,6 +989,7 @@ fmi2Status fmi2GetFMUstate(fmi2Component cv, fmi2FMUstate *FMUstate)
     fmi2FMUstate inner = NULL;
     fmi2Status st = finish(c, bridge.GetFMUstate(c->inner, &inner));
     if (st > fmi2Warning || !inner) {
+        if (inner && !c->abandoned) bridge.FreeFMUstate(c->inner, &inner);
         if (created) free(s);
         return st > fmi2Warning ? st : fmi2Error;
     }
@@ -1128,6 +1150,7 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component cv, const fmi2Byte serializedSt
     fmi2Status st = finish(c, bridge.DeSerializeFMUstate(c->inner, serializedState + sizeof h,
                                                          (size_t)h.payload_size, &inner));
     if (st > fmi2Warning || !inner) {
+        if (inner && !c->abandoned) bridge.FreeFMUstate(c->inner, &inner);
         if (created) free(s);
         return st > fmi2Warning ? st : fmi2Error;
     }
@@ -1185,18 +1208,20 @@ fmi2Status fmi2DoStep(fmi2Component cv, fmi2Real currentCommunicationPoint, fmi2
 {
     BEGIN(DoStep, MASK_DoStep);
     const double t = currentCommunicationPoint, h = communicationStepSize;
+    char a[REAL_TEXT], b[REAL_TEXT];
     if (!(isfinite(h) && h > 0.0)) {
-        front_log(c, fmi2Error, "fmi2DoStep: communicationStepSize = %.17g s must be positive and finite", h);
+        front_log(c, fmi2Error, "fmi2DoStep: communicationStepSize = %s s must be positive and finite",
+                  real_text(h, a));
         return fmi2Error;
     }
     if (!isfinite(t) || fabs(t - c->time) > 1e-9 * fmax(1.0, fabs(c->time))) {
-        front_log(c, fmi2Error, "fmi2DoStep: currentCommunicationPoint = %.17g s, but the FMU is at t = %.17g s",
-                  t, c->time);
+        front_log(c, fmi2Error, "fmi2DoStep: currentCommunicationPoint = %s s, but the FMU is at t = %s s",
+                  real_text(t, a), real_text(c->time, b));
         return fmi2Error;
     }
     if (t + h == t) {
-        front_log(c, fmi2Error, "fmi2DoStep: communicationStepSize = %.17g s is below the resolution of the "
-                  "time at t = %.17g s (t + h == t)", h, t);
+        front_log(c, fmi2Error, "fmi2DoStep: communicationStepSize = %s s is below the resolution of the "
+                  "time at t = %s s (t + h == t)", real_text(h, a), real_text(t, b));
         return fmi2Error;
     }
     fmi2Status s = finish(c, bridge.DoStep(c->inner, t, h, noSetFMUStatePriorToCurrentPoint));

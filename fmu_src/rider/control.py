@@ -122,6 +122,11 @@ class RiderSettings:
                      "hand_roll_gain", "hand_roll_rate_gain", "hand_steer_gain", "hand_steer_rate_gain",
                      "speed_kp", "speed_ki"):
             self._check(name, getattr(self, name) >= 0.0, "must not be negative")
+        for name in ("lqr_roll_scale", "lqr_steer_scale", "lqr_roll_rate_scale", "lqr_steer_rate_scale",
+                     "lqr_torque_scale"):
+            self._check(name, LQR_SCALE_RANGE[0] <= getattr(self, name) <= LQR_SCALE_RANGE[1],
+                        f"must lie in [{LQR_SCALE_RANGE[0]:g}, {LQR_SCALE_RANGE[1]:g}] (its LQR weight "
+                        "1/scale^2 must stay a well-conditioned number)")
         self._check("turn_radius", abs(self.turn_radius) >= 1.0,
                     "|turn_radius| must be at least 1 m (positive: left turn)")
         self._check("max_roll_reference", 0.0 < self.max_roll_reference < 1.2, "must lie in (0, 1.2) rad")
@@ -151,6 +156,9 @@ class RiderSettings:
 
 
 _POS = {"min": "0"}
+# Bryson scales of the LQR weights: beyond these the Riccati equation is ill-conditioned.
+LQR_SCALE_RANGE = (1e-6, 1e6)
+_LQR = {"min": f"{LQR_SCALE_RANGE[0]:g}", "max": f"{LQR_SCALE_RANGE[1]:g}"}
 # (field, unit, description, FMI range or None), in the order of the fields of RiderSettings.
 # Units are FMI unit names (N.m, m/s, ...); "1" for the integer switches.
 SETTINGS_TABLE: tuple[tuple[str, str, str, dict[str, str] | None], ...] = (
@@ -180,13 +188,13 @@ SETTINGS_TABLE: tuple[tuple[str, str, str, dict[str, str] | None], ...] = (
     ("max_roll_reference", "rad", "Limit of the magnitude of the roll reference (0 to 1.2)",
      {"min": "0", "max": "1.2"}),
     ("lqr_roll_scale", "rad", "LQR weight (Bryson): roll error that costs one unit, "
-     "Q_roll = 1/scale^2 (> 0)", _POS),
-    ("lqr_steer_scale", "rad", "LQR weight (Bryson): steer error that costs one unit (> 0)", _POS),
-    ("lqr_roll_rate_scale", "rad/s", "LQR weight (Bryson): roll rate that costs one unit (> 0)", _POS),
+     "Q_roll = 1/scale^2 (> 0)", _LQR),
+    ("lqr_steer_scale", "rad", "LQR weight (Bryson): steer error that costs one unit (> 0)", _LQR),
+    ("lqr_roll_rate_scale", "rad/s", "LQR weight (Bryson): roll rate that costs one unit (> 0)", _LQR),
     ("lqr_steer_rate_scale", "rad/s", "LQR weight (Bryson): steer rate that costs one unit (> 0)",
-     _POS),
+     _LQR),
     ("lqr_torque_scale", "N.m", "LQR weight (Bryson): steer torque that costs one unit, "
-     "R = 1/scale^2 (> 0)", _POS),
+     "R = 1/scale^2 (> 0)", _LQR),
     ("gain_speed_min", "m/s", "Lowest speed of the gain table (gains held below it); must exceed "
      "the speed where the linear model has no steady turn (about 0.58 m/s for the benchmark)", _POS),
     ("gain_speed_max", "m/s", "Highest speed of the gain table (gains held above it)", _POS),
