@@ -266,18 +266,7 @@ class Bicycle(FmiSlave):
     def set_state(self, state: Any) -> None:
         """Restore a state; everything is checked before anything changes."""
         try:
-            if not isinstance(state, dict) or set(state) != {"values", "tolerance_override",
-                                                             "start_time", "simulator"}:
-                msg = "its fields are not this FMU's"
-                raise ValueError(msg)  # noqa: TRY301
-            values = {k: float(v) for k, v in state["values"].items()}
-            if set(values) != set(self.values):
-                msg = "its variables are not this FMU's"
-                raise ValueError(msg)  # noqa: TRY301
-            for name, value in values.items():
-                if not math.isfinite(value):
-                    msg = f"{name} = {value!r} is not finite"
-                    raise ValueError(msg)  # noqa: TRY301
+            values = self.checked_values(state, {"values", "tolerance_override", "start_time", "simulator"})
             override = state["tolerance_override"]
             override = None if override is None else float(override)
             start_time = float(state["start_time"])

@@ -375,6 +375,28 @@ class FmiSlave(Fmi2Slave):
         except Exception as err:  # noqa: BLE001 - reported where an instance can log it
             return {"__invalid__": f"not a serialized state of this FMU ({err})"}
 
+    def checked_values(self, state: Any, fields: set[str]) -> dict[str, Any]:
+        """The ``values`` of a state dict with these ``fields``, checked against this FMU's variables.
+
+        Raises
+        ------
+        ValueError
+            If the fields or the variables are not this FMU's, or a Real is not finite.
+        """
+        if not isinstance(state, dict) or set(state) != fields:
+            msg = "its fields are not this FMU's"
+            raise ValueError(msg)
+        values = dict(state["values"])
+        if set(values) != set(self.values):
+            msg = "its variables are not this FMU's"
+            raise ValueError(msg)
+        for name, value in values.items():
+            if not isinstance(value, type(self.values[name])) or (
+                    isinstance(value, float) and not math.isfinite(value)):
+                msg = f"{name} = {value!r} is not a finite value of its type"
+                raise ValueError(msg)
+        return values
+
     def range_problems(self) -> list[str]:
         """The values outside the min/max their variables declare, one message each."""
         problems = []

@@ -219,17 +219,7 @@ class Rider(FmiSlave):
     def set_state(self, state: Any) -> None:
         """Restore a state; everything is checked before anything changes."""
         try:
-            if not isinstance(state, dict) or set(state) != {"values", "time", "start", "rider"}:
-                msg = "its fields are not this FMU's"
-                raise ValueError(msg)  # noqa: TRY301
-            values = dict(state["values"])
-            if set(values) != set(self.values):
-                msg = "its variables are not this FMU's"
-                raise ValueError(msg)  # noqa: TRY301
-            for name, value in values.items():
-                if isinstance(value, float) and not math.isfinite(value):
-                    msg = f"{name} = {value!r} is not finite"
-                    raise ValueError(msg)  # noqa: TRY301
+            values = self.checked_values(state, {"values", "time", "start", "rider"})
             time = float(state["time"])
             if not math.isfinite(time):
                 msg = f"its time = {time!r} is not finite"

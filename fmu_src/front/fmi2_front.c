@@ -1258,13 +1258,16 @@ fmi2Status fmi2GetRealStatus(fmi2Component cv, const fmi2StatusKind s, fmi2Real 
     return fmi2Discard;
 }
 
-fmi2Status fmi2GetIntegerStatus(fmi2Component cv, const fmi2StatusKind s, fmi2Integer *value)
-{
-    BEGIN(GetIntegerStatus, MASK_Status);
-    NOT_NULL(value);
-    front_log(c, fmi2Discard, "fmi2GetIntegerStatus(%d): there is no Integer status", (int)s);
-    return fmi2Discard;
+#define NO_STATUS(F, TYPE) \
+fmi2Status fmi2Get##F##Status(fmi2Component cv, const fmi2StatusKind s, TYPE *value) \
+{ \
+    BEGIN(Get##F##Status, MASK_Status); \
+    NOT_NULL(value); \
+    front_log(c, fmi2Discard, "fmi2Get" #F "Status(%d): there is no " #F " status", (int)s); \
+    return fmi2Discard; \
 }
+NO_STATUS(Integer, fmi2Integer)
+NO_STATUS(String, fmi2String)
 
 fmi2Status fmi2GetBooleanStatus(fmi2Component cv, const fmi2StatusKind s, fmi2Boolean *value)
 {
@@ -1275,13 +1278,5 @@ fmi2Status fmi2GetBooleanStatus(fmi2Component cv, const fmi2StatusKind s, fmi2Bo
         return fmi2OK;
     }
     front_log(c, fmi2Discard, "fmi2GetBooleanStatus(%d): only fmi2Terminated is a Boolean status", (int)s);
-    return fmi2Discard;
-}
-
-fmi2Status fmi2GetStringStatus(fmi2Component cv, const fmi2StatusKind s, fmi2String *value)
-{
-    BEGIN(GetStringStatus, MASK_Status);
-    NOT_NULL(value);
-    front_log(c, fmi2Discard, "fmi2GetStringStatus(%d): there is no String status", (int)s);
     return fmi2Discard;
 }
