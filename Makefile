@@ -8,10 +8,11 @@ STAMP := $(VENV)/.installed
 
 .PHONY: demo test quick-test fmus clean
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml fmu_src/bicycle/native/kernel.c fmu_src/bicycle/native/whipple_generated.c
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e ".[dev]"
+	$(PY) -m bicycle.native
 	touch $(STAMP)
 
 demo: $(STAMP)

@@ -14,7 +14,8 @@ imports it under a private module name (see ``fmu_src/bicycle_fmu.py``).
 FMUs are built with ``needsExecutionTool="false"`` and FMU-state support,
 never with interpolated inputs.  Their linux64 binary is the project's FMI
 front (``fmu_src/front``), compiled here with the system C compiler, in
-front of pythonfmu's binary.
+front of pythonfmu's binary; the bundled physics package carries its native
+kernel (``bicycle/native/_kernel.so``), compiled here too.
 """
 
 from __future__ import annotations
@@ -75,7 +76,11 @@ FMUS = {
 
 def _copy_package(name: str, dest: Path) -> Path:
     target = dest / name
-    shutil.copytree(SRC / name, target, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+    shutil.copytree(SRC / name, target, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "_kernel.so*"))
+    if name == "bicycle":  # its native kernel, compiled for this FMU
+        from bicycle import native
+
+        native.build(target / "native" / "_kernel.so")
     return target
 
 

@@ -4,7 +4,8 @@ Usage::
 
     python derivation/build_eom.py [--out DIR]
 
-writes ``_whipple_generated.py`` (from ``derivation/whipple.py``) and
+writes ``_whipple_generated.py`` and ``native/whipple_generated.c`` (``.h``),
+the same expressions in Python and in C (from ``derivation/whipple.py``), and
 ``_seed_generated.py`` (from ``derivation/seed.py``) into DIR (default:
 ``fmu_src/bicycle``).  The committed modules must equal what this script
 writes; ``tests/test_generated.py`` checks it.
@@ -23,13 +24,18 @@ import sympy.physics.mechanics as me
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
-from codegen import Function, generate_module  # noqa: E402
+from codegen import Function, generate_module, generate_modules  # noqa: E402
 
 DEFAULT_OUT = HERE.parent / "fmu_src" / "bicycle"
 
 
 def whipple_module() -> str:
     """Source text of ``_whipple_generated.py``."""
+    return whipple_sources()[0]
+
+
+def whipple_sources() -> tuple[str, str, str]:
+    """Source texts of ``_whipple_generated.py``, ``native/whipple_generated.c`` and ``.h``."""
     import whipple
 
     d = whipple.derive()
@@ -73,7 +79,7 @@ def whipple_module() -> str:
               "front wheel rate) and inputs (steer torque, roll torque, drive torque,\n"
               "lateral force).  ``k`` is the tuple returned by ``constants(p)``, p being\n"
               "the 26 Meijaard (2007) parameters in bicycle.parameters order.")
-    return generate_module(header, whipple.PARAMETER_SYMBOLS, functions)
+    return generate_modules(header, whipple.PARAMETER_SYMBOLS, functions, "whipple")
 
 
 def seed_module() -> str:
@@ -123,7 +129,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output directory")
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "_whipple_generated.py").write_text(whipple_module())
+    python, c_source, c_header = whipple_sources()
+    (args.out / "_whipple_generated.py").write_text(python)
+    (args.out / "native").mkdir(exist_ok=True)
+    (args.out / "native" / "whipple_generated.c").write_text(c_source)
+    (args.out / "native" / "whipple_generated.h").write_text(c_header)
     (args.out / "_seed_generated.py").write_text(seed_module())
     return 0
 

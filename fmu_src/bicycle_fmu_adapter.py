@@ -105,7 +105,7 @@ class Bicycle(FmiSlave):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         self.physics = load_package(self.resources, "bicycle", PHYSICS, Path(__file__).parent,
-                                    ("parameters", "simulator"))
+                                    ("parameters", "simulator", "native"))
         tables = self.physics.parameters
         self._output_names: dict[str, str] = {}  # FMI name -> simulator output
         self._inputs = [camel(n) for n, _, _ in tables.INPUT_TABLE]
@@ -163,6 +163,17 @@ class Bicycle(FmiSlave):
         return {fmi: float(out[name]) for fmi, name in self._output_names.items()}
 
     # -- life cycle ------------------------------------------------------------------
+    def _backend(self) -> str:
+        """Where the steps run: $BICYCLE_BACKEND, else native if its kernel loads (said once in the log)."""
+        native = self.physics.native
+        backend = native.resolve_backend(None)
+        if backend == "python" and not getattr(self, "_fallback_said", False):
+            self._fallback_said = True
+            reason = native.unavailable_reason()
+            self.log(f"the steps run in Python ({reason or 'BICYCLE_BACKEND=python'})",
+                     Fmi2Status.ok)
+        return backend
+
     def _make_simulator(self, values: dict[str, float], tolerance: float) -> Any:
         phys = self.physics
         params = benchmark_parameters(phys.parameters.BenchmarkParameters, values)
@@ -171,7 +182,7 @@ class Bicycle(FmiSlave):
             roll=values["roll_start"], steer=values["steer_start"],
             roll_rate=values["rollRate_start"], steer_rate=values["steerRate_start"],
             speed=values["speed_start"], tolerance=tolerance, roll_limit=values["rollLimit"],
-            start_time=self._start_time)
+            start_time=self._start_time, backend=self._backend())
 
     def _tolerance(self) -> float:
         if self._tolerance_override is not None:
@@ -180,7 +191,7 @@ class Bicycle(FmiSlave):
 
     def _update_outputs(self) -> None:
         out = self._sim.outputs()
-        self.outputs = {fmi: out[name] for fmi, name in self._output_names.items()}
+        self.outputs = dict(zip(self._output_names, map(out.__getitem__, self._output_names.values())))
 
     def _provisional_outputs(self) -> None:
         """Before fmi2ExitInitializationMode: the outputs the current values would give.
@@ -245,12 +256,13 @@ class Bicycle(FmiSlave):
         return False
 
     def _check_step(self, current_time: float, step_size: float) -> str:
+        """What the FMI front checks already, checked again where no front runs (win64)."""
         if not (math.isfinite(step_size) and step_size > 0.0):
             return f"communicationStepSize = {step_size!r}: must be positive and finite"
-        for name in self._inputs:
-            value = self.values[name]
-            if not math.isfinite(value):
-                return f"input {name} = {value!r} at t = {current_time!r} s: must be finite"
+        values = self.values
+        if not math.isfinite(sum(values[n] for n in self._inputs)):  # one test for all inputs
+            name = next(n for n in self._inputs if not math.isfinite(values[n]))
+            return f"input {name} = {values[name]!r} at t = {current_time!r} s: must be finite"
         now = self._sim.time
         if not math.isfinite(current_time) or abs(current_time - now) > 1e-9 * max(1.0, abs(now)):
             return f"currentCommunicationPoint = {current_time!r} s, but the FMU is at t = {now!r} s"

@@ -285,18 +285,24 @@ class FmiSlave(Fmi2Slave):
         """
         self.log(message, Fmi2Status.error)
 
+    def _warning(self, message: Warning | str, category: type[Warning], *_: Any, **__: Any) -> None:
+        self.log(f"{category.__name__}: {message}", Fmi2Status.warning)
+
     def _guard(self, function: Callable[..., Any], *args: Any, default: Any = None) -> Any:
-        """Run one entry point: no exception escapes, Python warnings go to the FMI log."""
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always")
-            try:
-                result = function(*args)
-            except Exception as err:  # noqa: BLE001 - every error must reach the FMI log, never the host
-                self.refuse(f"{function.__name__}: internal error: {type(err).__name__}: {err}")
-                result = default
-        for w in caught:
-            self.log(f"{w.category.__name__}: {w.message}", Fmi2Status.warning)
-        return result
+        """Run one entry point: no exception escapes, Python warnings go to the FMI log.
+
+        Warnings are filtered as the interpreter's filters say (the default:
+        once per place), and those shown are logged instead of printed.
+        """
+        shown = warnings.showwarning
+        warnings.showwarning = self._warning
+        try:
+            return function(*args)
+        except Exception as err:  # noqa: BLE001 - every error must reach the FMI log, never the host
+            self.refuse(f"{function.__name__}: internal error: {type(err).__name__}: {err}")
+            return default
+        finally:
+            warnings.showwarning = shown
 
     def refresh_outputs(self) -> None:
         """Bring ``self.outputs`` up to date before they are read (default: nothing to do)."""

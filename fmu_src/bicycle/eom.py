@@ -17,14 +17,19 @@ constraint (front contact on the ground) by Newton's method to machine
 precision.  Everything here is plain arithmetic on Python numbers, so the same
 code runs on complex numbers (``bicycle.linear`` uses that for complex-step
 differentiation).
+
+With ``backend="native"`` (the default where the native kernel is built, see
+``bicycle.native``) :meth:`Whipple.pitch` and :meth:`Whipple.accelerations`
+run the same algorithm in C on floats.
 """
 
 from __future__ import annotations
 
+import ctypes
 from types import ModuleType
 from typing import Any
 
-from . import _whipple_generated
+from . import _whipple_generated, native
 from .parameters import BenchmarkParameters
 
 __all__ = ["PitchError", "Whipple"]
@@ -63,13 +68,25 @@ class Whipple:
     generated : module, optional
         The generated code (a copy with complex math functions for
         complex-step differentiation); default the float module.
+    backend : {"native", "python", None}
+        Where :meth:`pitch` and :meth:`accelerations` run; None: the default
+        of ``bicycle.native.resolve_backend``.  Another ``generated`` module
+        always runs in Python.
     """
 
-    def __init__(self, params: BenchmarkParameters, generated: ModuleType = _whipple_generated) -> None:
+    def __init__(self, params: BenchmarkParameters, generated: ModuleType = _whipple_generated,
+                 backend: str | None = None) -> None:
         self.params = params
         self.gen = generated
         self.k = generated.constants(params.as_tuple())
         self.rR = params.rR
+        self.backend = native.resolve_backend(backend) if generated is _whipple_generated else "python"
+        if self.backend == "native":
+            self._lib = native.library()
+            self.model = native.Model()
+            self._lib.bk_model_init(ctypes.byref(self.model), native.doubles(params.as_tuple(),
+                                                                             native.N_PARAMETERS))
+            self._out, self._du = (ctypes.c_double * 6)(), (ctypes.c_double * 6)()
 
     # -- configuration --------------------------------------------------------
     def holonomic(self, roll: Any, pitch: Any, steer: Any) -> Any:
@@ -84,6 +101,12 @@ class Whipple:
         PitchError
             If Newton's method does not converge from ``guess`` nor from 0.
         """
+        if self.backend == "native" and type(roll) is float and type(steer) is float:
+            out = self._out
+            if self._lib.bk_pitch(ctypes.byref(self.model), roll, steer, float(guess), out) == native.OK:
+                return out[0]
+            msg = f"no pitch puts the front wheel on the ground at roll = {roll!r}, steer = {steer!r}"
+            raise PitchError(msg)
         for start in (guess, 0.0):
             mu = start
             for _ in range(_PITCH_MAX_ITER):
@@ -155,6 +178,9 @@ class Whipple:
         du : tuple of 6
             Their time derivatives.
         """
+        if self.backend == "native" and all(type(v) is float for v in (roll, pitch, steer, u_roll, u_steer,
+                                                                          u_rear)):
+            return self._native_accelerations(roll, pitch, steer, u_roll, u_steer, u_rear, inputs)
         inv, (c00, c01, c02, c10, c11, c12, c20, c21, c22) = self._speed_map(roll, pitch, steer)
         v0 = c00 * u_roll + c01 * u_steer + c02 * u_rear
         v1 = c10 * u_roll + c11 * u_steer + c12 * u_rear
@@ -214,6 +240,17 @@ class Whipple:
                  c00 * d0 + c01 * d1 + c02 * d2 + b0,
                  c10 * d0 + c11 * d1 + c12 * d2 + b1,
                  c20 * d0 + c21 * d1 + c22 * d2 + b2))
+
+    def _native_accelerations(self, roll: float, pitch: float, steer: float, u_roll: float,
+                              u_steer: float, u_rear: float, inputs: tuple[float, ...],
+                              ) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        u, du = self._out, self._du
+        status = self._lib.bk_accelerations(ctypes.byref(self.model), roll, pitch, steer, u_roll, u_steer,
+                                            u_rear, native.doubles(inputs, native.N_INPUTS), u, du)
+        if status != native.OK:
+            msg = "singular 3 x 3 matrix"
+            raise ZeroDivisionError(msg)
+        return tuple(u), tuple(du)
 
     def energy(self, roll: Any, pitch: Any, steer: Any, u: tuple[Any, ...]) -> tuple[Any, Any]:
         """Kinetic and potential energy [J] for the six speeds ``u``."""

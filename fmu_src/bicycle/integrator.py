@@ -14,10 +14,14 @@ section II.4.
 
 from __future__ import annotations
 
+import ctypes
 import math
 from collections.abc import Callable, Sequence
 
-__all__ = ["DormandPrince", "IntegrationError"]
+from . import native
+from .eom import PitchError
+
+__all__ = ["DormandPrince", "IntegrationError", "NativeDormandPrince"]
 
 Rhs = Callable[[float, Sequence[float]], list[float]]
 
@@ -254,3 +258,136 @@ class DormandPrince:
         h, y_h, f_h = after
         self.t, self.y, self.f, self.h = t0 + h, y_h, f_h, h_next
         self.n_steps += 1
+
+
+class NativeDormandPrince:
+    """:class:`DormandPrince` on the bicycle's reduced equations, in the native kernel.
+
+    The same algorithm operation for operation (``native/kernel.c``), with
+    the right-hand side of ``model.reduced_rhs`` and, if ``roll_limit`` > 0,
+    the fall events of ``simulator.Simulator`` built in: one
+    :meth:`advance_to` is one call into native code.  Its state has the
+    format of :meth:`DormandPrince.get_state`, so a state of either restores
+    in the other.
+
+    Parameters
+    ----------
+    params : sequence of 26 floats
+        Meijaard's parameters, ``BenchmarkParameters.as_tuple()``.
+    t0, y0, rtol, atol
+        As for :class:`DormandPrince`.
+    inputs : sequence of 4 floats
+        Steer torque, roll torque, drive torque, lateral force, held constant.
+    roll_limit : float
+        |roll| of the fall event; 0: no events.
+    """
+
+    def __init__(self, params: Sequence[float], t0: float, y0: Sequence[float], *, rtol: float,
+                 atol: float, inputs: Sequence[float] = (0.0, 0.0, 0.0, 0.0),
+                 roll_limit: float = 0.0) -> None:
+        if not (rtol > 0.0 and math.isfinite(rtol)):
+            msg = f"rtol = {rtol!r}: must be positive and finite"
+            raise ValueError(msg)
+        if not (atol > 0.0 and math.isfinite(atol)):
+            msg = f"atol = {atol!r}: must be positive and finite"
+            raise ValueError(msg)
+        self._lib = native.library()
+        self.s = native.Solver()
+        self._ref = ctypes.byref(self.s)
+        self._inputs = (ctypes.c_double * native.N_INPUTS)()
+        self._out = (ctypes.c_double * native.N_OUTPUTS)()
+        self._raise(self._lib.bk_solver_init(
+            self._ref, native.doubles(params, native.N_PARAMETERS), float(t0),
+            native.doubles(y0, native.N), rtol, atol, roll_limit,
+            native.doubles(inputs, native.N_INPUTS)), float(t0))
+
+    def _raise(self, status: int, t: float) -> None:
+        if status in (native.OK, native.EVENT):
+            return
+        y = self.s.y
+        if status == native.PITCH:
+            msg = f"no pitch puts the front wheel on the ground near roll = {y[3]!r}, steer = {y[4]!r}"
+            raise PitchError(msg)
+        if status == native.SINGULAR:
+            msg = "singular 3 x 3 matrix"
+            raise ZeroDivisionError(msg)
+        if status == native.TOO_MANY:
+            msg = (f"more than {_MAX_STEPS} steps between t = {t!r} and {self.s.fail_t!r}: "
+                   "the equations are singular or far too stiff here")
+            raise IntegrationError(msg)
+        if status == native.STEP:
+            msg = f"step size too small at t = {self.s.fail_t!r}"
+            raise IntegrationError(msg)
+        msg = f"non-finite derivative at t = {t!r}"
+        raise IntegrationError(msg)
+
+    # -- the interface of DormandPrince ------------------------------------------------
+    @property
+    def t(self) -> float:
+        """Current time."""
+        return self.s.t
+
+    @property
+    def y(self) -> list[float]:
+        """Current state."""
+        return self.s.y[:]
+
+    @property
+    def f(self) -> list[float]:
+        """Derivative at the current state."""
+        return self.s.f[:]
+
+    @property
+    def h(self) -> float:
+        """Next step size."""
+        return self.s.h
+
+    @property
+    def n_rhs(self) -> int:
+        """Right-hand-side evaluations so far."""
+        return self.s.model.n_rhs
+
+    def get_state(self) -> tuple:
+        """Everything that determines the future: (t, y, f, h, counters)."""
+        s = self.s
+        return (s.t, tuple(s.y), tuple(s.f), s.h, s.n_steps, s.n_rejected)
+
+    def set_state(self, state: tuple, inputs: Sequence[float] | None = None) -> None:
+        """Restore a state returned by :meth:`get_state` (of either integrator), and the inputs it had."""
+        t, y, f, h, n_steps, n_rejected = state
+        s = self.s
+        if inputs is not None:
+            s.model.inputs[:] = [float(v) for v in inputs]
+        s.t, s.h = float(t), float(h)
+        s.y[:] = [float(v) for v in y]
+        s.f[:] = [float(v) for v in f]
+        s.n_steps, s.n_rejected = int(n_steps), int(n_rejected)
+
+    def snapshot(self) -> native.Solver:
+        """A copy of the whole native state (a cheap save point; see :meth:`restore`)."""
+        return native.Solver.from_buffer_copy(self.s)
+
+    def restore(self, snapshot: native.Solver) -> None:
+        """Go back to a :meth:`snapshot`."""
+        ctypes.pointer(self.s)[0] = snapshot
+
+    def set_inputs(self, inputs: Sequence[float]) -> None:
+        """New inputs held from now on; the derivative at the current state follows."""
+        self._inputs[:] = [float(v) for v in inputs]
+        self._raise(self._lib.bk_set_inputs(self._ref, self._inputs), self.s.t)
+
+    def advance_to(self, t_end: float) -> bool:
+        """Integrate to exactly ``t_end``; True if the fall event stopped it (see the class)."""
+        if t_end < self.s.t:
+            msg = f"t_end = {t_end!r} is before the current time {self.s.t!r}"
+            raise ValueError(msg)
+        t = self.s.t
+        status = self._lib.bk_advance(self._ref, float(t_end))
+        self._raise(status, t)
+        return status == native.EVENT
+
+    def outputs(self) -> list[float]:
+        """``simulator.OUTPUT_NAMES`` but ``fallen``, at the current state."""
+        status = self._lib.bk_outputs(ctypes.byref(self.s.model), self.s.y, self._out)
+        self._raise(status, self.s.t)
+        return self._out[:]

@@ -21,6 +21,7 @@ True
 
 from __future__ import annotations
 
+import ctypes
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -29,9 +30,11 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from . import native
 from ._fields import NamedFields
-from .eom import Whipple
-from .integrator import DormandPrince
+from .eom import PitchError, Whipple
+from .integrator import DormandPrince, NativeDormandPrince
+from .native import resolve_backend
 from .parameters import INPUT_TABLE, STATE_TABLE, BenchmarkParameters
 
 __all__ = [
@@ -90,10 +93,18 @@ class Inputs(NamedFields):
     lateral_force: float = 0.0
 
 
+def whipple(params: BenchmarkParameters, backend: str | None = None) -> Whipple:
+    """The (cached) numerical equations for one parameter set.
+
+    ``backend``: ``"native"``, ``"python"`` or None (the default of
+    ``bicycle.native.resolve_backend``).
+    """
+    return _whipple(params, resolve_backend(backend))
+
+
 @lru_cache(maxsize=64)
-def whipple(params: BenchmarkParameters) -> Whipple:
-    """The (cached) numerical equations for one parameter set."""
-    return Whipple(params)
+def _whipple(params: BenchmarkParameters, backend: str) -> Whipple:
+    return Whipple(params, backend=backend)
 
 
 def _check_finite(kind: str, fields: NamedFields) -> None:
@@ -205,8 +216,13 @@ REDUCED_NAMES = ("x", "y", "yaw", "roll", "steer", "rear_wheel_angle", "front_wh
 
 
 def reduced_rhs(wh: Whipple, inputs: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0),
-                ) -> Callable[[float, list[float]], list[float]]:
-    """Right-hand side ``f(t, y)`` of the ODE in ``REDUCED_NAMES`` order, inputs held constant."""
+                backend: str | None = None) -> Callable[[float, list[float]], list[float]]:
+    """Right-hand side ``f(t, y)`` of the ODE in ``REDUCED_NAMES`` order, inputs held constant.
+
+    ``backend``: ``"native"``, ``"python"``, or None for ``wh``'s own.
+    """
+    if (backend or wh.backend) == "native":
+        return _native_rhs(wh if wh.backend == "native" else Whipple(wh.params, backend="native"), inputs)
     r_r = wh.rR
 
     def rhs(_t: float, y: Sequence[float]) -> list[float]:
@@ -217,6 +233,27 @@ def reduced_rhs(wh: Whipple, inputs: tuple[float, float, float, float] = (0.0, 0
         v = r_r * (u_rear + u_pitch)
         return [v * math.cos(yaw), v * math.sin(yaw), u_yaw, u_roll, u_steer, u_rear, u_front,
                 du[0], du[1], du[2]]
+
+    return rhs
+
+
+def _native_rhs(wh: Whipple, inputs: tuple[float, ...]) -> Callable[[float, list[float]], list[float]]:
+    lib, model = native.library(), native.Model()
+    ctypes.pointer(model)[0] = wh.model
+    model.inputs[:] = [float(v) for v in inputs]
+    y_in, dy = (ctypes.c_double * native.N)(), (ctypes.c_double * native.N)()
+    ref = ctypes.byref(model)
+
+    def rhs(_t: float, y: Sequence[float]) -> list[float]:
+        y_in[:] = y
+        status = lib.bk_rhs(ref, y_in, dy)
+        if status == native.OK:
+            return dy[:]
+        if status == native.PITCH:
+            msg = f"no pitch puts the front wheel on the ground at roll = {y[3]!r}, steer = {y[4]!r}"
+            raise PitchError(msg)
+        msg = "singular 3 x 3 matrix"
+        raise ZeroDivisionError(msg)
 
     return rhs
 
@@ -246,7 +283,7 @@ class Trajectory:
 
 def simulate(params: BenchmarkParameters, state: Any, t_end: float, *,
              dt_output: float = 0.01, inputs: Any = None, rtol: float = 1e-8,
-             atol: float = 1e-10) -> Trajectory:
+             atol: float = 1e-10, backend: str | None = None) -> Trajectory:
     """Integrate the nonlinear model from ``state`` to ``t_end`` with constant inputs.
 
     Parameters
@@ -263,13 +300,19 @@ def simulate(params: BenchmarkParameters, state: Any, t_end: float, *,
         Constant inputs.
     rtol, atol : float
         Error tolerances of the Dormand-Prince 5(4) integrator.
+    backend : {"native", "python", None}
+        Where it runs (None: see ``bicycle.native``); the same algorithm either way.
     """
-    wh = whipple(params)
+    wh = whipple(params, backend)
     s = State.from_any(state)
     i = Inputs.from_any(inputs)
     _check_finite("state", s)
     _check_finite("input", i)
-    solver = DormandPrince(reduced_rhs(wh, i.as_tuple()), 0.0, to_reduced(s), rtol=rtol, atol=atol)
+    if wh.backend == "native":
+        solver = NativeDormandPrince(params.as_tuple(), 0.0, to_reduced(s), rtol=rtol, atol=atol,
+                                     inputs=i.as_tuple())
+    else:
+        solver = DormandPrince(reduced_rhs(wh, i.as_tuple()), 0.0, to_reduced(s), rtol=rtol, atol=atol)
     n = math.floor(t_end / dt_output + 1e-9)
     times = [k * dt_output for k in range(n + 1)]
     if times[-1] < t_end - 1e-12:

@@ -18,7 +18,9 @@ each communication step with inputs held constant (zero-order hold):
   was at the start of the step.
 
 Its complete state (integrator included) is a JSON-serializable dict, so a
-restored simulator repeats a step bit for bit.
+restored simulator repeats a step bit for bit.  The steps run in the native
+kernel (``backend="native"``, the default where it is built) or in Python:
+the same algorithm, the same state format, results equal to rounding.
 """
 
 from __future__ import annotations
@@ -29,13 +31,14 @@ from dataclasses import dataclass
 from typing import Any
 
 from .eom import PitchError, Whipple
-from .integrator import DormandPrince, IntegrationError
+from .integrator import DormandPrince, IntegrationError, NativeDormandPrince
 from .model import REDUCED_NAMES, State, initial_state, reduced_rhs, to_reduced
 from .parameters import OUTPUT_TABLE, BenchmarkParameters
 
 __all__ = ["OUTPUT_NAMES", "SimulationError", "Simulator", "StepResult"]
 
 OUTPUT_NAMES = tuple(name for name, _, _ in OUTPUT_TABLE)
+_NATIVE_OUTPUTS = tuple(n for n in OUTPUT_NAMES if n != "fallen")  # bk_outputs' order
 _ROLL = REDUCED_NAMES.index("roll")
 _STEER = REDUCED_NAMES.index("steer")
 STEER_LIMIT = 0.5 * math.pi
@@ -80,10 +83,13 @@ class Simulator:
         |roll| [rad] at which the bicycle has fallen, in (0, pi/2].
     start_time : float
         Initial time [s].
+    backend : {"native", "python", None}
+        Where the steps run (None: see ``bicycle.native``); the same
+        algorithm either way, and the same state format.
     """
 
     def __init__(self, params: BenchmarkParameters, start: State, *, tolerance: float = 1e-8,
-                 roll_limit: float = 1.2, start_time: float = 0.0) -> None:
+                 roll_limit: float = 1.2, start_time: float = 0.0, backend: str | None = None) -> None:
         if not (math.isfinite(tolerance) and 0.0 < tolerance < 1.0):
             msg = f"tolerance = {tolerance!r}: must lie in (0, 1)"
             raise SimulationError(msg)
@@ -95,12 +101,18 @@ class Simulator:
             raise SimulationError(msg)
         self.params = params
         self.roll_limit = roll_limit
-        self.wh = Whipple(params)
+        self.wh = Whipple(params, backend=backend)
+        self.backend = self.wh.backend
         self._inputs = (0.0, 0.0, 0.0, 0.0)
+        tol = tolerance * _LOCAL_PER_GLOBAL
         try:
-            self._solver = DormandPrince(reduced_rhs(self.wh, self._inputs), start_time,
-                                         to_reduced(start), rtol=tolerance * _LOCAL_PER_GLOBAL,
-                                         atol=tolerance * _LOCAL_PER_GLOBAL)
+            if self.backend == "native":
+                self._solver: Any = NativeDormandPrince(params.as_tuple(), start_time, to_reduced(start),
+                                                        rtol=tol, atol=tol, inputs=self._inputs,
+                                                        roll_limit=roll_limit)
+            else:
+                self._solver = DormandPrince(reduced_rhs(self.wh, self._inputs), start_time,
+                                             to_reduced(start), rtol=tol, atol=tol)
         except (PitchError, IntegrationError, ZeroDivisionError) as err:
             msg = f"the start values give no valid state: {err}"
             raise SimulationError(msg) from err
@@ -150,21 +162,33 @@ class Simulator:
     def _set_inputs(self, inputs: tuple[float, float, float, float]) -> None:
         if inputs != self._inputs:
             self._inputs = inputs
-            self._solver.fun = reduced_rhs(self.wh, inputs)
-            self._solver.f = self._solver.fun(self._solver.t, self._solver.y)
+            if self.backend == "native":
+                self._solver.set_inputs(inputs)
+            else:
+                self._solver.fun = reduced_rhs(self.wh, inputs)
+                self._solver.f = self._solver.fun(self._solver.t, self._solver.y)
 
     def advance(self, t_end: float, inputs: Sequence[float] = (0.0, 0.0, 0.0, 0.0)) -> StepResult:
         """Integrate to ``t_end`` with constant inputs (steer, roll, drive torque, lateral force)."""
         if self.fallen:
             return StepResult("failed", self.time,
                               f"the bicycle has fallen at t = {self.time!r} s; the simulation has ended")
-        saved = self.get_state()
+        native = self.backend == "native"
+        saved = self._solver.snapshot() if native else self.get_state()
+        held = self._inputs
         try:
             self._set_inputs(tuple(float(v) for v in inputs))
-            fell = self._solver.advance_to(t_end, self._event)
+            if self.backend == "native":
+                fell = self._solver.advance_to(t_end)  # the same events, in the kernel
+            else:
+                fell = self._solver.advance_to(t_end, self._event)
             self._outputs = self._compute_outputs()
         except (PitchError, IntegrationError, ZeroDivisionError, OverflowError) as err:
-            self.set_state(saved)
+            if native:
+                self._solver.restore(saved)
+                self._inputs = held
+            else:
+                self.set_state(saved)
             return StepResult("failed", self.time,
                               f"integration failed between t = {self.time!r} s and {t_end!r} s: {err}")
         if fell:
@@ -182,6 +206,10 @@ class Simulator:
 
     # -- outputs ------------------------------------------------------------------
     def _compute_outputs(self) -> dict[str, float | bool]:
+        if self.backend == "native":
+            out: dict[str, float | bool] = dict(zip(_NATIVE_OUTPUTS, self._solver.outputs()))
+            out["fallen"] = self.fallen
+            return out
         wh, y = self.wh, self._solver.y
         x, yy, yaw, roll, steer, chi_r, chi_f, u_roll, u_steer, u_rear = y
         pitch = wh.pitch(roll, steer)
@@ -220,8 +248,11 @@ class Simulator:
         """
         inputs, fun, solver_state = self.check_state(state)
         self._inputs = inputs
-        self._solver.fun = fun
-        self._solver.set_state(solver_state)
+        if self.backend == "native":
+            self._solver.set_state(solver_state, inputs)
+        else:
+            self._solver.fun = fun
+            self._solver.set_state(solver_state)
         self.fallen = bool(state["fallen"])
         self._outputs = self._compute_outputs()
 

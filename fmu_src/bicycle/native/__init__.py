@@ -1,0 +1,161 @@
+"""The native kernel: the equations, the constraint elimination and the integrator in C.
+
+``kernel.c`` mirrors ``eom``, ``model.reduced_rhs``, ``integrator`` and the
+fall events of ``simulator`` operation for operation; ``whipple_generated.c``
+holds the same expressions as ``_whipple_generated.py`` (both written by
+``derivation/build_eom.py``).  The shared library ``_kernel.so`` is built
+next to the sources with the system C compiler (:func:`build`; ``make``
+and ``build_fmu.py`` call it) and loaded with ctypes, so that nothing is
+needed at run time beyond the standard library.
+
+Which path runs (the ``backend`` of ``model.whipple``, ``eom.Whipple``,
+``model.reduced_rhs``, ``model.simulate`` and ``simulator.Simulator``):
+``"native"``, ``"python"``, or None for the default, which is the
+``BICYCLE_BACKEND`` environment variable if set, else native where the
+library loads and Python otherwise (with one logged line saying why).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import logging
+import os
+import shutil
+import subprocess
+from pathlib import Path
+
+__all__ = ["BACKENDS", "KernelError", "build", "library", "resolve_backend", "unavailable_reason"]
+
+HERE = Path(__file__).resolve().parent
+LIBRARY = HERE / "_kernel.so"
+SOURCES = ("kernel.c", "whipple_generated.c")
+CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-ffp-contract=off", "-fvisibility=default",
+          "-Wall", "-Wextra", "-Werror")
+BACKENDS = ("native", "python")
+N = 10
+N_PARAMETERS = 26
+N_INPUTS = 4
+N_OUTPUTS = 18
+N_CONSTANTS = 240
+VERSION = 1
+
+_log = logging.getLogger(__name__)
+
+OK, PITCH, SINGULAR, STEP, TOO_MANY, NONFINITE, EVENT = range(7)
+
+
+class KernelError(RuntimeError):
+    """The native kernel cannot be built or loaded."""
+
+
+class Model(ctypes.Structure):
+    """``bk_model`` of kernel.h."""
+
+    _fields_ = (("k", ctypes.c_double * N_CONSTANTS), ("rR", ctypes.c_double),
+                ("inputs", ctypes.c_double * N_INPUTS), ("n_rhs", ctypes.c_long))
+
+
+class Solver(ctypes.Structure):
+    """``bk_solver`` of kernel.h."""
+
+    _fields_ = (("model", Model), ("t", ctypes.c_double), ("h", ctypes.c_double),
+                ("rtol", ctypes.c_double), ("atol", ctypes.c_double), ("roll_limit", ctypes.c_double),
+                ("y", ctypes.c_double * N), ("f", ctypes.c_double * N), ("n_steps", ctypes.c_long),
+                ("n_rejected", ctypes.c_long), ("fail_t", ctypes.c_double))
+
+
+def build(out: Path | None = None) -> Path:
+    """Compile the kernel with ``$CC`` (default ``cc``) into ``out`` (default: ``_kernel.so`` here)."""
+    out = LIBRARY if out is None else Path(out)
+    cc = os.environ.get("CC", "cc")
+    if shutil.which(cc) is None:
+        msg = f"no C compiler found (CC={cc!r}) to build the native kernel"
+        raise KernelError(msg)
+    tmp = out.with_name(out.name + f".{os.getpid()}.tmp")
+    command = [cc, *CFLAGS, *(str(HERE / s) for s in SOURCES), "-o", str(tmp), "-lm"]
+    done = subprocess.run(command, capture_output=True, text=True, check=False)  # noqa: S603
+    if done.returncode != 0:
+        msg = f"compiling the native kernel failed:\n{' '.join(command)}\n{done.stderr}"
+        raise KernelError(msg)
+    tmp.replace(out)  # atomic: a process loading the old library keeps its copy
+    return out
+
+
+_library: ctypes.CDLL | None = None
+_reason = ""
+
+
+def _bind(lib: ctypes.CDLL) -> ctypes.CDLL:
+    d, p = ctypes.c_double, ctypes.POINTER(ctypes.c_double)
+    lib.bk_version.restype = ctypes.c_int
+    lib.bk_sizeof_solver.restype = ctypes.c_size_t
+    lib.bk_model_init.argtypes = [ctypes.POINTER(Model), p]
+    lib.bk_model_init.restype = None
+    lib.bk_pitch.argtypes = [ctypes.POINTER(Model), d, d, d, p]
+    lib.bk_accelerations.argtypes = [ctypes.POINTER(Model), d, d, d, d, d, d, p, p, p]
+    lib.bk_rhs.argtypes = [ctypes.POINTER(Model), p, p]
+    lib.bk_solver_init.argtypes = [ctypes.POINTER(Solver), p, d, p, d, d, d, p]
+    lib.bk_set_inputs.argtypes = [ctypes.POINTER(Solver), p]
+    lib.bk_advance.argtypes = [ctypes.POINTER(Solver), d]
+    lib.bk_outputs.argtypes = [ctypes.POINTER(Model), p, p]
+    for name in ("bk_pitch", "bk_accelerations", "bk_rhs", "bk_solver_init", "bk_set_inputs", "bk_advance",
+                 "bk_outputs"):
+        getattr(lib, name).restype = ctypes.c_int
+    if lib.bk_version() != VERSION or lib.bk_sizeof_solver() != ctypes.sizeof(Solver):
+        msg = f"{LIBRARY} is of another version of the kernel: rebuild it (make, or python -m bicycle.native)"
+        raise KernelError(msg)
+    return lib
+
+
+def library() -> ctypes.CDLL | None:
+    """The loaded kernel, or None (see :func:`unavailable_reason`)."""
+    global _library, _reason  # noqa: PLW0603 - loaded once per process
+    if _library is None and not _reason:
+        if not LIBRARY.is_file():
+            _reason = f"{LIBRARY} is not built (make, or python -m bicycle.native)"
+        else:
+            try:
+                _library = _bind(ctypes.CDLL(str(LIBRARY)))
+            except (OSError, KernelError, AttributeError) as err:
+                _reason = f"{LIBRARY} cannot be loaded: {err}"
+    return _library
+
+
+def unavailable_reason() -> str:
+    """Why the native kernel is not available ('' if it is)."""
+    library()
+    return _reason
+
+
+_announced = False
+
+
+def resolve_backend(backend: str | None) -> str:
+    """``"native"`` or ``"python"`` for a requested backend (None: the default, see the module)."""
+    global _announced  # noqa: PLW0603 - say it once per process
+    requested = backend if backend is not None else os.environ.get("BICYCLE_BACKEND") or None
+    if requested is not None:
+        if requested not in BACKENDS:
+            msg = f"backend = {requested!r}: must be one of {BACKENDS} (or None)"
+            raise ValueError(msg)
+        if requested == "native" and library() is None:
+            raise KernelError(unavailable_reason())
+        return requested
+    if library() is not None:
+        return "native"
+    if not _announced:
+        _announced = True
+        _log.warning("bicycle: the native kernel is not available, using the Python path: %s",
+                     unavailable_reason())
+    return "python"
+
+
+def doubles(values: object, n: int) -> ctypes.Array:
+    """A C array of ``n`` doubles from an iterable of floats."""
+    return (ctypes.c_double * n)(*values)
+
+
+def main() -> int:
+    """``python -m bicycle.native``: build the kernel next to its sources."""
+    print(build())  # noqa: T201 - a command
+    return 0

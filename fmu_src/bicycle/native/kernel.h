@@ -1,0 +1,63 @@
+/*
+ * kernel.h - the native kernel of the bicycle package (hand-written part).
+ *
+ * The same algorithms as the Python modules, operation for operation:
+ * eom.Whipple (pitch by Newton, the 3 x 3 constraint elimination),
+ * model.reduced_rhs, integrator.DormandPrince (error control, exact step ends,
+ * event location) and simulator.Simulator (fall events, outputs).  The
+ * equations themselves are whipple_generated.c, written by
+ * derivation/build_eom.py from the same common-subexpression elimination as
+ * _whipple_generated.py.  Loaded with ctypes by bicycle/native.py.
+ */
+#ifndef BICYCLE_KERNEL_H
+#define BICYCLE_KERNEL_H
+
+#include <stddef.h>
+
+#include "whipple_generated.h"
+
+#define BK_N 10            /* reduced state: x, y, yaw, roll, steer, chi_r, chi_f, u_roll, u_steer, u_rear */
+#define BK_N_PARAMETERS 26 /* Meijaard's parameters, bicycle.parameters order */
+#define BK_N_INPUTS 4      /* steer torque, roll torque, drive torque, lateral force */
+#define BK_N_OUTPUTS 18    /* simulator.OUTPUT_NAMES without "fallen" */
+
+/* Status codes (what the Python side raises for each). */
+enum {
+    BK_OK = 0,
+    BK_PITCH = 1,     /* PitchError: no pitch puts the front wheel on the ground */
+    BK_SINGULAR = 2,  /* ZeroDivisionError: a singular 3 x 3 matrix */
+    BK_STEP = 3,      /* IntegrationError: step size too small */
+    BK_TOO_MANY = 4,  /* IntegrationError: more than BK_MAX_STEPS steps in one advance */
+    BK_NONFINITE = 5, /* IntegrationError: non-finite derivative */
+    BK_EVENT = 6      /* advance: stopped at the fall event */
+};
+
+typedef struct {
+    double k[WHIPPLE_N_CONSTANTS];
+    double rR;
+    double inputs[BK_N_INPUTS];
+    long n_rhs; /* right-hand-side evaluations, for the record */
+} bk_model;
+
+typedef struct {
+    bk_model model;
+    double t, h, rtol, atol, roll_limit; /* roll_limit <= 0: no fall events */
+    double y[BK_N], f[BK_N];
+    long n_steps, n_rejected;
+    double fail_t; /* time at which the last failure happened */
+} bk_solver;
+
+int bk_version(void);
+size_t bk_sizeof_solver(void);
+void bk_model_init(bk_model *m, const double *p);
+int bk_pitch(const bk_model *m, double roll, double steer, double guess, double *pitch);
+int bk_accelerations(const bk_model *m, double roll, double pitch, double steer, double u_roll, double u_steer,
+                     double u_rear, const double *inputs, double *u, double *du);
+int bk_rhs(bk_model *m, const double *y, double *dy);
+int bk_solver_init(bk_solver *s, const double *p, double t0, const double *y0, double rtol, double atol,
+                   double roll_limit, const double *inputs);
+int bk_set_inputs(bk_solver *s, const double *inputs);
+int bk_advance(bk_solver *s, double t_end);
+int bk_outputs(const bk_model *m, const double *y, double *out);
+
+#endif /* BICYCLE_KERNEL_H */
