@@ -10,6 +10,7 @@ whether the slave terminated, so that a master can end the run cleanly.
 
 from __future__ import annotations
 
+import ctypes
 import shutil
 import tempfile
 from dataclasses import dataclass
@@ -32,7 +33,7 @@ from fmpy.model_description import ModelDescription, ScalarVariable
 
 from .errors import CosimError, FmuCallError
 
-__all__ = ["LogMessage", "Slave", "StepOutcome"]
+__all__ = ["Exchange", "LogMessage", "Slave", "StepOutcome"]
 
 _STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
 
@@ -206,14 +207,16 @@ class Slave:
                 self.fatal = err.status == 4
                 raise FmuCallError(self.name, "fmi2DoStep", _STATUS[err.status], time,
                                    self._problems(since)) from err
-            terminated = bool(self._call("fmi2GetBooleanStatus", self._fmu.getBooleanStatus,
-                                         fmi2Terminated))
-            reached = float(self._call("fmi2GetRealStatus", self._fmu.getRealStatus,
-                                       fmi2LastSuccessfulTime))
-            last = next((m.text for m in reversed(self.messages) if m.status != "ok"), "")
-            return StepOutcome("discard", terminated, last, reached)
+            return self.discarded()
         self.time = time + step
         return StepOutcome("ok")
+
+    def discarded(self) -> StepOutcome:
+        """The outcome of a step the FMU just answered with fmi2Discard."""
+        terminated = bool(self._call("fmi2GetBooleanStatus", self._fmu.getBooleanStatus, fmi2Terminated))
+        reached = float(self._call("fmi2GetRealStatus", self._fmu.getRealStatus, fmi2LastSuccessfulTime))
+        last = next((m.text for m in reversed(self.messages) if m.status != "ok"), "")
+        return StepOutcome("discard", terminated, last, reached)
 
     def get_state(self) -> Any:
         """``fmi2GetFMUstate``."""
@@ -259,3 +262,95 @@ class Slave:
 
     def __exit__(self, *_exc: object) -> None:
         self.free()
+
+
+class Exchange:
+    """The values a master exchanges with one slave at every communication step.
+
+    Value-reference and value arrays are prepared once; each step is one
+    ``fmi2SetReal`` of ``inputs``, one ``fmi2DoStep`` and one ``fmi2GetReal``
+    (and one ``fmi2GetBoolean`` if there are Boolean outputs), straight
+    through the FMU's C functions.  A status worse than Warning is handled as
+    :class:`Slave` handles it (a Discard from ``fmi2DoStep`` is an outcome, the
+    rest raise :class:`~cosim.errors.FmuCallError`).
+
+    Parameters
+    ----------
+    slave : Slave
+        The slave.
+    outputs : list of str
+        Real or Boolean variables read after each step, in this order.
+    inputs : list of str
+        Real variables written before each step, in this order.
+    """
+
+    def __init__(self, slave: Slave, outputs: list[str], inputs: list[str]) -> None:
+        self.slave = slave
+        fmu = slave._fmu  # noqa: SLF001 - the same module
+        self._c = fmu.component
+        self._dll = fmu.dll
+        kinds = [slave.variable(n).type for n in outputs]
+        if any(k not in ("Real", "Boolean") for k in kinds) or any(
+                slave.variable(n).type != "Real" for n in inputs):
+            msg = f"{slave.name}: the exchanged variables must be Reals (outputs may be Booleans)"
+            raise CosimError(msg)
+        self._real = [i for i, k in enumerate(kinds) if k == "Real"]
+        self._bool = [i for i, k in enumerate(kinds) if k == "Boolean"]
+        self._out_vr = (ctypes.c_uint * len(self._real))(*(slave.variable(outputs[i]).valueReference
+                                                           for i in self._real))
+        self._out = (ctypes.c_double * len(self._real))()
+        self._bool_vr = (ctypes.c_uint * len(self._bool))(*(slave.variable(outputs[i]).valueReference
+                                                            for i in self._bool))
+        self._bools = (ctypes.c_int * len(self._bool))()
+        self._in_vr = (ctypes.c_uint * len(inputs))(*(slave.variable(n).valueReference for n in inputs))
+        self._in = (ctypes.c_double * len(inputs))()
+        self.values: list[Any] = [0.0] * len(outputs)
+        self._plain = not self._bool  # outputs all Real, in order: values is the array's copy
+
+    def _check(self, function: str, status: int, since: int) -> None:
+        if status > 1:
+            slave = self.slave
+            slave.fatal = status == 4
+            raise FmuCallError(slave.name, function, _STATUS[status] if 0 <= status < 6 else str(status),
+                               slave.time, slave._problems(since))  # noqa: SLF001 - the same module
+
+    def write(self, values: list[float]) -> None:
+        """``fmi2SetReal`` of the inputs."""
+        n = len(values)
+        if n:
+            self._in[:] = values
+            since = len(self.slave.messages)
+            self._check("fmi2SetReal", self._dll.fmi2SetReal(self._c, self._in_vr, n, self._in), since)
+
+    def read(self) -> list[Any]:
+        """``fmi2GetReal`` (and ``fmi2GetBoolean``) of the outputs; also kept in :attr:`values`."""
+        since = len(self.slave.messages)
+        self._check("fmi2GetReal", self._dll.fmi2GetReal(self._c, self._out_vr, len(self._real), self._out),
+                    since)
+        if self._plain:
+            self.values = self._out[:]
+            return self.values
+        values = self.values
+        for i, v in zip(self._real, self._out):
+            values[i] = v
+        self._check("fmi2GetBoolean", self._dll.fmi2GetBoolean(self._c, self._bool_vr, len(self._bool),
+                                                                self._bools), since)
+        for i, v in zip(self._bool, self._bools):
+            values[i] = bool(v)
+        return values
+
+    def step(self, time: float, step: float) -> StepOutcome:
+        """``fmi2DoStep``; a Discard is returned as :meth:`Slave.do_step` returns it."""
+        slave = self.slave
+        since = len(slave.messages)
+        status = self._dll.fmi2DoStep(self._c, time, step, 1)
+        if status <= 1:
+            slave.time = time + step
+            return _OK
+        if status != 2:
+            slave.time = time
+            self._check("fmi2DoStep", status, since)
+        return slave.discarded()
+
+
+_OK = StepOutcome("ok")

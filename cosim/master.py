@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 
 from .errors import CosimError, FmuCallError, ScenarioError
-from .fmu import Slave
+from .fmu import Exchange, Slave
 from .scenario import Disturbance, Scenario
 
 __all__ = ["Connection", "Plan", "RunResult", "prepare", "simulate"]
@@ -84,6 +84,7 @@ class RunResult:
     fell: bool = False
     fall_time: float | None = None
     wall_time: float = 0.0
+    step_time: float = 0.0  # of wall_time, the stepping (after initialization)
     log: list[tuple[str, str, str]] = field(default_factory=list)  # (component, status, text)
 
     def series(self, column: str) -> np.ndarray:
@@ -202,14 +203,16 @@ def _feedthrough_order(slaves: dict[str, Slave]) -> list[str]:
 
 
 class _Run:
-    """State of one run (slaves, latest outputs)."""
+    """State of one run: the slaves, what each exchanges every step, their latest outputs."""
 
     def __init__(self, plan: Plan) -> None:
         self.plan = plan
         self.slaves: dict[str, Slave] = {}
         self.outputs: dict[str, list[str]] = {}
-        self.latest: dict[tuple[str, str], Any] = {}
-        self.incoming: dict[str, list[Connection]] = {}
+        self.exchanges: dict[str, Exchange] = {}
+        self.values: dict[str, list[Any]] = {}  # latest outputs, in the order of self.outputs
+        self.sources: dict[str, list[tuple[str, int]]] = {}  # per connected input: (source, output index)
+        self.disturbed: set[str] = {d.component for d in plan.disturbances}
 
     def open(self) -> None:
         for name, path in self.plan.fmus.items():
@@ -217,7 +220,11 @@ class _Run:
             self.slaves[name] = slave
             self.outputs[name] = [v.name for v in slave.model.modelVariables
                                   if v.causality == "output"]
-            self.incoming[name] = [c for c in self.plan.connections if c.target == name]
+        for name, slave in self.slaves.items():
+            incoming = [c for c in self.plan.connections if c.target == name]
+            self.exchanges[name] = Exchange(slave, self.outputs[name], [c.input for c in incoming])
+            self.sources[name] = [(c.source, self.outputs[c.source].index(c.output)) for c in incoming]
+            self.values[name] = [0.0] * len(self.outputs[name])
 
     def close(self) -> None:
         for slave in self.slaves.values():
@@ -229,22 +236,21 @@ class _Run:
             finally:
                 slave.free()
 
-    def publish(self, name: str) -> None:
-        slave = self.slaves[name]
-        for var, value in zip(self.outputs[name], slave.get(self.outputs[name])):
-            self.latest[(name, var)] = value
+    def output(self, name: str, variable: str) -> Any:
+        """The latest value of one output."""
+        return self.values[name][self.outputs[name].index(variable)]
 
-    def feed(self, name: str, values: dict[tuple[str, str], Any] | None = None) -> None:
-        source = self.latest if values is None else values
-        inputs = {c.input: source[(c.source, c.output)] for c in self.incoming[name]
-                  if (c.source, c.output) in source}
-        if inputs:
-            self.slaves[name].set(inputs)
+    def publish(self, name: str) -> None:
+        self.values[name] = list(self.exchanges[name].read())
+
+    def feed(self, name: str, values: dict[str, list[Any]] | None = None) -> None:
+        source = self.values if values is None else values
+        self.exchanges[name].write([source[s][i] for s, i in self.sources[name]])
 
     def disturb(self, name: str, t: float) -> None:
-        values = {d.variable: d.value(t, 0.0) for d in self.plan.disturbances if d.component == name}
-        if values:
-            self.slaves[name].set(values)
+        if name in self.disturbed:
+            self.slaves[name].set({d.variable: d.value(t, 0.0) for d in self.plan.disturbances
+                                   if d.component == name})
 
 
 def simulate(plan: Plan, progress: Callable[[float], None] | None = None) -> RunResult:
@@ -266,6 +272,7 @@ def simulate(plan: Plan, progress: Callable[[float], None] | None = None) -> Run
         result.columns += [f"{d.component}.{d.variable}" for d in plan.disturbances]
         _initialize(run, order, plan)
         _record(result, run, plan, plan.start_time)
+        stepping = time.perf_counter()
         n_steps = round((plan.stop_time - plan.start_time) / plan.step)
         for k in range(n_steps):
             t = plan.start_time + k * plan.step
@@ -275,6 +282,7 @@ def simulate(plan: Plan, progress: Callable[[float], None] | None = None) -> Run
             _record(result, run, plan, plan.start_time + (k + 1) * plan.step)
             if progress is not None:
                 progress((k + 1) / n_steps)
+        result.step_time = time.perf_counter() - stepping
     except FmuCallError as err:
         result.status, result.message = "error", str(err)
         err.result = result  # type: ignore[attr-defined]
@@ -307,7 +315,7 @@ def _initialize(run: _Run, order: list[str], plan: Plan) -> None:
 
 def _step(run: _Run, order: list[str], plan: Plan, t: float, result: RunResult) -> bool:
     """One communication step; True if the run ended (a component terminated)."""
-    snapshot = dict(run.latest) if plan.algorithm == "jacobi" else None
+    snapshot = dict(run.values) if plan.algorithm == "jacobi" else None
     if snapshot is not None:
         for name in order:
             run.feed(name, snapshot)
@@ -316,12 +324,12 @@ def _step(run: _Run, order: list[str], plan: Plan, t: float, result: RunResult) 
         if snapshot is None:
             run.feed(name)
             run.disturb(name, t)
-        outcome = run.slaves[name].do_step(t, plan.step)
+        outcome = run.exchanges[name].step(t, plan.step)
         if outcome.status != "ok":
             run.publish(name)
             result.status = "terminated" if outcome.terminated else "discarded"
             result.message = f"{name}: {outcome.message}"
-            fallen = run.latest.get((name, "fallen"))
+            fallen = "fallen" in run.outputs[name] and run.output(name, "fallen")
             t_end = outcome.time if outcome.time is not None else t
             if fallen:
                 result.fell, result.fall_time = True, t_end
@@ -336,7 +344,7 @@ def _step(run: _Run, order: list[str], plan: Plan, t: float, result: RunResult) 
 
 
 def _record(result: RunResult, run: _Run, plan: Plan, t: float) -> None:
-    row = [float(run.latest[(n, v)]) for n in run.slaves for v in run.outputs[n]]
+    row = [float(v) for n in run.slaves for v in run.values[n]]
     row += [d.value(t, 0.0) for d in plan.disturbances]
     result.times.append(t)
     result.rows.append(row)

@@ -91,20 +91,29 @@ def _smoothstep(u: float) -> tuple[float, float, float]:
 class Path:
     """Base class: a path in the path frame."""
 
+    _last: tuple[tuple[float, float, float, float], PathPoint] | None = None
+
     def project(self, xi: float, eta: float, ahead: float, turned: float = 0.0) -> PathPoint:
         """Closest point of the path to (xi, eta) and the heading ``ahead`` metres further on.
 
         ``turned`` [rad] is how far the rider has turned since the start
         (measured yaw minus start yaw, unwrapped); only the turn uses it, to
-        tell its lead-in from the end of a lap.
+        tell its lead-in from the end of a lap.  The last projection is kept:
+        the control law and the path point ask for the same one.
         """
+        key = (xi, eta, ahead, turned)
+        if self._last is None or self._last[0] != key:
+            self._last = (key, self._project(xi, eta, ahead, turned))
+        return self._last[1]
+
+    def _project(self, xi: float, eta: float, ahead: float, turned: float) -> PathPoint:
         raise NotImplementedError
 
 
 class Straight(Path):
     """The straight line eta = 0 along the start heading."""
 
-    def project(self, xi: float, eta: float, ahead: float, turned: float = 0.0) -> PathPoint:  # noqa: ARG002
+    def _project(self, xi: float, eta: float, ahead: float, turned: float) -> PathPoint:  # noqa: ARG002
         """Closest point (xi, 0)."""
         return PathPoint(xi, 0.0, 0.0, 0.0, eta, 0.0)
 
@@ -116,11 +125,15 @@ class _Graph(Path):
         """f, f', f'' at xi."""
         raise NotImplementedError
 
+    def flat(self, a: float, b: float) -> bool:  # noqa: ARG002 - subclasses use them
+        """True if f' = 0 on all of [a, b] (default: not known)."""
+        return False
+
     def _dxi_ds(self, xi: float) -> float:
         slope = self.f(xi)[1]
         return 1.0 / math.sqrt(1.0 + slope * slope)
 
-    def project(self, xi: float, eta: float, ahead: float, turned: float = 0.0) -> PathPoint:  # noqa: ARG002
+    def _project(self, xi: float, eta: float, ahead: float, turned: float) -> PathPoint:  # noqa: ARG002
         """Closest point: the root u of (u - xi) + (f(u) - eta) f'(u) = 0 near u = xi."""
         u = xi
         for _ in range(30):
@@ -146,11 +159,14 @@ class _Graph(Path):
         # number of steps (so that the result is smooth in ``ahead``)
         u_a = u
         ds = ahead / _PREVIEW_STEPS
+        # where the path is straight over the whole preview (dxi/ds <= 1 keeps it within
+        # [u, u + ahead]) every slope is 0 and every stage exactly 1
+        dxi_ds = (lambda _: 1.0) if self.flat(min(u, u + ahead), max(u, u + ahead)) else self._dxi_ds
         for _ in range(_PREVIEW_STEPS):
-            k1 = self._dxi_ds(u_a)
-            k2 = self._dxi_ds(u_a + 0.5 * ds * k1)
-            k3 = self._dxi_ds(u_a + 0.5 * ds * k2)
-            k4 = self._dxi_ds(u_a + ds * k3)
+            k1 = dxi_ds(u_a)
+            k2 = dxi_ds(u_a + 0.5 * ds * k1)
+            k3 = dxi_ds(u_a + 0.5 * ds * k2)
+            k4 = dxi_ds(u_a + ds * k3)
             u_a += ds * (k1 + 2.0 * (k2 + k3) + k4) / 6.0
         heading_ahead = math.atan(self.f(u_a)[1])
         return PathPoint(u, f0, heading, curvature, lateral, heading_ahead)
@@ -161,6 +177,10 @@ class LaneChange(_Graph):
 
     def __init__(self, start: float, offset: float, length: float) -> None:
         self.start, self.offset, self.length = float(start), float(offset), float(length)
+
+    def flat(self, a: float, b: float) -> bool:
+        """Straight before the start and after the end of the lane change."""
+        return b <= self.start or a >= self.start + self.length
 
     def f(self, xi: float) -> tuple[float, float, float]:
         """Lateral position and its derivatives."""
@@ -177,6 +197,10 @@ class Slalom(_Graph):
 
     def __init__(self, start: float, amplitude: float, wavelength: float) -> None:
         self.start, self.amplitude, self.wavelength = float(start), float(amplitude), float(wavelength)
+
+    def flat(self, a: float, b: float) -> bool:  # noqa: ARG002
+        """Straight before the start."""
+        return b <= self.start
 
     def f(self, xi: float) -> tuple[float, float, float]:
         """Lateral position and its derivatives."""
@@ -227,7 +251,7 @@ class Turn(Path):
             return wrap(beta + 0.5 * math.pi)
         return wrap(beta - 0.5 * math.pi)
 
-    def project(self, xi: float, eta: float, ahead: float, turned: float = 0.0) -> PathPoint:
+    def _project(self, xi: float, eta: float, ahead: float, turned: float) -> PathPoint:
         """Closest point on the lead-in or on the circle."""
         r = self.radius
         _, beta, lat_c = self._circle(xi, eta)

@@ -1,0 +1,347 @@
+"""The five speed figures of the native kernel and the lean master, measured in one run.
+
+Usage: ``python benchmarks/speed.py [--no-peer]``.  Builds the FMUs (and two
+trivial pythonfmu FMUs) into a temporary folder, then prints medians of:
+
+1. one right-hand side (accelerations with the constraints eliminated, pitch
+   solved) through the Python path, the native kernel and pydy's Cython
+   backend on the same Whipple model at the same state;
+2. the monolithic 10 s ride (upright, roll rate 0.5 rad/s, 5 m/s,
+   rtol = atol = 1e-8): ``bicycle.model.simulate`` against pydy-Cython with
+   scipy's DOP853;
+3. Bicycle.fmu alone, 10 s through fmpy's FMU2Slave, at 100 ms and 10 ms;
+4. the lane change (both FMUs, 10 s at 10 ms) through the project's master,
+   against the floor: two trivial pythonfmu FMUs exchanging 8 values each way,
+   stepped by a hand-written FMU2Slave loop (and by the project's master);
+5. memory: RSS per further Bicycle.fmu instance, and over 200
+   instantiate/free cycles.
+
+The peer (pydy 0.9.4, cython) is installed into a virtual environment of its
+own, ``benchmarks/.peer-venv``, never into the project's; where that cannot
+be done the peer's figures are skipped and the script says so.  For the
+record: no test asserts timings.
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import json
+import math
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import textwrap
+import time
+import venv
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+from bicycle import BenchmarkParameters, model  # noqa: E402
+from fmpy import extract, read_model_description  # noqa: E402
+from fmpy.fmi2 import FMU2Slave  # noqa: E402
+from pythonfmu import FmuBuilder  # noqa: E402
+
+import build_fmu  # noqa: E402
+
+PEER_VENV = ROOT / "benchmarks" / ".peer-venv"
+PEER_PACKAGES = ("pydy==0.9.4", "cython", "sympy==1.14.0", "numpy", "scipy", "setuptools")
+RTOL = ATOL = 1e-8
+
+
+def median_time(function: object, repeat: int = 7, number: int = 1) -> float:
+    """Median over ``repeat`` runs of the time of ``number`` calls, per call [s]."""
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        for _ in range(number):
+            function()
+        times.append((time.perf_counter() - t0) / number)
+    return statistics.median(times)
+
+
+# -- 1 and 2: the physics --------------------------------------------------------------------------
+def physics_state() -> tuple[BenchmarkParameters, list[float], list[float], model.State]:
+    """The benchmark bicycle, a generic reduced state, the same as the peer's full state, the ride's start."""
+    p = BenchmarkParameters.benchmark()
+    s = model.initial_state(p, speed=5.0, roll=0.1, steer=0.05, roll_rate=0.3, steer_rate=-0.2)
+    wh = model.whipple(p, "python")
+    dep = wh.dependent_speeds(s.roll, s.pitch, s.steer, s.roll_rate, s.steer_rate, s.rear_wheel_rate)
+    y = model.to_reduced(s)
+    # the peer's state: x, y, yaw, roll, pitch, steer, wheel angles, then the six speeds
+    full = [s.x, s.y, s.yaw, s.roll, s.pitch, s.steer, s.rear_wheel_angle, s.front_wheel_angle,
+            s.roll_rate, s.steer_rate, s.rear_wheel_rate, *dep]
+    ride = model.initial_state(p, speed=5.0, roll_rate=0.5)
+    return p, y, full, ride
+
+
+def peer(p: BenchmarkParameters, full: list[float], ride: model.State) -> dict | None:
+    """The peer's figures, or None (with the reason printed)."""
+    python = PEER_VENV / "bin" / "python"
+    try:
+        if not python.exists():
+            print(f"installing the peer into {PEER_VENV} (a virtual environment of its own) ...", flush=True)
+            venv.create(PEER_VENV, with_pip=True)
+            subprocess.run([str(python), "-m", "pip", "install", "--quiet", *PEER_PACKAGES], check=True,
+                           timeout=1800)
+        wh = model.whipple(p, "python")
+        dep = wh.dependent_speeds(ride.roll, ride.pitch, ride.steer, ride.roll_rate, ride.steer_rate,
+                                  ride.rear_wheel_rate)
+        request = {"parameters": list(p.as_tuple()), "state": full, "rtol": RTOL, "atol": ATOL,
+                   "ride": [ride.x, ride.y, ride.yaw, ride.roll, ride.pitch, ride.steer,
+                            ride.rear_wheel_angle, ride.front_wheel_angle, ride.roll_rate,
+                            ride.steer_rate, ride.rear_wheel_rate, *dep]}
+        with tempfile.NamedTemporaryFile("w", suffix=".json", delete=False) as f:
+            json.dump(request, f)
+        done = subprocess.run([str(python), str(ROOT / "benchmarks" / "_pydy_peer.py"), f.name],
+                              capture_output=True, text=True, check=True, timeout=3600)
+        Path(f.name).unlink()
+        return json.loads(done.stdout.splitlines()[-1])
+    except (OSError, subprocess.SubprocessError, ValueError, IndexError) as err:
+        detail = getattr(err, "stderr", "") or ""
+        print(f"peer skipped: pydy-Cython could not be set up or run here ({err}) {detail[-500:]}")
+        return None
+
+
+def rhs_figures(p: BenchmarkParameters, y: list[float]) -> dict[str, float]:
+    """Seconds per right-hand side, per backend."""
+    out = {}
+    for backend in ("python", "native"):
+        rhs = model.reduced_rhs(model.whipple(p, backend))
+        out[backend] = median_time(lambda rhs=rhs: rhs(0.0, y), number=2000)
+    return out
+
+
+def ride_figures(p: BenchmarkParameters, ride: model.State) -> dict[str, float]:
+    """Seconds per 10 s ride."""
+    out = {}
+    for backend in ("native", "python"):
+        out[backend] = median_time(lambda b=backend: model.simulate(
+            p, ride, 10.0, dt_output=10.0, rtol=RTOL, atol=ATOL, backend=b),
+            repeat=5 if backend == "native" else 3)
+    out["native_10ms_output"] = median_time(lambda: model.simulate(
+        p, ride, 10.0, dt_output=0.01, rtol=RTOL, atol=ATOL, backend="native"), repeat=5)
+    return out
+
+
+# -- 3: Bicycle.fmu alone ----------------------------------------------------------------------------
+def fmu_ride(path: Path, h: float, starts: dict[str, float], outputs: list[str]) -> float:
+    """Seconds of 10 s of stepping at ``h`` (each step: doStep, then one getReal of ``outputs``)."""
+    md = read_model_description(str(path))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    folder = extract(str(path))
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=folder, modelIdentifier=md.coSimulation.modelIdentifier,
+                    instanceName="bench")
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    if starts:
+        fmu.setReal([vr[k] for k in starts], list(starts.values()))
+    fmu.exitInitializationMode()
+    out = [vr[n] for n in outputs]
+    n = round(10.0 / h)
+    t0 = time.perf_counter()
+    for k in range(n):
+        fmu.doStep(currentCommunicationPoint=k * h, communicationStepSize=h)
+        fmu.getReal(out)
+    elapsed = time.perf_counter() - t0
+    fmu.terminate()
+    fmu.freeInstance()
+    return elapsed
+
+
+# -- 4: the pair ---------------------------------------------------------------------------------------
+TRIVIAL = textwrap.dedent('''
+    from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
+
+
+    class {name}(Fmi2Slave):
+        """Eight inputs, eight outputs: out_i = in_i + t."""
+
+        def __init__(self, **kwargs):
+            super().__init__(**kwargs)
+            self.t = 0.0
+            for i in range(8):
+                setattr(self, f"in{{i}}", 0.0)
+                setattr(self, f"out{{i}}", 0.0)
+                self.register_variable(Real(f"in{{i}}", causality=Fmi2Causality.input,
+                                            variability=Fmi2Variability.continuous, start=0.0))
+                self.register_variable(Real(f"out{{i}}", causality=Fmi2Causality.output,
+                                            variability=Fmi2Variability.continuous))
+
+        def do_step(self, current_time, step_size):
+            self.t = current_time + step_size
+            for i in range(8):
+                setattr(self, f"out{{i}}", getattr(self, f"in{{i}}") + self.t)
+            return True
+''')
+
+
+def trivial_pair(out: Path) -> tuple[Path, Path]:
+    """Build the two trivial FMUs."""
+    fmus = []
+    for name in ("TrivialA", "TrivialB"):
+        script = out / f"{name.lower()}_bench.py"
+        script.write_text(TRIVIAL.format(name=name))
+        fmus.append(Path(FmuBuilder.build_FMU(script, dest=out, needsExecutionTool=False)))
+    return fmus[0], fmus[1]
+
+
+def hand_loop(a: Path, b: Path, h: float = 0.01) -> float:
+    """The floor: 1000 steps, 8 values each way, a plain FMU2Slave loop."""
+    slaves = []
+    for path in (a, b):
+        md = read_model_description(str(path))
+        fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)),
+                        modelIdentifier=md.coSimulation.modelIdentifier, instanceName=path.stem)
+        fmu.instantiate()
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.exitInitializationMode()
+        vr = {v.name: v.valueReference for v in md.modelVariables}
+        slaves.append((fmu, [vr[f"in{i}"] for i in range(8)], [vr[f"out{i}"] for i in range(8)]))
+    (fa, ina, outa), (fb, inb, outb) = slaves
+    ya = fa.getReal(outa)
+    t0 = time.perf_counter()
+    for k in range(1000):
+        t = k * h
+        yb = fb.getReal(outb)
+        fa.setReal(ina, yb)
+        fa.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+        ya = fa.getReal(outa)
+        fb.setReal(inb, ya)
+        fb.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+    elapsed = time.perf_counter() - t0
+    for fmu, _, _ in slaves:
+        fmu.terminate()
+        fmu.freeInstance()
+    return elapsed
+
+
+def master_run(fmus: dict[str, Path], connections: list[tuple[str, str, str, str]],
+               scenario: str = "straight-push", h: float = 0.01) -> float:
+    """Seconds of stepping (not instantiation) of 10 s of a system through cosim.master.
+
+    The bundled ``scenario``'s parameters and disturbances are used only if
+    its components are the system's.
+    """
+    import dataclasses
+
+    from cosim import master
+    from cosim.scenario import load_scenario
+
+    sc = load_scenario(scenario)
+    if set(sc.parameters) - set(fmus) or any(d.component not in fmus for d in sc.disturbances):
+        sc = dataclasses.replace(sc, parameters={}, disturbances=())
+    plan = master.prepare(sc, fmus, [master.Connection(*c) for c in connections], {}, stop_time=10.0,
+                          step=h)
+    result = master.simulate(plan)
+    assert result.status == "completed", result.message
+    return result.step_time
+
+
+def pair_figures(out: Path, bicycle: Path, rider: Path) -> dict[str, float]:
+    """Seconds of 10 s at 10 ms: the floor, the master on the trivial pair, the lane change."""
+    a, b = trivial_pair(out)
+    floor = statistics.median(hand_loop(a, b) for _ in range(5))
+    trivial_connections = [("a", f"out{i}", "b", f"in{i}") for i in range(8)]
+    trivial_connections += [("b", f"out{i}", "a", f"in{i}") for i in range(8)]
+    master_trivial = statistics.median(master_run({"a": a, "b": b}, trivial_connections) for _ in range(5))
+    connections = [("bicycle", n, "rider", n) for n in build_fmu.SENSED]
+    connections += [("rider", n, "bicycle", n) for n in build_fmu.DRIVEN]
+    lane = statistics.median(master_run({"bicycle": bicycle, "rider": rider}, connections,
+                                        scenario="lane-change") for _ in range(5))
+    return {"floor": floor, "master_trivial": master_trivial, "lane_change": lane}
+
+
+# -- 5: memory -----------------------------------------------------------------------------------------
+MEMORY = textwrap.dedent("""
+    import gc, os, sys
+    from pathlib import Path
+    from fmpy import extract
+    from cosim.fmu import Slave
+    fmu = Path(sys.argv[1]); folder = Path(extract(str(fmu)))
+    def rss():
+        with open("/proc/self/statm") as f:
+            return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
+    def start(name):
+        s = Slave(fmu, name, unzip_dir=folder); s.setup(0.0); s.exit_initialization(); s.do_step(0.0, 0.01)
+        return s
+    first = start("warm"); first.free()
+    for _ in range(100): start("c").free()
+    gc.collect(); r0 = rss()
+    for _ in range(200): start("c").free()
+    gc.collect(); cycles = rss() - r0
+    live = [start(f"i{k}") for k in range(20)]
+    gc.collect(); r1 = rss()
+    live += [start(f"j{k}") for k in range(50)]
+    gc.collect(); per = (rss() - r1) / 50
+    print(cycles, per)
+""")
+
+
+def memory_figures(bicycle: Path) -> tuple[float, float]:
+    """MiB over 200 cycles, MiB per further instance."""
+    done = subprocess.run([sys.executable, "-c", MEMORY, str(bicycle)], capture_output=True, text=True,
+                          check=True, timeout=1200)
+    cycles, per = (float(v) for v in done.stdout.split())
+    return cycles, per
+
+
+def main() -> None:
+    """Build, measure, print."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--no-peer", action="store_true", help="skip pydy-Cython")
+    args = parser.parse_args()
+    print(f"{os.cpu_count()} cores; Python {sys.version.split()[0]}; medians")
+    p, y, full, ride = physics_state()
+    the_peer = None if args.no_peer else peer(p, full, ride)
+    rhs = rhs_figures(p, y)
+    print("\n1. one right-hand side")
+    print(f"   python path     {rhs['python'] * 1e6:8.2f} us")
+    print(f"   native kernel   {rhs['native'] * 1e6:8.2f} us   python / native = "
+          f"{rhs['python'] / rhs['native']:.1f}  (goal >= 20)")
+    if the_peer:
+        ours = model.reduced_rhs(model.whipple(p, "native"))(0.0, y)[7:]
+        agree = max(abs(a - b) / max(1.0, abs(b)) for a, b in zip(ours, the_peer["accelerations"]))
+        print(f"   pydy-Cython     {the_peer['rhs_s'] * 1e6:8.2f} us   pydy / native = "
+              f"{the_peer['rhs_s'] / rhs['native']:.2f}  (goal > 1); accelerations agree to {agree:.1e}")
+    rides = ride_figures(p, ride)
+    print("\n2. monolithic 10 s ride, rtol = atol = 1e-8")
+    print(f"   native, free steps          {rides['native'] * 1e3:8.2f} ms")
+    print(f"   native, output every 10 ms  {rides['native_10ms_output'] * 1e3:8.2f} ms")
+    print(f"   python, free steps          {rides['python'] * 1e3:8.2f} ms")
+    peer_ride = the_peer["ride_s"] if the_peer else math.nan
+    if the_peer:
+        print(f"   pydy-Cython + DOP853        {peer_ride * 1e3:8.2f} ms ({the_peer['ride_evaluations']} "
+              f"evaluations)   native / pydy = {rides['native'] / peer_ride:.2f}  (goal <= 0.5)")
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp)
+        built = build_fmu.build_all(out)
+        bicycle, rider = built["Bicycle"], built["Rider"]
+        print("\n3. Bicycle.fmu alone, 10 s through fmpy (doStep and one getReal of 8 outputs per step)")
+        outputs = list(build_fmu.SENSED)
+        for h, goal in ((0.1, 1.0), (0.01, 2.0)):
+            t = statistics.median(fmu_ride(bicycle, h, {"rollRate_start": 0.5}, outputs) for _ in range(5))
+            ratio = f"   / pydy ride = {t / peer_ride:.2f}  (goal <= {goal:g})" if the_peer else ""
+            print(f"   {h * 1e3:5g} ms steps  {t * 1e3:8.2f} ms{ratio}")
+        pair = pair_figures(out, bicycle, rider)
+        print("\n4. two FMUs, 10 s at 10 ms (stepping, without instantiation)")
+        print(f"   floor: trivial pair, hand FMU2Slave loop    {pair['floor'] * 1e3:8.2f} ms")
+        print(f"   trivial pair through the project's master   {pair['master_trivial'] * 1e3:8.2f} ms"
+              f"   master / floor = {pair['master_trivial'] / pair['floor']:.2f}")
+        print(f"   lane change through the project's master    {pair['lane_change'] * 1e3:8.2f} ms"
+              f"   / floor = {pair['lane_change'] / pair['floor']:.2f}  (goal <= 2); "
+              f"{10.0 / pair['lane_change']:.0f} x real time (goal >= 300)")
+        cycles, per = memory_figures(bicycle)
+        print("\n5. memory (Bicycle.fmu, in a fresh process)")
+        print(f"   RSS growth over 200 instantiate/free cycles  {cycles:6.2f} MiB")
+        print(f"   each further live instance                   {per:6.3f} MiB  (goal <= 0.2)")
+        gc.collect()
+
+
+if __name__ == "__main__":
+    main()
