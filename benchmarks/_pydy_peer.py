@@ -63,7 +63,7 @@ def main() -> int:
     built = time.perf_counter() - t0
     p = np.array(request["parameters"] + [0.0, 0.0, 0.0, 0.0])
     state = np.array(request["state"] + [0.0, 0.0, 0.0])  # the multipliers' "speeds"
-    f = rhs(state, 0.0, p)
+    f = np.array(rhs(state, 0.0, p))  # the generated function reuses its output array
     times = []
     for _ in range(7):
         t = time.perf_counter()

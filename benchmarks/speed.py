@@ -243,49 +243,33 @@ def master_run(fmus: dict[str, Path], connections: list[tuple[str, str, str, str
     return result.step_time
 
 
-def pair_figures(out: Path, bicycle: Path, rider: Path) -> dict[str, float]:
-    """Seconds of 10 s at 10 ms: the floor, the master on the trivial pair, the lane change."""
+def pair_figures(out: Path, bicycle: Path, rider: Path, rounds: int = 9) -> dict[str, float]:
+    """Seconds of 10 s at 10 ms: the floor, the master on the trivial pair, the lane change.
+
+    The three are measured in turn, ``rounds`` times (this machine's speed
+    drifts); the ratios are the medians of each round's ratios.
+    """
     a, b = trivial_pair(out)
-    floor = statistics.median(hand_loop(a, b) for _ in range(5))
     trivial_connections = [("a", f"out{i}", "b", f"in{i}") for i in range(8)]
     trivial_connections += [("b", f"out{i}", "a", f"in{i}") for i in range(8)]
-    master_trivial = statistics.median(master_run({"a": a, "b": b}, trivial_connections) for _ in range(5))
     connections = [("bicycle", n, "rider", n) for n in build_fmu.SENSED]
     connections += [("rider", n, "bicycle", n) for n in build_fmu.DRIVEN]
-    lane = statistics.median(master_run({"bicycle": bicycle, "rider": rider}, connections,
-                                        scenario="lane-change") for _ in range(5))
-    return {"floor": floor, "master_trivial": master_trivial, "lane_change": lane}
+    floors, masters, lanes = [], [], []
+    for _ in range(rounds):
+        floors.append(hand_loop(a, b))
+        masters.append(master_run({"a": a, "b": b}, trivial_connections))
+        lanes.append(master_run({"bicycle": bicycle, "rider": rider}, connections, scenario="lane-change"))
+    return {"floor": statistics.median(floors), "master_trivial": statistics.median(masters),
+            "lane_change": statistics.median(lanes),
+            "master_ratio": statistics.median(m / f for m, f in zip(masters, floors)),
+            "lane_ratio": statistics.median(la / f for la, f in zip(lanes, floors))}
 
 
 # -- 5: memory -----------------------------------------------------------------------------------------
-MEMORY = textwrap.dedent("""
-    import gc, os, sys
-    from pathlib import Path
-    from fmpy import extract
-    from cosim.fmu import Slave
-    fmu = Path(sys.argv[1]); folder = Path(extract(str(fmu)))
-    def rss():
-        with open("/proc/self/statm") as f:
-            return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
-    def start(name):
-        s = Slave(fmu, name, unzip_dir=folder); s.setup(0.0); s.exit_initialization(); s.do_step(0.0, 0.01)
-        return s
-    first = start("warm"); first.free()
-    for _ in range(100): start("c").free()
-    gc.collect(); r0 = rss()
-    for _ in range(200): start("c").free()
-    gc.collect(); cycles = rss() - r0
-    live = [start(f"i{k}") for k in range(20)]
-    gc.collect(); r1 = rss()
-    live += [start(f"j{k}") for k in range(50)]
-    gc.collect(); per = (rss() - r1) / 50
-    print(cycles, per)
-""")
-
-
 def memory_figures(bicycle: Path) -> tuple[float, float]:
     """MiB over 200 cycles, MiB per further instance."""
-    done = subprocess.run([sys.executable, "-c", MEMORY, str(bicycle)], capture_output=True, text=True,
+    done = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "_memory_probe.py"), str(bicycle)],
+                          capture_output=True, text=True,
                           check=True, timeout=1200)
     cycles, per = (float(v) for v in done.stdout.split())
     return cycles, per
@@ -332,10 +316,11 @@ def main() -> None:
         print("\n4. two FMUs, 10 s at 10 ms (stepping, without instantiation)")
         print(f"   floor: trivial pair, hand FMU2Slave loop    {pair['floor'] * 1e3:8.2f} ms")
         print(f"   trivial pair through the project's master   {pair['master_trivial'] * 1e3:8.2f} ms"
-              f"   master / floor = {pair['master_trivial'] / pair['floor']:.2f}")
+              f"   master / floor = {pair['master_ratio']:.2f}")
         print(f"   lane change through the project's master    {pair['lane_change'] * 1e3:8.2f} ms"
-              f"   / floor = {pair['lane_change'] / pair['floor']:.2f}  (goal <= 2); "
-              f"{10.0 / pair['lane_change']:.0f} x real time (goal >= 300)")
+              f"   / floor = {pair['lane_ratio']:.2f}  (goal <= 2); "
+              f"{10.0 / pair['lane_change']:.0f} x real time (goal >= 300; the floor itself: "
+              f"{10.0 / pair['floor']:.0f} x)")
         cycles, per = memory_figures(bicycle)
         print("\n5. memory (Bicycle.fmu, in a fresh process)")
         print(f"   RSS growth over 200 instantiate/free cycles  {cycles:6.2f} MiB")

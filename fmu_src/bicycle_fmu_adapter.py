@@ -190,7 +190,7 @@ class Bicycle(FmiSlave):
         return self.values["tolerance"]
 
     def _update_outputs(self) -> None:
-        out = self._sim.outputs()
+        out = self._sim.outputs_view()
         self.outputs = dict(zip(self._output_names, map(out.__getitem__, self._output_names.values())))
 
     def _provisional_outputs(self) -> None:

@@ -311,8 +311,37 @@ class FmiSlave(Fmi2Slave):
         self.refresh_outputs()
         return getter(self, vrs)
 
+    def _reals(self) -> tuple[dict[int, tuple[bool, str]], dict[int, str]]:
+        """Value reference -> (is an output, name) of every Real, and -> name of the settable ones."""
+        if getattr(self, "_real_table", None) is None:
+            reals = {vr: v for vr, v in self.vars.items() if isinstance(v, Real)}
+            self._real_table = (
+                {vr: (v.causality == Fmi2Causality.output, v.name) for vr, v in reals.items()},
+                {vr: v.name for vr, v in reals.items() if v.causality != Fmi2Causality.output})
+        return self._real_table
+
+    def _get_reals(self, vrs: list[int]) -> list[float]:
+        self.refresh_outputs()
+        table, values, outputs = self._reals()[0], self.values, self.outputs
+        try:
+            return [float(outputs.get(name, 0.0)) if output else float(values[name])
+                    for output, name in map(table.__getitem__, vrs)]
+        except KeyError as err:
+            msg = f"value reference {err.args[0]} is not a Real of this FMU"
+            raise TypeError(msg) from None
+
+    def _set_reals(self, vrs: list[int], values: list[float]) -> None:
+        names = self._reals()[1]
+        try:
+            targets = [names[vr] for vr in vrs]
+        except KeyError as err:
+            msg = f"value reference {err.args[0]} is not a Real parameter or input of this FMU"
+            raise TypeError(msg) from None
+        for name, value in zip(targets, values):
+            self.values[name] = float(value)
+
     def get_real(self, vrs: list[int]) -> list[float]:  # noqa: D102
-        return self._guard(self._get, Fmi2Slave.get_real, vrs, default=[0.0] * len(vrs))
+        return self._guard(self._get_reals, vrs, default=[0.0] * len(vrs))
 
     def get_integer(self, vrs: list[int]) -> list[int]:  # noqa: D102
         return self._guard(self._get, Fmi2Slave.get_integer, vrs, default=[0] * len(vrs))
@@ -324,7 +353,7 @@ class FmiSlave(Fmi2Slave):
         return self._guard(self._get, Fmi2Slave.get_string, vrs, default=[""] * len(vrs))
 
     def set_real(self, vrs: list[int], values: list[float]) -> None:  # noqa: D102
-        self._guard(super().set_real, vrs, values)
+        self._guard(self._set_reals, vrs, values)
 
     def set_integer(self, vrs: list[int], values: list[int]) -> None:  # noqa: D102
         self._guard(super().set_integer, vrs, values)

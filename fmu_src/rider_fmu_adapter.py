@@ -14,6 +14,7 @@ held.  The outputs' ``dependencies`` list the inputs each one depends on.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 from pathlib import Path
@@ -39,9 +40,11 @@ CONTROL = "rider_fmu__rider"
 # References to the globals of every execution of rider_fmu.py (see bicycle_fmu.py).
 SCRIPT_GLOBALS: list[dict[str, Any]] = []
 
-# The bicycle outputs the rider senses (FMI name, the bicycle's output it connects to).
+# The bicycle outputs the rider senses (FMI name, the bicycle's output it connects to), in the
+# order of the fields of control.Measurements.
 INPUTS = (("x", "x"), ("y", "y"), ("yaw", "yaw"), ("roll", "roll"), ("rollRate", "roll_rate"),
           ("steer", "steer"), ("steerRate", "steer_rate"), ("speed", "speed"))
+_INPUT_NAMES = tuple(f for f, _ in INPUTS)
 OUTPUTS = (
     ("steerTorque", "N.m", "Steer torque the rider applies, positive turning the front frame left "
      "(saturated at maxSteerTorque)"),
@@ -66,7 +69,12 @@ class Rider(FmiSlave):
         here = Path(__file__).parent
         self.physics = load_package(self.resources, "bicycle", PHYSICS, here, ("parameters", "linear"))
         self.control = load_package(self.resources, "rider", CONTROL, here, ("control",))
+        fields = tuple(f.name for f in dataclasses.fields(self.control.control.Measurements))
+        if fields != tuple(p for _, p in INPUTS):  # _measurements builds them positionally
+            msg = f"Measurements' fields {fields} are not in the order of INPUTS"
+            raise RuntimeError(msg)
         self._time = 0.0
+        self._last_measurements: tuple[tuple[float, ...], Any] | None = None
         self._rider: Any = None
         self._cache: tuple[Any, Any] | None = None
         units = {name: unit for name, unit, _ in self.physics.parameters.OUTPUT_TABLE}
@@ -117,7 +125,12 @@ class Rider(FmiSlave):
         return self._commands(self._make_rider(values, values), 0.0, values)
 
     def _measurements(self, values: dict[str, float]) -> Any:
-        return self.control.control.Measurements(**{p: values[f] for f, p in INPUTS})
+        """The measurements the inputs in ``values`` make (the last one kept: asked for twice a step)."""
+        key = tuple(map(values.__getitem__, _INPUT_NAMES))
+        last = self._last_measurements
+        if last is None or last[0] != key:
+            last = self._last_measurements = (key, self.control.control.Measurements(*key))
+        return last[1]
 
     def _make_rider(self, values: dict[str, float], start: dict[str, float]) -> Any:
         phys, ctrl = self.physics, self.control.control
@@ -152,7 +165,7 @@ class Rider(FmiSlave):
                 self.outputs = {}
             self._cache = (key, self.outputs)
             return
-        key = (self._time, tuple(self.values[f] for f, _ in INPUTS), self._rider.drive_integral)
+        key = (self._time, tuple(map(self.values.__getitem__, _INPUT_NAMES)), self._rider.drive_integral)
         if self._cache is not None and self._cache[0] == key:
             return
         try:
@@ -195,10 +208,10 @@ class Rider(FmiSlave):
         if not (math.isfinite(step_size) and step_size > 0.0):
             self.refuse(f"communicationStepSize = {step_size!r}: must be positive and finite")
             return False
-        for name, _ in INPUTS:
-            if not math.isfinite(self.values[name]):
-                self.refuse(f"input {name} = {self.values[name]!r} at t = {current_time!r} s: must be finite")
-                return False
+        if not math.isfinite(sum(map(self.values.__getitem__, _INPUT_NAMES))):  # one test for all
+            name = next(n for n in _INPUT_NAMES if not math.isfinite(self.values[n]))
+            self.refuse(f"input {name} = {self.values[name]!r} at t = {current_time!r} s: must be finite")
+            return False
         late = abs(current_time - self._time) > 1e-9 * max(1.0, abs(self._time))
         if not math.isfinite(current_time) or late:
             self.refuse(f"currentCommunicationPoint = {current_time!r} s, but the FMU is at "

@@ -296,6 +296,7 @@ class NativeDormandPrince:
         self._ref = ctypes.byref(self.s)
         self._inputs = (ctypes.c_double * native.N_INPUTS)()
         self._out = (ctypes.c_double * native.N_OUTPUTS)()
+        self._step = native.raw_library().bk_step  # the hot path: ctypes objects only
         self._raise(self._lib.bk_solver_init(
             self._ref, native.doubles(params, native.N_PARAMETERS), float(t0),
             native.doubles(y0, native.N), rtol, atol, roll_limit,
@@ -363,19 +364,6 @@ class NativeDormandPrince:
         s.f[:] = [float(v) for v in f]
         s.n_steps, s.n_rejected = int(n_steps), int(n_rejected)
 
-    def snapshot(self) -> native.Solver:
-        """A copy of the whole native state (a cheap save point; see :meth:`restore`)."""
-        return native.Solver.from_buffer_copy(self.s)
-
-    def restore(self, snapshot: native.Solver) -> None:
-        """Go back to a :meth:`snapshot`."""
-        ctypes.pointer(self.s)[0] = snapshot
-
-    def set_inputs(self, inputs: Sequence[float]) -> None:
-        """New inputs held from now on; the derivative at the current state follows."""
-        self._inputs[:] = [float(v) for v in inputs]
-        self._raise(self._lib.bk_set_inputs(self._ref, self._inputs), self.s.t)
-
     def advance_to(self, t_end: float) -> bool:
         """Integrate to exactly ``t_end``; True if the fall event stopped it (see the class)."""
         if t_end < self.s.t:
@@ -385,6 +373,20 @@ class NativeDormandPrince:
         status = self._lib.bk_advance(self._ref, float(t_end))
         self._raise(status, t)
         return status == native.EVENT
+
+    def step(self, t_end: float, inputs: Sequence[float]) -> tuple[bool, list[float]]:
+        """Hold ``inputs``, :meth:`advance_to` ``t_end``, and give the :meth:`outputs`: one native call.
+
+        On an error (raised as :meth:`advance_to` raises it) nothing has changed.
+        """
+        if t_end < self.s.t:
+            msg = f"t_end = {t_end!r} is before the current time {self.s.t!r}"
+            raise ValueError(msg)
+        t = self.s.t
+        self._inputs[:] = inputs
+        status = self._step(self._ref, ctypes.c_double(t_end), self._inputs, self._out)
+        self._raise(status, t)
+        return status == native.EVENT, self._out[:]
 
     def outputs(self) -> list[float]:
         """``simulator.OUTPUT_NAMES`` but ``fallen``, at the current state."""

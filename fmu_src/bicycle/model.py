@@ -238,7 +238,7 @@ def reduced_rhs(wh: Whipple, inputs: tuple[float, float, float, float] = (0.0, 0
 
 
 def _native_rhs(wh: Whipple, inputs: tuple[float, ...]) -> Callable[[float, list[float]], list[float]]:
-    lib, model = native.library(), native.Model()
+    lib, model = native.raw_library(), native.Model()  # called with ctypes objects only
     ctypes.pointer(model)[0] = wh.model
     model.inputs[:] = [float(v) for v in inputs]
     y_in, dy = (ctypes.c_double * native.N)(), (ctypes.c_double * native.N)()

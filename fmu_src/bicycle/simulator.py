@@ -26,7 +26,7 @@ the same algorithm, the same state format, results equal to rounding.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -160,13 +160,11 @@ class Simulator:
         return min(self.roll_limit - abs(y[_ROLL]), STEER_LIMIT - abs(y[_STEER]))
 
     def _set_inputs(self, inputs: tuple[float, float, float, float]) -> None:
+        """Python path: new inputs, new right-hand side and derivative (the kernel does it in bk_step)."""
         if inputs != self._inputs:
             self._inputs = inputs
-            if self.backend == "native":
-                self._solver.set_inputs(inputs)
-            else:
-                self._solver.fun = reduced_rhs(self.wh, inputs)
-                self._solver.f = self._solver.fun(self._solver.t, self._solver.y)
+            self._solver.fun = reduced_rhs(self.wh, inputs)
+            self._solver.f = self._solver.fun(self._solver.t, self._solver.y)
 
     def advance(self, t_end: float, inputs: Sequence[float] = (0.0, 0.0, 0.0, 0.0)) -> StepResult:
         """Integrate to ``t_end`` with constant inputs (steer, roll, drive torque, lateral force)."""
@@ -174,20 +172,20 @@ class Simulator:
             return StepResult("failed", self.time,
                               f"the bicycle has fallen at t = {self.time!r} s; the simulation has ended")
         native = self.backend == "native"
-        saved = self._solver.snapshot() if native else self.get_state()
-        held = self._inputs
+        saved = None if native else self.get_state()
+        held = tuple(map(float, inputs))
         try:
-            self._set_inputs(tuple(float(v) for v in inputs))
-            if self.backend == "native":
-                fell = self._solver.advance_to(t_end)  # the same events, in the kernel
-            else:
-                fell = self._solver.advance_to(t_end, self._event)
-            self._outputs = self._compute_outputs()
-        except (PitchError, IntegrationError, ZeroDivisionError, OverflowError) as err:
-            if native:
-                self._solver.restore(saved)
+            if native:  # one call: inputs, the step with its events, the outputs; undone on an error
+                fell, values = self._solver.step(t_end, held)
                 self._inputs = held
+                self._outputs = dict(zip(_NATIVE_OUTPUTS, values))
+                self._outputs["fallen"] = self.fallen
             else:
+                self._set_inputs(held)
+                fell = self._solver.advance_to(t_end, self._event)
+                self._outputs = self._compute_outputs()
+        except (PitchError, IntegrationError, ZeroDivisionError, OverflowError) as err:
+            if saved is not None:
                 self.set_state(saved)
             return StepResult("failed", self.time,
                               f"integration failed between t = {self.time!r} s and {t_end!r} s: {err}")
@@ -230,6 +228,10 @@ class Simulator:
     def outputs(self) -> dict[str, float | bool]:
         """Every quantity of ``OUTPUT_TABLE`` at the current time."""
         return dict(self._outputs)
+
+    def outputs_view(self) -> Mapping[str, float | bool]:
+        """:meth:`outputs` without the copy: read it, do not keep it across steps."""
+        return self._outputs
 
     # -- state ---------------------------------------------------------------------
     def get_state(self) -> dict[str, Any]:

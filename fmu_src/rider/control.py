@@ -249,6 +249,8 @@ class Measurements:
         """Raise ValueError naming the first value that is not a finite number."""
         for name in _MEASUREMENTS:
             value = getattr(self, name)
+            if type(value) is float and math.isfinite(value):  # the usual case, without the ABC check
+                continue
             if not (isinstance(value, numbers.Real) and math.isfinite(value)):
                 msg = f"measurement {name} = {value!r}: must be a finite number"
                 raise ValueError(msg)

@@ -20,6 +20,7 @@ system), which brings the residual to rounding level.
 
 from __future__ import annotations
 
+import bisect
 import math
 from collections.abc import Sequence
 
@@ -199,23 +200,34 @@ class GainSchedule:
             ff_rows.append((steer_per_roll, torque_per_roll))
         self.gains = np.array(k_rows)
         self.feedforward = np.array(ff_rows)
+        # the table as plain floats: a lookup per step costs no numpy call
+        self._grid = [float(v) for v in self.speeds]
+        self._gain_rows = [tuple(float(x) for x in row) for row in self.gains]
+        self._ff_rows = [tuple(float(x) for x in row) for row in self.feedforward]
+        self._last: tuple[float, int, float] | None = None
 
     def _weights(self, v: float) -> tuple[int, float]:
-        grid = self.speeds
+        if self._last is not None and self._last[0] == v:
+            return self._last[1], self._last[2]
+        grid = self._grid
         if not math.isfinite(v) or v <= grid[0]:
-            return 0, 0.0
-        if v >= grid[-1]:
-            return len(grid) - 2, 1.0
-        i = int(np.searchsorted(grid, v, side="right")) - 1
-        return i, (v - grid[i]) / (grid[i + 1] - grid[i])
+            i, f = 0, 0.0
+        elif v >= grid[-1]:
+            i, f = len(grid) - 2, 1.0
+        else:
+            i = bisect.bisect_right(grid, v) - 1
+            f = (v - grid[i]) / (grid[i + 1] - grid[i])
+        self._last = (v, i, f)
+        return i, f
 
-    def gain(self, v: float) -> np.ndarray:
-        """K(v), shape (4,)."""
+    def gain(self, v: float) -> tuple[float, float, float, float]:
+        """K(v): the gains of (roll, steer, roll rate, steer rate), linearly interpolated in speed."""
         i, f = self._weights(v)
-        return (1.0 - f) * self.gains[i] + f * self.gains[i + 1]
+        a, b, g = self._gain_rows[i], self._gain_rows[i + 1], 1.0 - f
+        return (g * a[0] + f * b[0], g * a[1] + f * b[1], g * a[2] + f * b[2], g * a[3] + f * b[3])
 
     def steady(self, v: float) -> tuple[float, float]:
         """(steer / roll, steer torque / roll) of the steady turn at speed v."""
         i, f = self._weights(v)
-        row = (1.0 - f) * self.feedforward[i] + f * self.feedforward[i + 1]
-        return float(row[0]), float(row[1])
+        a, b, g = self._ff_rows[i], self._ff_rows[i + 1], 1.0 - f
+        return g * a[0] + f * b[0], g * a[1] + f * b[1]

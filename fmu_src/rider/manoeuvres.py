@@ -35,6 +35,7 @@ Paths
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 __all__ = ["LaneChange", "Path", "PathPoint", "Slalom", "Straight", "Turn", "make_path", "wrap"]
@@ -88,6 +89,11 @@ def _smoothstep(u: float) -> tuple[float, float, float]:
             60.0 * u * (1.0 - u) * (1.0 - 2.0 * u))
 
 
+def _one(_: float) -> float:
+    """dxi/ds where the path is straight."""
+    return 1.0
+
+
 class Path:
     """Base class: a path in the path frame."""
 
@@ -129,9 +135,25 @@ class _Graph(Path):
         """True if f' = 0 on all of [a, b] (default: not known)."""
         return False
 
+    def slope(self, xi: float) -> float:
+        """The slope f'(xi), the second value of :meth:`f`."""
+        return self.f(xi)[1]
+
     def _dxi_ds(self, xi: float) -> float:
-        slope = self.f(xi)[1]
+        slope = self.slope(xi)
         return 1.0 / math.sqrt(1.0 + slope * slope)
+
+    @staticmethod
+    def _preview(dxi_ds: Callable[[float], float], u: float, ds: float) -> float:
+        """Xi after _PREVIEW_STEPS classical Runge-Kutta steps of ds in arc length from xi = u."""
+        u_a = u
+        for _ in range(_PREVIEW_STEPS):
+            k1 = dxi_ds(u_a)
+            k2 = dxi_ds(u_a + 0.5 * ds * k1)
+            k3 = dxi_ds(u_a + 0.5 * ds * k2)
+            k4 = dxi_ds(u_a + ds * k3)
+            u_a += ds * (k1 + 2.0 * (k2 + k3) + k4) / 6.0
+        return u_a
 
     def _project(self, xi: float, eta: float, ahead: float, turned: float) -> PathPoint:  # noqa: ARG002
         """Closest point: the root u of (u - xi) + (f(u) - eta) f'(u) = 0 near u = xi."""
@@ -157,18 +179,11 @@ class _Graph(Path):
         # the preview point, ``ahead`` metres of arc length further on:
         # d xi / d s = 1 / sqrt(1 + f'^2), classical Runge-Kutta in a fixed
         # number of steps (so that the result is smooth in ``ahead``)
-        u_a = u
-        ds = ahead / _PREVIEW_STEPS
         # where the path is straight over the whole preview (dxi/ds <= 1 keeps it within
         # [u, u + ahead]) every slope is 0 and every stage exactly 1
-        dxi_ds = (lambda _: 1.0) if self.flat(min(u, u + ahead), max(u, u + ahead)) else self._dxi_ds
-        for _ in range(_PREVIEW_STEPS):
-            k1 = dxi_ds(u_a)
-            k2 = dxi_ds(u_a + 0.5 * ds * k1)
-            k3 = dxi_ds(u_a + 0.5 * ds * k2)
-            k4 = dxi_ds(u_a + ds * k3)
-            u_a += ds * (k1 + 2.0 * (k2 + k3) + k4) / 6.0
-        heading_ahead = math.atan(self.f(u_a)[1])
+        dxi_ds = _one if self.flat(min(u, u + ahead), max(u, u + ahead)) else self._dxi_ds
+        u_a = self._preview(dxi_ds, u, ahead / _PREVIEW_STEPS)
+        heading_ahead = math.atan(self.slope(u_a))
         return PathPoint(u, f0, heading, curvature, lateral, heading_ahead)
 
 
@@ -181,6 +196,46 @@ class LaneChange(_Graph):
     def flat(self, a: float, b: float) -> bool:
         """Straight before the start and after the end of the lane change."""
         return b <= self.start or a >= self.start + self.length
+
+    def slope(self, xi: float) -> float:
+        """The slope f'(xi), computed as :meth:`f` computes it (without f and f'')."""
+        u = (xi - self.start) / self.length
+        if u <= 0.0 or u >= 1.0:
+            return self.offset * 0.0 / self.length
+        return self.offset * (30.0 * (u * u) * (1.0 - u) * (1.0 - u)) / self.length
+
+    def _dxi_ds(self, xi: float) -> float:
+        """1 / sqrt(1 + f'^2) with :meth:`slope` inlined."""
+        u = (xi - self.start) / self.length
+        if u <= 0.0 or u >= 1.0:
+            slope = self.offset * 0.0 / self.length
+        else:
+            slope = self.offset * (30.0 * (u * u) * (1.0 - u) * (1.0 - u)) / self.length
+        return 1.0 / math.sqrt(1.0 + slope * slope)
+
+    def _preview(self, dxi_ds: Callable[[float], float], u: float, ds: float) -> float:
+        """:meth:`_Graph._preview` with the stages inlined (the rider's inner loop).
+
+        The arithmetic is the base class's, operation for operation.
+        """
+        if dxi_ds is _one:
+            return super()._preview(dxi_ds, u, ds)
+        start, length, offset = self.start, self.length, self.offset
+        sqrt = math.sqrt
+        u_a = u
+        for _ in range(_PREVIEW_STEPS):
+            stages = []
+            x = u_a
+            for j in range(4):
+                w = (x - start) / length
+                sl = offset * 0.0 / length if w <= 0.0 or w >= 1.0 else \
+                    offset * (30.0 * (w * w) * (1.0 - w) * (1.0 - w)) / length
+                k = 1.0 / sqrt(1.0 + sl * sl)
+                stages.append(k)
+                x = u_a + 0.5 * ds * k if j < 2 else u_a + ds * k
+            k1, k2, k3, k4 = stages
+            u_a += ds * (k1 + 2.0 * (k2 + k3) + k4) / 6.0
+        return u_a
 
     def f(self, xi: float) -> tuple[float, float, float]:
         """Lateral position and its derivatives."""

@@ -24,7 +24,8 @@ import shutil
 import subprocess
 from pathlib import Path
 
-__all__ = ["BACKENDS", "KernelError", "build", "library", "resolve_backend", "unavailable_reason"]
+__all__ = ["BACKENDS", "KernelError", "build", "library", "raw_library", "resolve_backend",
+           "unavailable_reason"]
 
 HERE = Path(__file__).resolve().parent
 LIBRARY = HERE / "_kernel.so"
@@ -37,7 +38,7 @@ N_PARAMETERS = 26
 N_INPUTS = 4
 N_OUTPUTS = 18
 N_CONSTANTS = 240
-VERSION = 1
+VERSION = 2
 
 _log = logging.getLogger(__name__)
 
@@ -98,13 +99,25 @@ def _bind(lib: ctypes.CDLL) -> ctypes.CDLL:
     lib.bk_set_inputs.argtypes = [ctypes.POINTER(Solver), p]
     lib.bk_advance.argtypes = [ctypes.POINTER(Solver), d]
     lib.bk_outputs.argtypes = [ctypes.POINTER(Model), p, p]
+    lib.bk_step.argtypes = [ctypes.POINTER(Solver), d, p, p]
     for name in ("bk_pitch", "bk_accelerations", "bk_rhs", "bk_solver_init", "bk_set_inputs", "bk_advance",
-                 "bk_outputs"):
+                 "bk_outputs", "bk_step"):
         getattr(lib, name).restype = ctypes.c_int
     if lib.bk_version() != VERSION or lib.bk_sizeof_solver() != ctypes.sizeof(Solver):
         msg = f"{LIBRARY} is of another version of the kernel: rebuild it (make, or python -m bicycle.native)"
         raise KernelError(msg)
     return lib
+
+
+_raw: ctypes.CDLL | None = None
+
+
+def raw_library() -> ctypes.CDLL | None:
+    """The kernel's functions without argument conversion (hot paths pass ctypes objects only)."""
+    global _raw  # noqa: PLW0603 - loaded once per process
+    if _raw is None and library() is not None:
+        _raw = ctypes.CDLL(str(LIBRARY))
+    return _raw
 
 
 def library() -> ctypes.CDLL | None:

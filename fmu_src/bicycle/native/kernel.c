@@ -19,7 +19,7 @@
 #define EVENT_TOL 1e-9
 #define BK_MAX_STEPS 20000
 
-int bk_version(void) { return 1; }
+int bk_version(void) { return 2; }
 
 size_t bk_sizeof_solver(void) { return sizeof(bk_solver); }
 
@@ -466,4 +466,27 @@ int bk_outputs(const bk_model *m, const double *y, double *out)
         m->rR * (u_rear + u_pitch), y[0] + fc[0], y[1] + fc[1], en[0], en[1]};
     memcpy(out, values, sizeof values);
     return BK_OK;
+}
+
+/* simulator.Simulator.advance with the native backend, in one call: hold `inputs` (the derivative
+   follows if they changed), advance to t_end with the fall events, and write the outputs.  On an
+   error everything (state, inputs, derivative) is as it was before the call. */
+int bk_step(bk_solver *s, double t_end, const double *inputs, double *out)
+{
+    bk_solver before;
+    memcpy(&before, s, sizeof before);
+    int status = bk_set_inputs(s, inputs);
+    int advanced = status ? status : bk_advance(s, t_end);
+    if (advanced == BK_OK || advanced == BK_EVENT) {
+        status = bk_outputs(&s->model, s->y, out);
+        if (status == BK_OK) return advanced;
+    } else {
+        status = advanced;
+    }
+    const double fail_t = s->fail_t;
+    const long n_rhs = s->model.n_rhs;
+    memcpy(s, &before, sizeof *s);
+    s->fail_t = fail_t;
+    s->model.n_rhs = n_rhs;
+    return status;
 }

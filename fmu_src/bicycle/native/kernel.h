@@ -59,5 +59,6 @@ int bk_solver_init(bk_solver *s, const double *p, double t0, const double *y0, d
 int bk_set_inputs(bk_solver *s, const double *inputs);
 int bk_advance(bk_solver *s, double t_end);
 int bk_outputs(const bk_model *m, const double *y, double *out);
+int bk_step(bk_solver *s, double t_end, const double *inputs, double *out);
 
 #endif /* BICYCLE_KERNEL_H */
