@@ -1,10 +1,19 @@
 """The FMU's own memory per instance and over instantiate/free cycles (run by benchmarks/speed.py)."""
 # the FMU's own memory: one library, one set of callbacks, raw FMI calls (no host objects per instance)
-import ctypes, gc, os, sys
+import ctypes
+import gc
+import os
+import sys
+
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import calloc, free
-from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
-                       fmi2CallbackLoggerTYPE)
+from fmpy.fmi2 import (
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+)
+
 path = sys.argv[1]
 md = read_model_description(path)
 folder = extract(path)
