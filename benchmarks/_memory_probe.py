@@ -71,7 +71,7 @@ def main() -> int:
     before = rss()
     live += [start() for _ in range(100)]
     gc.collect()
-    print(cycles, (rss() - before) / 100)  # noqa: T201 - the result
+    print(cycles, (rss() - before) / 100)
     return 0
 
 
