@@ -65,6 +65,13 @@ def run(s: Slave, t_end: float, h: float, names=STATE_OUTPUTS) -> tuple[np.ndarr
     return np.array(times), np.array(rows, dtype=float)
 
 
+@pytest.fixture(params=["native", "python"])
+def backend(request, monkeypatch) -> str:
+    """Run the test with the FMU's steps in the native kernel, then in Python (BICYCLE_BACKEND)."""
+    monkeypatch.setenv("BICYCLE_BACKEND", request.param)
+    return request.param
+
+
 # -- compliance ------------------------------------------------------------------------
 def test_fmpy_validate_finds_no_problems(fmu):
     assert validate_fmu(str(fmu)) == []
@@ -174,7 +181,7 @@ def test_outputs_consistent_after_initialization(fmu):
 
 
 @pytest.mark.parametrize(("speed", "t_end"), [(5.0, 10.0), (3.0, 3.0)])
-def test_small_perturbation_follows_linear_theory(fmu, speed, t_end):
+def test_small_perturbation_follows_linear_theory(fmu, speed, t_end, backend):
     """Roll rate 1e-4 rad/s: self-stable at 5 m/s, weave-unstable at 3 m/s."""
     p = BenchmarkParameters.benchmark()
     with start(fmu, speed_start=speed, rollRate_start=1e-4) as s:
@@ -202,7 +209,7 @@ def _fall_time_reference(p: BenchmarkParameters, roll_limit: float) -> float:
     return float(sol.t_events[0][0])
 
 
-def test_weave_grows_until_the_bicycle_falls(fmu):
+def test_weave_grows_until_the_bicycle_falls(fmu, backend):
     """From 3 m/s with roll 0.01 rad: a clean end with fallen = true and the fall time."""
     h = 0.01
     with start(fmu, speed_start=3.0, roll_start=0.01, tolerance=1e-10) as s:
@@ -233,7 +240,7 @@ def test_weave_grows_until_the_bicycle_falls(fmu):
         assert s.get_one("roll") == roll
 
 
-def test_energy_conserved_at_default_tolerance(fmu):
+def test_energy_conserved_at_default_tolerance(fmu, backend):
     with start(fmu, speed_start=5.0, roll_start=0.2) as s:
         _, rows = run(s, 10.0, 0.01, ["kineticEnergy", "potentialEnergy", "roll"])
     total = rows[:, 0] + rows[:, 1]
@@ -290,7 +297,7 @@ def test_setup_experiment_tolerance_takes_precedence(fmu):
     assert abs(final() - tight) < 1e-7
 
 
-def test_state_restore_repeats_a_step_bit_for_bit(fmu):
+def test_state_restore_repeats_a_step_bit_for_bit(fmu, backend):
     with start(fmu, speed_start=4.0, roll_start=0.15) as s:
         run(s, 1.0, 0.05)
         s.set({"steerTorque": 0.3})
@@ -524,3 +531,60 @@ def test_malformed_serialized_state_is_reported(fmu):
         with pytest.raises(FmuCallError, match="fmi2DeSerializeFMUstate.*status error") as err:
             s.deserialize_state(b"{not json")
         assert "too short to be a serialized state" in str(err.value)
+
+
+# -- the two paths ------------------------------------------------------------------------------
+def _ride(fmu: Path, backend: str, monkeypatch) -> tuple[np.ndarray, bytes]:
+    monkeypatch.setenv("BICYCLE_BACKEND", backend)
+    with start(fmu, speed_start=4.0, roll_start=0.2, steerRate_start=0.5) as s:
+        s.set({"steerTorque": 0.4, "driveTorque": 1.0})
+        _, rows = run(s, 1.0, 0.01)
+        state = s.get_state()
+        data = s.serialize_state(state)
+        s.free_state(state)
+        return rows, data
+
+
+def _restored_ride(fmu: Path, data: bytes) -> np.ndarray:
+    """From a serialized state at t = 1 s, 0.5 s more."""
+    with start(fmu, speed_start=9.0) as s:
+        restored = s.deserialize_state(data)
+        s.set_state(restored)
+        s.free_state(restored)
+        rows = []
+        for k in range(50):
+            assert s.do_step(1.0 + k * 0.01, 0.01).status == "ok"
+            rows.append(s.get(STATE_OUTPUTS))
+        return np.array(rows)
+
+
+def test_native_and_python_fmus_agree_and_exchange_states(fmu, monkeypatch):
+    native_rows, native_state = _ride(fmu, "native", monkeypatch)
+    python_rows, python_state = _ride(fmu, "python", monkeypatch)
+    np.testing.assert_allclose(native_rows, python_rows, rtol=1e-9, atol=1e-9)
+    for data in (native_state, python_state):  # each state, restored in both paths
+        runs = []
+        for backend in ("native", "python"):
+            monkeypatch.setenv("BICYCLE_BACKEND", backend)
+            runs.append(_restored_ride(fmu, data))
+        np.testing.assert_allclose(runs[0], runs[1], rtol=1e-9, atol=1e-9)
+
+
+def test_the_fmu_runs_the_native_kernel_by_default(fmu, monkeypatch):
+    monkeypatch.delenv("BICYCLE_BACKEND", raising=False)
+    s = Slave(fmu, "bicycle")
+    try:
+        s.setup(0.0)
+        s.exit_initialization()
+        assert not [m for m in s.messages if "the steps run in Python" in m.text]
+    finally:
+        s.free()
+    monkeypatch.setenv("BICYCLE_BACKEND", "python")
+    s = Slave(fmu, "bicycle")
+    try:
+        s.setup(0.0)
+        s.exit_initialization()
+        said = [m.text for m in s.messages if "the steps run in Python" in m.text]
+        assert said == ["the steps run in Python (BICYCLE_BACKEND=python)"]
+    finally:
+        s.free()
