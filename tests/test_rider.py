@@ -116,7 +116,7 @@ def test_gain_schedule_is_lqr_at_nodes_and_interpolates_between():
         pref = scipy.linalg.solve_continuous_are(a, b[:, 1:], q, r)
         kref = (b[:, 1:].T @ pref / r[0, 0]).reshape(4)
         assert np.allclose(sched.gain(v), kref, rtol=1e-8)
-    k_lo, k_hi = sched.gain(5.0), sched.gain(5.25)
+    k_lo, k_hi = np.array(sched.gain(5.0)), np.array(sched.gain(5.25))
     assert np.allclose(sched.gain(5.1), k_lo + 0.4 * (k_hi - k_lo), rtol=1e-12)
     assert np.array_equal(sched.gain(0.2), sched.gain(s.gain_speed_min))
     assert np.array_equal(sched.gain(40.0), sched.gain(s.gain_speed_max))

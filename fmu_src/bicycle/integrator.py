@@ -45,6 +45,13 @@ _EVENT_TOL = 1e-9  # s
 _MAX_STEPS = 20000  # per call of advance_to: beyond, the problem is singular or far too stiff
 
 
+def _check_tolerances(rtol: float, atol: float) -> None:
+    for name, value in (("rtol", rtol), ("atol", atol)):
+        if not (value > 0.0 and math.isfinite(value)):
+            msg = f"{name} = {value!r}: must be positive and finite"
+            raise ValueError(msg)
+
+
 class IntegrationError(ArithmeticError):
     """The integrator cannot continue (step size underflow or non-finite derivatives)."""
 
@@ -68,12 +75,7 @@ class DormandPrince:
 
     def __init__(self, fun: Rhs, t0: float, y0: Sequence[float], *, rtol: float = 1e-8,
                  atol: float = 1e-10, h0: float | None = None) -> None:
-        if not (rtol > 0.0 and math.isfinite(rtol)):
-            msg = f"rtol = {rtol!r}: must be positive and finite"
-            raise ValueError(msg)
-        if not (atol > 0.0 and math.isfinite(atol)):
-            msg = f"atol = {atol!r}: must be positive and finite"
-            raise ValueError(msg)
+        _check_tolerances(rtol, atol)
         self.fun = fun
         self.rtol = rtol
         self.atol = atol
@@ -285,12 +287,7 @@ class NativeDormandPrince:
     def __init__(self, params: Sequence[float], t0: float, y0: Sequence[float], *, rtol: float,
                  atol: float, inputs: Sequence[float] = (0.0, 0.0, 0.0, 0.0),
                  roll_limit: float = 0.0) -> None:
-        if not (rtol > 0.0 and math.isfinite(rtol)):
-            msg = f"rtol = {rtol!r}: must be positive and finite"
-            raise ValueError(msg)
-        if not (atol > 0.0 and math.isfinite(atol)):
-            msg = f"atol = {atol!r}: must be positive and finite"
-            raise ValueError(msg)
+        _check_tolerances(rtol, atol)
         self._lib = native.library()
         self.s = native.Solver()
         self._ref = ctypes.byref(self.s)

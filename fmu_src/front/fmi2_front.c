@@ -815,29 +815,18 @@ fmi2Status fmi2SetupExperiment(fmi2Component cv, fmi2Boolean toleranceDefined, f
     return s;
 }
 
-fmi2Status fmi2EnterInitializationMode(fmi2Component cv)
-{
-    BEGIN(EnterInitializationMode, MASK_EnterInitializationMode);
-    fmi2Status s = finish(c, bridge.EnterInitializationMode(c->inner));
-    if (s <= fmi2Warning) c->state = S_INITIALIZATION;
-    return s;
+/* A forwarded call that moves the instance to NEXT when it succeeds. */
+#define TRANSITION(F, MASK, NEXT) \
+fmi2Status fmi2##F(fmi2Component cv) \
+{ \
+    BEGIN(F, MASK); \
+    fmi2Status s = finish(c, bridge.F(c->inner)); \
+    if (s <= fmi2Warning) c->state = (NEXT); \
+    return s; \
 }
-
-fmi2Status fmi2ExitInitializationMode(fmi2Component cv)
-{
-    BEGIN(ExitInitializationMode, MASK_ExitInitializationMode);
-    fmi2Status s = finish(c, bridge.ExitInitializationMode(c->inner));
-    if (s <= fmi2Warning) c->state = S_STEP_COMPLETE;
-    return s;
-}
-
-fmi2Status fmi2Terminate(fmi2Component cv)
-{
-    BEGIN(Terminate, MASK_Terminate);
-    fmi2Status s = finish(c, bridge.Terminate(c->inner));
-    if (s <= fmi2Warning) c->state = S_TERMINATED;
-    return s;
-}
+TRANSITION(EnterInitializationMode, MASK_EnterInitializationMode, S_INITIALIZATION)
+TRANSITION(ExitInitializationMode, MASK_ExitInitializationMode, S_STEP_COMPLETE)
+TRANSITION(Terminate, MASK_Terminate, S_TERMINATED)
 
 fmi2Status fmi2Reset(fmi2Component cv)
 {
