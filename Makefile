@@ -8,24 +8,29 @@ STAMP := $(VENV)/.installed
 
 .PHONY: demo test quick-test fmus clean
 
-$(STAMP): pyproject.toml fmu_src/bicycle/native/kernel.c fmu_src/bicycle/native/whipple_generated.c
+KERNEL := fmu_src/bicycle/native/_kernel.so
+
+$(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e ".[dev]"
-	$(PY) -m bicycle.native
 	touch $(STAMP)
 
-demo: $(STAMP)
+# the physics package's native kernel (the system C compiler)
+$(KERNEL): $(STAMP) $(wildcard fmu_src/bicycle/native/*.c fmu_src/bicycle/native/*.h)
+	$(PY) -m bicycle.native
+
+demo: $(STAMP) $(KERNEL)
 	$(PY) build_fmu.py
 	$(PY) docs/scripts/stability_plot.py --out results/stability.png
 	$(PY) -m cosim run lane-change --out results --animate
 
-test: $(STAMP)
+test: $(STAMP) $(KERNEL)
 	$(PY) -m pytest -q
 
 # a quicker local run without the slow tests (CI runs everything)
-quick-test: $(STAMP)
+quick-test: $(STAMP) $(KERNEL)
 	$(PY) -m pytest -q -m "not slow"
 
 clean:
-	rm -rf $(VENV) dist results .pytest_cache
+	rm -rf $(VENV) dist results .pytest_cache $(KERNEL)
