@@ -304,8 +304,7 @@ class Exchange:
         self._bools = (ctypes.c_int * len(self._bool))()
         self._in_vr = (ctypes.c_uint * len(inputs))(*(slave.variable(n).valueReference for n in inputs))
         self._in = (ctypes.c_double * len(inputs))()
-        self.values: list[Any] = [0.0] * len(outputs)
-        self._plain = not self._bool  # outputs all Real, in order: values is the array's copy
+        self._n = len(outputs)
 
     def _check(self, function: str, status: int, since: int) -> None:
         if status > 1:
@@ -323,14 +322,13 @@ class Exchange:
             self._check("fmi2SetReal", self._dll.fmi2SetReal(self._c, self._in_vr, n, self._in), since)
 
     def read(self) -> list[Any]:
-        """``fmi2GetReal`` (and ``fmi2GetBoolean``) of the outputs; also kept in :attr:`values`."""
+        """``fmi2GetReal`` (and ``fmi2GetBoolean``) of the outputs: a new list, in ``outputs`` order."""
         since = len(self.slave.messages)
         self._check("fmi2GetReal", self._dll.fmi2GetReal(self._c, self._out_vr, len(self._real), self._out),
                     since)
-        if self._plain:
-            self.values = self._out[:]
-            return self.values
-        values = self.values
+        if not self._bool:  # all Real, in order
+            return self._out[:]
+        values: list[Any] = [None] * self._n
         for i, v in zip(self._real, self._out):
             values[i] = v
         self._check("fmi2GetBoolean", self._dll.fmi2GetBoolean(self._c, self._bool_vr, len(self._bool),

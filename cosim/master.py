@@ -241,7 +241,7 @@ class _Run:
         return self.values[name][self.outputs[name].index(variable)]
 
     def publish(self, name: str) -> None:
-        self.values[name] = list(self.exchanges[name].read())
+        self.values[name] = self.exchanges[name].read()
 
     def feed(self, name: str, values: dict[str, list[Any]] | None = None) -> None:
         source = self.values if values is None else values

@@ -361,11 +361,14 @@ class NativeDormandPrince:
         s.f[:] = [float(v) for v in f]
         s.n_steps, s.n_rejected = int(n_steps), int(n_rejected)
 
-    def advance_to(self, t_end: float) -> bool:
-        """Integrate to exactly ``t_end``; True if the fall event stopped it (see the class)."""
+    def _check_end(self, t_end: float) -> None:
         if t_end < self.s.t:
             msg = f"t_end = {t_end!r} is before the current time {self.s.t!r}"
             raise ValueError(msg)
+
+    def advance_to(self, t_end: float) -> bool:
+        """Integrate to exactly ``t_end``; True if the fall event stopped it (see the class)."""
+        self._check_end(t_end)
         t = self.s.t
         status = self._lib.bk_advance(self._ref, float(t_end))
         self._raise(status, t)
@@ -376,9 +379,7 @@ class NativeDormandPrince:
 
         On an error (raised as :meth:`advance_to` raises it) nothing has changed.
         """
-        if t_end < self.s.t:
-            msg = f"t_end = {t_end!r} is before the current time {self.s.t!r}"
-            raise ValueError(msg)
+        self._check_end(t_end)
         t = self.s.t
         self._inputs[:] = inputs
         status = self._step(self._ref, ctypes.c_double(t_end), self._inputs, self._out)
