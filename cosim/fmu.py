@@ -270,9 +270,11 @@ class Exchange:
     Value-reference and value arrays are prepared once; each step is one
     ``fmi2SetReal`` of ``inputs``, one ``fmi2DoStep`` and one ``fmi2GetReal``
     (and one ``fmi2GetBoolean`` if there are Boolean outputs), straight
-    through the FMU's C functions.  A status worse than Warning is handled as
-    :class:`Slave` handles it (a Discard from ``fmi2DoStep`` is an outcome, the
-    rest raise :class:`~cosim.errors.FmuCallError`).
+    through the FMU's C functions (prototypes of their own without argument
+    conversion: the arguments are ctypes objects already).  A status worse
+    than Warning is handled as :class:`Slave` handles it (a Discard from
+    ``fmi2DoStep`` is an outcome, the rest raise
+    :class:`~cosim.errors.FmuCallError`).
 
     Parameters
     ----------
@@ -287,8 +289,10 @@ class Exchange:
     def __init__(self, slave: Slave, outputs: list[str], inputs: list[str]) -> None:
         self.slave = slave
         fmu = slave._fmu  # noqa: SLF001 - the same module
-        self._c = fmu.component
-        self._dll = fmu.dll
+        dll = ctypes.CDLL(fmu.dll._name, handle=fmu.dll._handle)  # noqa: SLF001 - the library fmpy loaded
+        self._get_real, self._get_boolean = dll.fmi2GetReal, dll.fmi2GetBoolean
+        self._set_real, self._do_step = dll.fmi2SetReal, dll.fmi2DoStep
+        self._c = ctypes.c_void_p(fmu.component)
         kinds = [slave.variable(n).type for n in outputs]
         if any(k not in ("Real", "Boolean") for k in kinds) or any(
                 slave.variable(n).type != "Real" for n in inputs):
@@ -296,14 +300,19 @@ class Exchange:
             raise CosimError(msg)
         self._real = [i for i, k in enumerate(kinds) if k == "Real"]
         self._bool = [i for i, k in enumerate(kinds) if k == "Boolean"]
+        # the common case, Reals first: the values are the Reals' list plus the Booleans'
+        self._reals_first = self._real == list(range(len(self._real)))
         self._out_vr = (ctypes.c_uint * len(self._real))(*(slave.variable(outputs[i]).valueReference
                                                            for i in self._real))
         self._out = (ctypes.c_double * len(self._real))()
+        self._n_real = ctypes.c_size_t(len(self._real))
         self._bool_vr = (ctypes.c_uint * len(self._bool))(*(slave.variable(outputs[i]).valueReference
                                                             for i in self._bool))
         self._bools = (ctypes.c_int * len(self._bool))()
+        self._n_bool = ctypes.c_size_t(len(self._bool))
         self._in_vr = (ctypes.c_uint * len(inputs))(*(slave.variable(n).valueReference for n in inputs))
         self._in = (ctypes.c_double * len(inputs))()
+        self._n_in = ctypes.c_size_t(len(inputs))
         self._n = len(outputs)
 
     def _check(self, function: str, status: int, since: int) -> None:
@@ -315,33 +324,38 @@ class Exchange:
 
     def write(self, values: list[float]) -> None:
         """``fmi2SetReal`` of the inputs."""
-        n = len(values)
-        if n:
+        if values:
             self._in[:] = values
             since = len(self.slave.messages)
-            self._check("fmi2SetReal", self._dll.fmi2SetReal(self._c, self._in_vr, n, self._in), since)
+            status = self._set_real(self._c, self._in_vr, self._n_in, self._in)
+            if status > 1:
+                self._check("fmi2SetReal", status, since)
 
     def read(self) -> list[Any]:
         """``fmi2GetReal`` (and ``fmi2GetBoolean``) of the outputs: a new list, in ``outputs`` order."""
         since = len(self.slave.messages)
-        self._check("fmi2GetReal", self._dll.fmi2GetReal(self._c, self._out_vr, len(self._real), self._out),
-                    since)
+        status = self._get_real(self._c, self._out_vr, self._n_real, self._out)
+        if status > 1:
+            self._check("fmi2GetReal", status, since)
         if not self._bool:  # all Real, in order
             return self._out[:]
+        status = self._get_boolean(self._c, self._bool_vr, self._n_bool, self._bools)
+        if status > 1:
+            self._check("fmi2GetBoolean", status, since)
+        if self._reals_first:
+            return self._out[:] + [v != 0 for v in self._bools]
         values: list[Any] = [None] * self._n
         for i, v in zip(self._real, self._out):
             values[i] = v
-        self._check("fmi2GetBoolean", self._dll.fmi2GetBoolean(self._c, self._bool_vr, len(self._bool),
-                                                                self._bools), since)
         for i, v in zip(self._bool, self._bools):
-            values[i] = bool(v)
+            values[i] = v != 0
         return values
 
     def step(self, time: float, step: float) -> StepOutcome:
         """``fmi2DoStep``; a Discard is returned as :meth:`Slave.do_step` returns it."""
         slave = self.slave
         since = len(slave.messages)
-        status = self._dll.fmi2DoStep(self._c, time, step, 1)
+        status = self._do_step(self._c, ctypes.c_double(time), ctypes.c_double(step), 1)
         if status <= 1:
             slave.time = time + step
             return _OK

@@ -30,6 +30,7 @@ value references, wrong types and non-finite values):
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -112,6 +113,7 @@ class Bicycle(FmiSlave):
         self._tolerance_override: float | None = None
         self._start_time = 0.0
         self._sim: Any = None
+        self._stale = False
 
         benchmark = tables.BenchmarkParameters.benchmark()
         for name, unit, text in tables.PARAMETER_TABLE:
@@ -192,6 +194,7 @@ class Bicycle(FmiSlave):
     def _update_outputs(self) -> None:
         out = self._sim.outputs_view()
         self.outputs = dict(zip(self._output_names, map(out.__getitem__, self._output_names.values())))
+        self._stale = False
 
     def _provisional_outputs(self) -> None:
         """Before fmi2ExitInitializationMode: the outputs the current values would give.
@@ -212,9 +215,27 @@ class Bicycle(FmiSlave):
         self.outputs = {fmi: out[name] for fmi, name in self._output_names.items()}
 
     def refresh_outputs(self) -> None:
-        """Outputs are available in Initialization Mode too."""
+        """Outputs are available in Initialization Mode too; after a step they are made when asked for."""
         if self._sim is None:
             self._provisional_outputs()
+        elif self._stale:
+            self._update_outputs()
+
+    def ready_to_publish(self) -> bool:
+        """Once initialized, the outputs are published after each call."""
+        return self._sim is not None
+
+    def quick_publisher(self, reals: list[str], others: list[str]) -> Callable[[], tuple[list, list]] | None:
+        """The inputs, then the outputs in the simulator's order: read straight from it."""
+        outputs = [camel(n) for n in self.physics.simulator.OUTPUT_NAMES]
+        if reals != self._inputs + outputs[:-1] or others != outputs[-1:]:
+            return None
+        inputs = self._inputs
+
+        def publish() -> tuple[list, list]:
+            out = self._sim.output_values()
+            return [*map(self.values.__getitem__, inputs), *out[:-1]], [out[-1]]
+        return publish
 
     def setup(self, start_time: float, stop_time: float | None,  # noqa: ARG002 - FMI's
               tolerance: float | None) -> None:
@@ -249,7 +270,7 @@ class Bicycle(FmiSlave):
             self.refuse(problem)
             return False
         result = self._sim.advance(current_time + step_size, [self.values[n] for n in self._inputs])
-        self._update_outputs()
+        self._stale = True  # self.outputs is made from the simulator's when it is read
         if result.status == "ok":
             return True
         self.log(result.message, Fmi2Status.discard)

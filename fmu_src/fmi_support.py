@@ -19,6 +19,7 @@ name (``bicycle_fmu_support``, ``rider_fmu_support``).
 
 from __future__ import annotations
 
+import ctypes
 import importlib.util
 import math
 import sys
@@ -38,6 +39,7 @@ from pythonfmu import (
     Fmi2Variability,
     Integer,
     Real,
+    String,
 )
 from pythonfmu.enums import Fmi2Status
 
@@ -66,6 +68,12 @@ UNITS: dict[str, tuple[dict[str, str], tuple[tuple[str, float], ...]]] = {
     "N.m/m": ({"kg": "1", "m": "1", "s": "-2"}, ()),
     "J": ({"kg": "1", "m": "2", "s": "-2"}, ()),
 }
+
+# fmi2SetString of this value reference (in no model description) hands the slave the address
+# of the front's mirror (fmu_src/front/fmi2_front.c): a header of four uint64 (generation, slots,
+# consumes, pending), then a double per value reference, then a dirty byte per value reference.
+MIRROR_VR = 0x7FFFFFFF
+_MIRROR_HEADER_BYTES = 32
 
 # The log category on which a slave tells the front the time its outputs hold after a refused
 # step (fmi2LastSuccessfulTime); the front reads it and passes it on to nobody.
@@ -173,6 +181,9 @@ class FmiSlave(Fmi2Slave):
         self.values: dict[str, Any] = {}
         self.xml_attributes: dict[str, dict[str, str]] = {}
         self.outputs: dict[str, Any] = {}
+        self._mirror: Any = None  # the front's mirror header, once attached
+        self._publishing = False
+        self._publish_refused = False
 
     # -- registration -----------------------------------------------------------------
     def _getter(self, name: str) -> Callable[[], Any]:
@@ -282,8 +293,89 @@ class FmiSlave(Fmi2Slave):
         """Log ``message`` at error level: the current FMI call returns fmi2Error.
 
         The caller must leave the instance as it was (a refused call changes nothing).
+        While the outputs are being published, a refusal only stops the
+        publishing: the front then forwards the getter, which meets it again.
         """
+        if self._publishing:
+            self._publish_refused = True
+            return
         self.log(message, Fmi2Status.error)
+
+    # -- the front's mirror ---------------------------------------------------------------
+    def ready_to_publish(self) -> bool:
+        """Whether the outputs are cheap to give after each call (default: never)."""
+        return False
+
+    def quick_publisher(self, reals: list[str], others: list[str]) -> Callable[[], tuple[list, list]] | None:  # noqa: ARG002
+        """A function giving the values of ``reals`` and ``others`` (in these orders) for the mirror.
+
+        Default None: they are read as fmi2Get* reads them.  A subclass may
+        return a quicker way; it must give exactly what the getters would.
+        """
+        return None
+
+    def _attach_mirror(self, address: str) -> None:
+        """Take the front's mirror: publish inputs and outputs there, take inputs from it."""
+        base = int(address)
+        header = (ctypes.c_uint64 * 4).from_address(base)
+        slots = int(header[1])
+        if not self.vars or max(self.vars) >= slots:
+            return  # not this FMU's front: leave it forwarding every call
+        self._mirror_values = (ctypes.c_double * slots).from_address(base + _MIRROR_HEADER_BYTES)
+        self._mirror_dirty = (ctypes.c_ubyte * slots).from_address(base + _MIRROR_HEADER_BYTES + 8 * slots)
+        shown = [(vr, v) for vr, v in sorted(self.vars.items())
+                 if v.causality in (Fmi2Causality.input, Fmi2Causality.output) and not isinstance(v, String)]
+        self._mirror_reals = [vr for vr, v in shown if isinstance(v, Real)]
+        self._mirror_others = [(vr, v.getter) for vr, v in shown if not isinstance(v, Real)]
+        self._mirror_inputs = [(vr, v.name) for vr, v in shown
+                               if isinstance(v, Real) and v.causality == Fmi2Causality.input]
+        self._quick = self.quick_publisher([self.vars[vr].name for vr in self._mirror_reals],
+                                           [self.vars[vr].name for vr, _ in self._mirror_others])
+        reals = self._mirror_reals
+        self._mirror_span = (reals[0], reals[-1] + 1) if reals and reals == list(
+            range(reals[0], reals[-1] + 1)) else None
+        self._mirror = header
+        header[2] = 1  # consumes: the front may keep inputs for fmi2DoStep
+
+    def _publish(self) -> None:
+        """Give the front what fmi2Get* would answer now for the inputs and outputs."""
+        header = self._mirror
+        if header is None or not self.ready_to_publish():
+            return
+        self._publishing, self._publish_refused = True, False
+        try:
+            if self._quick is not None:
+                reals, others = self._quick()
+            else:
+                reals = self._get_reals(self._mirror_reals)
+                others = [getter() for _, getter in self._mirror_others]
+        except Exception:  # noqa: BLE001 - not published: the forwarded getter reports it
+            return
+        finally:
+            self._publishing = False
+        if self._publish_refused:
+            return
+        mirrored = self._mirror_values
+        if self._mirror_span is not None:
+            mirrored[self._mirror_span[0]:self._mirror_span[1]] = reals
+        else:
+            for vr, value in zip(self._mirror_reals, reals):
+                mirrored[vr] = value
+        for (vr, _), value in zip(self._mirror_others, others):
+            mirrored[vr] = float(value)
+        header[0] += 1
+
+    def _take_inputs(self) -> None:
+        """The inputs the front kept since the last step."""
+        header = self._mirror
+        if header is None or not header[3]:
+            return
+        dirty, mirrored, values = self._mirror_dirty, self._mirror_values, self.values
+        for vr, name in self._mirror_inputs:
+            if dirty[vr]:
+                values[name] = mirrored[vr]
+                dirty[vr] = 0
+        header[3] = 0
 
     def _warning(self, message: Warning | str, category: type[Warning], *_: Any, **__: Any) -> None:
         self.log(f"{category.__name__}: {message}", Fmi2Status.warning)
@@ -354,15 +446,22 @@ class FmiSlave(Fmi2Slave):
 
     def set_real(self, vrs: list[int], values: list[float]) -> None:  # noqa: D102
         self._guard(self._set_reals, vrs, values)
+        self._publish()
 
     def set_integer(self, vrs: list[int], values: list[int]) -> None:  # noqa: D102
         self._guard(super().set_integer, vrs, values)
+        self._publish()
 
     def set_boolean(self, vrs: list[int], values: list[bool]) -> None:  # noqa: D102
         self._guard(super().set_boolean, vrs, values)
+        self._publish()
 
     def set_string(self, vrs: list[int], values: list[str]) -> None:  # noqa: D102
+        if len(vrs) == 1 and vrs[0] == MIRROR_VR:
+            self._guard(self._attach_mirror, values[0])
+            return
         self._guard(super().set_string, vrs, values)
+        self._publish()
 
     def setup_experiment(self, start_time: float, stop_time: float | None,  # noqa: D102
                          tolerance: float | None) -> None:
@@ -380,15 +479,19 @@ class FmiSlave(Fmi2Slave):
                 return
             self.start()
         self._guard(check_and_start)
+        self._publish()
 
     def terminate(self) -> None:  # noqa: D102
         self._guard(lambda: None)
+        self._publish()
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         """Run :meth:`step`; on a refused step, tell the front the time the outputs hold."""
+        self._take_inputs()
         done = self._guard(self.step, current_time, step_size, default=False)
         if not done:
             self.log(repr(float(self.current_time())), category=FRONT_CHANNEL)
+        self._publish()
         return bool(done)
 
     def _get_fmu_state(self) -> Any:
@@ -401,6 +504,7 @@ class FmiSlave(Fmi2Slave):
                 return
             self.set_state(state)
         self._guard(restore)
+        self._publish()
 
     @staticmethod
     def _fmu_state_from_bytes(state: bytes) -> dict[str, Any]:

@@ -170,13 +170,18 @@ class Rider(FmiSlave):
             return
         try:
             self.outputs = self._commands(self._rider, self._time, self.values)
-        except (ValueError, ArithmeticError) as err:  # keep the last outputs, and refuse them
+        except (ValueError, ArithmeticError) as err:  # keep the last outputs, and refuse them (each time)
             self.refuse(f"outputs cannot be computed at t = {self._time!r} s: {err}")
+            return
         self._cache = (key, self.outputs)
 
     def refresh_outputs(self) -> None:
         """Outputs are computed on demand from the current inputs."""
         self._refresh()
+
+    def ready_to_publish(self) -> bool:
+        """Once the control law is built, its outputs are published after each call."""
+        return self._rider is not None
 
     # -- life cycle ----------------------------------------------------------------------
     def setup(self, start_time: float, stop_time: float | None,  # noqa: ARG002 - FMI's

@@ -117,7 +117,8 @@ class Simulator:
             msg = f"the start values give no valid state: {err}"
             raise SimulationError(msg) from err
         self.fallen = False
-        self._outputs = self._compute_outputs()
+        self._native_values: list[float] = []
+        self._outputs: dict[str, float | bool] | None = self._compute_outputs()
 
     @classmethod
     def from_start_values(cls, params: BenchmarkParameters, *, x: float = 0.0, y: float = 0.0,
@@ -176,10 +177,9 @@ class Simulator:
         held = tuple(map(float, inputs))
         try:
             if native:  # one call: inputs, the step with its events, the outputs; undone on an error
-                fell, values = self._solver.step(t_end, held)
+                fell, self._native_values = self._solver.step(t_end, held)
                 self._inputs = held
-                self._outputs = dict(zip(_NATIVE_OUTPUTS, values))
-                self._outputs["fallen"] = self.fallen
+                self._outputs = None  # made from _native_values when asked for
             else:
                 self._set_inputs(held)
                 fell = self._solver.advance_to(t_end, self._event)
@@ -191,7 +191,8 @@ class Simulator:
                               f"integration failed between t = {self.time!r} s and {t_end!r} s: {err}")
         if fell:
             self.fallen = True
-            self._outputs["fallen"] = True
+            if self._outputs is not None:
+                self._outputs["fallen"] = True
             roll, steer = self._solver.y[_ROLL], self._solver.y[_STEER]
             if self.roll_limit - abs(roll) <= STEER_LIMIT - abs(steer):
                 why = f"|roll| = {abs(roll):.6g} rad reached rollLimit = {self.roll_limit!r} rad"
@@ -227,11 +228,21 @@ class Simulator:
 
     def outputs(self) -> dict[str, float | bool]:
         """Every quantity of ``OUTPUT_TABLE`` at the current time."""
-        return dict(self._outputs)
+        return dict(self.outputs_view())
 
     def outputs_view(self) -> Mapping[str, float | bool]:
         """:meth:`outputs` without the copy: read it, do not keep it across steps."""
+        if self._outputs is None:
+            self._outputs = dict(zip(_NATIVE_OUTPUTS, self._native_values))
+            self._outputs["fallen"] = self.fallen
         return self._outputs
+
+    def output_values(self) -> tuple[float | bool, ...]:
+        """The outputs' values in the order of ``OUTPUT_NAMES`` (the quickest way to read them all)."""
+        if self._outputs is None:
+            return (*self._native_values, self.fallen)
+        out = self._outputs
+        return tuple(out[n] for n in OUTPUT_NAMES)
 
     # -- state ---------------------------------------------------------------------
     def get_state(self) -> dict[str, Any]:

@@ -43,6 +43,10 @@ _VARIABILITIES = {"constant": "V_CONSTANT", "fixed": "V_FIXED", "tunable": "V_TU
                   "discrete": "V_DISCRETE", "continuous": "V_CONTINUOUS"}
 
 
+# value references at or above this are not mirrored (the front keeps one slot per reference)
+_MAX_VR = 1 << 16
+
+
 class FrontBuildError(RuntimeError):
     """The front could not be built (no compiler, no Python headers, a compile error)."""
 
@@ -82,12 +86,31 @@ def model_header(model_description: bytes, python: str | None = None) -> str:
         "",
         "static const front_variable FRONT_VARIABLES[] = {",
     ]
-    for sv in root.find("ModelVariables"):
+    variables = list(root.find("ModelVariables"))
+    feedthrough = set()  # indices (from 1) of the outputs that depend directly on an input
+    outputs = root.find("ModelStructure/Outputs")
+    for unknown in outputs if outputs is not None else ():
+        deps = unknown.get("dependencies")
+        if deps is None or deps.split():  # no attribute: may depend on every input
+            feedthrough.add(int(unknown.get("index")))
+    by_vr: dict[int, int] = {}
+    for i, sv in enumerate(variables):
         kind = sv[0].tag
+        vr = int(sv.get("valueReference"))
+        if vr in by_vr or vr >= _MAX_VR:
+            msg = f"{identifier}: value reference {vr} is repeated or above {_MAX_VR - 1}"
+            raise FrontBuildError(msg)
+        by_vr[vr] = i
         lines.append(
-            f"    {{{int(sv.get('valueReference'))}u, {_c_string(sv.get('name'))}, {_TYPES[kind]}, "
+            f"    {{{vr}u, {_c_string(sv.get('name'))}, {_TYPES[kind]}, "
             f"{_CAUSALITIES[sv.get('causality', 'local')]}, "
-            f"{_VARIABILITIES[sv.get('variability', 'continuous')]}}},")
+            f"{_VARIABILITIES[sv.get('variability', 'continuous')]}, {int(i + 1 in feedthrough)}}},")
+    slots = max(by_vr, default=0) + 1
+    lines += ["};", "", f"#define FRONT_SLOTS {slots}u",
+              "/* the index in FRONT_VARIABLES of each value reference, -1 where none */",
+              "static const int FRONT_INDEX_OF_VR[FRONT_SLOTS] = {"]
+    lines += [f"    {', '.join(str(by_vr.get(vr, -1)) for vr in range(row, min(row + 16, slots)))},"
+              for row in range(0, slots, 16)]
     lines += ["};", "", "static const char *const FRONT_LOG_CATEGORIES[] = {"]
     categories = root.find("LogCategories")
     names = [c.get("name") for c in categories] if categories is not None else []

@@ -37,6 +37,7 @@
 #include <errno.h>
 #include <limits.h>
 #include <math.h>
+#include <inttypes.h>
 #include <pthread.h>
 #include <stdarg.h>
 #include <stdint.h>
@@ -60,6 +61,7 @@ typedef struct {
     int type;
     int causality;
     int variability;
+    int feedthrough; /* an output that depends directly on an input */
 } front_variable;
 
 #include "front_model.h"
@@ -134,6 +136,29 @@ typedef struct {
     void (*finalizePythonInterpreter)(void);
 } bridge_functions;
 
+/*
+ * -- the mirror ------------------------------------------------------------------------------
+ * Memory the front shares with its Python slave, one slot of double per value reference.
+ * After every call that changes it (fmi2DoStep, fmi2ExitInitializationMode, ...), a slave that
+ * is running publishes there what fmi2Get* would answer for its inputs and outputs and adds 1
+ * to `generation`; until the next call that reaches the slave, the front answers fmi2Get* of
+ * those variables from the mirror.  In Step Complete the front also keeps fmi2SetReal of inputs
+ * there (`dirty`, `pending`), and the slave takes them at the start of fmi2DoStep; before any
+ * other call reaches the slave they are passed on as one fmi2SetReal.  So one communication
+ * step of a master is one call into Python.  The front hands the mirror's address to the slave
+ * as fmi2SetString of MIRROR_VR, a value reference no model description has; a slave that does
+ * not answer by setting `consumes` gets every call forwarded.
+ */
+#define MIRROR_VR 0x7FFFFFFFu /* pythonfmu passes value references to Python as C int */
+
+typedef struct {
+    uint64_t generation; /* the slave adds 1 each time it has published */
+    uint64_t slots;      /* FRONT_SLOTS */
+    uint64_t consumes;   /* set by the slave: it takes pending inputs at fmi2DoStep */
+    uint64_t pending;    /* inputs set since the slave last took them */
+    /* followed by double value[slots], then unsigned char dirty[slots] */
+} mirror_header;
+
 /* -- instances and FMU states -------------------------------------------------------------- */
 
 typedef struct front_state front_state;
@@ -155,6 +180,10 @@ typedef struct component {
     double last_successful_time;
     int terminated;
     front_state *states;
+    mirror_header *mirror; /* NULL: every call is forwarded */
+    double *mirrored;      /* the mirror's values, by value reference */
+    unsigned char *dirty;  /* inputs set but not yet taken by the slave */
+    int mirror_valid;      /* the slave has published since the last call that reached it */
 } component;
 
 struct front_state {
@@ -595,10 +624,81 @@ static fmi2Status finish(component *c, fmi2Status bridge_status)
 
 static const front_variable *variable(fmi2ValueReference vr)
 {
-    for (size_t i = 0; i < N_VARIABLES; i++) {
-        if (FRONT_VARIABLES[i].vr == vr) return &FRONT_VARIABLES[i];
+    if (vr >= FRONT_SLOTS || FRONT_INDEX_OF_VR[vr] < 0) return NULL;
+    return &FRONT_VARIABLES[FRONT_INDEX_OF_VR[vr]];
+}
+
+/* -- the mirror ---------------------------------------------------------------------------- */
+
+static void attach_mirror(component *c)
+{
+    const char *setting = getenv("BICYCLE_FMU_MIRROR");
+    if (setting && strcmp(setting, "off") == 0) return; /* every call forwarded (for comparison) */
+    size_t bytes = sizeof(mirror_header) + FRONT_SLOTS * (sizeof(double) + 1);
+    mirror_header *m = calloc(1, bytes);
+    if (!m) return; /* no mirror: slower, not wrong */
+    m->slots = FRONT_SLOTS;
+    char address[32];
+    snprintf(address, sizeof address, "%" PRIuPTR, (uintptr_t)m);
+    const fmi2ValueReference vr = MIRROR_VR;
+    fmi2String value = address;
+    fmi2Status s = bridge.SetString(c->inner, &vr, 1, &value);
+    c->call_status = fmi2OK;
+    if (s != fmi2OK || m->consumes != 1) {
+        free(m);
+        return;
     }
-    return NULL;
+    c->mirror = m;
+    c->mirrored = (double *)(m + 1);
+    c->dirty = (unsigned char *)(c->mirrored + FRONT_SLOTS);
+}
+
+static uint64_t generation(const component *c) { return c->mirror ? c->mirror->generation : 0u; }
+
+/* Pass the inputs the front holds on to the slave (one fmi2SetReal). */
+static void flush_inputs(component *c)
+{
+    if (!c->mirror || !c->mirror->pending) return;
+    fmi2ValueReference vr[FRONT_SLOTS];
+    fmi2Real value[FRONT_SLOTS];
+    size_t n = 0;
+    for (fmi2ValueReference i = 0; i < FRONT_SLOTS; i++) {
+        if (c->dirty[i]) {
+            vr[n] = i;
+            value[n++] = c->mirrored[i];
+            c->dirty[i] = 0;
+        }
+    }
+    c->mirror->pending = 0;
+    uint64_t g = generation(c);
+    fmi2Status s = bridge.SetReal(c->inner, vr, n, value);
+    c->call_status = worst(c->call_status, s);
+    c->mirror_valid = generation(c) != g;
+}
+
+/* The status of a call that reached the slave; the mirror is valid if the slave published. */
+static fmi2Status forwarded(component *c, uint64_t before, fmi2Status bridge_status)
+{
+    c->mirror_valid = generation(c) != before;
+    return finish(c, bridge_status);
+}
+
+#define FORWARD(S, CALL) do { flush_inputs(c); uint64_t g_ = generation(c); fmi2Status b_ = (CALL); \
+    (S) = forwarded(c, g_, b_); } while (0)
+
+/* Can fmi2Get* of these be answered from the mirror? */
+static int mirrored(component *c, const fmi2ValueReference vr[], size_t nvr)
+{
+    if (!c->mirror_valid) return 0;
+    for (size_t i = 0; i < nvr; i++) {
+        const front_variable *v = variable(vr[i]);
+        if (v->causality != C_INPUT && v->causality != C_OUTPUT) return 0;
+        if (v->feedthrough && c->mirror->pending) { /* its value waits for the inputs */
+            flush_inputs(c);
+            if (!c->mirror_valid) return 0;
+        }
+    }
+    return 1;
 }
 
 static const char *const TYPE_NAMES[] = {"Real", "Integer", "Boolean", "String"};
@@ -738,6 +838,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         free(c);
         return NULL;
     }
+    attach_mirror(c);
     pthread_mutex_lock(&registry_lock);
     c->next = instances;
     instances = c;
@@ -761,6 +862,7 @@ void fmi2FreeInstance(fmi2Component cv)
         free(s);
     }
     if (!c->abandoned) bridge.FreeInstance(c->inner); /* pythonfmu's binary has released it already */
+    free(c->mirror);
     free(c->name);
     free(c);
 }
@@ -809,8 +911,9 @@ fmi2Status fmi2SetupExperiment(fmi2Component cv, fmi2Boolean toleranceDefined, f
                   real_text(tolerance, a));
         return fmi2Error;
     }
-    fmi2Status s = finish(c, bridge.SetupExperiment(c->inner, toleranceDefined, tolerance, startTime,
-                                                    stopTimeDefined, stopTime));
+    fmi2Status s;
+    FORWARD(s, bridge.SetupExperiment(c->inner, toleranceDefined, tolerance, startTime, stopTimeDefined,
+                                      stopTime));
     if (s <= fmi2Warning) c->time = c->last_successful_time = startTime;
     return s;
 }
@@ -820,7 +923,8 @@ fmi2Status fmi2SetupExperiment(fmi2Component cv, fmi2Boolean toleranceDefined, f
 fmi2Status fmi2##F(fmi2Component cv) \
 { \
     BEGIN(F, MASK); \
-    fmi2Status s = finish(c, bridge.F(c->inner)); \
+    fmi2Status s; \
+    FORWARD(s, bridge.F(c->inner)); \
     if (s <= fmi2Warning) c->state = (NEXT); \
     return s; \
 }
@@ -831,7 +935,8 @@ TRANSITION(Terminate, MASK_Terminate, S_TERMINATED)
 fmi2Status fmi2Reset(fmi2Component cv)
 {
     BEGIN(Reset, MASK_Reset);
-    fmi2Status s = finish(c, bridge.Reset(c->inner));
+    fmi2Status s;
+    FORWARD(s, bridge.Reset(c->inner));
     if (s <= fmi2Warning) {
         c->state = S_INSTANTIATED;
         c->time = c->last_successful_time = 0.0;
@@ -846,7 +951,14 @@ fmi2Status fmi2GetReal(fmi2Component cv, const fmi2ValueReference vr[], size_t n
     BEGIN(GetReal, MASK_Get);
     CHECK_ARRAYS();
     if (!check_refs(c, "fmi2GetReal", vr, nvr, T_REAL)) return fmi2Error;
-    fmi2Status s = finish(c, bridge.GetReal(c->inner, vr, nvr, value));
+    fmi2Status s;
+    if (mirrored(c, vr, nvr)) {
+        for (size_t i = 0; i < nvr; i++) value[i] = c->mirrored[vr[i]];
+        s = finish(c, fmi2OK);
+    } else {
+        flush_inputs(c);
+        s = finish(c, bridge.GetReal(c->inner, vr, nvr, value));
+    }
     for (size_t i = 0; s < fmi2Error && i < nvr; i++) {
         if (!isfinite(value[i])) {
             char a[REAL_TEXT];
@@ -858,17 +970,31 @@ fmi2Status fmi2GetReal(fmi2Component cv, const fmi2ValueReference vr[], size_t n
     return s;
 }
 
+/* Integers and Booleans are mirrored as doubles (exact); Strings are always forwarded. */
 #define GETTER(F, TYPE, T) \
 fmi2Status fmi2Get##F(fmi2Component cv, const fmi2ValueReference vr[], size_t nvr, TYPE value[]) \
 { \
     BEGIN(Get##F, MASK_Get); \
     CHECK_ARRAYS(); \
     if (!check_refs(c, "fmi2Get" #F, vr, nvr, T)) return fmi2Error; \
+    if (mirrored(c, vr, nvr)) { \
+        for (size_t i = 0; i < nvr; i++) value[i] = (TYPE)c->mirrored[vr[i]]; \
+        return finish(c, fmi2OK); \
+    } \
+    flush_inputs(c); \
     return finish(c, bridge.Get##F(c->inner, vr, nvr, value)); \
 }
 GETTER(Integer, fmi2Integer, T_INTEGER)
 GETTER(Boolean, fmi2Boolean, T_BOOLEAN)
-GETTER(String, fmi2String, T_STRING)
+
+fmi2Status fmi2GetString(fmi2Component cv, const fmi2ValueReference vr[], size_t nvr, fmi2String value[])
+{
+    BEGIN(GetString, MASK_Get);
+    CHECK_ARRAYS();
+    if (!check_refs(c, "fmi2GetString", vr, nvr, T_STRING)) return fmi2Error;
+    flush_inputs(c);
+    return finish(c, bridge.GetString(c->inner, vr, nvr, value));
+}
 
 /* Setters: all values are checked before any is passed on, so a refused call sets nothing. */
 static int check_set(component *c, const char *function, const fmi2ValueReference vr[], size_t nvr, int type)
@@ -893,7 +1019,21 @@ fmi2Status fmi2SetReal(fmi2Component cv, const fmi2ValueReference vr[], size_t n
             return fmi2Error;
         }
     }
-    return finish(c, bridge.SetReal(c->inner, vr, nvr, value));
+    if (c->mirror && c->mirror_valid && c->state == S_STEP_COMPLETE) {
+        size_t i = 0;
+        while (i < nvr && variable(vr[i])->causality == C_INPUT) i++;
+        if (i == nvr) { /* inputs only: kept for the slave's next step */
+            for (i = 0; i < nvr; i++) {
+                c->mirrored[vr[i]] = value[i];
+                c->mirror->pending += !c->dirty[vr[i]];
+                c->dirty[vr[i]] = 1;
+            }
+            return finish(c, fmi2OK);
+        }
+    }
+    fmi2Status s;
+    FORWARD(s, bridge.SetReal(c->inner, vr, nvr, value));
+    return s;
 }
 
 fmi2Status fmi2SetInteger(fmi2Component cv, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[])
@@ -901,7 +1041,9 @@ fmi2Status fmi2SetInteger(fmi2Component cv, const fmi2ValueReference vr[], size_
     BEGIN(SetInteger, MASK_Set);
     CHECK_ARRAYS();
     if (!check_set(c, "fmi2SetInteger", vr, nvr, T_INTEGER)) return fmi2Error;
-    return finish(c, bridge.SetInteger(c->inner, vr, nvr, value));
+    fmi2Status s;
+    FORWARD(s, bridge.SetInteger(c->inner, vr, nvr, value));
+    return s;
 }
 
 fmi2Status fmi2SetBoolean(fmi2Component cv, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[])
@@ -909,7 +1051,9 @@ fmi2Status fmi2SetBoolean(fmi2Component cv, const fmi2ValueReference vr[], size_
     BEGIN(SetBoolean, MASK_Set);
     CHECK_ARRAYS();
     if (!check_set(c, "fmi2SetBoolean", vr, nvr, T_BOOLEAN)) return fmi2Error;
-    return finish(c, bridge.SetBoolean(c->inner, vr, nvr, value));
+    fmi2Status s;
+    FORWARD(s, bridge.SetBoolean(c->inner, vr, nvr, value));
+    return s;
 }
 
 fmi2Status fmi2SetString(fmi2Component cv, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[])
@@ -918,7 +1062,9 @@ fmi2Status fmi2SetString(fmi2Component cv, const fmi2ValueReference vr[], size_t
     CHECK_ARRAYS();
     if (!check_set(c, "fmi2SetString", vr, nvr, T_STRING)) return fmi2Error;
     for (size_t i = 0; i < nvr; i++) NOT_NULL(value[i]);
-    return finish(c, bridge.SetString(c->inner, vr, nvr, value));
+    fmi2Status s;
+    FORWARD(s, bridge.SetString(c->inner, vr, nvr, value));
+    return s;
 }
 
 /* -- FMU state ----------------------------------------------------------------------------- */
@@ -976,6 +1122,7 @@ fmi2Status fmi2GetFMUstate(fmi2Component cv, fmi2FMUstate *FMUstate)
     front_state *s = state_slot(c, "fmi2GetFMUstate", FMUstate, &created);
     if (!s) return fmi2Error;
     fmi2FMUstate inner = NULL;
+    flush_inputs(c); /* the state includes the inputs set */
     fmi2Status st = finish(c, bridge.GetFMUstate(c->inner, &inner));
     if (st > fmi2Warning || !inner) {
         if (inner && !c->abandoned) bridge.FreeFMUstate(c->inner, &inner);
@@ -995,7 +1142,8 @@ fmi2Status fmi2SetFMUstate(fmi2Component cv, fmi2FMUstate FMUstate)
     NOT_NULL(FMUstate);
     front_state *s = find_state(c, FMUstate);
     if (!s) return unknown_state(c, "fmi2SetFMUstate", FMUstate);
-    fmi2Status st = finish(c, bridge.SetFMUstate(c->inner, s->inner));
+    fmi2Status st;
+    FORWARD(st, bridge.SetFMUstate(c->inner, s->inner));
     if (st <= fmi2Warning) {
         c->state = s->state;
         c->terminated = s->terminated;
@@ -1213,7 +1361,9 @@ fmi2Status fmi2DoStep(fmi2Component cv, fmi2Real currentCommunicationPoint, fmi2
                   "time at t = %s s (t + h == t)", real_text(h, a), real_text(t, b));
         return fmi2Error;
     }
-    fmi2Status s = finish(c, bridge.DoStep(c->inner, t, h, noSetFMUStatePriorToCurrentPoint));
+    /* the slave takes the pending inputs from the mirror itself */
+    uint64_t before = generation(c);
+    fmi2Status s = forwarded(c, before, bridge.DoStep(c->inner, t, h, noSetFMUStatePriorToCurrentPoint));
     if (s <= fmi2Warning) {
         c->time = c->last_successful_time = t + h;
     } else if (s == fmi2Discard) {
