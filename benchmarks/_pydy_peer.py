@@ -2,7 +2,7 @@
 
 Runs in the peer's own virtual environment (pydy, cython, sympy, scipy), never
 the project's: ``python benchmarks/_pydy_peer.py STATE_JSON`` prints one JSON
-line with the peer's right-hand side at the given state, its median cost, and
+line with the peer's right-hand side at the given state, its least cost (of repeated runs), and
 a 10 s scipy DOP853 ride.
 
 The model is derivation/whipple.py's Kane equations M u' = F (rear rolling in
@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import json
 import math
-import statistics
 import sys
 import time
 from pathlib import Path
@@ -79,9 +78,9 @@ def main() -> int:
         ride_times.append(time.perf_counter() - t)
         evaluations, final = sol.nfev, sol.y[:, -1]
     print(json.dumps({
-        "built_s": built, "rhs_s": statistics.median(times),
+        "built_s": built, "rhs_s": min(times),
         "accelerations": [float(v) for v in f[nq:nq + 6]],
-        "ride_s": statistics.median(ride_times), "ride_evaluations": int(evaluations),
+        "ride_s": min(ride_times), "ride_evaluations": int(evaluations),
         "ride_final_roll": float(final[3]), "ride_ok": bool(sol.success and math.isfinite(final[3])),
     }))
     return 0

@@ -1,7 +1,8 @@
 """The five speed figures of the native kernel and the lean master, measured in one run.
 
 Usage: ``python benchmarks/speed.py [--no-peer]``.  Builds the FMUs (and two
-trivial pythonfmu FMUs) into a temporary folder, then prints medians of:
+trivial pythonfmu FMUs) into a temporary folder, then prints the least times
+of repeated runs (other load on the machine only adds time) of:
 
 1. one right-hand side (accelerations with the constraints eliminated, pitch
    solved) through the Python path, the native kernel and pydy's Cython
@@ -50,17 +51,21 @@ import build_fmu  # noqa: E402
 PEER_VENV = ROOT / "benchmarks" / ".peer-venv"
 PEER_PACKAGES = ("pydy==0.9.4", "cython", "sympy==1.14.0", "numpy", "scipy", "setuptools")
 RTOL = ATOL = 1e-8
+PAIR_ROUNDS = 15
 
 
-def median_time(function: object, repeat: int = 7, number: int = 1) -> float:
-    """Median over ``repeat`` runs of the time of ``number`` calls, per call [s]."""
+def best_time(function: object, repeat: int = 7, number: int = 1) -> float:
+    """Least over ``repeat`` runs of the time of ``number`` calls, per call [s].
+
+    The least, as ``timeit`` advises: other load on the machine only ever adds time.
+    """
     times = []
     for _ in range(repeat):
         t0 = time.perf_counter()
         for _ in range(number):
             function()
         times.append((time.perf_counter() - t0) / number)
-    return statistics.median(times)
+    return min(times)
 
 
 # -- 1 and 2: the physics --------------------------------------------------------------------------
@@ -111,7 +116,7 @@ def rhs_figures(p: BenchmarkParameters, y: list[float]) -> dict[str, float]:
     out = {}
     for backend in ("python", "native"):
         rhs = model.reduced_rhs(model.whipple(p, backend))
-        out[backend] = median_time(lambda rhs=rhs: rhs(0.0, y), number=2000)
+        out[backend] = best_time(lambda rhs=rhs: rhs(0.0, y), number=2000)
     return out
 
 
@@ -119,10 +124,10 @@ def ride_figures(p: BenchmarkParameters, ride: model.State) -> dict[str, float]:
     """Seconds per 10 s ride."""
     out = {}
     for backend in ("native", "python"):
-        out[backend] = median_time(lambda b=backend: model.simulate(
+        out[backend] = best_time(lambda b=backend: model.simulate(
             p, ride, 10.0, dt_output=10.0, rtol=RTOL, atol=ATOL, backend=b),
             repeat=5 if backend == "native" else 3)
-    out["native_10ms_output"] = median_time(lambda: model.simulate(
+    out["native_10ms_output"] = best_time(lambda: model.simulate(
         p, ride, 10.0, dt_output=0.01, rtol=RTOL, atol=ATOL, backend="native"), repeat=5)
     return out
 
@@ -246,8 +251,10 @@ def master_run(fmus: dict[str, Path], connections: list[tuple[str, str, str, str
 def pair_figures(out: Path, bicycle: Path, rider: Path, rounds: int = 9) -> dict[str, float]:
     """Seconds of 10 s at 10 ms: the floor, the master on the trivial pair, the lane change.
 
-    The three are measured in turn, ``rounds`` times (this machine's speed
-    drifts); the ratios are the medians of each round's ratios.
+    The three are measured in turn, ``rounds`` times.  The figures are the
+    least time of each (as ``timeit`` advises: other load on the machine only
+    ever adds time, and this machine's speed drifts by tens of per cent), and
+    their ratios; the medians of each round's ratios are given beside them.
     """
     a, b = trivial_pair(out)
     trivial_connections = [("a", f"out{i}", "b", f"in{i}") for i in range(8)]
@@ -259,10 +266,10 @@ def pair_figures(out: Path, bicycle: Path, rider: Path, rounds: int = 9) -> dict
         floors.append(hand_loop(a, b))
         masters.append(master_run({"a": a, "b": b}, trivial_connections))
         lanes.append(master_run({"bicycle": bicycle, "rider": rider}, connections, scenario="lane-change"))
-    return {"floor": statistics.median(floors), "master_trivial": statistics.median(masters),
-            "lane_change": statistics.median(lanes),
-            "master_ratio": statistics.median(m / f for m, f in zip(masters, floors)),
-            "lane_ratio": statistics.median(la / f for la, f in zip(lanes, floors))}
+    return {"floor": min(floors), "master_trivial": min(masters), "lane_change": min(lanes),
+            "master_ratio": min(masters) / min(floors), "lane_ratio": min(lanes) / min(floors),
+            "master_ratio_median": statistics.median(m / f for m, f in zip(masters, floors)),
+            "lane_ratio_median": statistics.median(la / f for la, f in zip(lanes, floors))}
 
 
 # -- 5: memory -----------------------------------------------------------------------------------------
@@ -280,7 +287,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--no-peer", action="store_true", help="skip pydy-Cython")
     args = parser.parse_args()
-    print(f"{os.cpu_count()} cores; Python {sys.version.split()[0]}; medians")
+    print(f"{os.cpu_count()} cores; Python {sys.version.split()[0]}; least times of repeated runs")
     p, y, full, ride = physics_state()
     the_peer = None if args.no_peer else peer(p, full, ride)
     rhs = rhs_figures(p, y)
@@ -309,16 +316,17 @@ def main() -> None:
         print("\n3. Bicycle.fmu alone, 10 s through fmpy (doStep and one getReal of 8 outputs per step)")
         outputs = list(build_fmu.SENSED)
         for h, goal in ((0.1, 1.0), (0.01, 2.0)):
-            t = statistics.median(fmu_ride(bicycle, h, {"rollRate_start": 0.5}, outputs) for _ in range(5))
+            t = min(fmu_ride(bicycle, h, {"rollRate_start": 0.5}, outputs) for _ in range(7))
             ratio = f"   / pydy ride = {t / peer_ride:.2f}  (goal <= {goal:g})" if the_peer else ""
             print(f"   {h * 1e3:5g} ms steps  {t * 1e3:8.2f} ms{ratio}")
-        pair = pair_figures(out, bicycle, rider)
-        print("\n4. two FMUs, 10 s at 10 ms (stepping, without instantiation)")
+        pair = pair_figures(out, bicycle, rider, PAIR_ROUNDS)
+        print(f"\n4. two FMUs, 10 s at 10 ms (stepping, without instantiation; least of "
+              f"{PAIR_ROUNDS} rounds, medians of the rounds' ratios in brackets)")
         print(f"   floor: trivial pair, hand FMU2Slave loop    {pair['floor'] * 1e3:8.2f} ms")
         print(f"   trivial pair through the project's master   {pair['master_trivial'] * 1e3:8.2f} ms"
-              f"   master / floor = {pair['master_ratio']:.2f}")
+              f"   master / floor = {pair['master_ratio']:.2f} ({pair['master_ratio_median']:.2f})")
         print(f"   lane change through the project's master    {pair['lane_change'] * 1e3:8.2f} ms"
-              f"   / floor = {pair['lane_ratio']:.2f}  (goal <= 2); "
+              f"   / floor = {pair['lane_ratio']:.2f} ({pair['lane_ratio_median']:.2f})  (goal <= 2); "
               f"{10.0 / pair['lane_change']:.0f} x real time (goal >= 300; the floor itself: "
               f"{10.0 / pair['floor']:.0f} x)")
         cycles, per = memory_figures(bicycle)

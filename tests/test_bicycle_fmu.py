@@ -15,6 +15,8 @@ from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
 from bicycle import BenchmarkParameters, linear, model
+from bicycle.eom import PitchError
+from bicycle.simulator import SINGULARITY_LIMIT
 from cosim.errors import FmuCallError
 from cosim.fmu import Slave
 
@@ -197,12 +199,16 @@ def test_small_perturbation_follows_linear_theory(fmu, speed, t_end, backend):
 
 
 def _fall_time_reference(p: BenchmarkParameters, roll_limit: float) -> float:
-    """Fall time by scipy's DOP853 at tight tolerance: |roll| = limit or |steer| = pi/2."""
+    """Fall time by scipy's DOP853 at tight tolerance: |roll| = limit, |steer| = pi/2 or det A_d small."""
     s0 = model.initial_state(p, speed=3.0, roll=0.01)
     wh = model.whipple(p)
 
     def event(_t, y):
-        return min(roll_limit - abs(y[3]), math.pi / 2 - abs(y[4]))
+        g = min(roll_limit - abs(y[3]), math.pi / 2 - abs(y[4]))
+        try:
+            return min(g, wh.singularity_measure(y[3], y[4]) - SINGULARITY_LIMIT)
+        except PitchError:
+            return g
     event.terminal = True
     sol = solve_ivp(model.reduced_rhs(wh), (0.0, 20.0), model.to_reduced(s0), method="DOP853",
                     rtol=1e-12, atol=1e-12, events=event)
@@ -222,10 +228,11 @@ def test_weave_grows_until_the_bicycle_falls(fmu, backend):
         assert outcome.status == "discard" and outcome.terminated
         roll, steer, fallen = s.get(["roll", "steer", "fallen"])
         assert fallen is True
-        # outputs hold the state at the fall: here the front wheel turned across the
-        # frame (|steer| = pi/2) before |roll| reached 1.2 rad
-        assert abs(abs(steer) - math.pi / 2) < 1e-8 and 0.5 < abs(roll) < 1.2
-        assert "steer" in outcome.message
+        # outputs hold the state at the fall: here the front wheel turned across the frame
+        # before |roll| reached 1.2 rad, and close to |steer| = pi/2 the rolling
+        # constraints became singular (det A_d at SINGULARITY_LIMIT of upright)
+        assert abs(abs(steer) - math.pi / 2) < 0.02 and 0.5 < abs(roll) < 1.2  # noqa: PLR2004
+        assert "rolling constraints became singular" in outcome.message
         match = re.search(r"at t = ([0-9.]+) s", outcome.message)
         assert match, outcome.message
         t_fall = float(match.group(1))

@@ -26,6 +26,7 @@ run the same algorithm in C on floats.
 from __future__ import annotations
 
 import ctypes
+import math
 from types import ModuleType
 from typing import Any
 
@@ -36,6 +37,9 @@ __all__ = ["PitchError", "Whipple"]
 
 _PITCH_TOL = 1e-15
 _PITCH_MAX_ITER = 50
+# the holonomic constraint is a height [m]: a residual this small is rounding (near a fold of
+# the solution, where its slope is small, the Newton steps stall above _PITCH_TOL)
+_PITCH_RESIDUAL = 1e-14
 
 
 class PitchError(ArithmeticError):
@@ -56,6 +60,15 @@ def _inverse3(a00: Any, a01: Any, a02: Any, a10: Any, a11: Any, a12: Any,
     return (c00 * r, (a02 * a21 - a01 * a22) * r, (a01 * a12 - a02 * a11) * r,
             c01 * r, (a00 * a22 - a02 * a20) * r, (a02 * a10 - a00 * a12) * r,
             c02 * r, (a01 * a20 - a00 * a21) * r, (a00 * a11 - a01 * a10) * r)
+
+
+def _det3(a00: Any, a01: Any, a02: Any, a10: Any, a11: Any, a12: Any,
+          a20: Any, a21: Any, a22: Any) -> Any:
+    """Determinant of a 3 x 3 matrix (row-major), by the cofactors of :func:`_inverse3`."""
+    c00 = a11 * a22 - a12 * a21
+    c01 = a12 * a20 - a10 * a22
+    c02 = a10 * a21 - a11 * a20
+    return a00 * c00 + a01 * c01 + a02 * c02
 
 
 class Whipple:
@@ -87,6 +100,10 @@ class Whipple:
             self._lib.bk_model_init(ctypes.byref(self.model), native.doubles(params.as_tuple(),
                                                                              native.N_PARAMETERS))
             self._out, self._du = (ctypes.c_double * 6)(), (ctypes.c_double * 6)()
+        try:
+            self.det_upright = self.constraint_det(0.0, self.pitch(0.0, 0.0), 0.0)
+        except PitchError:
+            self.det_upright = math.nan  # the front wheel cannot touch the ground upright
 
     # -- configuration --------------------------------------------------------
     def holonomic(self, roll: Any, pitch: Any, steer: Any) -> Any:
@@ -113,6 +130,8 @@ class Whipple:
                 f, df = self.gen.holonomic(roll, mu, steer, self.k)
                 if df == 0:
                     break
+                if abs(f) <= _PITCH_RESIDUAL:  # on the ground to rounding: one last step
+                    return mu - f / df
                 step = f / df
                 mu -= step
                 if abs(step) <= _PITCH_TOL * (1.0 + abs(mu)):
@@ -124,6 +143,33 @@ class Whipple:
         raise PitchError(msg)
 
     # -- speeds ---------------------------------------------------------------
+    def constraint_det(self, roll: Any, pitch: Any, steer: Any) -> Any:
+        """Determinant of A_d, the block of the rolling constraints that gives the dependent speeds.
+
+        The yaw rate, pitch rate and front wheel rate are A_d^-1 times the
+        independent speeds' terms; where det A_d = 0 the constraints demand
+        unbounded speeds (the front wheel folded under the frame, or the
+        pitch solution at a fold).  It changes sign there.
+        """
+        a = self.gen.constraint(roll, pitch, steer, self.k)
+        return _det3(a[3], a[4], a[5], a[9], a[10], a[11], a[15], a[16], a[17])
+
+    def singularity_measure(self, roll: float, steer: float) -> float:
+        """The ratio det A_d / det A_d upright (pitch solved): 1 upright, 0 where singular.
+
+        Raises
+        ------
+        PitchError
+            If no pitch puts the front wheel on the ground there.
+        """
+        if self.backend == "native":
+            out = self._out
+            if self._lib.bk_singularity_measure(ctypes.byref(self.model), roll, steer, out) == native.OK:
+                return out[0]
+            msg = f"no pitch puts the front wheel on the ground at roll = {roll!r}, steer = {steer!r}"
+            raise PitchError(msg)
+        return self.constraint_det(roll, self.pitch(roll, steer), steer) / self.det_upright
+
     def _speed_map(self, roll: Any, pitch: Any, steer: Any) -> tuple[tuple[Any, ...], tuple[Any, ...]]:
         """``A_d^-1`` and ``C = -A_d^-1 A_i`` (both row-major 3 x 3)."""
         (a0, a1, a2, a3, a4, a5, b0, b1, b2, b3, b4, b5,

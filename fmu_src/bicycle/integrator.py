@@ -42,7 +42,15 @@ _SAFETY = 0.9
 _FAC_MIN = 0.2
 _FAC_MAX = 5.0
 _EVENT_TOL = 1e-9  # s
-_MAX_STEPS = 20000  # per call of advance_to: beyond, the problem is singular or far too stiff
+# The work of one call of advance_to is bounded: at most _BASE_STEPS + _STEPS_PER_SECOND * (t_end - t)
+# steps (a smooth ride takes one to a few per 10 ms); beyond, the problem is singular or far too stiff.
+_BASE_STEPS = 500.0
+_STEPS_PER_SECOND = 20000.0
+
+
+def step_budget(interval: float) -> float:
+    """The most steps one ``advance_to`` over ``interval`` seconds may take."""
+    return _BASE_STEPS + _STEPS_PER_SECOND * interval
 
 
 def _check_tolerances(rtol: float, atol: float) -> None:
@@ -172,7 +180,12 @@ class DormandPrince:
             if h <= 1e-14 * max(1.0, abs(t)):
                 msg = f"step size {h!r} too small at t = {t!r}"
                 raise IntegrationError(msg)
-            y_new, f_new, k = self._stages(t, y, f, h)
+            try:
+                y_new, f_new, k = self._stages(t, y, f, h)
+            except ArithmeticError:  # a stage left the configurations (no pitch, singular): smaller
+                h_proposal = h * _FAC_MIN
+                self.n_rejected += 1
+                continue
             err = self._norm(self._error(h, k), y, y_new)
             if not math.isfinite(err) or not all(math.isfinite(v) for v in f_new):
                 h_proposal = h * _FAC_MIN
@@ -204,11 +217,11 @@ class DormandPrince:
             msg = f"t_end = {t_end!r} is before the current time {self.t!r}"
             raise ValueError(msg)
         g0 = event(self.t, self.y) if event is not None else 0.0
-        t_start, taken = self.t, 0
+        t_start, taken, limit = self.t, 0, step_budget(t_end - self.t)
         while self.t < t_end:
             taken += 1
-            if taken > _MAX_STEPS:
-                msg = (f"more than {_MAX_STEPS} steps between t = {t_start!r} and {self.t!r}: "
+            if taken > limit:
+                msg = (f"more than {limit:.0f} steps between t = {t_start!r} and {self.t!r}: "
                        "the equations are singular or far too stiff here")
                 raise IntegrationError(msg)
             saved = self.get_state()
@@ -242,7 +255,11 @@ class DormandPrince:
             c = (a * fb - b * fa) / (fb - fa)
             if not a < c < b:
                 c = 0.5 * (a + b)
-            y_c, f_c = self.single_step(c)
+            try:
+                y_c, f_c = self.single_step(c)
+            except ArithmeticError:  # no state there: beyond the crossing
+                b = c
+                continue
             fc = event(t0 + c, y_c)
             if fc == 0.0 or fc * fb > 0.0:  # c is past the crossing
                 b, fb = c, fc
@@ -294,6 +311,7 @@ class NativeDormandPrince:
         self._inputs = (ctypes.c_double * native.N_INPUTS)()
         self._out = (ctypes.c_double * native.N_OUTPUTS)()
         self._step = native.raw_library().bk_step  # the hot path: ctypes objects only
+        self._t_end = float(t0)
         self._raise(self._lib.bk_solver_init(
             self._ref, native.doubles(params, native.N_PARAMETERS), float(t0),
             native.doubles(y0, native.N), rtol, atol, roll_limit,
@@ -310,7 +328,8 @@ class NativeDormandPrince:
             msg = "singular 3 x 3 matrix"
             raise ZeroDivisionError(msg)
         if status == native.TOO_MANY:
-            msg = (f"more than {_MAX_STEPS} steps between t = {t!r} and {self.s.fail_t!r}: "
+            limit = step_budget(self._t_end - t)
+            msg = (f"more than {limit:.0f} steps between t = {t!r} and {self.s.fail_t!r}: "
                    "the equations are singular or far too stiff here")
             raise IntegrationError(msg)
         if status == native.STEP:
@@ -369,7 +388,7 @@ class NativeDormandPrince:
     def advance_to(self, t_end: float) -> bool:
         """Integrate to exactly ``t_end``; True if the fall event stopped it (see the class)."""
         self._check_end(t_end)
-        t = self.s.t
+        t, self._t_end = self.s.t, t_end
         status = self._lib.bk_advance(self._ref, float(t_end))
         self._raise(status, t)
         return status == native.EVENT
@@ -380,7 +399,7 @@ class NativeDormandPrince:
         On an error (raised as :meth:`advance_to` raises it) nothing has changed.
         """
         self._check_end(t_end)
-        t = self.s.t
+        t, self._t_end = self.s.t, t_end
         self._inputs[:] = inputs
         status = self._step(self._ref, ctypes.c_double(t_end), self._inputs, self._out)
         self._raise(status, t)

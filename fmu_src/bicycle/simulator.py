@@ -42,6 +42,9 @@ _NATIVE_OUTPUTS = tuple(n for n in OUTPUT_NAMES if n != "fallen")  # bk_outputs'
 _ROLL = REDUCED_NAMES.index("roll")
 _STEER = REDUCED_NAMES.index("steer")
 STEER_LIMIT = 0.5 * math.pi
+# The fall event of the rolling constraints: det A_d down to this fraction of its upright value
+# (Whipple.singularity_measure; docs/falls.md shows why det A_d and why 2 %).
+SINGULARITY_LIMIT = 0.02
 # The user's tolerance is the accuracy wanted of the solution; the integrator
 # controls the local error per step, which accumulates over many steps, so it
 # runs ten times tighter.  Absolute and relative tolerances are equal (the
@@ -103,6 +106,20 @@ class Simulator:
         self.roll_limit = roll_limit
         self.wh = Whipple(params, backend=backend)
         self.backend = self.wh.backend
+        if not math.isfinite(self.wh.det_upright) or self.wh.det_upright == 0.0:
+            msg = (f"the front wheel cannot roll on the ground upright with these parameters "
+                   f"(w = {params.w!r}, c = {params.c!r}, lam = {params.lam!r}, rR = {params.rR!r}, "
+                   f"rF = {params.rF!r})")
+            raise SimulationError(msg)
+        try:
+            measure = self.wh.singularity_measure(start.roll, start.steer)
+        except PitchError:
+            measure = math.nan  # said below, by the solver's start
+        if measure <= SINGULARITY_LIMIT:
+            msg = (f"roll_start = {start.roll!r}, steer_start = {start.steer!r}: the rolling constraints are "
+                   f"(nearly) singular there (det A_d at {measure:.3g} of upright, the fall limit is "
+                   f"{SINGULARITY_LIMIT!r}): the bicycle would have fallen already")
+            raise SimulationError(msg)
         self._inputs = (0.0, 0.0, 0.0, 0.0)
         tol = tolerance * _LOCAL_PER_GLOBAL
         try:
@@ -158,7 +175,38 @@ class Simulator:
         return self._solver.t
 
     def _event(self, _t: float, y: Sequence[float]) -> float:
-        return min(self.roll_limit - abs(y[_ROLL]), STEER_LIMIT - abs(y[_STEER]))
+        g = min(self.roll_limit - abs(y[_ROLL]), STEER_LIMIT - abs(y[_STEER]))
+        try:
+            measure = self.wh.singularity_measure(y[_ROLL], y[_STEER])
+        except PitchError:
+            return g
+        if not math.isfinite(measure):
+            return g
+        return min(g, measure - SINGULARITY_LIMIT)
+
+    def _why_fallen(self) -> str:
+        """Which of the fall events stopped the step (the margin nearest zero)."""
+        roll, steer = self._solver.y[_ROLL], self._solver.y[_STEER]
+        margins = {"roll": self.roll_limit - abs(roll), "steer": STEER_LIMIT - abs(steer)}
+        try:
+            measure = self.wh.singularity_measure(roll, steer)
+            margins["constraints"] = measure - SINGULARITY_LIMIT
+        except PitchError:
+            measure = math.nan
+        which = min(margins, key=lambda k: abs(margins[k]))
+        if which == "roll":
+            return f"|roll| = {abs(roll):.6g} rad reached rollLimit = {self.roll_limit!r} rad"
+        if which == "steer":
+            return (f"the front wheel turned across the frame: |steer| reached pi/2 "
+                    f"with roll = {roll:.6g} rad")
+        return (f"the rolling constraints became singular (the front wheel folded under): det A_d fell "
+                f"to {measure:.3g} of its upright value at roll = {roll:.6g} rad, steer = {steer:.6g} rad")
+
+    def _where(self) -> str:
+        """The state, for a message."""
+        y = self._solver.y
+        return (f"roll = {y[_ROLL]:.6g} rad, steer = {y[_STEER]:.6g} rad, roll rate = {y[7]:.6g} rad/s, "
+                f"steer rate = {y[8]:.6g} rad/s")
 
     def _set_inputs(self, inputs: tuple[float, float, float, float]) -> None:
         """Python path: new inputs, new right-hand side and derivative (the kernel does it in bk_step)."""
@@ -188,19 +236,14 @@ class Simulator:
             if saved is not None:
                 self.set_state(saved)
             return StepResult("failed", self.time,
-                              f"integration failed between t = {self.time!r} s and {t_end!r} s: {err}")
+                              f"integration failed between t = {self.time!r} s and {t_end!r} s "
+                              f"(from {self._where()}): {err}")
         if fell:
             self.fallen = True
             if self._outputs is not None:
                 self._outputs["fallen"] = True
-            roll, steer = self._solver.y[_ROLL], self._solver.y[_STEER]
-            if self.roll_limit - abs(roll) <= STEER_LIMIT - abs(steer):
-                why = f"|roll| = {abs(roll):.6g} rad reached rollLimit = {self.roll_limit!r} rad"
-            else:
-                why = (f"the front wheel turned across the frame: |steer| reached pi/2 "
-                       f"with roll = {roll:.6g} rad")
             return StepResult("fallen", self.time,
-                              f"the bicycle fell ({why}) at t = {self.time:.9f} s")
+                              f"the bicycle fell ({self._why_fallen()}) at t = {self.time:.9f} s")
         return StepResult("ok", self.time)
 
     # -- outputs ------------------------------------------------------------------

@@ -38,7 +38,7 @@ N_PARAMETERS = 26
 N_INPUTS = 4
 N_OUTPUTS = 18
 N_CONSTANTS = 240
-VERSION = 2
+VERSION = 3
 
 _log = logging.getLogger(__name__)
 
@@ -53,7 +53,8 @@ class Model(ctypes.Structure):
     """``bk_model`` of kernel.h."""
 
     _fields_ = (("k", ctypes.c_double * N_CONSTANTS), ("rR", ctypes.c_double),
-                ("inputs", ctypes.c_double * N_INPUTS), ("n_rhs", ctypes.c_long))
+                ("inputs", ctypes.c_double * N_INPUTS), ("n_rhs", ctypes.c_long),
+                ("det_upright", ctypes.c_double))
 
 
 class Solver(ctypes.Structure):
@@ -100,8 +101,11 @@ def _bind(lib: ctypes.CDLL) -> ctypes.CDLL:
     lib.bk_advance.argtypes = [ctypes.POINTER(Solver), d]
     lib.bk_outputs.argtypes = [ctypes.POINTER(Model), p, p]
     lib.bk_step.argtypes = [ctypes.POINTER(Solver), d, p, p]
+    lib.bk_singularity_measure.argtypes = [ctypes.POINTER(Model), d, d, p]
+    lib.bk_step_budget.argtypes = [d]
+    lib.bk_step_budget.restype = d
     for name in ("bk_pitch", "bk_accelerations", "bk_rhs", "bk_solver_init", "bk_set_inputs", "bk_advance",
-                 "bk_outputs", "bk_step"):
+                 "bk_outputs", "bk_step", "bk_singularity_measure"):
         getattr(lib, name).restype = ctypes.c_int
     if lib.bk_version() != VERSION or lib.bk_sizeof_solver() != ctypes.sizeof(Solver):
         msg = f"{LIBRARY} is of another version of the kernel: rebuild it (make, or python -m bicycle.native)"

@@ -11,23 +11,33 @@
 #include <string.h>
 
 #define PITCH_TOL 1e-15
+#define PITCH_RESIDUAL 1e-14 /* eom._PITCH_RESIDUAL [m] */
 #define PITCH_MAX_ITER 50
 #define STEER_LIMIT (0.5 * 3.14159265358979323846)
 #define SAFETY 0.9
 #define FAC_MIN 0.2
 #define FAC_MAX 5.0
 #define EVENT_TOL 1e-9
-#define BK_MAX_STEPS 20000
+#define BASE_STEPS 500.0         /* integrator._BASE_STEPS */
+#define STEPS_PER_SECOND 20000.0 /* integrator._STEPS_PER_SECOND */
+#define SINGULARITY_LIMIT 0.02   /* simulator.SINGULARITY_LIMIT */
 
-int bk_version(void) { return 2; }
+int bk_version(void) { return 3; }
 
 size_t bk_sizeof_solver(void) { return sizeof(bk_solver); }
+
+/* integrator.step_budget */
+double bk_step_budget(double interval) { return BASE_STEPS + STEPS_PER_SECOND * interval; }
+
+static double constraint_det(const bk_model *m, double roll, double pitch, double steer);
 
 void bk_model_init(bk_model *m, const double *p)
 {
     memset(m, 0, sizeof *m);
     whipple_constants(p, m->k);
     m->rR = p[4];
+    double pitch;
+    m->det_upright = bk_pitch(m, 0.0, 0.0, 0.0, &pitch) == BK_OK ? constraint_det(m, 0.0, pitch, 0.0) : NAN;
 }
 
 /* eom.Whipple.pitch */
@@ -40,6 +50,10 @@ int bk_pitch(const bk_model *m, double roll, double steer, double guess, double 
         for (int i = 0; i < PITCH_MAX_ITER; i++) {
             whipple_holonomic(roll, mu, steer, m->k, h);
             if (h[1] == 0.0) break;
+            if (fabs(h[0]) <= PITCH_RESIDUAL) { /* on the ground to rounding: one last step */
+                *pitch = mu - h[0] / h[1];
+                return BK_OK;
+            }
             double step = h[0] / h[1];
             mu -= step;
             if (fabs(step) <= PITCH_TOL * (1.0 + fabs(mu))) {
@@ -72,6 +86,34 @@ static int inverse3(double a00, double a01, double a02, double a10, double a11, 
     r[6] = c02 * s;
     r[7] = (a01 * a20 - a00 * a21) * s;
     r[8] = (a00 * a11 - a01 * a10) * s;
+    return BK_OK;
+}
+
+/* eom._det3 */
+static double det3(double a00, double a01, double a02, double a10, double a11, double a12, double a20,
+                   double a21, double a22)
+{
+    double c00 = a11 * a22 - a12 * a21;
+    double c01 = a12 * a20 - a10 * a22;
+    double c02 = a10 * a21 - a11 * a20;
+    return a00 * c00 + a01 * c01 + a02 * c02;
+}
+
+/* eom.Whipple.constraint_det: det A_d, the dependent-speed block of the constraints */
+static double constraint_det(const bk_model *m, double roll, double pitch, double steer)
+{
+    double a[18];
+    whipple_constraint(roll, pitch, steer, m->k, a);
+    return det3(a[3], a[4], a[5], a[9], a[10], a[11], a[15], a[16], a[17]);
+}
+
+/* eom.Whipple.singularity_measure: det A_d / det A_d upright, pitch solved */
+int bk_singularity_measure(const bk_model *m, double roll, double steer, double *measure)
+{
+    double pitch;
+    int status = bk_pitch(m, roll, steer, 0.0, &pitch);
+    if (status) return status;
+    *measure = constraint_det(m, roll, pitch, steer) / m->det_upright;
     return BK_OK;
 }
 
@@ -310,6 +352,11 @@ static int step(bk_solver *s, double t_limit, int *landed)
             return BK_STEP;
         }
         int status = stages(&s->model, t, s->y, s->f, h, k, y_new);
+        if (status == BK_PITCH || status == BK_SINGULAR) { /* a stage left the configurations: smaller */
+            h_proposal = h * FAC_MIN;
+            s->n_rejected++;
+            continue;
+        }
         if (status) {
             s->fail_t = t;
             return status;
@@ -340,7 +387,10 @@ static int step(bk_solver *s, double t_limit, int *landed)
 /* simulator.Simulator._event */
 static double event(const bk_solver *s, const double *y)
 {
-    return fmin(s->roll_limit - fabs(y[3]), STEER_LIMIT - fabs(y[4]));
+    const double g = fmin(s->roll_limit - fabs(y[3]), STEER_LIMIT - fabs(y[4]));
+    double measure;
+    if (bk_singularity_measure(&s->model, y[3], y[4], &measure) != BK_OK || !isfinite(measure)) return g;
+    return fmin(g, measure - SINGULARITY_LIMIT);
 }
 
 static int crossed(const bk_solver *s, double g0, double g1)
@@ -389,6 +439,10 @@ static int locate(bk_solver *s, const saved_state *saved, double g0, double g1)
         double c = (a * fb - b * fa) / (fb - fa);
         if (!(a < c && c < b)) c = 0.5 * (a + b);
         int status = stages(&s->model, s->t, s->y, s->f, c, k, y_c);
+        if (status == BK_PITCH || status == BK_SINGULAR) { /* no state there: beyond the crossing */
+            b = c;
+            continue;
+        }
         if (status) {
             s->fail_t = t0;
             return status;
@@ -423,7 +477,7 @@ static int locate(bk_solver *s, const saved_state *saved, double g0, double g1)
 int bk_advance(bk_solver *s, double t_end)
 {
     double g0 = event(s, s->y);
-    const long limit = BK_MAX_STEPS;
+    const double limit = bk_step_budget(t_end - s->t);
     long taken = 0;
     saved_state saved;
     while (s->t < t_end) {

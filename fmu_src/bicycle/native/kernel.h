@@ -27,7 +27,7 @@ enum {
     BK_PITCH = 1,     /* PitchError: no pitch puts the front wheel on the ground */
     BK_SINGULAR = 2,  /* ZeroDivisionError: a singular 3 x 3 matrix */
     BK_STEP = 3,      /* IntegrationError: step size too small */
-    BK_TOO_MANY = 4,  /* IntegrationError: more than BK_MAX_STEPS steps in one advance */
+    BK_TOO_MANY = 4,  /* IntegrationError: more steps in one advance than its budget (bk_step_budget) */
     BK_NONFINITE = 5, /* IntegrationError: non-finite derivative */
     BK_EVENT = 6      /* advance: stopped at the fall event */
 };
@@ -37,6 +37,7 @@ typedef struct {
     double rR;
     double inputs[BK_N_INPUTS];
     long n_rhs; /* right-hand-side evaluations, for the record */
+    double det_upright; /* det A_d upright (roll = steer = 0); NAN if the front wheel cannot touch the ground */
 } bk_model;
 
 typedef struct {
@@ -49,6 +50,7 @@ typedef struct {
 
 int bk_version(void);
 size_t bk_sizeof_solver(void);
+double bk_step_budget(double interval);
 void bk_model_init(bk_model *m, const double *p);
 int bk_pitch(const bk_model *m, double roll, double steer, double guess, double *pitch);
 int bk_accelerations(const bk_model *m, double roll, double pitch, double steer, double u_roll, double u_steer,
@@ -59,6 +61,7 @@ int bk_solver_init(bk_solver *s, const double *p, double t0, const double *y0, d
 int bk_set_inputs(bk_solver *s, const double *inputs);
 int bk_advance(bk_solver *s, double t_end);
 int bk_outputs(const bk_model *m, const double *y, double *out);
+int bk_singularity_measure(const bk_model *m, double roll, double steer, double *measure);
 int bk_step(bk_solver *s, double t_end, const double *inputs, double *out);
 
 #endif /* BICYCLE_KERNEL_H */

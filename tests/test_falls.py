@@ -1,0 +1,92 @@
+"""Every fall is an event: released at large leans the bicycle falls, with bounded work, at the right time.
+
+A fall is located for each way the configuration can end: |roll| reaches
+rollLimit, |steer| reaches pi/2, or the rolling constraints become singular
+(det A_d, the dependent-speed block, down to SINGULARITY_LIMIT of its upright
+value; docs/falls.md).  The located times are checked against scipy's DOP853
+on the reduced equations with the same event function, and the work of every
+step is counted in right-hand-side evaluations (never timed).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from bicycle import BenchmarkParameters, model
+from bicycle.eom import PitchError
+from bicycle.integrator import step_budget
+from bicycle.simulator import SINGULARITY_LIMIT, STEER_LIMIT, Simulator
+
+H = 0.01
+HORIZON = 6.0
+ROLL_LIMIT = 0.5 * math.pi
+RHS_PER_STEP = 6  # Dormand-Prince 5(4) with the first-same-as-last property
+
+
+def release(params: BenchmarkParameters, roll: float, speed: float, backend: str = "native",
+            roll_limit: float = ROLL_LIMIT) -> tuple[Simulator, object, int]:
+    """Release at ``roll``; step 10 ms until it falls or the horizon; the most evaluations of one step."""
+    sim = Simulator.from_start_values(params, roll=roll, speed=speed, tolerance=1e-8, roll_limit=roll_limit,
+                                      backend=backend)
+    most, result, t = 0, None, 0.0
+    for k in range(round(HORIZON / H)):
+        before = sim._solver.n_rhs  # noqa: SLF001 - counting the work is the point
+        result = sim.advance((k + 1) * H)
+        most = max(most, sim._solver.n_rhs - before)  # noqa: SLF001
+        t = sim.time
+        if result.status != "ok":
+            break
+    assert t <= HORIZON
+    return sim, result, most
+
+
+@pytest.mark.parametrize("speed", [0.5, 2.0, 5.0, 8.0])
+@pytest.mark.parametrize("roll", [0.8, -0.8, 1.0, -1.0, 1.2, -1.2, 1.5, -1.5])
+def test_a_release_at_a_large_lean_falls_as_an_event_with_bounded_work(roll, speed):
+    sim, result, most = release(BenchmarkParameters.benchmark(), roll, speed)
+    assert result.status == "fallen", result.message
+    assert sim.fallen
+    assert "the bicycle fell (" in result.message and f"{sim.time:.9f}" in result.message
+    assert most <= RHS_PER_STEP * step_budget(H) + 200  # the event search adds its own trial steps
+
+
+def test_each_way_of_falling_is_named():
+    p = BenchmarkParameters.benchmark()
+    messages = {release(p, roll, speed, roll_limit=limit)[1].message
+                for roll, speed, limit in ((0.3, 2.0, 0.5), (1.0, 5.0, ROLL_LIMIT), (1.2, 5.0, ROLL_LIMIT))}
+    joined = " | ".join(messages)
+    assert "reached rollLimit" in joined
+    assert "rolling constraints became singular" in joined
+
+
+@pytest.mark.parametrize(("roll", "speed"), [(1.0, 5.0), (-1.2, 3.0), (0.8, 0.5), (0.3, 4.0)])
+def test_fall_times_agree_with_scipy_dop853_with_the_same_event(roll, speed):
+    p = BenchmarkParameters.benchmark()
+    limit = 1.0 if roll == 0.3 else ROLL_LIMIT  # noqa: PLR2004 - one case falls by rollLimit
+    sim = Simulator.from_start_values(p, roll=roll, speed=speed, tolerance=1e-10, roll_limit=limit,
+                                      backend="python")
+    k = 0
+    while (result := sim.advance((k + 1) * H)).status == "ok" and k < HORIZON / H:
+        k += 1
+    assert result.status == "fallen", result.message
+
+    wh = model.whipple(p, "python")
+    rhs = model.reduced_rhs(wh)
+    start = model.initial_state(p, roll=roll, speed=speed)
+
+    def event(_t, y):
+        g = min(limit - abs(y[3]), STEER_LIMIT - abs(y[4]))
+        try:
+            return min(g, wh.singularity_measure(y[3], y[4]) - SINGULARITY_LIMIT)
+        except PitchError:
+            return g
+    event.terminal = True
+    ref = solve_ivp(rhs, (0.0, HORIZON), model.to_reduced(start), method="DOP853", rtol=1e-12, atol=1e-12,
+                    events=event)
+    assert ref.status == 1 and len(ref.t_events[0]) == 1
+    assert sim.time == pytest.approx(ref.t_events[0][0], abs=1e-6)
+    assert np.allclose(sim._solver.y, ref.y_events[0][0], atol=1e-5)  # noqa: SLF001
