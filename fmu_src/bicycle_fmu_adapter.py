@@ -30,6 +30,7 @@ value references, wrong types and non-finite values):
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -118,8 +119,11 @@ class Bicycle(FmiSlave):
         benchmark = tables.BenchmarkParameters.benchmark()
         for name, unit, text in tables.PARAMETER_TABLE:
             fmi_name = parameter_name(name)
-            self.parameter(fmi_name, unit, f"{text} (Meijaard 2007)", getattr(benchmark, name),
-                           PARAMETER_RANGES.get(fmi_name))
+            ranges = dict(PARAMETER_RANGES.get(fmi_name, {}))
+            if name in tables.BOUNDS:  # the physical bounds (bicycle.parameters.BOUNDS)
+                low, high = tables.BOUNDS[name]
+                ranges["min"], ranges["max"] = repr(low), repr(high)
+            self.parameter(fmi_name, unit, f"{text} (Meijaard 2007)", getattr(benchmark, name), ranges)
         for fmi_name, unit, text, start, ranges in START_VALUES:
             self.parameter(fmi_name, unit, text, start, ranges)
         for name, unit, text in tables.INPUT_TABLE:
@@ -148,7 +152,9 @@ class Bicycle(FmiSlave):
                 perturbed = dict(generic)
                 perturbed[name] = value * (1.0 + sign * 1e-3) + sign * 1e-3
                 try:
-                    out = self._initial_outputs(perturbed)
+                    with warnings.catch_warnings():  # a perturbed wheel misses the triangle inequality
+                        warnings.simplefilter("ignore", self.physics.parameters.InertiaWarning)
+                        out = self._initial_outputs(perturbed)
                     break
                 except ValueError:
                     continue

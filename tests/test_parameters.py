@@ -151,3 +151,63 @@ def test_frosali_ricci_unequal_wheels_tilts_rear_frame():
 def test_frosali_ricci_bad_values(field, value):
     with pytest.raises(ValueError, match=field):
         dataclasses.replace(FrosaliRicciParameters.paper_example(), **{field: value})
+
+
+# -- measured bicycles and physical bounds (docs/parameters.md) ------------------------------------------
+def _browser(data_dir):
+    return json.loads((data_dir / "browser_moore2012.json").read_text())["values"]
+
+
+def test_a_measured_frame_missing_the_triangle_inequality_is_a_warning_with_its_size(data_dir):
+    """Moore's Browser rear frame misses it by 2.3 % of its largest principal moment (measurement error)."""
+    from bicycle.parameters import InertiaWarning
+
+    with pytest.warns(InertiaWarning, match=r"IBxx, IByy, IBzz, IBxz .* miss the triangle inequality by 2\.3%"):
+        p = BenchmarkParameters(**_browser(data_dir))
+    # the principal moments, computed here independently of the check
+    ixx, izz, ixz = p.IBxx, p.IBzz, p.IBxz
+    half = math.hypot(0.5 * (ixx - izz), ixz)
+    i1, i2 = 0.5 * (ixx + izz) - half, 0.5 * (ixx + izz) + half
+    assert (p.IByy - i1 - i2) / p.IByy == pytest.approx(0.023, abs=5e-4)
+
+
+def test_beyond_the_tolerance_the_triangle_inequality_refuses(data_dir):
+    from bicycle.parameters import TRIANGLE_TOLERANCE
+
+    values = _browser(data_dir)
+    # IByy such that the violation is just above the tolerance
+    ixx, izz, ixz = values["IBxx"], values["IBzz"], values["IBxz"]
+    half = math.hypot(0.5 * (ixx - izz), ixz)
+    values["IByy"] = (ixx + izz) / (1.0 - TRIANGLE_TOLERANCE) * 1.001
+    assert values["IByy"] > 0.5 * (ixx + izz) + half
+    with pytest.raises(ValueError, match="IByy.*refused beyond 10%"):
+        BenchmarkParameters(**values)
+
+
+def test_the_browser_rides_with_energy_conserved(data_dir):
+    """The physics core runs on the measured set: energy is conserved without inputs."""
+    import warnings
+
+    from bicycle.parameters import InertiaWarning
+    from bicycle.simulator import Simulator
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", InertiaWarning)
+        p = BenchmarkParameters(**_browser(data_dir))
+    sim = Simulator.from_start_values(p, roll=0.05, speed=5.0, tolerance=1e-10)
+    out0 = sim.outputs()
+    assert sim.advance(3.0).status == "ok"
+    out1 = sim.outputs()
+    e0 = out0["kinetic_energy"] + out0["potential_energy"]
+    e1 = out1["kinetic_energy"] + out1["potential_energy"]
+    assert abs(e1 - e0) < 1e-7 * abs(e0)
+
+
+@pytest.mark.parametrize(("field", "value"), [
+    ("w", 1e-9), ("rR", 1e-9), ("rF", 1e-9), ("mB", 1e300), ("mR", 1e300), ("IBxx", 1e300),
+    ("c", 1e6), ("c", -0.5), ("g", 1e300), ("xB", 1e300), ("zH", -1e300),
+])
+def test_absurd_but_finite_parameters_are_refused_naming_the_field(field, value):
+    with pytest.raises(ValueError, match=rf"^{field} = ") as err:
+        BenchmarkParameters.benchmark().replace(**{field: value})
+    assert repr(value) in str(err.value)

@@ -21,17 +21,21 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 __all__ = [
+    "BOUNDS",
     "INPUT_TABLE",
     "OUTPUT_TABLE",
     "PARAMETER_TABLE",
     "STATE_TABLE",
+    "TRIANGLE_TOLERANCE",
     "BenchmarkParameters",
     "FrosaliRicciParameters",
+    "InertiaWarning",
 ]
 
 # (name, unit, description); order = argument order of the generated code.
@@ -128,6 +132,26 @@ _BENCHMARK = {
 
 # Relative slack for the triangle inequalities (thin discs and rods sit on them).
 _TRIANGLE_SLACK = 1e-12
+# Every rigid body's principal moments obey the triangle inequalities, but the equations of motion
+# do not need them (the mass matrix stays positive definite), and measured inertias miss them by
+# measurement error: Moore's (2012) Browser rear frame by 2.3 %.  A violation up to this fraction
+# of the largest principal moment is a warning; beyond it the set is refused.
+TRIANGLE_TOLERANCE = 0.10
+
+# Physical bounds (documented in docs/parameters.md, declared as min/max in Bicycle.fmu): beyond
+# them a value is not a bicycle's and the equations lose meaning or overflow.
+BOUNDS: dict[str, tuple[float, float]] = {
+    "w": (0.1, 10.0), "rR": (0.01, 5.0), "rF": (0.01, 5.0), "g": (0.0, 100.0),
+    **dict.fromkeys(("mR", "mB", "mH", "mF"), (0.0, 1e4)),
+    **dict.fromkeys(("IRxx", "IRyy", "IBxx", "IByy", "IBzz", "IHxx", "IHyy", "IHzz", "IFxx", "IFyy"),
+                    (0.0, 1e4)),
+    **dict.fromkeys(("IBxz", "IHxz"), (-1e4, 1e4)),
+    **dict.fromkeys(("xB", "zB", "xH", "zH"), (-100.0, 100.0)),
+}
+
+
+class InertiaWarning(UserWarning):
+    """Measured principal moments that miss a triangle inequality, within TRIANGLE_TOLERANCE."""
 
 
 def _check_finite(obj: Any) -> None:
@@ -165,12 +189,17 @@ def _check_inertia(body: str, names: tuple[str, str, str, str],
     mean = 0.5 * (ixx + izz)
     half = math.hypot(0.5 * (ixx - izz), ixz)
     principal = sorted((mean + half, mean - half, iyy))
-    if principal[0] + principal[1] < principal[2] * (1.0 - _TRIANGLE_SLACK):
+    violation = (principal[2] - principal[0] - principal[1]) / principal[2]
+    if violation > _TRIANGLE_SLACK:
         fields = ", ".join(names) if nxz else ", ".join(names[:3])
         values = ", ".join(f"{v:g}" for v in (ixx, iyy, izz, ixz))
-        msg = (f"{fields} = ({values}): the {body} principal moments {principal} "
-               "violate the triangle inequality (no real mass distribution has them)")
-        raise ValueError(msg)
+        moments = ", ".join(f"{v:.6g}" for v in principal)
+        msg = (f"{fields} = ({values}): the {body} principal moments ({moments}) miss the triangle "
+               f"inequality by {violation:.1%} of the largest (no rigid body has them)")
+        if violation > TRIANGLE_TOLERANCE:
+            msg += f"; refused beyond {TRIANGLE_TOLERANCE:.0%} (bicycle.parameters.TRIANGLE_TOLERANCE)"
+            raise ValueError(msg)
+        warnings.warn(msg + "; accepted as measurement error", InertiaWarning, stacklevel=4)
 
 
 @dataclass(frozen=True)
@@ -236,6 +265,16 @@ class BenchmarkParameters:
         _check_positive(self, _MASSES, "a mass")
         _check_positive(self, _RADII, "a wheel radius")
         _check_positive(self, ("w",), "the wheelbase")
+        for name, (low, high) in BOUNDS.items():
+            value = getattr(self, name)
+            if not low <= value <= high:
+                msg = f"{name} = {value!r}: outside the physical bounds [{low:g}, {high:g}] of a bicycle"
+                raise ValueError(msg)
+        for name, limit in (("rF", self.rF), ("w", self.w)):
+            if not abs(self.c) < limit:
+                msg = (f"c = {self.c!r}: the trail must be shorter than the front wheel radius and the "
+                       f"wheelbase (|c| < {name} = {limit!r})")
+                raise ValueError(msg)
         if not abs(self.lam) < 0.5 * math.pi:
             msg = f"lam = {self.lam!r}: the steer-axis tilt must lie in (-pi/2, pi/2)"
             raise ValueError(msg)
