@@ -115,8 +115,12 @@ def test_unit_definitions_si_exponents(md):
 
 def test_ranges(md):
     v = {x.name: x for x in md.modelVariables}
-    for name in ("mR", "mB", "mH", "mF", "rR", "rF", "w", "IRxx", "IFyy"):
+    for name in ("mR", "mB", "mH", "mF", "IRxx", "IFyy"):
         assert float(v[name].min) == 0.0, name
+    # the documented physical bounds (docs/parameters.md)
+    for name, low, high in (("w", 0.1, 10.0), ("rR", 0.01, 5.0), ("rF", 0.01, 5.0), ("mB", 0.0, 1e4),
+                            ("IBxz", -1e4, 1e4), ("zH", -100.0, 100.0), ("g", 0.0, 100.0)):
+        assert (float(v[name].min), float(v[name].max)) == (low, high), name
     assert math.isclose(float(v["lambda"].max), math.pi / 2)
     assert math.isclose(float(v["rollLimit"].max), math.pi / 2)
     assert float(v["kineticEnergy"].min) == 0.0

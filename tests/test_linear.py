@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 import pytest
 from meijaard_closed_form import canonical_matrices as closed_form
 
 from bicycle import BenchmarkParameters
+from bicycle.parameters import InertiaWarning
 from bicycle.linear import canonical_matrices, capsize_speed, eigenvalues, state_space, weave_speed
 
 NAMES = ("M", "C1", "K0", "K2")
@@ -48,8 +50,10 @@ def _random_bicycle(rng: np.random.Generator) -> BenchmarkParameters:
         values = {k: v * rng.uniform(0.7, 1.3) for k, v in base.items()}
         values["g"] = base["g"]
         try:
-            return BenchmarkParameters(**values)
-        except ValueError:
+            with warnings.catch_warnings():  # physical: no triangle inequality missed
+                warnings.simplefilter("error", InertiaWarning)
+                return BenchmarkParameters(**values)
+        except (ValueError, InertiaWarning):
             continue
     raise AssertionError("no valid random bicycle")
 

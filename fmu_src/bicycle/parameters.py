@@ -113,7 +113,9 @@ OUTPUT_TABLE: tuple[tuple[str, str, str], ...] = (
     ("front_contact_y", "m", "Front contact point, inertial Y"),
     ("kinetic_energy", "J", "Kinetic energy of the four bodies"),
     ("potential_energy", "J", "Gravitational potential energy (zero with every mass centre on the ground)"),
-    ("fallen", "", "True once |roll| has reached the roll limit; the simulation has ended there"),
+    ("fallen", "",
+     "True once the bicycle has fallen (|roll| at the roll limit, |steer| at pi/2, or the rolling "
+     "constraints singular); the simulation has ended there"),
 )
 
 _MASSES = ("mR", "mB", "mH", "mF")
