@@ -15,12 +15,14 @@ import time
 from pathlib import Path
 
 from fmpy import extract, read_model_description
-from fmpy.fmi2 import FMU2Slave
 from pythonfmu import FmuBuilder
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 import build_fmu  # noqa: E402
+
+sys.path.insert(0, str(ROOT / "benchmarks"))
+from _slave import initialized  # noqa: E402
 
 TRIVIAL = textwrap.dedent("""
     from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
@@ -46,14 +48,7 @@ def ride(fmu_path: Path, steps: int, h: float, starts: dict[str, float]) -> floa
     folder = extract(str(fmu_path))
     out = vr["roll"] if "roll" in vr else vr["y"]
     t0 = time.perf_counter()
-    fmu = FMU2Slave(guid=md.guid, unzipDirectory=folder,
-                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName="bench")
-    fmu.instantiate()
-    fmu.setupExperiment(startTime=0.0)
-    fmu.enterInitializationMode()
-    if starts:
-        fmu.setReal([vr[k] for k in starts], list(starts.values()))
-    fmu.exitInitializationMode()
+    fmu = initialized(md, folder, starts)
     for k in range(steps):
         fmu.doStep(currentCommunicationPoint=k * h, communicationStepSize=h)
         fmu.getReal([out])

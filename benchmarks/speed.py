@@ -43,10 +43,12 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 from bicycle import BenchmarkParameters, model  # noqa: E402
 from fmpy import extract, read_model_description  # noqa: E402
-from fmpy.fmi2 import FMU2Slave  # noqa: E402
 from pythonfmu import FmuBuilder  # noqa: E402
 
 import build_fmu  # noqa: E402
+
+sys.path.insert(0, str(ROOT / "benchmarks"))
+from _slave import initialized  # noqa: E402
 
 PEER_VENV = ROOT / "benchmarks" / ".peer-venv"
 PEER_PACKAGES = ("pydy==0.9.4", "cython", "sympy==1.14.0", "numpy", "scipy", "setuptools")
@@ -137,15 +139,7 @@ def fmu_ride(path: Path, h: float, starts: dict[str, float], outputs: list[str])
     """Seconds of 10 s of stepping at ``h`` (each step: doStep, then one getReal of ``outputs``)."""
     md = read_model_description(str(path))
     vr = {v.name: v.valueReference for v in md.modelVariables}
-    folder = extract(str(path))
-    fmu = FMU2Slave(guid=md.guid, unzipDirectory=folder, modelIdentifier=md.coSimulation.modelIdentifier,
-                    instanceName="bench")
-    fmu.instantiate()
-    fmu.setupExperiment(startTime=0.0)
-    fmu.enterInitializationMode()
-    if starts:
-        fmu.setReal([vr[k] for k in starts], list(starts.values()))
-    fmu.exitInitializationMode()
+    fmu = initialized(md, extract(str(path)), starts)
     out = [vr[n] for n in outputs]
     n = round(10.0 / h)
     t0 = time.perf_counter()
@@ -200,12 +194,7 @@ def hand_loop(a: Path, b: Path, h: float = 0.01) -> float:
     slaves = []
     for path in (a, b):
         md = read_model_description(str(path))
-        fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)),
-                        modelIdentifier=md.coSimulation.modelIdentifier, instanceName=path.stem)
-        fmu.instantiate()
-        fmu.setupExperiment(startTime=0.0)
-        fmu.enterInitializationMode()
-        fmu.exitInitializationMode()
+        fmu = initialized(md, extract(str(path)), instance_name=path.stem)
         vr = {v.name: v.valueReference for v in md.modelVariables}
         slaves.append((fmu, [vr[f"in{i}"] for i in range(8)], [vr[f"out{i}"] for i in range(8)]))
     (fa, ina, outa), (fb, inb, outb) = slaves

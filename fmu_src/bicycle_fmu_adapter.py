@@ -233,7 +233,7 @@ class Bicycle(FmiSlave):
 
     def quick_publisher(self, reals: list[str], others: list[str]) -> Callable[[], tuple[list, list]] | None:
         """The inputs, then the outputs in the simulator's order: read straight from it."""
-        outputs = [camel(n) for n in self.physics.simulator.OUTPUT_NAMES]
+        outputs = list(self._output_names)  # FMI names, in the simulator's order
         if reals != self._inputs + outputs[:-1] or others != outputs[-1:]:
             return None
         inputs = self._inputs

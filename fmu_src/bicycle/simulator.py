@@ -174,25 +174,26 @@ class Simulator:
         """Current time [s]."""
         return self._solver.t
 
-    def _event(self, _t: float, y: Sequence[float]) -> float:
-        g = min(self.roll_limit - abs(y[_ROLL]), STEER_LIMIT - abs(y[_STEER]))
+    def _margins(self, roll: float, steer: float) -> tuple[float, float, float]:
+        """Roll and steer margins to their limits, and the singularity measure (NaN: no pitch)."""
         try:
-            measure = self.wh.singularity_measure(y[_ROLL], y[_STEER])
+            measure = self.wh.singularity_measure(roll, steer)
         except PitchError:
-            return g
-        if not math.isfinite(measure):
-            return g
-        return min(g, measure - SINGULARITY_LIMIT)
+            measure = math.nan
+        return self.roll_limit - abs(roll), STEER_LIMIT - abs(steer), measure
+
+    def _event(self, _t: float, y: Sequence[float]) -> float:
+        roll_margin, steer_margin, measure = self._margins(y[_ROLL], y[_STEER])
+        g = min(roll_margin, steer_margin)
+        return min(g, measure - SINGULARITY_LIMIT) if math.isfinite(measure) else g
 
     def _why_fallen(self) -> str:
         """Which of the fall events stopped the step (the margin nearest zero)."""
         roll, steer = self._solver.y[_ROLL], self._solver.y[_STEER]
-        margins = {"roll": self.roll_limit - abs(roll), "steer": STEER_LIMIT - abs(steer)}
-        try:
-            measure = self.wh.singularity_measure(roll, steer)
+        roll_margin, steer_margin, measure = self._margins(roll, steer)
+        margins = {"roll": roll_margin, "steer": steer_margin}
+        if math.isfinite(measure):
             margins["constraints"] = measure - SINGULARITY_LIMIT
-        except PitchError:
-            measure = math.nan
         which = min(margins, key=lambda k: abs(margins[k]))
         if which == "roll":
             return f"|roll| = {abs(roll):.6g} rad reached rollLimit = {self.roll_limit!r} rad"

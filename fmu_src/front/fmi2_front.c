@@ -1036,25 +1036,19 @@ fmi2Status fmi2SetReal(fmi2Component cv, const fmi2ValueReference vr[], size_t n
     return s;
 }
 
-fmi2Status fmi2SetInteger(fmi2Component cv, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[])
-{
-    BEGIN(SetInteger, MASK_Set);
-    CHECK_ARRAYS();
-    if (!check_set(c, "fmi2SetInteger", vr, nvr, T_INTEGER)) return fmi2Error;
-    fmi2Status s;
-    FORWARD(s, bridge.SetInteger(c->inner, vr, nvr, value));
-    return s;
+/* Integers and Booleans: checked, then forwarded (never kept in the mirror). */
+#define SETTER(F, TYPE, T) \
+fmi2Status fmi2Set##F(fmi2Component cv, const fmi2ValueReference vr[], size_t nvr, const TYPE value[]) \
+{ \
+    BEGIN(Set##F, MASK_Set); \
+    CHECK_ARRAYS(); \
+    if (!check_set(c, "fmi2Set" #F, vr, nvr, T)) return fmi2Error; \
+    fmi2Status s; \
+    FORWARD(s, bridge.Set##F(c->inner, vr, nvr, value)); \
+    return s; \
 }
-
-fmi2Status fmi2SetBoolean(fmi2Component cv, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[])
-{
-    BEGIN(SetBoolean, MASK_Set);
-    CHECK_ARRAYS();
-    if (!check_set(c, "fmi2SetBoolean", vr, nvr, T_BOOLEAN)) return fmi2Error;
-    fmi2Status s;
-    FORWARD(s, bridge.SetBoolean(c->inner, vr, nvr, value));
-    return s;
-}
+SETTER(Integer, fmi2Integer, T_INTEGER)
+SETTER(Boolean, fmi2Boolean, T_BOOLEAN)
 
 fmi2Status fmi2SetString(fmi2Component cv, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[])
 {
