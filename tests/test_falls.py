@@ -10,6 +10,7 @@ step is counted in right-hand-side evaluations (never timed).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -54,6 +55,37 @@ def test_a_release_at_a_large_lean_falls_as_an_event_with_bounded_work(roll, spe
     assert most <= RHS_PER_STEP * step_budget(H) + 200  # the event search adds its own trial steps
 
 
+@pytest.mark.parametrize("speed", [0.5, 2.0, 5.0, 8.0])
+@pytest.mark.parametrize("roll", [0.3, 0.8, -0.8, 1.0, -1.0, 1.5, -1.5])
+def test_a_nearly_horizontal_steer_axis_falls_as_an_event(roll, speed):
+    # lambda = 1.5: near the ground the holonomic constraint's rounding noise (1.4e-14 m) exceeds the
+    # residual test and its slope is small; Newton must still end, or the steps shrink to nothing
+    p = dataclasses.replace(BenchmarkParameters.benchmark(), lam=1.5)
+    sim, result, most = release(p, roll, speed)
+    assert result.status == "fallen", result.message
+    assert most <= RHS_PER_STEP * step_budget(H) + 200
+
+
+def test_a_nearly_horizontal_steer_axis_falls_in_python_at_the_native_time():
+    p = dataclasses.replace(BenchmarkParameters.benchmark(), lam=1.5)
+    times = []
+    for backend in ("native", "python"):
+        sim = Simulator.from_start_values(p, roll=1.5, speed=5.0, tolerance=1e-8, roll_limit=ROLL_LIMIT,
+                                          backend=backend)
+        k = 0
+        while (result := sim.advance((k + 1) * H)).status == "ok" and k < HORIZON / H:
+            k += 1
+        assert result.status == "fallen", result.message
+        times.append(sim.time)
+    assert times[0] == pytest.approx(times[1], abs=1e-9)
+
+
+def test_a_wheel_of_a_nanometre_is_refused_at_initialization():
+    with pytest.raises(ValueError, match="rR"):
+        Simulator.from_start_values(dataclasses.replace(BenchmarkParameters.benchmark(), rR=1e-9),
+                                    roll=1.0, speed=5.0)
+
+
 def test_each_way_of_falling_is_named():
     p = BenchmarkParameters.benchmark()
     messages = {release(p, roll, speed, roll_limit=limit)[1].message
@@ -63,9 +95,12 @@ def test_each_way_of_falling_is_named():
     assert "rolling constraints became singular" in joined
 
 
-@pytest.mark.parametrize(("roll", "speed"), [(1.0, 5.0), (-1.2, 3.0), (0.8, 0.5), (0.3, 4.0)])
-def test_fall_times_agree_with_scipy_dop853_with_the_same_event(roll, speed):
+@pytest.mark.parametrize(("roll", "speed", "lam"), [(1.0, 5.0, None), (-1.2, 3.0, None), (0.8, 0.5, None),
+                                                    (0.3, 4.0, None), (1.0, 5.0, 1.5)])
+def test_fall_times_agree_with_scipy_dop853_with_the_same_event(roll, speed, lam):
     p = BenchmarkParameters.benchmark()
+    if lam is not None:
+        p = dataclasses.replace(p, lam=lam)
     limit = 1.0 if roll == 0.3 else ROLL_LIMIT  # noqa: PLR2004 - one case falls by rollLimit
     sim = Simulator.from_start_values(p, roll=roll, speed=speed, tolerance=1e-10, roll_limit=limit,
                                       backend="python")

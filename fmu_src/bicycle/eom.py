@@ -40,6 +40,10 @@ _PITCH_MAX_ITER = 50
 # the holonomic constraint is a height [m]: a residual this small is rounding (near a fold of
 # the solution, where its slope is small, the Newton steps stall above _PITCH_TOL)
 _PITCH_RESIDUAL = 1e-14
+# Newton steps that no longer halve once below this (relative) size are rounding noise: the
+# solution is as good as the residual's rounding allows (a nearly horizontal steer axis near
+# the ground makes that noise exceed _PITCH_RESIDUAL)
+_PITCH_STALL = 1e-10
 
 
 class PitchError(ArithmeticError):
@@ -125,7 +129,7 @@ class Whipple:
             msg = f"no pitch puts the front wheel on the ground at roll = {roll!r}, steer = {steer!r}"
             raise PitchError(msg)
         for start in (guess, 0.0):
-            mu = start
+            mu, previous = start, math.inf
             for _ in range(_PITCH_MAX_ITER):
                 f, df = self.gen.holonomic(roll, mu, steer, self.k)
                 if df == 0:
@@ -137,6 +141,9 @@ class Whipple:
                 if abs(step) <= _PITCH_TOL * (1.0 + abs(mu)):
                     f, df = self.gen.holonomic(roll, mu, steer, self.k)
                     return mu - f / df
+                if abs(step) <= _PITCH_STALL * (1.0 + abs(mu)) and abs(step) > 0.5 * previous:
+                    return mu  # stalled at the rounding level
+                previous = abs(step)
             if start == 0.0:
                 break
         msg = f"no pitch puts the front wheel on the ground at roll = {roll!r}, steer = {steer!r}"

@@ -13,6 +13,7 @@
 #define PITCH_TOL 1e-15
 #define PITCH_RESIDUAL 1e-14 /* eom._PITCH_RESIDUAL [m] */
 #define PITCH_MAX_ITER 50
+#define PITCH_STALL 1e-10 /* eom._PITCH_STALL */
 #define STEER_LIMIT (0.5 * 3.14159265358979323846)
 #define SAFETY 0.9
 #define FAC_MIN 0.2
@@ -46,7 +47,7 @@ int bk_pitch(const bk_model *m, double roll, double steer, double guess, double 
     double h[2];
     for (int attempt = 0; attempt < 2; attempt++) {
         double start = attempt == 0 ? guess : 0.0;
-        double mu = start;
+        double mu = start, previous = INFINITY;
         for (int i = 0; i < PITCH_MAX_ITER; i++) {
             whipple_holonomic(roll, mu, steer, m->k, h);
             if (h[1] == 0.0) break;
@@ -61,6 +62,11 @@ int bk_pitch(const bk_model *m, double roll, double steer, double guess, double 
                 *pitch = mu - h[0] / h[1];
                 return BK_OK;
             }
+            if (fabs(step) <= PITCH_STALL * (1.0 + fabs(mu)) && fabs(step) > 0.5 * previous) {
+                *pitch = mu; /* stalled at the rounding level */
+                return BK_OK;
+            }
+            previous = fabs(step);
         }
         if (start == 0.0) break;
     }
