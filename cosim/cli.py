@@ -13,7 +13,7 @@ import time
 from collections.abc import Callable
 
 from .errors import CosimError
-from .run import run_scenario
+from .run import bundled_parameter_sets, run_scenario
 from .scenario import list_scenarios, load_scenario
 
 __all__ = ["main"]
@@ -65,6 +65,11 @@ def create_command_parser(parser: argparse.ArgumentParser) -> None:
     run.add_argument("--ssp", dest="ssp", help="system package (default: the scenario's, in --dist)")
     run.add_argument("--without", dest="without", action="append", metavar="COMPONENT",
                      help="leave a component out, e.g. --without rider (repeatable)")
+    bundled = ", ".join(bundled_parameter_sets())
+    run.add_argument("--parameters", dest="parameters", action="append", metavar="[COMPONENT=]FILE",
+                     help="a parameter file (.ssv) for a component (default: every component that "
+                          f"has its parameters), or a bundled set by name: {bundled} "
+                          "(repeatable; before --set)")
     run.add_argument("--dist", dest="dist", default="dist", help="folder of the built FMUs (default: dist)")
     sub.add_parser("list", help="list the bundled scenarios")
 

@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -106,7 +106,8 @@ def prepare(scenario: Scenario, fmus: dict[str, Path], connections: list[Connect
             bindings: dict[str, dict[str, Any]], *, stop_time: float | None = None,
             step: float | None = None, algorithm: str | None = None,
             overrides: dict[str, dict[str, Any]] | None = None,
-            without: tuple[str, ...] = ()) -> Plan:
+            without: tuple[str, ...] = (),
+            parameter_files: Sequence[tuple[str, dict[str, dict[str, Any]]]] = ()) -> Plan:
     """Check a scenario against the system's FMUs; list every problem at once.
 
     Parameters
@@ -122,7 +123,12 @@ def prepare(scenario: Scenario, fmus: dict[str, Path], connections: list[Connect
     stop_time, step, algorithm : optional
         Overrides of the scenario's values (None: the scenario's).
     overrides : dict, optional
-        ``{component: {parameter: value}}`` applied after the scenario's.
+        ``{component: {parameter: value}}`` applied last (``--set``).
+    parameter_files : sequence of (label, dict), optional
+        Parameter sets read from files (``--parameters``), each
+        ``{component: {parameter: value}}`` (component ``*``: every
+        component that declares all the file's parameters), applied in order
+        after the scenario's values and before ``overrides``.
     without : tuple of str
         Components to leave out (their connections go too), besides the
         scenario's own ``without``.
@@ -142,9 +148,20 @@ def prepare(scenario: Scenario, fmus: dict[str, Path], connections: list[Connect
     connected = {(c.target, c.input) for c in kept_connections}
 
     parameters: dict[str, dict[str, Any]] = {n: dict(bindings.get(n, {})) for n in kept}
-    for source, table in (("scenario", scenario.parameters), ("--set", overrides or {})):
+    files = []
+    for name, table in parameter_files:
+        if "*" in table:  # every component that declares every parameter of the file
+            wanted = set(table["*"])
+            bound = [n for n in kept if wanted <= set(variables[n])]
+            if not bound:
+                problems.append(f"--parameters {name}: no component declares all its parameters "
+                                f"({', '.join(sorted(wanted))})")
+            table = dict.fromkeys(bound, table["*"])  # noqa: PLW2901 - the expanded table
+        files.append((f"--parameters {name}: ", table))
+    layers = [(f"{where}: parameters.", scenario.parameters), *files, ("--set ", overrides or {})]
+    for source, table in layers:
         for component, values in table.items():
-            label = f"{where}: parameters.{component}" if source == "scenario" else f"--set {component}"
+            label = f"{source}{component}"
             if component in dropped:
                 continue
             if component not in kept:

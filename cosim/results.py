@@ -54,8 +54,8 @@ def summary(result: RunResult, description: str = "") -> dict[str, Any]:
         "final_speed": _last(result, "bicycle.speed"),
         "communication_steps": max(0, len(result.times) - 1),
         "wall_time": result.wall_time,
-        "warnings": [f"{c}: {text}" for c, status, text in result.log
-                     if status != "ok"],
+        "warnings": list(dict.fromkeys(f"{c}: {text}" for c, status, text in result.log
+                                       if status != "ok")),  # each once, in order
     }
     return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in data.items()}
 

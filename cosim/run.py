@@ -14,7 +14,10 @@ from .errors import CosimError, FmuCallError
 from .master import Connection, RunResult, prepare, simulate
 from .scenario import load_scenario
 
-__all__ = ["Outputs", "parse_set", "run_scenario"]
+__all__ = ["BUNDLED_PARAMETERS", "Outputs", "bundled_parameter_sets", "parse_parameters", "parse_set",
+           "run_scenario"]
+
+BUNDLED_PARAMETERS = Path(__file__).parent / "parameters"  # the measured bicycles as .ssv files
 
 
 @dataclass(frozen=True)
@@ -59,6 +62,43 @@ def parse_set(items: Sequence[str] | None) -> dict[str, dict[str, Any]]:
     return out
 
 
+def bundled_parameter_sets() -> list[str]:
+    """Names of the bundled parameter files (``cosim/parameters/<name>.ssv``)."""
+    return sorted(p.stem for p in BUNDLED_PARAMETERS.glob("*.ssv"))
+
+
+def parse_parameters(items: Sequence[str] | None) -> list[tuple[str, dict[str, dict[str, Any]]]]:
+    """``["browser", "bicycle=my.ssv"]`` -> ``[(label, {component: {name: value}}), ...]``.
+
+    Each item is ``[COMPONENT=]FILE``: an ``.ssv`` file, or the name of a
+    bundled one (``browser``).  Without a component the file goes to every
+    component that declares all its parameters (a bicycle set: the bicycle and
+    the rider's model of it).
+    """
+    from .ssp import read_ssv
+
+    out = []
+    for item in items or ():
+        component, sep, source = item.partition("=")
+        if not sep:
+            component, source = "*", item
+        component, source = component.strip(), source.strip()
+        if not component or not source:
+            msg = (f"--parameters {item!r}: expected [COMPONENT=]FILE, e.g. browser or "
+                   "bicycle=browser.ssv")
+            raise CosimError(msg)
+        path = Path(source)
+        if not path.is_file():
+            bundled = BUNDLED_PARAMETERS / f"{path.stem.lower()}.ssv"
+            if path.parent != Path() or not bundled.is_file():
+                msg = (f"--parameters {item!r}: no file {source!r}, and no bundled set of that name "
+                       f"(bundled: {', '.join(bundled_parameter_sets())})")
+                raise CosimError(msg)
+            path = bundled
+        out.append((str(source), {component: read_ssv(path)}))
+    return out
+
+
 def _system(name: str, ssp: str | Path | None, dist: str | Path) -> Any:
     from .ssp import read_ssp
 
@@ -73,7 +113,8 @@ def run_scenario(scenario: str, *, stop_time: float | None = None, step: float |
                  set: Sequence[str] | None = None, out: str | Path = "results",  # noqa: A002
                  animate: bool = False, algorithm: str | None = None, ssp: str | Path | None = None,
                  without: Sequence[str] | None = None, dist: str | Path = "dist",
-                 plot: bool = True, progress: Callable[[float], None] | None = None,
+                 parameters: Sequence[str] | None = None, plot: bool = True,
+                 progress: Callable[[float], None] | None = None,
                  ) -> tuple[RunResult, Outputs]:
     """Run one scenario and write its results.
 
@@ -97,6 +138,10 @@ def run_scenario(scenario: str, *, stop_time: float | None = None, step: float |
         Components to leave out (e.g. ``["rider"]``).
     dist : path
         Where the built FMUs and the SSP package are.
+    parameters : list of str, optional
+        Parameter files ``[COMPONENT=]FILE`` (``.ssv``; a bundled set by its
+        name, e.g. ``browser``), applied after the scenario's values and
+        before ``set``.
     plot : bool
         Write the PNG plots.
     progress : callable, optional
@@ -109,12 +154,14 @@ def run_scenario(scenario: str, *, stop_time: float | None = None, step: float |
         results so far are written first, then the error is raised.
     """
     sc = load_scenario(scenario)
+    files_given = parse_parameters(parameters)
     system = _system(sc.system, ssp, dist)
     folder = Path(out)
     try:
         plan = prepare(sc, system.fmus, [Connection(*c) for c in system.connections],
                        system.parameters, stop_time=stop_time, step=step, algorithm=algorithm,
-                       overrides=parse_set(set), without=tuple(without or ()))
+                       overrides=parse_set(set), without=tuple(without or ()),
+                       parameter_files=files_given)
         result = simulate(plan, progress=progress)
     except FmuCallError as err:
         partial = getattr(err, "result", None)

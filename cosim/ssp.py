@@ -54,7 +54,7 @@ from .errors import SspError
 if TYPE_CHECKING:
     from collections.abc import Iterable, Mapping, Sequence
 
-__all__ = ["Component", "Connection", "Connector", "System", "read_ssp", "write_ssp"]
+__all__ = ["Component", "Connection", "Connector", "System", "read_ssp", "read_ssv", "write_ssp", "write_ssv"]
 
 SSD_NS = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC_NS = "http://ssp-standard.org/SSP1/SystemStructureCommon"
@@ -619,6 +619,94 @@ def _ssv_parameter(element: etree._Element) -> tuple[str, Value] | str:
     return f"{kind} values are not supported"
 
 
+def _ssv_entries(path: Path, where: str) -> tuple[list[tuple[str, str, Value | None]] | None, list[str]]:
+    """The parameters of an ``.ssv`` file, and its problems (one line each).
+
+    The parameters are (name, SSP type, value), value None after a problem;
+    None where the file is no parameter set.
+    """
+    tree, problem = _parse(path, where)
+    if tree is None:
+        return None, [problem or f"{where}: cannot read"]
+    problems = _schema_problems(tree, "SystemStructureParameterValues.xsd", where)
+    problems += _prefix_problems(tree, where)
+    root = tree.getroot()
+    if root.tag != _q("ssv", "ParameterSet"):
+        if not problems:
+            problems.append(f"{where}: the root element is not ssv:ParameterSet")
+        return None, problems
+    return _parameter_entries(root, where, problems), problems
+
+
+def _parameter_entries(parameter_set: etree._Element, where: str,
+                       problems: list[str]) -> list[tuple[str, str, Value | None]]:
+    """(name, SSP type, value) of every parameter of an ``ssv:ParameterSet``.
+
+    The value is None after a problem, which is appended to ``problems``.
+    """
+    out: list[tuple[str, str, Value | None]] = []
+    container = parameter_set.find(_q("ssv", "Parameters"))
+    for parameter in () if container is None else container.iterfind(_q("ssv", "Parameter")):
+        name = parameter.get("name", "")
+        parsed = _ssv_parameter(parameter)
+        if isinstance(parsed, str):
+            problems.append(f"{where}, parameter {name!r}: {parsed}")
+            out.append((name, "", None))
+        else:
+            out.append((name, *parsed))
+    return out
+
+
+def read_ssv(path: str | Path) -> dict[str, Value]:
+    """The parameters of a stand-alone SSP parameter value file (``.ssv``), by name.
+
+    Raises
+    ------
+    SspError
+        Listing every problem (not found, malformed XML, XSD violations,
+        values that are not of their type), one line each, naming the file.
+    """
+    path = Path(path)
+    if not path.is_file():
+        msg = f"{path}: parameter file not found"
+        raise SspError(msg)
+    entries, problems = _ssv_entries(path, str(path))
+    names = [name for name, _, _ in entries or ()]
+    problems += [f"{path}: parameter {name!r} is given twice" for name in sorted(set(names))
+                 if names.count(name) > 1]
+    if problems or entries is None:
+        raise SspError("\n".join(problems))
+    return {name: value for name, _, value in entries if value is not None}
+
+
+def write_ssv(path: str | Path, name: str, values: Mapping[str, Value], *, description: str | None = None,
+              author: str | None = None) -> Path:
+    """Write a stand-alone ``.ssv`` parameter set (validated against the SSP 1.0 schema).
+
+    Real values are written so that they read back to the same float.
+    """
+    kinds = {bool: "Boolean", int: "Integer", float: "Real", str: "String"}
+    entries = []
+    for parameter, value in values.items():
+        kind = kinds.get(type(value))
+        if kind is None:
+            msg = f"{path}: parameter {parameter!r} = {value!r}: not a Real, Integer, Boolean or String"
+            raise SspError(msg)
+        text = _format(value) if kind == "Real" else str(value).lower() if kind == "Boolean" else str(value)
+        entries.append((parameter, kind, text))
+    tree = _parameter_set(name, entries)
+    root = tree.getroot()
+    for attribute, text in (("description", description), ("author", author)):
+        if text is not None:
+            root.set(attribute, text)
+    problems = _schema_problems(tree, "SystemStructureParameterValues.xsd", str(path))
+    if problems:
+        raise SspError("\n".join(problems))
+    path = Path(path)
+    path.write_bytes(_xml_bytes(tree))
+    return path
+
+
 class _Reader:
     """One pass over an extracted package, gathering every problem."""
 
@@ -768,7 +856,7 @@ class _Reader:
                     self.problems.append(f"{here}: neither a source nor a ParameterSet")
                     continue
                 label = f"component {component.name!r}, parameter binding {j}"
-                parameters = self._parameters(inline, f"{self.where}, {label}")
+                parameters = _parameter_entries(inline, f"{self.where}, {label}", self.problems)
             for name, kind, value in parameters or ():
                 problem = None if value is None else _parameter_problem(variables, component.name,
                                                                         name, kind)
@@ -781,38 +869,13 @@ class _Reader:
         """The parameters of an .ssv file (problems reported once per file)."""
         if path in self._ssv:
             return self._ssv[path]
-        self._ssv[path] = None
-        where = f"{self.where}, {source}"
         if not path.is_file():
             self.problems.append(f"{binding}: {source} not found in the package")
+            self._ssv[path] = None
             return None
-        tree, problem = _parse(path, where)
-        if tree is None:
-            self.problems.append(problem)
-            return None
-        schema = _schema_problems(tree, "SystemStructureParameterValues.xsd", where)
-        self.problems += schema + _prefix_problems(tree, where)
-        root = tree.getroot()
-        if root.tag != _q("ssv", "ParameterSet"):
-            if not schema:
-                self.problems.append(f"{where}: the root element is not ssv:ParameterSet")
-            return None
-        self._ssv[path] = self._parameters(root, where)
+        self._ssv[path], problems = _ssv_entries(path, f"{self.where}, {source}")
+        self.problems += problems
         return self._ssv[path]
-
-    def _parameters(self, parameter_set: etree._Element, where: str) -> list[tuple[str, str, Value | None]]:
-        """(name, SSP type, value) of every parameter; value None after a reported problem."""
-        out: list[tuple[str, str, Value | None]] = []
-        container = parameter_set.find(_q("ssv", "Parameters"))
-        for parameter in () if container is None else container.iterfind(_q("ssv", "Parameter")):
-            name = parameter.get("name", "")
-            parsed = _ssv_parameter(parameter)
-            if isinstance(parsed, str):
-                self.problems.append(f"{where}, parameter {name!r}: {parsed}")
-                out.append((name, "", None))
-            else:
-                out.append((name, *parsed))
-        return out
 
     # -- connections and experiment -----------------------------------------------------------
     def _connections(self, system: etree._Element, components: dict[str, Component]) -> list[Connection]:

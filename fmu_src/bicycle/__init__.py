@@ -21,8 +21,11 @@ seed_model
     The paper's zero-caster model (its section 9), derived independently.
 integrator
     Dormand-Prince 5(4) with exact step ends, state save/restore and event location.
+measured
+    Moore's (2012) measured bicycles by name, from the optional ``bicycleparameters``.
 
-The package uses only numpy and the standard library at run time.
+The package uses only numpy and the standard library at run time (``measured``:
+also the optional ``bicycleparameters``).
 """
 
 from .parameters import BenchmarkParameters, FrosaliRicciParameters

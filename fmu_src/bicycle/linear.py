@@ -25,13 +25,14 @@ from __future__ import annotations
 import cmath
 import importlib.util
 import math
+import warnings
 from functools import lru_cache
 from types import ModuleType
 
 import numpy as np
 
 from .eom import Whipple
-from .parameters import BenchmarkParameters
+from .parameters import BenchmarkParameters, InertiaWarning
 
 __all__ = [
     "canonical_from_jacobians",
@@ -92,7 +93,10 @@ def canonical_matrices(params: BenchmarkParameters) -> tuple[np.ndarray, np.ndar
         stiffness matrices for q = (roll, steer) (the paper's signs, left
         positive; the matrices equal Meijaard's).
     """
-    wh = Whipple(params.replace(g=1.0), complex_module("_whipple_generated"))
+    with warnings.catch_warnings():  # the set was validated (and warned about) when it was made
+        warnings.simplefilter("ignore", InertiaWarning)
+        unit_gravity = params.replace(g=1.0)
+    wh = Whipple(unit_gravity, complex_module("_whipple_generated"))
     return canonical_from_jacobians(_lateral_jacobian(wh, 0.0), _lateral_jacobian(wh, 1.0))
 
 

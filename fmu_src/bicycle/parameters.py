@@ -298,6 +298,17 @@ class BenchmarkParameters:
         return cls(**_BENCHMARK)
 
     @classmethod
+    def from_bicycleparameters(cls, name: str) -> BenchmarkParameters:
+        """A bicycle Moore (2012) measured, by name, from the ``bicycleparameters`` package.
+
+        ``name`` is one of ``bicycle.measured.MEASURED`` (e.g. ``"Browser"``);
+        see :func:`bicycle.measured.measured`.
+        """
+        from .measured import measured
+
+        return measured(name)
+
+    @classmethod
     def names(cls) -> tuple[str, ...]:
         """Field names in table order."""
         return tuple(name for name, _, _ in PARAMETER_TABLE)
