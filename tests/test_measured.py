@@ -51,6 +51,8 @@ def test_each_set_loads_and_warns_only_where_its_inertias_miss_the_triangle_ineq
         p = BenchmarkParameters.from_bicycleparameters(name)
     warned = [w for w in caught if issubclass(w.category, InertiaWarning)]
     assert bool(warned) == (name in ("Browser", "Yellow", "Yellowrev")), [str(w.message) for w in warned]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", InertiaWarning)
         again = BenchmarkParameters.from_bicycleparameters(name.lower())
     assert p == again
 
