@@ -111,6 +111,7 @@ class Bicycle(FmiSlave):
         tables = self.physics.parameters
         self._output_names: dict[str, str] = {}  # FMI name -> simulator output
         self._inputs = [camel(n) for n, _, _ in tables.INPUT_TABLE]
+        self._input_limits = [(camel(n), *tables.INPUT_BOUNDS[n]) for n, _, _ in tables.INPUT_TABLE]
         self._tolerance_override: float | None = None
         self._start_time = 0.0
         self._sim: Any = None
@@ -127,7 +128,8 @@ class Bicycle(FmiSlave):
         for fmi_name, unit, text, start, ranges in START_VALUES:
             self.parameter(fmi_name, unit, text, start, ranges)
         for name, unit, text in tables.INPUT_TABLE:
-            self.input(camel(name), unit, text)
+            low, high = tables.INPUT_BOUNDS[name]
+            self.input(camel(name), unit, text, ranges={"min": repr(low), "max": repr(high)})
         for name, unit, text in tables.OUTPUT_TABLE:
             self._output_names[camel(name)] = name
             self.output(camel(name), unit, text, boolean=name == "fallen",
@@ -287,9 +289,10 @@ class Bicycle(FmiSlave):
         if not (math.isfinite(step_size) and step_size > 0.0):
             return f"communicationStepSize = {step_size!r}: must be positive and finite"
         values = self.values
-        if not math.isfinite(sum(values[n] for n in self._inputs)):  # one test for all inputs
-            name = next(n for n in self._inputs if not math.isfinite(values[n]))
-            return f"input {name} = {values[name]!r} at t = {current_time!r} s: must be finite"
+        for name, low, high in self._input_limits:
+            if not low <= values[name] <= high:  # also NaN
+                return (f"input {name} = {values[name]!r} at t = {current_time!r} s: outside its physical "
+                        f"bounds [{low:g}, {high:g}] (its min and max); the step is refused, the state kept")
         now = self._sim.time
         if not math.isfinite(current_time) or abs(current_time - now) > 1e-9 * max(1.0, abs(now)):
             return f"currentCommunicationPoint = {current_time!r} s, but the FMU is at t = {now!r} s"

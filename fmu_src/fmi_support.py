@@ -208,14 +208,15 @@ class FmiSlave(Fmi2Slave):
         elif ranges:
             self.xml_attributes[name] = dict(ranges)
 
-    def input(self, name: str, unit: str, description: str, start: float = 0.0) -> None:
-        """A continuous Real input."""
+    def input(self, name: str, unit: str, description: str, start: float = 0.0, *,
+              ranges: dict[str, str] | None = None) -> None:
+        """A continuous Real input (``ranges``: its min and max, as XML attribute text)."""
         self.values[name] = float(start)
         self.register_variable(Real(
             name, causality=Fmi2Causality.input, variability=Fmi2Variability.continuous,
             start=float(start), description=description, getter=self._getter(name),
             setter=self._setter(name, float)))
-        self.xml_attributes[name] = {"unit": unit}
+        self.xml_attributes[name] = {"unit": unit, **(ranges or {})}
 
     def output(self, name: str, unit: str, description: str, *, boolean: bool = False,
                ranges: dict[str, str] | None = None) -> None:

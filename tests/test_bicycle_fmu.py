@@ -124,6 +124,8 @@ def test_ranges(md):
     assert math.isclose(float(v["lambda"].max), math.pi / 2)
     assert math.isclose(float(v["rollLimit"].max), math.pi / 2)
     assert float(v["kineticEnergy"].min) == 0.0
+    for name, bound in (("steerTorque", 1e4), ("rollTorque", 1e4), ("driveTorque", 1e4), ("lateralForce", 1e5)):
+        assert (float(v[name].min), float(v[name].max)) == (-bound, bound), name
 
 
 def test_start_values_are_the_benchmark(md):
@@ -374,6 +376,23 @@ def test_non_finite_input_is_refused_and_the_previous_value_stays(fmu, bad):
             s.set({"steerTorque": bad})
         assert s.get_one("steerTorque") == 0.25
         assert s.do_step(1.0, 0.1).status == "ok"
+
+
+@pytest.mark.parametrize(("name", "value"), [("steerTorque", 1e308), ("rollTorque", -1e308),
+                                           ("driveTorque", 1e5), ("lateralForce", -2e5)])
+def test_an_absurd_input_is_refused_at_the_step_naming_it_and_the_state_stays(fmu, name, value, md):
+    var = {v.name: v for v in md.modelVariables}[name]
+    assert float(var.min) <= 0.0 <= float(var.max) and not float(var.min) <= value <= float(var.max)
+    with start(fmu, speed_start=5.0, roll_start=0.1) as s:
+        run(s, 0.5, 0.1)
+        before = s.get(OUTPUTS)
+        s.set({name: value})
+        with pytest.raises(FmuCallError, match=rf"status error.*input {name} = {re.escape(repr(value))} at t = 0.5 s: "
+                                               r"outside its physical bounds"):
+            s.do_step(0.5, 0.1)
+        assert s.get(OUTPUTS) == before
+        s.set({name: 0.0})
+        assert s.do_step(0.5, 0.1).status == "ok"  # the instance goes on
 
 
 @pytest.mark.parametrize("h", [0.0, -0.01, math.nan, math.inf])

@@ -125,3 +125,40 @@ def test_fall_times_agree_with_scipy_dop853_with_the_same_event(roll, speed, lam
     assert ref.status == 1 and len(ref.t_events[0]) == 1
     assert sim.time == pytest.approx(ref.t_events[0][0], abs=1e-6)
     assert np.allclose(sim._solver.y, ref.y_events[0][0], atol=1e-5)  # noqa: SLF001
+
+
+# -- absurd inputs: refused at the step naming the input; at the bounds the state stays finite ----------
+INPUTS = ("steer_torque", "roll_torque", "drive_torque", "lateral_force")
+
+
+@pytest.mark.parametrize("backend", ["native", "python"])
+@pytest.mark.parametrize("index", range(4))
+@pytest.mark.parametrize("value", [1e308, -1e308, math.nan, math.inf, 1.5e5])
+def test_an_absurd_input_is_refused_naming_it_and_nothing_changes(backend, index, value):
+    sim = Simulator.from_start_values(BenchmarkParameters.benchmark(), roll=0.05, speed=5.0, backend=backend)
+    assert sim.advance(0.1).status == "ok"
+    before = sim.get_state()
+    inputs = [0.0] * 4
+    inputs[index] = value
+    result = sim.advance(0.11, inputs)
+    assert result.status == "failed"
+    assert result.message.startswith(f"input {INPUTS[index]} = {value!r} at t = 0.1 s: outside")
+    assert sim.get_state() == before
+    assert sim.advance(0.11).status == "ok"
+
+
+@pytest.mark.parametrize("backend", ["native", "python"])
+@pytest.mark.parametrize("index", range(4))
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_at_the_input_bounds_the_bicycle_falls_or_rides_never_fails(backend, index, sign):
+    from bicycle.parameters import INPUT_BOUNDS
+
+    sim = Simulator.from_start_values(BenchmarkParameters.benchmark(), roll=0.05, speed=5.0, backend=backend)
+    inputs = [0.0] * 4
+    inputs[index] = sign * INPUT_BOUNDS[INPUTS[index]][1]
+    for k in range(50):
+        result = sim.advance((k + 1) * H, inputs)
+        assert result.status in ("ok", "fallen"), result.message
+        assert all(math.isfinite(v) for v in sim.outputs().values() if isinstance(v, float))
+        if result.status == "fallen":
+            break

@@ -28,6 +28,7 @@ from typing import Any
 
 __all__ = [
     "BOUNDS",
+    "INPUT_BOUNDS",
     "INPUT_TABLE",
     "OUTPUT_TABLE",
     "PARAMETER_TABLE",
@@ -91,6 +92,14 @@ INPUT_TABLE: tuple[tuple[str, str, str], ...] = (
     ("lateral_force", "N",
      "Horizontal force at the rear frame mass centre, perpendicular to the heading, positive left"),
 )
+
+# Physical bounds of the inputs (docs/parameters.md; min/max of Bicycle.fmu's inputs): a hundred
+# times what a rider or a motor exerts.  At the bounds the bicycle falls within milliseconds, with
+# a finite state; beyond them a step is refused, the state kept, with a message naming the input.
+INPUT_BOUNDS: dict[str, tuple[float, float]] = {
+    "steer_torque": (-1e4, 1e4), "roll_torque": (-1e4, 1e4), "drive_torque": (-1e4, 1e4),
+    "lateral_force": (-1e5, 1e5),
+}
 
 # Quantities a simulation reports (bicycle.simulator.Simulator.outputs).
 OUTPUT_TABLE: tuple[tuple[str, str, str], ...] = (

@@ -33,7 +33,7 @@ from typing import Any
 from .eom import PitchError, Whipple
 from .integrator import DormandPrince, IntegrationError, NativeDormandPrince
 from .model import REDUCED_NAMES, State, initial_state, reduced_rhs, to_reduced
-from .parameters import OUTPUT_TABLE, BenchmarkParameters
+from .parameters import INPUT_BOUNDS, INPUT_TABLE, OUTPUT_TABLE, BenchmarkParameters
 
 __all__ = ["OUTPUT_NAMES", "SimulationError", "Simulator", "StepResult"]
 
@@ -41,6 +41,7 @@ OUTPUT_NAMES = tuple(name for name, _, _ in OUTPUT_TABLE)
 _NATIVE_OUTPUTS = tuple(n for n in OUTPUT_NAMES if n != "fallen")  # bk_outputs' order
 _ROLL = REDUCED_NAMES.index("roll")
 _STEER = REDUCED_NAMES.index("steer")
+_INPUT_LIMITS = tuple((name, *INPUT_BOUNDS[name]) for name, _, _ in INPUT_TABLE)
 STEER_LIMIT = 0.5 * math.pi
 # The fall event of the rolling constraints: det A_d down to this fraction of its upright value
 # (Whipple.singularity_measure; docs/falls.md shows why det A_d and why 2 %).
@@ -54,6 +55,13 @@ _LOCAL_PER_GLOBAL = 0.1
 
 class SimulationError(ValueError):
     """Invalid settings or start values; the message names the variable and the value."""
+
+
+def input_problem(name: str, value: float, t: float) -> str:
+    """Why an input is refused: not finite, or outside its physical bounds (``INPUT_BOUNDS``)."""
+    low, high = INPUT_BOUNDS[name]
+    return (f"input {name} = {value!r} at t = {t!r} s: outside its physical bounds [{low:g}, {high:g}] "
+            "(bicycle.parameters.INPUT_BOUNDS); the step is refused and the state kept")
 
 
 @dataclass(frozen=True)
@@ -221,9 +229,12 @@ class Simulator:
         if self.fallen:
             return StepResult("failed", self.time,
                               f"the bicycle has fallen at t = {self.time!r} s; the simulation has ended")
+        held = tuple(map(float, inputs))
+        for (name, low, high), value in zip(_INPUT_LIMITS, held):
+            if not low <= value <= high:  # also NaN
+                return StepResult("failed", self.time, input_problem(name, value, self.time))
         native = self.backend == "native"
         saved = None if native else self.get_state()
-        held = tuple(map(float, inputs))
         try:
             if native:  # one call: inputs, the step with its events, the outputs; undone on an error
                 fell, self._native_values = self._solver.step(t_end, held)
