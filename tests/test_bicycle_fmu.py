@@ -121,7 +121,7 @@ def test_ranges(md):
     for name, low, high in (("w", 0.1, 10.0), ("rR", 0.01, 5.0), ("rF", 0.01, 5.0), ("mB", 0.0, 1e4),
                             ("IBxz", -1e4, 1e4), ("zH", -100.0, 100.0), ("g", 0.0, 100.0)):
         assert (float(v[name].min), float(v[name].max)) == (low, high), name
-    assert math.isclose(float(v["lambda"].max), math.pi / 2)
+    assert (float(v["lambda"].min), float(v["lambda"].max)) == (-1.5, 1.5)
     assert math.isclose(float(v["rollLimit"].max), math.pi / 2)
     assert float(v["kineticEnergy"].min) == 0.0
     for name, bound in (("steerTorque", 1e4), ("rollTorque", 1e4), ("driveTorque", 1e4), ("lateralForce", 1e5)):

@@ -80,6 +80,13 @@ def test_a_nearly_horizontal_steer_axis_falls_in_python_at_the_native_time():
     assert times[0] == pytest.approx(times[1], abs=1e-9)
 
 
+@pytest.mark.parametrize("lam", [1.5707, -1.5707, 0.5 * math.pi - 1e-12])
+def test_a_steer_axis_near_horizontal_is_refused_at_initialization(lam):
+    with pytest.raises(ValueError, match=rf"^lam = {lam!r}: outside the physical bounds \[-1.5, 1.5\]"):
+        Simulator.from_start_values(dataclasses.replace(BenchmarkParameters.benchmark(), lam=lam),
+                                    roll=1.0, speed=5.0)
+
+
 def test_a_wheel_of_a_nanometre_is_refused_at_initialization():
     with pytest.raises(ValueError, match="rR"):
         Simulator.from_start_values(dataclasses.replace(BenchmarkParameters.benchmark(), rR=1e-9),

@@ -153,6 +153,9 @@ TRIANGLE_TOLERANCE = 0.10
 # them a value is not a bicycle's and the equations lose meaning or overflow.
 BOUNDS: dict[str, tuple[float, float]] = {
     "w": (0.1, 10.0), "rR": (0.01, 5.0), "rF": (0.01, 5.0), "g": (0.0, 100.0),
+    # a steer axis within 4 degrees of horizontal no longer steers: released at a lean, the front
+    # frame then swings about it so fast that the steps grind (docs/parameters.md)
+    "lam": (-1.5, 1.5),
     **dict.fromkeys(("mR", "mB", "mH", "mF"), (0.0, 1e4)),
     **dict.fromkeys(("IRxx", "IRyy", "IBxx", "IByy", "IBzz", "IHxx", "IHyy", "IHzz", "IFxx", "IFyy"),
                     (0.0, 1e4)),
