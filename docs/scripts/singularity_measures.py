@@ -23,7 +23,6 @@ import argparse
 import math
 
 import numpy as np
-
 from bicycle import BenchmarkParameters, model
 from bicycle.eom import PitchError, Whipple
 
