@@ -2,15 +2,36 @@
 
 from __future__ import annotations
 
-__all__ = ["CosimError", "FmuCallError", "ScenarioError", "SspError"]
+__all__ = ["ArchiveError", "CosimError", "FmuCallError", "FmuLoadError", "ScenarioError", "SspError"]
 
 
 class CosimError(Exception):
-    """Base class: a problem the master reports in one line and exits non-zero for."""
+    """Base class: a problem the master reports in one line and exits non-zero for.
+
+    ``exit_status`` is the command line's exit status for it: 2 for bad input
+    (this class and most below), 1 where the simulation itself failed.
+    """
+
+    exit_status = 2
 
 
 class FmuCallError(CosimError):
-    """An FMI call returned error or fatal (or discard where that means failure)."""
+    """An FMI call returned error or fatal (or discard where that means failure).
+
+    Its exit status is 2 (bad input) where an FMU refused, with fmi2Error,
+    the values it was given before the run (setting them, or leaving
+    initialization with them), else 1 (the simulation failed).
+    """
+
+    _INPUT_CALLS = frozenset({"fmi2SetupExperiment", "fmi2EnterInitializationMode",
+                              "fmi2ExitInitializationMode", "fmi2SetReal", "fmi2SetInteger",
+                              "fmi2SetBoolean", "fmi2SetString"})
+
+    @property
+    def exit_status(self) -> int:  # type: ignore[override]
+        """2 for values refused before the run, 1 otherwise."""
+        refused = self.status == "error" and self.function in self._INPUT_CALLS
+        return 2 if refused and not self.stepping else 1
 
     def __init__(self, instance: str, function: str, status: str, time: float | None,
                  messages: list[str]) -> None:
@@ -22,6 +43,7 @@ class FmuCallError(CosimError):
         self.status = status
         self.time = time
         self.messages = messages
+        self.stepping = False  # set by the master once the run steps
 
 
 class ScenarioError(CosimError):
@@ -30,3 +52,13 @@ class ScenarioError(CosimError):
 
 class SspError(CosimError):
     """An SSP package is malformed or inconsistent with its FMUs."""
+
+
+class ArchiveError(CosimError):
+    """An SSP package or FMU archive is unreadable, corrupt or beyond the extraction limits."""
+
+
+class FmuLoadError(CosimError):
+    """An FMU cannot be loaded: its binary for this platform is missing or not loadable."""
+
+    exit_status = 1

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Self
 
-from fmpy import extract, read_model_description
+from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException, calloc, free
 from fmpy.fmi2 import (
     FMU2Slave,
@@ -31,6 +31,7 @@ from fmpy.fmi2 import (
 )
 from fmpy.model_description import ModelDescription, ScalarVariable
 
+from .archive import check_fmu_binaries, extract
 from .errors import CosimError, FmuCallError
 
 __all__ = ["Exchange", "LogMessage", "Slave", "StepOutcome"]
@@ -68,9 +69,18 @@ class Slave:
         Name of the instance (used in messages).
     unzip_dir : Path, optional
         Folder of an already extracted copy of the FMU.
+    work_dir : Path, optional
+        Where to extract the FMU (None: the system's temporary folder); the
+        copy is removed by :meth:`free`.
+
+    The FMU is extracted within the limits of :func:`cosim.archive.extract`,
+    and its binaries are checked before they are loaded
+    (:func:`cosim.archive.check_fmu_binaries`): a missing or truncated
+    binary is a one-line :class:`~cosim.errors.FmuLoadError`, never a signal.
     """
 
-    def __init__(self, path: str | Path, instance_name: str, unzip_dir: Path | None = None) -> None:
+    def __init__(self, path: str | Path, instance_name: str, unzip_dir: Path | None = None, *,
+                 work_dir: Path | None = None) -> None:
         self.path = Path(path)
         self.name = instance_name
         if not self.path.is_file():
@@ -85,8 +95,21 @@ class Slave:
             msg = f"{instance_name}: {self.path} is not a co-simulation FMU"
             raise CosimError(msg)
         self._own_dir = unzip_dir is None
-        self.unzip_dir = Path(extract(str(self.path), tempfile.mkdtemp(prefix=f"{instance_name}_"))
-                              if unzip_dir is None else unzip_dir)
+        where = f"{instance_name}: {self.path.name}"
+        if unzip_dir is None:
+            unzip_dir = Path(tempfile.mkdtemp(prefix=f"{instance_name}_", dir=work_dir))
+            try:
+                extract(self.path, unzip_dir, where)
+            except CosimError:
+                shutil.rmtree(unzip_dir, ignore_errors=True)
+                raise
+        self.unzip_dir = Path(unzip_dir)
+        try:
+            check_fmu_binaries(self.unzip_dir, self.model.coSimulation.modelIdentifier, where)
+        except CosimError:
+            if self._own_dir:
+                shutil.rmtree(self.unzip_dir, ignore_errors=True)
+            raise
         self.variables: dict[str, ScalarVariable] = {v.name: v for v in self.model.modelVariables}
         self.messages: list[LogMessage] = []
         self.time: float | None = None

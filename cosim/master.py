@@ -10,7 +10,9 @@ It talks to the FMUs only through FMI (:mod:`cosim.fmu`).  One run:
    each one's outputs to the inputs of those still initializing, and finally
    over every connection, so that all inputs are consistent before the first
    step;
-3. step from ``start_time`` to ``stop_time`` at ``t_k = start + k h``:
+3. step from ``start_time`` to ``stop_time`` at ``t_k = start + k h``
+   (computed, not accumulated; where the stop time is no multiple of the
+   step, a last, shorter step ends the run exactly at it):
 
    * **Gauss-Seidel** (default): components in feedthrough order; each takes
      the newest outputs of its sources, steps, and publishes its outputs;
@@ -22,15 +24,19 @@ It talks to the FMUs only through FMI (:mod:`cosim.fmu`).  One run:
    ends the run cleanly: the outputs at that moment are recorded and the
    fall time is read from the FMU's message; any other failed FMI call
    raises :class:`~cosim.errors.FmuCallError` with the results so far
-   attached.
+   attached;
+5. a ``stop`` request (an interrupt) ends the run at the next
+   communication point with status ``interrupted``; the FMUs are
+   terminated and freed in every case.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
+from decimal import Decimal
 from pathlib import Path
 from typing import Any
 
@@ -79,7 +85,8 @@ class RunResult:
     times: list[float] = field(default_factory=list)
     rows: list[list[float]] = field(default_factory=list)
     columns: list[str] = field(default_factory=list)  # "component.variable"
-    status: str = "completed"  # completed | terminated | error
+    status: str = "completed"  # completed | terminated | discarded | interrupted | error
+    last_step: float | None = None  # a last, shorter step to end exactly at the stop time
     message: str = ""
     fell: bool = False
     fall_time: float | None = None
@@ -179,7 +186,14 @@ def prepare(scenario: Scenario, fmus: dict[str, Path], connections: list[Connect
                     problems.append(f"{label}.{variable}: {variable!r} on {component!r} is "
                                     "connected; it cannot be set")
                 else:
-                    parameters[component][variable] = value
+                    checked = value_problem(var, value)
+                    if isinstance(checked, str):
+                        problems.append(f"{label}.{variable} = {_shown(value)}: {checked}")
+                    else:
+                        parameters[component][variable] = checked[0]
+    if not kept:
+        problems.append(f"{where}: no component left to simulate (all left out: "
+                        f"{', '.join(sorted(fmus)) or 'the system has none'})")
     disturbances = []
     for i, d in enumerate(scenario.disturbances, start=1):
         label = f"{where}, disturbance {i}"
@@ -198,10 +212,7 @@ def prepare(scenario: Scenario, fmus: dict[str, Path], connections: list[Connect
             disturbances.append(d)
     stop = scenario.stop_time if stop_time is None else stop_time
     h = scenario.step if step is None else step
-    if not (math.isfinite(h) and h > 0):
-        problems.append(f"step = {h!r}: must be positive and finite")
-    if not (math.isfinite(stop) and stop > scenario.start_time):
-        problems.append(f"stop time = {stop!r}: must be after the start time {scenario.start_time!r}")
+    problems += time_problems(scenario.start_time, stop, h)
     algo = algorithm or scenario.algorithm
     if algo not in ("gauss-seidel", "jacobi"):
         problems.append(f"algorithm = {algo!r}: must be gauss-seidel or jacobi")
@@ -210,6 +221,113 @@ def prepare(scenario: Scenario, fmus: dict[str, Path], connections: list[Connect
     return Plan(name=scenario.name, fmus=kept, parameters=parameters, connections=kept_connections,
                 disturbances=disturbances, start_time=scenario.start_time, stop_time=stop, step=h,
                 algorithm=algo)
+
+
+MAX_STEPS = 100_000_000  # communication steps of one run
+
+
+def time_problems(start: float, stop: float, h: float) -> list[str]:
+    """What is wrong with a run's start time, stop time and step (one line each)."""
+    problems = []
+    if not math.isfinite(start):
+        problems.append(f"start time = {start!r}: must be finite")
+    if not (math.isfinite(h) and h > 0):
+        problems.append(f"step = {h!r}: must be positive and finite")
+    if not math.isfinite(stop):
+        problems.append(f"stop time = {stop!r}: must be finite")
+    if problems:
+        return problems
+    if not stop > start:
+        return [f"stop time = {stop!r}: must be after the start time {start!r}"]
+    if h > stop - start:
+        return [f"step = {h!r}: larger than the run, from {start!r} to {stop!r} s"]
+    if start + h == start or (stop - start) / h > MAX_STEPS:
+        return [f"step = {h!r}: {(stop - start) / h:.3g} communication steps from {start!r} to {stop!r} s, "
+                f"more than {MAX_STEPS:.0e} (or below the resolution of time there)"]
+    return []
+
+
+def communication_points(start: float, stop: float, h: float) -> tuple[int, float | None]:
+    """``(n, last)``: ``n`` full steps to ``start + n h``, then a shorter ``last`` one to ``stop``, or None.
+
+    The points are ``start + k h``, computed, not accumulated; a stop time
+    within 1e-9 steps of a point is that point.
+    """
+    ratio = (stop - start) / h
+    n = round(ratio)
+    if abs(ratio - n) <= 1e-9 * max(1.0, ratio):
+        return n, None
+    n = math.floor(ratio)
+    return n, stop - float(Decimal(repr(start)) + n * Decimal(repr(h)))
+
+
+def _steps(start: float, stop: float, h: float, n_full: int,
+           last: float | None) -> Iterator[tuple[float, float, float]]:
+    """``(t_k, step, t_k+1)`` of every communication step.
+
+    ``t_k`` is the decimal ``start + k h`` of the numbers as given (their
+    shortest decimal forms), rounded once to the nearest double: with a step
+    of 0.1, the points are 0.1, 0.2, 0.3, ..., never 0.30000000000000004.
+    """
+    d_start, d_h = Decimal(repr(start)), Decimal(repr(h))
+    t = start
+    for k in range(1, n_full + 1):
+        t_next = float(d_start + k * d_h)
+        yield t, h, t_next
+        t = t_next
+    if last is not None:
+        yield t, stop - t, stop
+
+
+_INT32 = (-(2**31), 2**31 - 1)
+
+
+def _shown(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def value_problem(var: Any, value: Any) -> tuple[Any] | str:
+    """``(value,)`` converted to the FMU variable's type, or why it cannot be set.
+
+    A Real takes numbers (not booleans), an Integer integers in 32-bit range,
+    a Boolean only true or false, an Enumeration one of its items (by name
+    or value), a String text; the declared min and max are checked too.
+    """
+    kind = var.type
+    if kind == "Real":
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            return f"{var.name!r} is a Real: give a number"
+        value = float(value)
+        if not math.isfinite(value):
+            return f"{var.name!r} is a Real: give a finite number"
+    elif kind in ("Integer", "Enumeration"):
+        items = {i.name: int(i.value) for i in getattr(var.declaredType, "items", None) or ()}
+        if kind == "Enumeration" and isinstance(value, str) and value in items:
+            value = items[value]
+        if isinstance(value, bool) or not isinstance(value, int):
+            return f"{var.name!r} is an {kind}: give an integer" + (
+                f" or one of {', '.join(items)}" if items else "")
+        if not _INT32[0] <= value <= _INT32[1]:
+            return f"{var.name!r} is an {kind}: outside the 32-bit range"
+        if items and value not in items.values():
+            return f"{var.name!r} is an Enumeration: give one of {', '.join(items)}"
+    elif kind == "Boolean":
+        if not isinstance(value, bool):
+            return f"{var.name!r} is a Boolean: give true or false"
+    elif kind == "String":
+        if not isinstance(value, str):
+            return f"{var.name!r} is a String: give text"
+    else:
+        return f"{var.name!r} is a {kind}: it cannot be set"
+    if kind in ("Real", "Integer"):
+        low = None if var.min is None else float(var.min)
+        high = None if var.max is None else float(var.max)
+        if (low is not None and value < low) or (high is not None and value > high):
+            bounds = " and ".join(f"{word} {bound}" for word, bound in (("min", var.min), ("max", var.max))
+                                  if bound is not None)
+            return f"outside the declared {bounds} of {var.name!r}"
+    return (value,)
 
 
 def _feedthrough_order(slaves: dict[str, Slave]) -> list[str]:
@@ -222,8 +340,9 @@ def _feedthrough_order(slaves: dict[str, Slave]) -> list[str]:
 class _Run:
     """State of one run: the slaves, what each exchanges every step, their latest outputs."""
 
-    def __init__(self, plan: Plan) -> None:
+    def __init__(self, plan: Plan, work_dir: Path | None = None) -> None:
         self.plan = plan
+        self.work_dir = work_dir
         self.slaves: dict[str, Slave] = {}
         self.outputs: dict[str, list[str]] = {}
         self.exchanges: dict[str, Exchange] = {}
@@ -233,7 +352,7 @@ class _Run:
 
     def open(self) -> None:
         for name, path in self.plan.fmus.items():
-            slave = Slave(path, name)
+            slave = Slave(path, name, work_dir=self.work_dir)
             self.slaves[name] = slave
             self.outputs[name] = [v.name for v in slave.model.modelVariables
                                   if v.causality == "output"]
@@ -270,8 +389,25 @@ class _Run:
                                    if d.component == name})
 
 
-def simulate(plan: Plan, progress: Callable[[float], None] | None = None) -> RunResult:
+def simulate(plan: Plan, progress: Callable[[float], None] | None = None, *,
+             stop: Callable[[], str | None] | None = None, sink: Any = None,
+             work_dir: Path | None = None) -> RunResult:
     """Run the plan; see the module docstring.
+
+    Parameters
+    ----------
+    plan : Plan
+        What to run (:func:`prepare`).
+    progress : callable, optional
+        Called with the fraction done after each step.
+    stop : callable, optional
+        Asked at every communication point; a reason (e.g. ``"SIGINT"``)
+        ends the run there with status ``interrupted``.
+    sink : object, optional
+        Receives the results as they are recorded: ``sink.header(columns)``
+        once, then ``sink.row(t, values)`` at every communication point.
+    work_dir : Path, optional
+        Where the FMUs are extracted (None: the system's temporary folder).
 
     Raises
     ------
@@ -280,29 +416,38 @@ def simulate(plan: Plan, progress: Callable[[float], None] | None = None) -> Run
         exception's ``result`` attribute holds the results recorded so far.
     """
     result = RunResult(name=plan.name, algorithm=plan.algorithm, step=plan.step)
-    run = _Run(plan)
+    run = _Run(plan, work_dir)
     wall = time.perf_counter()
+    start, h = plan.start_time, plan.step
+    n_full, last = communication_points(start, plan.stop_time, h)
+    result.last_step = last
+    n_steps = n_full + (last is not None)
+    stepping = None
     try:
         run.open()
         order = _feedthrough_order(run.slaves)
         result.columns = [f"{n}.{v}" for n in run.slaves for v in run.outputs[n]]
         result.columns += [f"{d.component}.{d.variable}" for d in plan.disturbances]
+        if sink is not None:
+            sink.header(result.columns)
         _initialize(run, order, plan)
-        _record(result, run, plan, plan.start_time)
+        _record(result, run, plan, start, sink)
         stepping = time.perf_counter()
-        n_steps = round((plan.stop_time - plan.start_time) / plan.step)
-        for k in range(n_steps):
-            t = plan.start_time + k * plan.step
-            ended = _step(run, order, plan, t, result)
-            if ended:
+        for k, (t, step, t_next) in enumerate(_steps(start, plan.stop_time, h, n_full, last)):
+            reason = stop() if stop is not None else None
+            if reason:
+                result.status, result.message = "interrupted", f"interrupted by {reason} at t = {t!r} s"
                 break
-            _record(result, run, plan, plan.start_time + (k + 1) * plan.step)
+            if _step(run, order, plan, t, step, result, sink):
+                break
+            _record(result, run, plan, t_next, sink)
             if progress is not None:
                 progress((k + 1) / n_steps)
         result.step_time = time.perf_counter() - stepping
     except FmuCallError as err:
         result.status, result.message = "error", str(err)
         err.result = result  # type: ignore[attr-defined]
+        err.stepping = stepping is not None
         raise
     finally:
         for name, slave in run.slaves.items():
@@ -330,7 +475,7 @@ def _initialize(run: _Run, order: list[str], plan: Plan) -> None:
         run.publish(name)
 
 
-def _step(run: _Run, order: list[str], plan: Plan, t: float, result: RunResult) -> bool:
+def _step(run: _Run, order: list[str], plan: Plan, t: float, h: float, result: RunResult, sink: Any) -> bool:
     """One communication step; True if the run ended (a component terminated)."""
     snapshot = dict(run.values) if plan.algorithm == "jacobi" else None
     if snapshot is not None:
@@ -341,7 +486,7 @@ def _step(run: _Run, order: list[str], plan: Plan, t: float, result: RunResult) 
         if snapshot is None:
             run.feed(name)
             run.disturb(name, t)
-        outcome = run.exchanges[name].step(t, plan.step)
+        outcome = run.exchanges[name].step(t, h)
         if outcome.status != "ok":
             run.publish(name)
             result.status = "terminated" if outcome.terminated else "discarded"
@@ -350,7 +495,7 @@ def _step(run: _Run, order: list[str], plan: Plan, t: float, result: RunResult) 
             t_end = outcome.time if outcome.time is not None else t
             if fallen:
                 result.fell, result.fall_time = True, t_end
-            _record(result, run, plan, t_end)
+            _record(result, run, plan, t_end, sink)
             return True
         if snapshot is None:
             run.publish(name)
@@ -360,8 +505,10 @@ def _step(run: _Run, order: list[str], plan: Plan, t: float, result: RunResult) 
     return False
 
 
-def _record(result: RunResult, run: _Run, plan: Plan, t: float) -> None:
+def _record(result: RunResult, run: _Run, plan: Plan, t: float, sink: Any = None) -> None:
     row = [float(v) for n in run.slaves for v in run.values[n]]
     row += [d.value(t, 0.0) for d in plan.disturbances]
     result.times.append(t)
     result.rows.append(row)
+    if sink is not None:
+        sink.row(t, row)

@@ -30,6 +30,15 @@ def _mark_fall(ax: plt.Axes, result: RunResult) -> None:
         ax.axvline(result.fall_time, color="tab:red", linestyle=":", label="fall")
 
 
+TITLE_LENGTH = 100  # characters of a plot title; a scenario's description may be any length
+
+
+def _title(text: str) -> str:
+    """One line of at most TITLE_LENGTH characters."""
+    line = " ".join(text.split())
+    return line if len(line) <= TITLE_LENGTH else line[:TITLE_LENGTH - 1] + "\u2026"
+
+
 def plot_time_histories(result: RunResult, path: Path, title: str = "") -> Path:
     """Roll, steer, speed and torques against time; returns ``path``."""
     t = result.t
@@ -55,7 +64,7 @@ def plot_time_histories(result: RunResult, path: Path, title: str = "") -> Path:
         if drawn:
             ax.legend(loc="upper right", fontsize="small")
     axes[-1].set_xlabel("time [s]")
-    fig.suptitle(title or result.name)
+    fig.suptitle(_title(title or result.name))
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
@@ -81,7 +90,7 @@ def plot_path(result: RunResult, path: Path, title: str = "") -> Path:
     ax.set_ylabel("Y [m] (left)")
     ax.grid(alpha=0.3)
     ax.legend(loc="best", fontsize="small")
-    ax.set_title(title or f"{result.name}: top view")
+    ax.set_title(_title(title or f"{result.name}: top view"))
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)

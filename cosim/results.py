@@ -10,12 +10,63 @@ from __future__ import annotations
 import csv
 import json
 import math
+import os
+import tempfile
 from pathlib import Path
 from typing import Any
 
+from .errors import CosimError
 from .master import RunResult
 
-__all__ = ["summary", "write_csv", "write_summary"]
+__all__ = ["CsvStream", "check_folder", "summary", "write_csv", "write_summary"]
+
+
+def check_folder(folder: str | Path) -> Path:
+    """Create the results folder and check that a file can be written in it; one-line error if not."""
+    folder = Path(folder)
+    label = f"--out {folder}"
+    if folder.exists() and not folder.is_dir():
+        msg = f"{label}: exists and is not a folder"
+        raise CosimError(msg)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=folder, prefix=".write-check-") as probe:
+            probe.write(b"x")
+            probe.flush()
+            os.fsync(probe.fileno())
+    except OSError as err:
+        msg = f"{label}: cannot write results there ({err.strerror or err})"
+        raise CosimError(msg) from None
+    return folder
+
+
+class CsvStream:
+    """The CSV written as the run goes: each row is flushed at its communication point.
+
+    A killed run leaves a valid file of complete rows up to the last
+    communication point reached (the flush interval is one communication
+    step).  ``close`` ends the file.
+    """
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self._file = path.open("w", newline="", encoding="utf-8")
+        self._writer = csv.writer(self._file, quoting=csv.QUOTE_NONNUMERIC, lineterminator="\n")
+
+    def header(self, columns: list[str]) -> None:
+        """The header row: ``"time"``, then the columns."""
+        self._writer.writerow(["time", *columns])
+        self._file.flush()
+
+    def row(self, t: float, values: list[float]) -> None:
+        """One communication point."""
+        self._writer.writerow([float(t), *(float(v) for v in values)])
+        self._file.flush()
+
+    def close(self) -> Path:
+        """Close the file; returns its path."""
+        self._file.close()
+        return self.path
 
 
 def write_csv(result: RunResult, path: Path) -> Path:
@@ -46,6 +97,7 @@ def summary(result: RunResult, description: str = "") -> dict[str, Any]:
         "end_time": result.times[-1] if result.times else None,
         "status": result.status,
         "message": result.message,
+        "last_step": result.last_step,  # None: every step was the full step
         "fell": result.fell,
         "fall_time": result.fall_time,
         "max_abs_roll": max_roll,

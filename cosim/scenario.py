@@ -183,10 +183,21 @@ def load_scenario(name_or_path: str) -> Scenario:
     """Read a bundled scenario by name (``lane-change``) or a TOML file by path."""
     path = _find(name_or_path)
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        text = path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as err:
+        msg = f"{path.name}: not UTF-8 text (byte {err.start}: {err.reason}); TOML files are UTF-8"
+        raise ScenarioError(msg) from None
+    except OSError as err:
+        msg = f"{path.name}: cannot read ({err.strerror or err})"
+        raise ScenarioError(msg) from None
+    try:
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
-        msg = f"{path.name}: not valid TOML ({err})"
-        raise ScenarioError(msg) from err
+        msg = f"{path.name}: not valid TOML ({' '.join(str(err).split())})"
+        raise ScenarioError(msg) from None
+    except RecursionError:
+        msg = f"{path.name}: nested too deeply to be a scenario"
+        raise ScenarioError(msg) from None
     return parse_scenario(data, path.stem, path.name, path)
 
 

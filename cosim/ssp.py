@@ -37,7 +37,6 @@ import os
 import shutil
 import tempfile
 import zipfile
-import zlib
 from dataclasses import dataclass, field
 from functools import cache
 from pathlib import Path
@@ -49,7 +48,7 @@ from fmpy import read_model_description
 from fmpy.model_description import ModelDescription, ScalarVariable
 from lxml import etree
 
-from .errors import SspError
+from .errors import ArchiveError, SspError
 
 if TYPE_CHECKING:
     from collections.abc import Iterable, Mapping, Sequence
@@ -958,19 +957,18 @@ def read_ssp(path: str | Path, unzip_dir: str | Path | None = None) -> System:
 
 
 def _extract(ssp: Path, target: Path) -> None:
-    """Extract the package; a one-line SspError if it is no zip file or has no SSD."""
-    where = ssp.name
+    """Extract the package within the limits of :func:`cosim.archive.extract`; one line if it fails."""
+    from .archive import extract
+
+    if not ssp.is_file():
+        msg = f"{ssp.name}: not a file" if ssp.exists() else f"{ssp.name}: not found"
+        raise SspError(msg)
     try:
-        with zipfile.ZipFile(ssp) as zf:
-            has_ssd = SSD_FILE in zf.namelist()
-            if has_ssd:
-                target.mkdir(parents=True, exist_ok=True)
-                zf.extractall(target)
-    except (zipfile.BadZipFile, zlib.error, EOFError) as err:
-        msg = f"{where}: not an SSP package: {' '.join(str(err).split())}"
-        raise SspError(msg) from None
-    if not has_ssd:
-        msg = f"{where}: no {SSD_FILE} in the package"
+        extract(ssp, target, ssp.name)
+    except ArchiveError as err:
+        raise SspError(str(err).replace("not a zip file", "not an SSP package", 1)) from None
+    if not (target / SSD_FILE).is_file():
+        msg = f"{ssp.name}: no {SSD_FILE} in the package"
         raise SspError(msg)
 
 

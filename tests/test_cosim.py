@@ -109,11 +109,12 @@ def test_hand_tuned_controller_balances_too(loaded):
 
 
 def test_every_call_checked_and_errors_name_the_instance(loaded):
-    """A NaN torque limit is refused at initialization, naming the rider's parameter."""
+    """A start the bicycle cannot take is refused at initialization, naming the instance and values."""
     from cosim.errors import FmuCallError
-    with pytest.raises(FmuCallError, match="rider: fmi2ExitInitializationMode") as err:
-        ride(loaded, "lane-change", overrides={"rider": {"maxSteerTorque": -1.0}})
-    assert "maxSteerTorque" in str(err.value)
+    with pytest.raises(FmuCallError, match="bicycle: fmi2ExitInitializationMode") as err:
+        ride(loaded, "lane-change", overrides={"bicycle": {"roll_start": 1.5, "steer_start": 1.5}})
+    assert "roll_start = 1.5, steer_start = 1.5" in str(err.value)
+    assert err.value.exit_status == 2  # values refused before the run: bad input
 
 
 # -- convergence to the coupled system ---------------------------------------------------------

@@ -1,0 +1,195 @@
+"""Archives and binaries from outside: zip extraction with limits, shared libraries checked before loading.
+
+An SSP package or an FMU is a zip file that anyone can hand the master.
+:func:`extract` unpacks one with limits (a problem is an
+:class:`~cosim.errors.ArchiveError`, bad input), and
+:func:`check_fmu_binaries` looks at an FMU's binaries before they are
+loaded (a problem is an :class:`~cosim.errors.FmuLoadError`: the FMU cannot
+be loaded).  Each is one line naming the file and what is wrong.
+
+Limits of :func:`extract`:
+
+- at most ``MAX_TOTAL`` = 1 GiB uncompressed in all;
+- a compression ratio (uncompressed / compressed, over the archive) of at
+  most ``MAX_RATIO`` = 100 once more than ``RATIO_FLOOR`` = 16 MiB are
+  uncompressed (the project's FMUs compress about 3 to 1; a zip bomb,
+  hundreds to 1);
+- member names that stay inside the target folder.
+
+The sizes are counted while writing, so an archive whose headers lie about
+them is stopped at the limit too.
+
+:func:`check_shared_library` reads an ELF shared object's header and its
+program and section header tables, and refuses a file that is not a
+64-bit ELF shared library for this machine or that is shorter than its
+headers say (a truncated binary, which the dynamic loader maps and then
+faults on with SIGBUS).
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import shutil
+import struct
+import zipfile
+from pathlib import Path
+
+from .errors import ArchiveError, FmuLoadError
+
+__all__ = ["MAX_RATIO", "MAX_TOTAL", "RATIO_FLOOR", "check_fmu_binaries", "check_shared_library", "extract"]
+
+MAX_TOTAL = 1 << 30
+MAX_RATIO = 100.0
+RATIO_FLOOR = 16 << 20
+_CHUNK = 1 << 20
+
+
+def _member_target(target: Path, name: str, where: str) -> Path:
+    path = (target / name).resolve()
+    if name.startswith("/") or not path.is_relative_to(target.resolve()):
+        msg = f"{where}: member {name!r} would be written outside the folder it is extracted to"
+        raise ArchiveError(msg)
+    return path
+
+
+def extract(archive: str | Path, target: str | Path, what: str = "archive") -> Path:
+    """Extract the zip file ``archive`` into ``target`` within the limits above; returns ``target``.
+
+    Parameters
+    ----------
+    archive : path
+        The zip file (an ``.ssp`` or ``.fmu``).
+    target : path
+        The folder to extract to (created).
+    what : str
+        How messages name the archive, e.g. ``"BicycleRider.ssp"``.
+    """
+    archive, target = Path(archive), Path(target)
+    where = what
+    try:
+        zf = zipfile.ZipFile(archive)
+    except zipfile.BadZipFile as err:
+        msg = f"{where}: not a zip file: {err}"
+        raise ArchiveError(msg) from err
+    except OSError as err:
+        msg = f"{where}: cannot read ({err.strerror or err})"
+        raise ArchiveError(msg) from err
+    target.mkdir(parents=True, exist_ok=True)
+    with zf:
+        members = zf.infolist()
+        declared = sum(m.file_size for m in members)
+        packed = sum(m.compress_size for m in members)
+        _check_sizes(where, declared, packed)
+        written = 0
+        for member in members:
+            path = _member_target(target, member.filename, where)
+            if member.is_dir():
+                path.mkdir(parents=True, exist_ok=True)
+                continue
+            path.parent.mkdir(parents=True, exist_ok=True)
+            try:
+                with zf.open(member) as source, path.open("wb") as sink:
+                    while chunk := source.read(_CHUNK):
+                        written += len(chunk)
+                        _check_sizes(where, written, packed)
+                        sink.write(chunk)
+            except (zipfile.BadZipFile, zlib_errors()) as err:
+                msg = f"{where}: member {member.filename!r} is corrupt ({err})"
+                raise ArchiveError(msg) from err
+            except OSError as err:
+                msg = f"{where}: cannot extract {member.filename!r} ({err.strerror or err})"
+                raise ArchiveError(msg) from err
+    return target
+
+
+def zlib_errors() -> type[Exception]:
+    """The exception zlib raises for corrupt data."""
+    import zlib
+
+    return zlib.error
+
+
+def _check_sizes(where: str, size: int, packed: int) -> None:
+    if size > MAX_TOTAL:
+        msg = (f"{where}: more than {MAX_TOTAL >> 20} MiB uncompressed (cosim.archive.MAX_TOTAL); "
+               "refused as a zip bomb")
+        raise ArchiveError(msg)
+    if size > RATIO_FLOOR and size > MAX_RATIO * max(packed, 1):
+        msg = (f"{where}: compressed more than {MAX_RATIO:g} to 1 ({size >> 20} MiB from {packed >> 10} KiB; "
+               "cosim.archive.MAX_RATIO); refused as a zip bomb")
+        raise ArchiveError(msg)
+
+
+_ELF_MACHINES = {"x86_64": 62, "AMD64": 62, "aarch64": 183, "arm64": 183}
+
+
+def check_shared_library(path: str | Path, where: str) -> None:
+    """Refuse ``path`` unless it is a complete 64-bit ELF shared library for this machine."""
+    path = Path(path)
+    try:
+        size = path.stat().st_size
+        with path.open("rb") as f:
+            header = f.read(64)
+            if len(header) < 64 or header[:4] != b"\x7fELF":
+                msg = f"{where}: not an ELF shared library"
+                raise FmuLoadError(msg)
+            if header[4] != 2 or header[5] != 1:
+                msg = f"{where}: not a 64-bit little-endian ELF file"
+                raise FmuLoadError(msg)
+            (e_type, e_machine, _, _, e_phoff, e_shoff, _, _, e_phentsize, e_phnum, e_shentsize,
+             e_shnum, _) = struct.unpack("<HHIQQQIHHHHHH", header[16:64])
+            if e_type != 3:  # ET_DYN
+                msg = f"{where}: not a shared library (ELF type {e_type})"
+                raise FmuLoadError(msg)
+            wanted = _ELF_MACHINES.get(platform.machine())
+            if wanted is not None and e_machine != wanted:
+                msg = f"{where}: built for another processor (ELF machine {e_machine}, here {wanted})"
+                raise FmuLoadError(msg)
+            needed = max(e_phoff + e_phnum * e_phentsize, e_shoff + e_shnum * e_shentsize)
+            if e_phentsize >= 56 and e_phoff + e_phnum * e_phentsize <= size:
+                f.seek(e_phoff)
+                table = f.read(e_phnum * e_phentsize)
+                for i in range(e_phnum):
+                    entry = table[i * e_phentsize:i * e_phentsize + 56]
+                    p_type, _, p_offset, _, _, p_filesz, _, _ = struct.unpack("<IIQQQQQQ", entry)
+                    if p_type == 1:  # PT_LOAD
+                        needed = max(needed, p_offset + p_filesz)
+    except OSError as err:
+        msg = f"{where}: cannot read ({err.strerror or err})"
+        raise FmuLoadError(msg) from err
+    if size < needed:
+        msg = f"{where}: truncated ({size} bytes, its headers need {needed}); not loadable"
+        raise FmuLoadError(msg)
+
+
+def platform_folder() -> str:
+    """The FMI 2.0 binaries folder of this platform (``linux64``, ...)."""
+    system = {"Linux": "linux", "Darwin": "darwin", "Windows": "win"}.get(platform.system(), "linux")
+    return f"{system}{64 if struct.calcsize('P') == 8 else 32}"
+
+
+def check_fmu_binaries(unzip_dir: str | Path, model_identifier: str, where: str) -> None:
+    """The extracted FMU's binary for this platform exists, and it and its siblings are loadable."""
+    folder = Path(unzip_dir) / "binaries" / platform_folder()
+    suffix = {"linux": ".so", "darwin": ".dylib", "win": ".dll"}[platform_folder().rstrip("0123456789")]
+    main = folder / f"{model_identifier}{suffix}"
+    if not main.is_file():
+        msg = f"{where}: no binary for this platform (binaries/{platform_folder()}/{main.name} is missing)"
+        raise FmuLoadError(msg)
+    if suffix != ".so":
+        return
+    for library in sorted(folder.glob("*.so")):
+        check_shared_library(library, f"{where}: binaries/{platform_folder()}/{library.name}")
+    for library in sorted((Path(unzip_dir) / "resources").rglob("*.so")):
+        check_shared_library(library, f"{where}: {library.relative_to(unzip_dir)}")
+
+
+def remove(folder: str | Path) -> None:
+    """Remove a folder and everything in it (no error if it is gone)."""
+    shutil.rmtree(folder, ignore_errors=True)
+    if os.path.lexists(folder):  # a read-only leftover: try once more with write permission
+        for root, dirs, _ in os.walk(folder):
+            for d in dirs:
+                Path(root, d).chmod(0o700)
+        shutil.rmtree(folder, ignore_errors=True)
