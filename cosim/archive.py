@@ -10,10 +10,10 @@ be loaded).  Each is one line naming the file and what is wrong.
 Limits of :func:`extract`:
 
 - at most ``MAX_TOTAL`` = 1 GiB uncompressed in all;
-- a compression ratio (uncompressed / compressed, over the archive) of at
-  most ``MAX_RATIO`` = 100 once more than ``RATIO_FLOOR`` = 16 MiB are
-  uncompressed (the project's FMUs compress about 3 to 1; a zip bomb,
-  hundreds to 1);
+- a compression ratio (uncompressed / compressed) of at most
+  ``MAX_RATIO`` = 100, for the archive and for each member, once more than
+  ``RATIO_FLOOR`` = 16 MiB are uncompressed (the project's FMUs compress
+  about 3 to 1; a zip bomb, hundreds to 1);
 - member names that stay inside the target folder.
 
 The sizes are counted while writing, so an archive whose headers lie about
@@ -81,6 +81,8 @@ def extract(archive: str | Path, target: str | Path, what: str = "archive") -> P
         declared = sum(m.file_size for m in members)
         packed = sum(m.compress_size for m in members)
         _check_sizes(where, declared, packed)
+        for member in members:
+            _check_sizes(f"{where}: member {member.filename!r}", member.file_size, member.compress_size)
         written = 0
         for member in members:
             path = _member_target(target, member.filename, where)
@@ -90,9 +92,12 @@ def extract(archive: str | Path, target: str | Path, what: str = "archive") -> P
             path.parent.mkdir(parents=True, exist_ok=True)
             try:
                 with zf.open(member) as source, path.open("wb") as sink:
+                    own = 0
                     while chunk := source.read(_CHUNK):
                         written += len(chunk)
+                        own += len(chunk)
                         _check_sizes(where, written, packed)
+                        _check_sizes(f"{where}: member {member.filename!r}", own, member.compress_size)
                         sink.write(chunk)
             except (zipfile.BadZipFile, zlib_errors()) as err:
                 msg = f"{where}: member {member.filename!r} is corrupt ({err})"
