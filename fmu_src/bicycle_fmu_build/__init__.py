@@ -1,0 +1,198 @@
+"""Build the project's FMUs with pythonfmu, and the system package that connects them.
+
+The code behind ``python build_fmu.py`` (a checkout) and ``bicycle-cosim
+build`` (an installed package): :func:`build_all` writes ``Bicycle.fmu``,
+``Rider.fmu`` and ``BicycleRider.ssp`` into a folder.  The SSP package
+(SSP 1.0) holds both FMUs as the components ``bicycle`` and ``rider``, all
+connections, one parameter set bound to both (the 26 Meijaard parameters of
+the benchmark bicycle), a default experiment and the OSP step-size
+annotation.  Each FMU bundles the physics package ``bicycle`` as a project
+folder; the adapter script imports it under a private module name (see
+``fmu_src/bicycle_fmu.py``).  FMUs are built with
+``needsExecutionTool="false"`` and FMU-state support, never with
+interpolated inputs.  Their linux64 binary is the project's FMI front
+(``fmu_src/front``), compiled here with the system C compiler, in front of
+pythonfmu's binary; the bundled physics package carries its native kernel
+(``bicycle/native/_kernel.so``), compiled here too.
+
+Where the sources come from (:data:`SOURCES`, :func:`package_folder`): the
+FMUs' scripts, adapters and the front from ``fmu_src/`` in a checkout, or
+from its copy installed inside this package (``bicycle_fmu_build/fmu_src/``);
+the packages an FMU bundles (``bicycle``, ``rider``) from wherever Python
+imports them (in a checkout's editable install: ``fmu_src/bicycle``,
+``fmu_src/rider``).  The FMUs are the same either way.
+"""
+
+from __future__ import annotations
+
+import fnmatch
+import hashlib
+import importlib
+import importlib.util
+import os
+import shutil
+import sys
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from types import ModuleType
+
+from pythonfmu import FmuBuilder
+
+__all__ = ["DRIVEN", "FMUS", "SENSED", "SOURCES", "FmuSpec", "build", "build_all", "package_folder",
+           "source_digest", "write_system"]
+
+HERE = Path(__file__).resolve().parent
+# installed: the copy of fmu_src/ inside this package; in a checkout: fmu_src/ itself
+SOURCES = HERE / "fmu_src" if (HERE / "fmu_src").is_dir() else HERE.parent
+_IGNORED = ("__pycache__", "*.pyc", "_kernel.so*")  # never bundled: caches and the host's own kernel
+
+
+def _load_front_builder() -> ModuleType:
+    spec = importlib.util.spec_from_file_location("_build_front", SOURCES / "front" / "build_front.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+front = _load_front_builder()
+
+
+@dataclass(frozen=True)
+class FmuSpec:
+    """One FMU: the script pythonfmu loads, its modules and the packages it bundles.
+
+    ``fmi_support.py`` goes in as ``<prefix>_support.py``, so that no two
+    FMUs share a module name.
+    """
+
+    name: str
+    prefix: str
+    packages: tuple[str, ...]
+
+    @property
+    def script(self) -> str:
+        """The script pythonfmu loads."""
+        return f"{self.prefix}.py"
+
+    @property
+    def modules(self) -> dict[str, str]:
+        """Bundled module file names: source name -> name inside the FMU."""
+        return {f"{self.prefix}_adapter.py": f"{self.prefix}_adapter.py",
+                "fmi_support.py": f"{self.prefix}_support.py"}
+
+
+FMUS = {
+    "Bicycle": FmuSpec("Bicycle", "bicycle_fmu", ("bicycle",)),
+    "Rider": FmuSpec("Rider", "rider_fmu", ("bicycle", "rider")),
+}
+
+
+def package_folder(name: str) -> Path:
+    """The folder of the package ``name`` as Python imports it (the one an FMU bundles)."""
+    return Path(importlib.import_module(name).__file__).resolve().parent
+
+
+def _package_files(folder: Path) -> list[Path]:
+    """The files of a package that an FMU bundles (what :func:`_copy_package` copies)."""
+    return sorted(p for p in folder.rglob("*") if p.is_file() and not any(
+        fnmatch.fnmatch(part, pattern) for part in p.relative_to(folder).parts for pattern in _IGNORED))
+
+
+def _copy_package(name: str, dest: Path) -> Path:
+    target = dest / name
+    shutil.copytree(package_folder(name), target, ignore=shutil.ignore_patterns(*_IGNORED))
+    if name == "bicycle":  # its native kernel, compiled for this FMU
+        from bicycle import native
+
+        native.build(target / "native" / "_kernel.so")
+    return target
+
+
+def build(spec: FmuSpec, out: Path) -> Path:
+    """Build one FMU into ``out`` and return its path."""
+    out.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix=f"build_{spec.name}_") as tmp:
+        staging = Path(tmp)
+        script = staging / spec.script
+        shutil.copy2(SOURCES / spec.script, script)
+        files = [_copy_package(p, staging) for p in spec.packages]
+        for source, target in spec.modules.items():
+            shutil.copy2(SOURCES / source, staging / target)
+            files.append(staging / target)
+        docs = SOURCES / "documentation" / spec.name
+        fmu = FmuBuilder.build_FMU(
+            script, dest=out / f"{spec.name}.fmu", project_files=files,
+            documentation_folder=docs if docs.is_dir() else None,
+            needsExecutionTool=False, canGetAndSetFMUstate=True, canSerializeFMUstate=True,
+            canInterpolateInputs=False)
+    front.add_front(Path(fmu))
+    # pythonfmu leaves the script and its modules imported from the staging
+    # folder; drop them so that another build in this process starts clean
+    for module in (spec.script, *spec.modules.values()):
+        sys.modules.pop(Path(module).stem, None)
+    return Path(fmu)
+
+
+# The rider senses these bicycle outputs (same names on both sides) and drives these inputs.
+SENSED = ("x", "y", "yaw", "roll", "rollRate", "steer", "steerRate", "speed")
+DRIVEN = ("steerTorque", "driveTorque")
+
+
+def write_system(out: Path, bicycle: Path, rider: Path) -> Path:
+    """Write ``out/BicycleRider.ssp`` connecting the two FMUs."""
+    from bicycle.parameters import BenchmarkParameters
+
+    from cosim.ssp import write_ssp
+
+    benchmark = {("lambda" if k == "lam" else k): v
+                 for k, v in BenchmarkParameters.benchmark().to_dict().items()}
+    connections = [("bicycle", n, "rider", n) for n in SENSED]
+    connections += [("rider", n, "bicycle", n) for n in DRIVEN]
+    return write_ssp(out / "BicycleRider.ssp", {"bicycle": bicycle, "rider": rider}, connections,
+                     parameter_set=benchmark, start_time=0.0, stop_time=10.0, step_size=0.01,
+                     description="A rider FMU balancing and steering the nonlinear bicycle FMU")
+
+
+def build_all(out: Path) -> dict[str, Path]:
+    """Both FMUs and the system package; returns name -> path."""
+    built = {name: build(spec, out) for name, spec in FMUS.items()}
+    built["BicycleRider"] = write_system(out, built["Bicycle"], built["Rider"])
+    return built
+
+
+def _source_files() -> dict[str, Path]:
+    """Every file the FMUs and the system package are built from, by a name that does not depend on where."""
+    files = {"bicycle_fmu_build/__init__.py": Path(__file__).resolve(),
+             "front/build_front.py": SOURCES / "front" / "build_front.py",
+             "front/fmi2_front.c": SOURCES / "front" / "fmi2_front.c"}
+    for spec in FMUS.values():
+        for source in (spec.script, *spec.modules):
+            files[source] = SOURCES / source
+        docs = SOURCES / "documentation" / spec.name
+        if docs.is_dir():
+            files.update({p.relative_to(SOURCES).as_posix(): p for p in _package_files(docs)})
+        for name in spec.packages:
+            folder = package_folder(name)
+            files.update({f"{name}/{p.relative_to(folder).as_posix()}": p for p in _package_files(folder)})
+    return files
+
+
+def source_digest(length: int = 12) -> str:
+    """A short hash of the FMUs' sources and of the Python that builds them (it is written into the FMUs).
+
+    Equal digests mean equal FMUs (up to the GUIDs and time stamps pythonfmu
+    writes), so a folder of built FMUs can be named by it.
+    """
+    digest = hashlib.sha256()
+
+    def field(data: bytes) -> None:
+        digest.update(len(data).to_bytes(8, "little"))
+        digest.update(data)
+
+    for name, path in sorted(_source_files().items()):
+        field(name.encode())
+        field(path.read_bytes())
+    field(os.path.abspath(sys.executable).encode())  # noqa: PTH100 - normalizes .. but keeps the venv link
+    field(sys.version.encode())
+    return digest.hexdigest()[:length]
