@@ -12,6 +12,7 @@ import sys
 import time
 from collections.abc import Callable
 
+from .dist import build_dist
 from .errors import CosimError
 from .run import bundled_parameter_sets, run_scenario
 from .scenario import list_scenarios, load_scenario
@@ -50,7 +51,7 @@ def _progress(stream=sys.stderr) -> Callable[[float], None]:  # noqa: ANN001
 
 
 def create_command_parser(parser: argparse.ArgumentParser) -> None:
-    """Sub-commands ``run`` and ``list``."""
+    """Sub-commands ``run``, ``list`` and ``build``."""
     sub = parser.add_subparsers(dest="command", required=True)
     run = sub.add_parser("run", help="run a scenario and write results and plots")
     run.add_argument("scenario", help="a bundled scenario's name or a .toml file")
@@ -70,8 +71,25 @@ def create_command_parser(parser: argparse.ArgumentParser) -> None:
                      help="a parameter file (.ssv) for a component (default: every component that "
                           f"has its parameters), or a bundled set by name: {bundled} "
                           "(repeatable; before --set)")
-    run.add_argument("--dist", dest="dist", default="dist", help="folder of the built FMUs (default: dist)")
+    run.add_argument("--dist", dest="dist", help="folder of the built FMUs, which must then hold the system "
+                     "(default: ./dist if there, else a per-user cache, built into once)")
     sub.add_parser("list", help="list the bundled scenarios")
+    build = sub.add_parser("build", help="build the FMUs and the system package "
+                           "(what python build_fmu.py builds in a checkout)")
+    build.add_argument("--dist", dest="dist", default="dist", help="output folder (default: dist)")
+
+
+def _build(folder: str) -> int:
+    """``build``: both FMUs and the system package into ``folder``; prints their paths."""
+    try:
+        built = build_dist(folder)
+    except CosimError as err:
+        for line in str(err).splitlines():
+            print(f"error: {line}", file=sys.stderr)
+        return 2
+    for path in built.values():
+        print(path)
+    return 0
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -85,6 +103,8 @@ def main(argv: list[str] | None = None) -> int:
             for name in list_scenarios():
                 print(f"{name:16s} {load_scenario(name).description}")
             return 0
+        if command == "build":
+            return _build(args["dist"])
         result, files = run_scenario(**args, progress=_progress())
     except CosimError as err:
         for line in str(err).splitlines():

@@ -99,12 +99,13 @@ def parse_parameters(items: Sequence[str] | None) -> list[tuple[str, dict[str, d
     return out
 
 
-def _system(name: str, ssp: str | Path | None, dist: str | Path) -> Any:
+def _system(name: str, ssp: str | Path | None, dist: str | Path | None) -> Any:
+    from .dist import find_system
     from .ssp import read_ssp
 
-    path = Path(ssp) if ssp else Path(dist) / name
+    path = Path(ssp) if ssp else find_system(dist, name)
     if not path.is_file():
-        msg = f"system {path} not found (build it with: python build_fmu.py)"
+        msg = f"system {path} not found"
         raise CosimError(msg)
     return read_ssp(path)
 
@@ -112,7 +113,7 @@ def _system(name: str, ssp: str | Path | None, dist: str | Path) -> Any:
 def run_scenario(scenario: str, *, stop_time: float | None = None, step: float | None = None,
                  set: Sequence[str] | None = None, out: str | Path = "results",  # noqa: A002
                  animate: bool = False, algorithm: str | None = None, ssp: str | Path | None = None,
-                 without: Sequence[str] | None = None, dist: str | Path = "dist",
+                 without: Sequence[str] | None = None, dist: str | Path | None = None,
                  parameters: Sequence[str] | None = None, plot: bool = True,
                  progress: Callable[[float], None] | None = None,
                  ) -> tuple[RunResult, Outputs]:
@@ -133,11 +134,13 @@ def run_scenario(scenario: str, *, stop_time: float | None = None, step: float |
     algorithm : str, optional
         ``gauss-seidel`` or ``jacobi`` (None: the scenario's).
     ssp : path, optional
-        The system package (None: the scenario's ``system`` in ``dist``).
+        The system package (None: the scenario's ``system``, looked for as
+        :func:`cosim.dist.find_system` says).
     without : list of str, optional
         Components to leave out (e.g. ``["rider"]``).
-    dist : path
-        Where the built FMUs and the SSP package are.
+    dist : path, optional
+        The folder of the built FMUs, which must then hold the system (None:
+        ``./dist``, else the per-user cache, built into where it is empty).
     parameters : list of str, optional
         Parameter files ``[COMPONENT=]FILE`` (``.ssv``; a bundled set by its
         name, e.g. ``browser``), applied after the scenario's values and

@@ -1,0 +1,144 @@
+"""Where a run finds the built FMUs and system package, and the per-user cache it builds them into.
+
+:func:`find_system` looks, in this order:
+
+1. in an explicit ``dist`` folder (``--dist DIR``): the package must be
+   there, else an error;
+2. in ``dist/`` of the current folder (where ``python build_fmu.py`` and
+   ``bicycle-cosim build`` write);
+3. in the cache folder :func:`cache_folder`,
+   ``$XDG_CACHE_HOME/bicycle-fmu/<version>-<digest>/`` (``~/.cache`` when
+   ``XDG_CACHE_HOME`` is unset), where ``<digest>`` is a short hash of the
+   FMUs' sources and of the Python that builds them, so that a new version
+   or an edited source gets a new folder;
+
+and where none holds it, builds the FMUs and the package into the cache
+(once: later runs find them there), saying so in one line on stderr.  The
+build goes into a temporary folder next to the cache folder, renamed to it
+when complete: two runs that start at once both build, the first rename
+wins, and neither sees a half-written folder.
+
+The building itself is the project's builder (``bicycle_fmu_build``, the
+code behind ``python build_fmu.py``); this module only calls it.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import sys
+import tempfile
+from importlib import metadata
+from pathlib import Path
+from types import ModuleType
+
+from .errors import CosimError
+
+__all__ = ["DIST", "build_dist", "cache_folder", "cache_root", "find_system"]
+
+DIST = Path("dist")  # the folder ./dist looked in second, and what build_dist writes by default
+_DISTRIBUTION = "bicycle-fmu"
+
+
+def _builder() -> ModuleType:
+    try:
+        import bicycle_fmu_build
+    except ImportError as err:
+        msg = (f"the FMU builder cannot be imported ({err}); reinstall the project "
+               "(pip install .), or in a checkout build with: python build_fmu.py")
+        raise CosimError(msg) from err
+    return bicycle_fmu_build
+
+
+def cache_root() -> Path:
+    """``$XDG_CACHE_HOME/bicycle-fmu``, or ``~/.cache/bicycle-fmu`` where that is unset, empty or relative."""
+    base = os.environ.get("XDG_CACHE_HOME", "")
+    root = Path(base) if base and Path(base).is_absolute() else Path.home() / ".cache"
+    return root / _DISTRIBUTION
+
+
+def _version() -> str:
+    try:
+        return metadata.version(_DISTRIBUTION)
+    except metadata.PackageNotFoundError:  # a checkout that is not installed
+        return "0+unknown"
+
+
+def cache_folder() -> Path:
+    """The cache folder for the FMUs of this version, these sources and this Python."""
+    return cache_root() / f"{_version()}-{_builder().source_digest()}"
+
+
+def build_dist(folder: str | Path = DIST) -> dict[str, Path]:
+    """Build both FMUs and the system package into ``folder``; returns name -> path.
+
+    What ``bicycle-cosim build`` runs (the same code as ``python build_fmu.py``).
+    A build that fails (no C compiler, no Python headers, ...) raises
+    :class:`CosimError` with the builder's message.
+    """
+    builder = _builder()
+    try:
+        return builder.build_all(Path(folder))
+    except (RuntimeError, OSError) as err:
+        msg = f"building the FMUs into {folder} failed: {err}"
+        raise CosimError(msg) from err
+
+
+def _build_into_cache(folder: Path) -> None:
+    folder.parent.mkdir(parents=True, exist_ok=True)
+    sys.stderr.write(f"building the FMUs into {folder} (once) ...\n")
+    sys.stderr.flush()
+    tmp = Path(tempfile.mkdtemp(prefix=f".{folder.name}.", suffix=".tmp", dir=folder.parent))
+    try:
+        build_dist(tmp)
+        try:
+            tmp.rename(folder)
+        except OSError:  # another run's build got there first: use that one
+            if not folder.is_dir():
+                raise
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)  # gone already where the rename succeeded
+
+
+def find_system(dist: str | Path | None, name: str) -> Path:
+    """The system package ``name`` (e.g. ``BicycleRider.ssp``), looked for as the module says.
+
+    Parameters
+    ----------
+    dist : path or None
+        An explicit folder of built FMUs, which must hold ``name``; None
+        looks in ``./dist``, then in the cache, and builds into the cache.
+    name : str
+        The package's file name.
+
+    Returns
+    -------
+    Path
+        The package's path.
+
+    Raises
+    ------
+    CosimError
+        ``name`` is not in the explicit folder, or the build failed, or the
+        build did not write ``name`` (a scenario naming another system).
+    """
+    if dist is not None:
+        path = Path(dist) / name
+        if not path.is_file():
+            msg = f"system {path} not found (build it with: bicycle-cosim build --dist {dist})"
+            raise CosimError(msg)
+        return path
+    local = DIST / name
+    if local.is_file():
+        return local
+    folder = cache_folder()
+    path = folder / name
+    if not path.is_file():
+        if not folder.exists():
+            _build_into_cache(folder)
+        if not path.is_file():
+            held = ", ".join(sorted(p.name for p in folder.iterdir())) or "nothing"
+            msg = (f"system {name} not found in {DIST}/ nor in {folder} (which holds {held}; "
+                   "remove it to build again)")
+            raise CosimError(msg)
+    return path
