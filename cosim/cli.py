@@ -8,9 +8,12 @@ problem on stderr with a non-zero exit status, never as a traceback.
 from __future__ import annotations
 
 import argparse
+import os
+import signal
 import sys
 import time
 from collections.abc import Callable
+from typing import Any, Self
 
 from .dist import build_dist
 from .errors import CosimError
@@ -50,10 +53,18 @@ def _progress(stream=sys.stderr) -> Callable[[float], None]:  # noqa: ANN001
     return report
 
 
+EXIT_STATUSES = """exit status:
+  0    completed (a fall is a result: the summary says so)
+  1    the simulation failed (integration failure, fmi2Error or fmi2Fatal, an FMU that cannot be loaded)
+  2    bad input (options, scenario, parameter files, system package)
+  130  interrupted by SIGINT (Ctrl-C): the results so far are written
+  143  interrupted by SIGTERM: the results so far are written"""
+
 def create_command_parser(parser: argparse.ArgumentParser) -> None:
     """Sub-commands ``run``, ``list`` and ``build``."""
     sub = parser.add_subparsers(dest="command", required=True)
-    run = sub.add_parser("run", help="run a scenario and write results and plots")
+    run = sub.add_parser("run", help="run a scenario and write results and plots", epilog=EXIT_STATUSES,
+                         formatter_class=argparse.RawDescriptionHelpFormatter)
     run.add_argument("scenario", help="a bundled scenario's name or a .toml file")
     run.add_argument("--stop-time", dest="stop_time", type=float, help="stop time [s]")
     run.add_argument("--step", dest="step", type=float, help="communication step [s]")
@@ -92,9 +103,66 @@ def _build(folder: str) -> int:
     return 0
 
 
+_SIGNAL_EXIT = {signal.SIGINT: 130, signal.SIGTERM: 143}
+
+
+class _Interrupts:
+    """SIGINT and SIGTERM end the run at its next communication point (a second one ends it at once)."""
+
+    def __init__(self) -> None:
+        self.received: signal.Signals | None = None
+        self._previous: dict[int, Any] = {}
+
+    def __enter__(self) -> Self:
+        for sig in _SIGNAL_EXIT:
+            self._previous[sig] = signal.signal(sig, self._handle)
+        return self
+
+    def __exit__(self, *_exc: object) -> None:
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+
+    def _handle(self, signum: int, _frame: object) -> None:
+        self.received = signal.Signals(signum)
+        signal.signal(signum, self._previous[signum])  # a second signal: the default action
+
+    def reason(self) -> str | None:
+        """The signal's name once one arrived."""
+        return self.received.name if self.received is not None else None
+
+
+def _error(err: CosimError) -> int:
+    for line in str(err).splitlines():
+        print(f"error: {line}", file=sys.stderr)
+    return err.exit_status
+
+
+def _run(args: dict[str, Any]) -> int:
+    with _Interrupts() as interrupts:
+        try:
+            result, files = run_scenario(**args, progress=_progress(), stop=interrupts.reason)
+        except CosimError as err:
+            return _error(err)
+    if result.status == "interrupted":
+        print(f"{result.name}: {result.message}; the results so far: {files.csv}", file=sys.stderr)
+        return _SIGNAL_EXIT[interrupts.received]
+    print(f"{result.name}: {result.status}" + (f" ({result.message})" if result.message else ""))
+    if result.fell:
+        print(f"the bicycle fell at t = {result.fall_time:.6f} s")
+    if result.last_step is not None:
+        print(f"the last step was {result.last_step:.6g} s, to end at the stop time")
+    print(f"results: {files.csv}  {files.summary}")
+    for picture in (files.time_histories, files.top_view, files.animation):
+        if picture is not None:
+            print(f"plot: {picture}")
+    return 0 if result.status == "completed" or result.fell else 1
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``python -m cosim`` and ``bicycle-cosim``."""
-    parser = argparse.ArgumentParser(prog="bicycle-cosim", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="bicycle-cosim", description=__doc__.splitlines()[0],
+                                     epilog=EXIT_STATUSES,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
     create_command_parser(parser)
     args = vars(parser.parse_args(argv))
     command = args.pop("command")
@@ -102,19 +170,17 @@ def main(argv: list[str] | None = None) -> int:
         if command == "list":
             for name in list_scenarios():
                 print(f"{name:16s} {load_scenario(name).description}")
-            return 0
-        if command == "build":
-            return _build(args["dist"])
-        result, files = run_scenario(**args, progress=_progress())
-    except CosimError as err:
-        for line in str(err).splitlines():
-            print(f"error: {line}", file=sys.stderr)
-        return 2
-    print(f"{result.name}: {result.status}" + (f" ({result.message})" if result.message else ""))
-    if result.fell:
-        print(f"the bicycle fell at t = {result.fall_time:.6f} s")
-    print(f"results: {files.csv}  {files.summary}")
-    for picture in (files.time_histories, files.top_view, files.animation):
-        if picture is not None:
-            print(f"plot: {picture}")
-    return 0
+            status = 0
+        elif command == "build":
+            status = _build(args["dist"])
+        else:
+            status = _run(args)
+        sys.stdout.flush()  # a closed pipe shows here, not at exit
+    except BrokenPipeError:  # the reader went away (| head): end quietly
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0
+    except KeyboardInterrupt:  # a second Ctrl-C while the first was being handled: stop at once
+        print("error: interrupted", file=sys.stderr)
+        return _SIGNAL_EXIT[signal.SIGINT]
+    return status

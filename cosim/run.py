@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import shutil
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -13,6 +12,7 @@ from . import plots, results
 from .errors import CosimError, FmuCallError
 from .master import Connection, RunResult, prepare, simulate
 from .scenario import load_scenario
+from .workdir import run_folder
 
 __all__ = ["BUNDLED_PARAMETERS", "Outputs", "bundled_parameter_sets", "parse_parameters", "parse_set",
            "run_scenario"]
@@ -99,7 +99,7 @@ def parse_parameters(items: Sequence[str] | None) -> list[tuple[str, dict[str, d
     return out
 
 
-def _system(name: str, ssp: str | Path | None, dist: str | Path | None) -> Any:
+def _system(name: str, ssp: str | Path | None, dist: str | Path | None, unzip_dir: Path | None = None) -> Any:
     from .dist import find_system
     from .ssp import read_ssp
 
@@ -107,7 +107,7 @@ def _system(name: str, ssp: str | Path | None, dist: str | Path | None) -> Any:
     if not path.is_file():
         msg = f"system {path} not found"
         raise CosimError(msg)
-    return read_ssp(path)
+    return read_ssp(path, unzip_dir)
 
 
 def run_scenario(scenario: str, *, stop_time: float | None = None, step: float | None = None,
@@ -116,6 +116,7 @@ def run_scenario(scenario: str, *, stop_time: float | None = None, step: float |
                  without: Sequence[str] | None = None, dist: str | Path | None = None,
                  parameters: Sequence[str] | None = None, plot: bool = True,
                  progress: Callable[[float], None] | None = None,
+                 stop: Callable[[], str | None] | None = None,
                  ) -> tuple[RunResult, Outputs]:
     """Run one scenario and write its results.
 
@@ -149,34 +150,41 @@ def run_scenario(scenario: str, *, stop_time: float | None = None, step: float |
         Write the PNG plots.
     progress : callable, optional
         Called with the fraction done after each step.
+    stop : callable, optional
+        Asked at every communication point; a reason (e.g. ``"SIGINT"``)
+        ends the run there, status ``interrupted``, with its results so far.
 
     Returns
     -------
     RunResult, Outputs
-        What happened, and the files written.  When an FMI call fails the
-        results so far are written first, then the error is raised.
+        What happened, and the files written.  The results folder is checked
+        first; the CSV is written as the run goes (every row flushed); the
+        FMUs and the system package are extracted into one run folder
+        (:mod:`cosim.workdir`), removed however the run ends.  When an FMI
+        call fails the results so far are written first, then the error is
+        raised.
     """
+    folder = results.check_folder(out)
     sc = load_scenario(scenario)
     files_given = parse_parameters(parameters)
-    system = _system(sc.system, ssp, dist)
-    folder = Path(out)
-    try:
+    overrides = parse_set(set)
+    with run_folder() as work:
+        system = _system(sc.system, ssp, dist, work / "system")
         plan = prepare(sc, system.fmus, [Connection(*c) for c in system.connections],
                        system.parameters, stop_time=stop_time, step=step, algorithm=algorithm,
-                       overrides=parse_set(set), without=tuple(without or ()),
-                       parameter_files=files_given)
-        result = simulate(plan, progress=progress)
-    except FmuCallError as err:
-        partial = getattr(err, "result", None)
-        if partial is not None and partial.rows:
-            results.write_csv(partial, folder / f"{sc.name}.csv")
-            results.write_summary(partial, folder / f"{sc.name}.json", sc.description)
-        raise
-    finally:
-        if system.unzip_dir is not None:  # the FMUs extracted from the package
-            shutil.rmtree(system.unzip_dir, ignore_errors=True)
+                       overrides=overrides, without=tuple(without or ()), parameter_files=files_given)
+        stream = results.CsvStream(folder / f"{sc.name}.csv")
+        try:
+            result = simulate(plan, progress=progress, stop=stop, sink=stream, work_dir=work)
+        except FmuCallError as err:
+            partial = getattr(err, "result", None)
+            if partial is not None and partial.rows:
+                results.write_summary(partial, folder / f"{sc.name}.json", sc.description)
+            raise
+        finally:
+            stream.close()
     files = Outputs(
-        csv=results.write_csv(result, folder / f"{sc.name}.csv"),
+        csv=stream.path,
         summary=results.write_summary(result, folder / f"{sc.name}.json", sc.description),
         time_histories=plots.plot_time_histories(result, folder / f"{sc.name}_time.png",
                                                  sc.description) if plot else None,

@@ -1,0 +1,368 @@
+"""The master and command line under faults, tried as a careless or hostile user would (subprocess runs).
+
+Each test runs ``python -m cosim`` in a folder holding the freshly built
+system package, with ``TMPDIR`` pointing to a folder of its own, so that
+leftover temporary folders can be counted.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+import zipfile
+from pathlib import Path
+
+import pytest
+
+pytestmark = pytest.mark.integration
+
+
+@pytest.fixture(scope="module")
+def workdir(tmp_path_factory, system):
+    folder = tmp_path_factory.mktemp("faults")
+    (folder / "dist").mkdir()
+    (folder / "dist" / "BicycleRider.ssp").write_bytes(Path(system).read_bytes())
+    return folder
+
+
+@pytest.fixture
+def tmpdir_env(tmp_path):
+    folder = tmp_path / "tmp"
+    folder.mkdir()
+    return folder
+
+
+def env_with(tmp: Path) -> dict[str, str]:
+    return {**os.environ, "TMPDIR": str(tmp)}
+
+
+def cli(*args: str, cwd: Path, tmp: Path, timeout: float = 600) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "cosim", *args], capture_output=True, text=True, cwd=cwd,
+                          env=env_with(tmp), timeout=timeout, check=False)
+
+
+def leftovers(tmp: Path) -> list[str]:
+    return sorted(p.name for p in tmp.iterdir())
+
+
+def read_csv(path: Path) -> tuple[list[str], list[list[float]]]:
+    with path.open(newline="") as f:
+        rows = list(csv.reader(f, quoting=csv.QUOTE_NONNUMERIC))
+    return rows[0], rows[1:]
+
+
+def one_line_error(done: subprocess.CompletedProcess, status: int, text: str) -> None:
+    assert done.returncode == status, (done.returncode, done.stderr)
+    assert "Traceback" not in done.stderr, done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert lines and all(line.startswith("error: ") for line in lines), done.stderr
+    assert text in done.stderr, done.stderr
+
+
+# -- 1. interrupts, and a killed run ---------------------------------------------------------------
+def start_long_run(workdir: Path, tmp: Path, out: str) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "cosim", "run", "lane-change", "--stop-time", "600",
+                             "--out", out], cwd=workdir, env=env_with(tmp), stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+
+
+def wait_for_rows(path: Path, rows: int, proc: subprocess.Popen, limit: float = 300.0) -> None:
+    deadline = time.monotonic() + limit
+    while time.monotonic() < deadline:
+        if path.is_file() and path.read_text().count("\n") > rows:
+            return
+        assert proc.poll() is None, proc.communicate()
+        time.sleep(0.05)
+    pytest.fail(f"{path} did not reach {rows} rows")
+
+
+def assert_prefix_of_a_complete_run(workdir, tmp, header, rows):
+    """Every row is complete and equals the same row of an uninterrupted run."""
+    assert rows and all(len(r) == len(header) for r in rows)
+    t_last = rows[-1][0]
+    done = cli("run", "lane-change", "--stop-time", repr(t_last), "--out", "reference", cwd=workdir, tmp=tmp)
+    assert done.returncode == 0, done.stderr
+    ref_header, ref_rows = read_csv(workdir / "reference" / "lane-change.csv")
+    assert ref_header == header and len(ref_rows) == len(rows)
+    for got, want in zip(rows, ref_rows):
+        assert got == pytest.approx(want, rel=1e-12, abs=1e-12)
+
+
+@pytest.mark.parametrize(("sig", "status"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_an_interrupt_ends_the_run_with_its_results_and_no_leftovers(workdir, tmpdir_env, sig, status):
+    out = f"interrupted-{sig.name}"
+    proc = start_long_run(workdir, tmpdir_env, out)
+    wait_for_rows(workdir / out / "lane-change.csv", 100, proc)
+    proc.send_signal(sig)
+    stdout, stderr = proc.communicate(timeout=300)
+    assert proc.returncode == status, stderr
+    assert "Traceback" not in stderr
+    lines = [line for line in stderr.strip().splitlines() if not line.startswith("run took")]
+    assert len(lines) == 1 and f"interrupted by {sig.name} at t = " in lines[0], stderr
+    header, rows = read_csv(workdir / out / "lane-change.csv")
+    summary = json.loads((workdir / out / "lane-change.json").read_text())
+    assert summary["status"] == "interrupted" and summary["end_time"] == rows[-1][0] < 600
+    for picture in ("lane-change_time.png", "lane-change_path.png"):
+        assert (workdir / out / picture).stat().st_size > 1000
+    assert leftovers(tmpdir_env) == []
+    assert stdout == ""
+    assert_prefix_of_a_complete_run(workdir, tmpdir_env, header, rows[:120])
+
+
+def test_a_killed_run_leaves_complete_rows_and_the_next_run_removes_its_folder(workdir, tmpdir_env):
+    proc = start_long_run(workdir, tmpdir_env, "killed")
+    path = workdir / "killed" / "lane-change.csv"
+    wait_for_rows(path, 150, proc)
+    seen = path.read_text().count("\n")
+    proc.kill()
+    proc.communicate(timeout=60)
+    header, rows = read_csv(path)
+    assert len(rows) + 1 >= seen  # nothing flushed before the kill is lost (flushed at every step)
+    assert [p.startswith("bicycle-cosim-") for p in leftovers(tmpdir_env)] == [True]  # the killed run's
+    assert_prefix_of_a_complete_run(workdir, tmpdir_env, header, rows)  # a new run: it removes it
+    assert leftovers(tmpdir_env) == []
+
+
+# -- 2. the output folder is checked first -------------------------------------------------------------
+@pytest.mark.parametrize(("out", "text"), [
+    ("a-file", "exists and is not a folder"),
+    ("a-file/below", "cannot write results there"),
+    ("/dev/full", "exists and is not a folder"),
+    ("/sys", "cannot write results there"),  # a folder even root cannot write in
+])
+def test_a_bad_output_folder_is_one_line_before_anything_is_loaded(workdir, tmpdir_env, out, text):
+    (workdir / "a-file").write_text("not a folder")
+    done = cli("run", "lane-change", "--out", out, cwd=workdir, tmp=tmpdir_env)
+    one_line_error(done, 2, f"--out {out}: {text}")
+    assert leftovers(tmpdir_env) == []  # no FMU was extracted
+
+
+def test_a_read_only_folder_as_a_non_root_user(workdir, tmp_path):
+    if os.geteuid() != 0:
+        folder = tmp_path / "read-only"
+        folder.mkdir()
+        folder.chmod(0o500)
+        done = cli("run", "lane-change", "--out", str(folder), cwd=workdir, tmp=tmp_path)
+        one_line_error(done, 2, "cannot write results there")
+        return
+    try:
+        runs = subprocess.run([sys.executable, "-c", "pass"], user=65534, capture_output=True,
+                              check=False).returncode == 0
+    except PermissionError:
+        runs = False
+    if not runs:
+        pytest.skip("running as root, and the user nobody cannot run this Python (its home is private); "
+                    "the unwritable-folder case is covered by --out /sys")
+    folder = tmp_path / "read-only"
+    folder.mkdir()
+    folder.chmod(0o555)
+    done = subprocess.run([sys.executable, "-m", "cosim", "run", "lane-change", "--out", str(folder)],
+                          user=65534, capture_output=True, text=True, cwd=workdir, check=False, timeout=600)
+    one_line_error(done, 2, "cannot write results there")
+
+
+# -- 3. stop times ------------------------------------------------------------------------------------
+@pytest.mark.parametrize(("h", "times", "last"), [
+    (0.6, [0.0, 0.6, 1.0], 0.4),
+    (0.3, [0.0, 0.3, 0.6, 0.9, 1.0], 0.1),
+    (0.1, [round(0.1 * k, 1) for k in range(11)], None),
+])
+def test_runs_end_exactly_at_the_stop_time_at_decimal_points(workdir, tmpdir_env, h, times, last):
+    done = cli("run", "lane-change", "--stop-time", "1", "--step", repr(h), "--out", f"stop-{h}",
+               cwd=workdir, tmp=tmpdir_env)
+    assert done.returncode == 0, done.stderr
+    _, rows = read_csv(workdir / f"stop-{h}" / "lane-change.csv")
+    assert [r[0] for r in rows] == times  # exactly: 0.9, not 0.8999999999999999
+    summary = json.loads((workdir / f"stop-{h}" / "lane-change.json").read_text())
+    assert summary["end_time"] == 1.0
+    if last is None:
+        assert summary["last_step"] is None
+    else:
+        assert summary["last_step"] == pytest.approx(last, abs=1e-12)
+        assert "the last step was" in done.stdout
+
+
+@pytest.mark.parametrize(("args", "text"), [
+    (("--stop-time", "1", "--step", "5"), "step = 5.0: larger than the run"),
+    (("--step", "0"), "step = 0.0: must be positive and finite"),
+    (("--step", "-0.01"), "step = -0.01: must be positive and finite"),
+    (("--step", "nan"), "step = nan: must be positive and finite"),
+    (("--stop-time", "inf"), "stop time = inf: must be finite"),
+    (("--stop-time", "-1"), "stop time = -1.0: must be after the start time"),
+    (("--step", "1e-300"), "communication steps"),
+])
+def test_bad_times_are_one_line(workdir, tmpdir_env, args, text):
+    one_line_error(cli("run", "lane-change", *args, "--out", "times", cwd=workdir, tmp=tmpdir_env), 2, text)
+
+
+# -- 4. failed runs exit 1 ----------------------------------------------------------------------------
+def write_scenario(folder: Path, name: str, body: str) -> Path:
+    path = folder / f"{name}.toml"
+    path.write_text('system = "BicycleRider.ssp"\nstop_time = 2.0\nstep = 0.01\n' + body, encoding="utf-8")
+    return path
+
+
+def test_a_failed_step_exits_1_with_the_results_so_far_and_no_leftovers(workdir, tmpdir_env):
+    path = write_scenario(workdir, "absurd-push", '[[disturbances]]\ncomponent = "bicycle"\n'
+                          'variable = "lateralForce"\ntimes = [0.0, 0.5]\nvalues = [0.0, 1e308]\n')
+    done = cli("run", str(path), "--out", "failed", cwd=workdir, tmp=tmpdir_env)
+    assert done.returncode == 1, done.stderr
+    assert "input lateralForce = 1e+308 at t = 0.5 s" in done.stderr and "Traceback" not in done.stderr
+    _, rows = read_csv(workdir / "failed" / "absurd-push.csv")
+    assert rows[-1][0] == 0.5
+    assert json.loads((workdir / "failed" / "absurd-push.json").read_text())["status"] == "error"
+    assert leftovers(tmpdir_env) == []
+
+
+def test_a_start_time_beyond_the_resolution_of_time_is_refused(workdir, tmpdir_env):
+    path = write_scenario(workdir, "late", "start_time = 1e15\n").read_text()
+    late = workdir / "late.toml"
+    late.write_text(path.replace("stop_time = 2.0", "stop_time = 1.0000000000000002e15"), encoding="utf-8")
+    done = cli("run", str(late), "--out", "late", cwd=workdir, tmp=tmpdir_env)
+    assert done.returncode in (1, 2), done.stderr
+    assert "Traceback" not in done.stderr
+
+
+# -- 5. no silent coercion ----------------------------------------------------------------------------
+@pytest.mark.parametrize(("body", "text"), [
+    ("[parameters.rider]\nmaneuver = 1.9\n", "parameters.rider.maneuver = 1.9: 'maneuver' is an Integer"),
+    ("[parameters.rider]\nmaneuver = 4294967297\n", "'maneuver' is an Integer: outside the 32-bit range"),
+    ("[parameters.bicycle]\nspeed_start = true\n", "speed_start = True: 'speed_start' is a Real"),
+    ("[parameters.bicycle]\nspeed_start = \"fast\"\n", "speed_start = 'fast': 'speed_start' is a Real"),
+    ("[parameters.rider]\nmaneuver = \"two\"\n", "'maneuver' is an Integer: give an integer"),
+    ("[parameters.bicycle]\nw = 20.0\n", "w = 20.0: outside the declared min 0.1 and max 10.0 of 'w'"),
+])
+def test_values_are_checked_against_the_variable_type_before_they_are_set(workdir, tmpdir_env, body, text):
+    path = write_scenario(workdir, "typed", body)
+    one_line_error(cli("run", str(path), "--out", "typed", cwd=workdir, tmp=tmpdir_env), 2, text)
+
+
+@pytest.mark.parametrize(("item", "text"), [
+    ("rider.maneuver=3.7", "--set rider.maneuver = 3.7: 'maneuver' is an Integer"),
+    ("bicycle.speed_start=fast", "--set bicycle.speed_start = 'fast': 'speed_start' is a Real"),
+    ("bicycle.speed_start=true", "'speed_start' is a Real: give a number"),
+])
+def test_set_values_are_checked_too(workdir, tmpdir_env, item, text):
+    one_line_error(cli("run", "lane-change", "--set", item, "--out", "typed", cwd=workdir, tmp=tmpdir_env),
+                   2, text)
+
+
+def test_every_problem_is_listed_together(workdir, tmpdir_env):
+    done = cli("run", "lane-change", "--set", "rider.maneuver=3.7", "--set", "bicycle.speed_start=true",
+               "--out", "typed", cwd=workdir, tmp=tmpdir_env)
+    one_line_error(done, 2, "maneuver")
+    assert "speed_start" in done.stderr and len(done.stderr.strip().splitlines()) == 2
+
+
+# -- 6. input files ----------------------------------------------------------------------------------
+@pytest.mark.parametrize(("content", "text"), [
+    (b"stop_time = 1.0\nstep = 0.01\ndescription = \"caf\xe9\"\n", "not UTF-8 text"),
+    ("stop_time = 1.0\nstep = 0.01\n".encode("utf-16"), "not UTF-8 text"),
+    (b"a = " + b"[" * 50000 + b"]" * 50000 + b"\n", "nested too deeply"),
+    (b"stop_time = = 1\n", "not valid TOML"),
+])
+def test_a_bad_toml_file_is_one_line(workdir, tmpdir_env, content, text):
+    path = workdir / "bad.toml"
+    path.write_bytes(content)
+    one_line_error(cli("run", str(path), "--out", "bad", cwd=workdir, tmp=tmpdir_env), 2, text)
+
+
+def test_an_unreadable_system_package_is_one_line(workdir, tmpdir_env):
+    (workdir / "folder.ssp").mkdir(exist_ok=True)
+    one_line_error(cli("run", "lane-change", "--ssp", "folder.ssp", "--out", "bad", cwd=workdir,
+                       tmp=tmpdir_env), 2, "folder.ssp")
+
+
+def repack(source: Path, target: Path, fmu_member: str, change) -> Path:  # noqa: ANN001
+    """Copy the SSP ``source`` to ``target`` with one FMU inside changed by ``change(name, data)``."""
+    import io
+
+    with zipfile.ZipFile(source) as ssp, zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as out:
+        for item in ssp.infolist():
+            data = ssp.read(item)
+            if item.filename == fmu_member:
+                buffer = io.BytesIO()
+                with zipfile.ZipFile(io.BytesIO(data)) as fmu, zipfile.ZipFile(buffer, "w") as new:
+                    for member in fmu.infolist():
+                        changed = change(member.filename, fmu.read(member))
+                        if changed is not None:
+                            new.writestr(member, changed)
+                data = buffer.getvalue()
+            out.writestr(item, data)
+    return target
+
+
+def test_an_fmu_without_its_binary_is_one_line(workdir, tmpdir_env):
+    ssp = repack(workdir / "dist" / "BicycleRider.ssp", workdir / "no-binary.ssp", "resources/Bicycle.fmu",
+                 lambda name, data: None if name.startswith("binaries/linux64/") else data)
+    done = cli("run", "lane-change", "--ssp", str(ssp), "--out", "bad", cwd=workdir, tmp=tmpdir_env)
+    one_line_error(done, 1, "bicycle: Bicycle.fmu: no binary for this platform")
+    assert leftovers(tmpdir_env) == []
+
+
+def test_a_truncated_binary_is_one_line_never_a_signal(workdir, tmpdir_env):
+    def truncate(name, data):  # noqa: ANN001, ANN202
+        return data[: len(data) // 2] if name.startswith("binaries/linux64/") and name.endswith(".so") else data
+    ssp = repack(workdir / "dist" / "BicycleRider.ssp", workdir / "truncated.ssp", "resources/Rider.fmu",
+                 truncate)
+    done = cli("run", "lane-change", "--ssp", str(ssp), "--out", "bad", cwd=workdir, tmp=tmpdir_env)
+    one_line_error(done, 1, "truncated")
+    assert "rider: Rider.fmu: binaries/linux64/" in done.stderr
+    assert leftovers(tmpdir_env) == []
+
+
+# -- 7., 8. a long description, an empty system --------------------------------------------------------
+def test_a_long_description_is_cut_in_the_plots(workdir, tmpdir_env):
+    path = write_scenario(workdir, "verbose", f'description = "{"lorem ipsum " * 90_000}"\n')
+    done = cli("run", str(path), "--stop-time", "0.5", "--out", "verbose", cwd=workdir, tmp=tmpdir_env,
+               timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert (workdir / "verbose" / "verbose_time.png").stat().st_size > 1000
+    from cosim.plots import TITLE_LENGTH, _title
+    assert len(_title("lorem ipsum " * 90_000)) == TITLE_LENGTH
+
+
+def test_a_system_with_no_component_left_is_an_error(workdir, tmpdir_env):
+    done = cli("run", "lane-change", "--without", "rider", "--without", "bicycle", "--out", "empty",
+               cwd=workdir, tmp=tmpdir_env)
+    one_line_error(done, 2, "no component left to simulate")
+
+
+# -- 10. a zip bomb -----------------------------------------------------------------------------------
+def test_a_zip_bomb_is_refused_in_one_line(workdir, tmpdir_env):
+    bomb = workdir / "bomb.ssp"
+    with zipfile.ZipFile(workdir / "dist" / "BicycleRider.ssp") as ssp, \
+            zipfile.ZipFile(bomb, "w", zipfile.ZIP_DEFLATED) as out:
+        for item in ssp.infolist():
+            out.writestr(item, ssp.read(item))
+        with out.open("resources/zeros.bin", "w") as f:
+            for _ in range(64):
+                f.write(bytes(1 << 20))  # 64 MiB of zeros: about 64 KiB compressed
+    assert bomb.stat().st_size < 2 << 20
+    done = cli("run", "lane-change", "--ssp", str(bomb), "--out", "bomb", cwd=workdir, tmp=tmpdir_env)
+    one_line_error(done, 2, "bomb.ssp: member 'resources/zeros.bin': compressed more than 100 to 1")
+    assert leftovers(tmpdir_env) == []
+
+
+# -- 13. a closed pipe ----------------------------------------------------------------------------------
+def test_a_closed_pipe_ends_quietly(workdir, tmpdir_env):
+    read_end, write_end = os.pipe()
+    os.close(read_end)  # the reader is gone before anything is written
+    try:
+        done = subprocess.run([sys.executable, "-m", "cosim", "list"], stdout=write_end, stderr=subprocess.PIPE,
+                              text=True, cwd=workdir, env=env_with(tmpdir_env), timeout=120, check=False)
+    finally:
+        os.close(write_end)
+    assert done.returncode == 0
+    assert done.stderr == ""
+
+
+def test_help_documents_the_exit_statuses(workdir, tmpdir_env):
+    done = cli("run", "--help", cwd=workdir, tmp=tmpdir_env)
+    for status in ("0 ", "1 ", "2 ", "130", "143"):
+        assert f"\n  {status}" in done.stdout
