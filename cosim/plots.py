@@ -8,17 +8,29 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
-import matplotlib as mpl
-
-mpl.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
-from matplotlib.animation import FuncAnimation, PillowWriter
 
 from .master import RunResult
 
+if TYPE_CHECKING:
+    import matplotlib.pyplot as plt
+
 __all__ = ["animate", "plot_path", "plot_time_histories"]
+
+
+def pyplot() -> Any:
+    """The pyplot module of matplotlib on the Agg backend, imported when the first picture is drawn.
+
+    (Importing matplotlib takes about a second; a run that stops at bad input never draws.)
+    """
+    import matplotlib as mpl
+
+    mpl.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
 
 
 def _get(result: RunResult, column: str) -> np.ndarray | None:
@@ -48,6 +60,7 @@ def plot_time_histories(result: RunResult, path: Path, title: str = "") -> Path:
         ("speed [m/s]", [("bicycle.speed", "speed")]),
         ("torque [N m]", [("rider.steerTorque", "steer torque"), ("rider.driveTorque", "drive torque")]),
     ]
+    plt = pyplot()
     fig, axes = plt.subplots(len(panels), 1, figsize=(8, 9), sharex=True)
     for ax, (label, curves) in zip(axes, panels):
         drawn = False
@@ -74,6 +87,7 @@ def plot_time_histories(result: RunResult, path: Path, title: str = "") -> Path:
 
 def plot_path(result: RunResult, path: Path, title: str = "") -> Path:
     """Top view: rear and front contact tracks and the rider's reference path."""
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(8, 6))
     ref_x, ref_y = _get(result, "rider.pathX"), _get(result, "rider.pathY")
     if ref_x is not None and ref_y is not None:
@@ -112,6 +126,9 @@ def animate(result: RunResult, path: Path, fps: int = 15, max_frames: int = 240)
     frames = np.searchsorted(t, np.linspace(t[0], t[-1], n))
     frames = np.clip(frames, 0, len(t) - 1)
 
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    plt = pyplot()
     fig, (back, top) = plt.subplots(1, 2, figsize=(9, 4.5))
     height = 1.1  # m, drawn height of the rider's shoulders above the contact line
     back.set_xlim(-1.2, 1.2)
