@@ -1,4 +1,4 @@
-"""Command line: ``python -m cosim run SCENARIO [options]`` and ``python -m cosim list``.
+"""Command line: ``python -m cosim run SCENARIO``, ``sweep SWEEP``, ``list`` and ``build``.
 
 The parser only maps options onto :func:`cosim.run.run_scenario` (its ``dest``
 names are that function's keywords).  Problems are reported in one line per
@@ -84,10 +84,62 @@ def create_command_parser(parser: argparse.ArgumentParser) -> None:
                           "(repeatable; before --set)")
     run.add_argument("--dist", dest="dist", help="folder of the built FMUs, which must then hold the system "
                      "(default: ./dist if there, else a per-user cache, built into once)")
-    sub.add_parser("list", help="list the bundled scenarios")
+    sub.add_parser("list", help="list the bundled scenarios and sweeps")
+    sweep = sub.add_parser("sweep", help="run many cases of a scenario on Dask: a table, a map",
+                           epilog=EXIT_STATUSES, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sweep.add_argument("sweep", help="a bundled sweep's name (self-stability, rider-envelope) or a .toml")
+    sweep.add_argument("--out", dest="out", default="results", help="results folder (default: results)")
+    sweep.add_argument("--scheduler", dest="scheduler", metavar="ADDRESS",
+                       help="a running Dask scheduler, e.g. tcp://127.0.0.1:8786 (default: a local cluster)")
+    sweep.add_argument("--workers", dest="workers", type=int,
+                       help="workers of the local cluster (default: one per core)")
+    sweep.add_argument("--keep-series", dest="keep_series", action="store_true",
+                       help="also write each case's time series, <out>/<sweep>/case-<n>.csv")
+    sweep.add_argument("--ssp", dest="ssp", help="system package (default: the scenario's, found as for run)")
+    sweep.add_argument("--dist", dest="dist", help="folder of the built FMUs (as for run)")
     build = sub.add_parser("build", help="build the FMUs and the system package "
                            "(what python build_fmu.py builds in a checkout)")
     build.add_argument("--dist", dest="dist", default="dist", help="output folder (default: dist)")
+
+
+def _case_progress(stream=sys.stderr) -> Callable[[int, int], None]:  # noqa: ANN001
+    """Cases done: a bar redrawn on a terminal; elsewhere a line at every tenth of the cases."""
+    tty = stream.isatty()
+    last = [-1]
+
+    def report(done: int, total: int) -> None:
+        if tty:
+            filled = 25 * done // total
+            stream.write(f"\r[{'#' * filled:<25}] {done}/{total} cases")
+            if done == total:
+                stream.write("\n")
+        elif 10 * done // total > last[0]:
+            last[0] = 10 * done // total
+            stream.write(f"{done}/{total} cases\n")
+        stream.flush()
+
+    return report
+
+
+def _sweep(args: dict[str, Any]) -> int:
+    from .run import run_sweep
+
+    with _Interrupts() as interrupts:
+        try:
+            rows, files = run_sweep(**args, progress=_case_progress(), stop=interrupts.reason)
+        except CosimError as err:
+            return _error(err)
+    failed = sum(r["status"] not in ("completed", "terminated") for r in rows)
+    fell = sum(bool(r.get("fell")) for r in rows)
+    if interrupts.received is not None:
+        print(f"sweep interrupted by {interrupts.received.name}: {len(rows)} cases finished, "
+              f"in {files.table}", file=sys.stderr)
+        return _SIGNAL_EXIT[interrupts.received]
+    print(f"{len(rows)} cases: {fell} fell, {failed} failed (see their status and message)")
+    print(f"results: {files.table}  {files.summary}")
+    if files.picture is not None:
+        print(f"plot: {files.picture}")
+    return 0
 
 
 def _build(folder: str) -> int:
@@ -170,9 +222,15 @@ def main(argv: list[str] | None = None) -> int:
         if command == "list":
             for name in list_scenarios():
                 print(f"{name:16s} {load_scenario(name).description}")
+            from .sweep import list_sweeps, load_sweep
+
+            for name in list_sweeps():
+                print(f"{name:16s} (sweep) {load_sweep(name).description}")
             status = 0
         elif command == "build":
             status = _build(args["dist"])
+        elif command == "sweep":
+            status = _sweep(args)
         else:
             status = _run(args)
         sys.stdout.flush()  # a closed pipe shows here, not at exit

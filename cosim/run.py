@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -14,8 +15,8 @@ from .master import Connection, RunResult, prepare, simulate
 from .scenario import load_scenario
 from .workdir import run_folder
 
-__all__ = ["BUNDLED_PARAMETERS", "Outputs", "bundled_parameter_sets", "parse_parameters", "parse_set",
-           "run_scenario"]
+__all__ = ["BUNDLED_PARAMETERS", "Outputs", "SweepOutputs", "bundled_parameter_sets", "parse_parameters",
+           "parse_set", "run_scenario", "run_sweep"]
 
 BUNDLED_PARAMETERS = Path(__file__).parent / "parameters"  # the measured bicycles as .ssv files
 
@@ -193,3 +194,79 @@ def run_scenario(scenario: str, *, stop_time: float | None = None, step: float |
         animation=plots.animate(result, folder / f"{sc.name}.gif") if animate else None,
     )
     return result, files
+
+
+@dataclass(frozen=True)
+class SweepOutputs:
+    """Files a sweep wrote."""
+
+    table: Path
+    summary: Path
+    picture: Path | None
+    series: list[Path]
+
+
+def run_sweep(sweep: str, *, out: str | Path = "results", scheduler: str | None = None,
+              workers: int | None = None, keep_series: bool = False, ssp: str | Path | None = None,
+              dist: str | Path | None = None, progress: Callable[[int, int], None] | None = None,
+              stop: Callable[[], str | None] | None = None) -> tuple[list[dict[str, Any]], SweepOutputs]:
+    """Run a sweep (:mod:`cosim.sweep`) on Dask and write its table, summary and picture.
+
+    Parameters
+    ----------
+    sweep : str
+        A bundled sweep's name (``self-stability``) or a sweep file.
+    out : path
+        Folder for ``<sweep>.csv``, ``<sweep>.json``, ``<sweep>.png`` (and
+        ``<sweep>/case-<n>.csv`` with ``keep_series``).
+    scheduler : str, optional
+        Address of a Dask scheduler; None: a local cluster.
+    workers : int, optional
+        Workers of the local cluster (None: one per core).
+    keep_series : bool
+        Also write each case's time series.
+    ssp, dist : path, optional
+        The system package, as for :func:`run_scenario`.
+    progress : callable, optional
+        Called with (cases done, cases).
+    stop : callable, optional
+        Asked after each case; a reason ends the sweep with the finished rows.
+    """
+    import json
+    import time
+
+    from . import sweep_report
+    from .dist import find_system
+    from .sweep import load_sweep, run_cases
+
+    folder = results.check_folder(out)
+    sw = load_sweep(sweep)
+    if workers is not None and workers < 1:
+        msg = f"--workers {workers}: must be at least 1"
+        raise CosimError(msg)
+    path = Path(ssp) if ssp else find_system(dist, sw.scenario.system)
+    if not path.is_file():
+        msg = f"system {path} not found"
+        raise CosimError(msg)
+    started = time.perf_counter()
+    rows = run_cases(sw, path, scheduler=scheduler, workers=workers, keep_series=keep_series,
+                     progress=progress, stop=stop)
+    wall = time.perf_counter() - started
+    reason = stop() if stop is not None else None
+    n_cases = len(sw.cases())
+    table = sweep_report.write_table(sw, rows, folder / f"{sw.name}.csv")
+    series = sweep_report.write_series(rows, folder / sw.name) if keep_series else []
+    statuses: dict[str, int] = {}
+    for row in rows:
+        statuses[row["status"]] = statuses.get(row["status"], 0) + 1
+    summary = folder / f"{sw.name}.json"
+    summary.write_text(json.dumps({
+        "sweep": sw.name, "description": sw.description, "scenario": sw.scenario_ref,
+        "status": "interrupted" if reason and len(rows) < n_cases else "completed",
+        "cases": n_cases, "finished": len(rows), "statuses": statuses,
+        "fell": sum(bool(r.get("fell")) for r in rows), "wall_time": wall,
+        "cases_per_second": len(rows) / wall if wall > 0 else None,
+        "scheduler": scheduler or f"local cluster, {workers or os.cpu_count()} workers",
+    }, indent=2) + "\n", encoding="utf-8")
+    picture = sweep_report.plot_sweep(sw, rows, folder / f"{sw.name}.png")
+    return rows, SweepOutputs(table=table, summary=summary, picture=picture, series=series)

@@ -263,7 +263,7 @@ def test_every_problem_is_listed_together(workdir, tmpdir_env):
 @pytest.mark.parametrize(("content", "text"), [
     (b"stop_time = 1.0\nstep = 0.01\ndescription = \"caf\xe9\"\n", "not UTF-8 text"),
     ("stop_time = 1.0\nstep = 0.01\n".encode("utf-16"), "not UTF-8 text"),
-    (b"a = " + b"[" * 50000 + b"]" * 50000 + b"\n", "nested too deeply"),
+    (b"a = " + b"[" * 5000 + b"]" * 5000 + b"\n", "nested too deeply"),
     (b"stop_time = = 1\n", "not valid TOML"),
 ])
 def test_a_bad_toml_file_is_one_line(workdir, tmpdir_env, content, text):

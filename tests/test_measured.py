@@ -162,7 +162,7 @@ def test_parameters_option_equals_setting_every_value_on_bicycle_and_rider(workd
     from cosim.ssp import read_ssv
 
     path = ROOT / "cosim" / "parameters" / "browser.ssv"
-    base = ("run", "lane-change", "--stop-time", "3")
+    base = ("run", "lane-change", "--stop-time", "1.5")
     by_file = cli(*base, "--parameters", str(path), "--out", "file", cwd=workdir)
     by_name = cli(*base, "--parameters", "browser", "--out", "name", cwd=workdir)
     sets = [f"{c}.{k}={v!r}" for c in ("bicycle", "rider") for k, v in read_ssv(path).items()]

@@ -1,0 +1,423 @@
+"""Sweeps: many co-simulations of one scenario over axes of values, run on Dask.
+
+A sweep file (TOML) names a scenario and its axes::
+
+    description = "Where does the uncontrolled bicycle recover by itself?"
+    scenario = "slow-balance"            # bundled, or a .toml path (relative to this file)
+    without = ["rider"]                  # components to leave out
+    stop_time = 20.0                     # optional overrides of the scenario's
+    step = 0.01
+    metric = "fell"                      # what the heat map shows (see METRICS)
+
+    [set]                                # the same value in every case
+    "bicycle.roll_start" = 0.0
+
+    [axes]                               # any value a scenario can set
+    "bicycle.speed_start" = {from = 0.5, to = 10.0, num = 20}   # a grid
+    "bicycle.rollRate_start" = [0.05, 0.5, 1.0]                # a list
+    "rider.maxRollReference" = {low = 0.1, high = 0.4}         # random, uniform
+
+    [random]                             # with random axes: how many samples, which seed
+    samples = 50
+    seed = 1
+
+    [ties]                               # values tied to an axis
+    "rider.targetSpeed" = "bicycle.speed_start"
+
+    [plot]
+    lines = "weave-capsize"              # the linear weave and capsize speeds on the speed axis
+
+The cases are the product of the grid and list axes (first axis slowest),
+crossed with the random samples (drawn with numpy's PCG64 from the seed).
+Each case is one co-simulation through the same master as ``run``
+(:func:`cosim.master.prepare` and :func:`cosim.master.simulate`): its row
+is the same whether it runs alone, in a local cluster or on any Dask
+cluster, bit for bit on one machine.  A case that fails (a bad value,
+fmi2Error, fmi2Fatal) is a row with its status and message.  Each row
+carries the command that runs the case alone (``command``).
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+import math
+import os
+import shlex
+import time
+import tomllib
+from dataclasses import dataclass, field
+from decimal import Decimal
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import CosimError, ScenarioError
+from .master import Connection, RunResult, prepare, simulate
+from .scenario import Scenario, load_scenario
+
+__all__ = ["METRICS", "SWEEP_DIR", "Case", "Sweep", "case_metrics", "list_sweeps", "load_sweep",
+           "run_case", "run_cases"]
+
+SWEEP_DIR = Path(__file__).parent / "sweeps"
+METRICS = ("fell", "fall_time", "max_abs_roll", "final_abs_roll", "recovered", "final_lateral_error",
+           "settling_time", "steer_torque_peak", "steer_torque_rms")
+SETTLED = 0.1  # settling: |roll| stays within this fraction of its peak from then on
+_KEYS = {"description", "scenario", "without", "stop_time", "step", "metric", "axes", "random", "ties",
+         "plot", "set"}
+
+
+@dataclass(frozen=True)
+class Case:
+    """One co-simulation of a sweep: its number and the values it sets (``component.variable``)."""
+
+    index: int
+    values: dict[str, Any]
+
+    def overrides(self) -> dict[str, dict[str, Any]]:
+        """``{component: {variable: value}}``."""
+        out: dict[str, dict[str, Any]] = {}
+        for key, value in self.values.items():
+            component, variable = key.split(".", 1)
+            out.setdefault(component, {})[variable] = value
+        return out
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """A sweep read from TOML (see the module docstring)."""
+
+    name: str
+    description: str
+    scenario: Scenario
+    scenario_ref: str  # how ``run`` names the scenario (a bundled name or a path)
+    axes: dict[str, tuple[Any, ...] | None]  # None: a random axis
+    random: dict[str, tuple[float, float]] = field(default_factory=dict)
+    samples: int = 0
+    seed: int = 0
+    ties: dict[str, str] = field(default_factory=dict)
+    fixed: dict[str, Any] = field(default_factory=dict)
+    without: tuple[str, ...] = ()
+    stop_time: float | None = None
+    step: float | None = None
+    metric: str = "fell"
+    lines: str = ""
+
+    def cases(self) -> list[Case]:
+        """Every case, numbered from 0."""
+        grid = [(k, v) for k, v in self.axes.items() if v is not None]
+        names = [k for k, _ in grid]
+        combos = list(itertools.product(*(v for _, v in grid))) if grid else [()]
+        draws: list[dict[str, float]] = [{}]
+        if self.random:
+            rng = np.random.Generator(np.random.PCG64(self.seed))
+            draws = [{k: float(rng.uniform(low, high)) for k, (low, high) in self.random.items()}
+                     for _ in range(self.samples)]
+        out = []
+        for combo in combos:
+            for draw in draws:
+                values = dict(self.fixed) | dict(zip(names, combo)) | draw
+                values |= {tied: values[axis] for tied, axis in self.ties.items()}
+                out.append(Case(len(out), values))
+        return out
+
+    def command(self, case: Case) -> str:
+        """The command line that runs ``case`` alone."""
+        words = ["python", "-m", "cosim", "run", self.scenario_ref]
+        if self.stop_time is not None:
+            words += ["--stop-time", repr(self.stop_time)]
+        if self.step is not None:
+            words += ["--step", repr(self.step)]
+        for component in self.without:
+            words += ["--without", component]
+        for key, value in case.values.items():
+            text = ("true" if value else "false") if isinstance(value, bool) else (
+                repr(value) if isinstance(value, float) else str(value))
+            words += ["--set", f"{key}={text}"]
+        return shlex.join(words)
+
+
+def _axis(key: str, spec: Any, where: str, problems: list[str]) -> tuple[Any, ...]:
+    if isinstance(spec, list):
+        if not spec:
+            problems.append(f"{where}: axes.{key}: an empty list")
+        return tuple(spec)
+    if isinstance(spec, dict) and set(spec) == {"from", "to", "num"}:
+        low, high, num = spec["from"], spec["to"], spec["num"]
+        finite = all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+                     for v in (low, high))
+        if not (finite and isinstance(num, int) and not isinstance(num, bool) and num >= 1):
+            problems.append(f"{where}: axes.{key}: from and to must be finite numbers, "
+                            "num a positive integer")
+            return ()
+        if num == 1:
+            return (float(low),)
+        first, span = Decimal(repr(float(low))), Decimal(repr(float(high))) - Decimal(repr(float(low)))
+        return tuple(float(first + span * k / (num - 1)) for k in range(num))  # 0.3, not 0.30000000000000004
+    if isinstance(spec, dict) and set(spec) == {"low", "high"}:
+        low, high = spec["low"], spec["high"]
+        if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+                   for v in (low, high)) or not low < high:
+            problems.append(f"{where}: axes.{key}: low and high must be finite numbers, low < high")
+            return (0.0, 1.0)
+        return (float(low), float(high))
+    problems.append(f"{where}: axes.{key} = {spec!r}: give a list, {{from, to, num}} or {{low, high}}")
+    return ()
+
+
+def parse_sweep(data: dict[str, Any], name: str, where: str, base: Path | None = None) -> Sweep:
+    """Build a Sweep from TOML data, listing every problem at once."""
+    problems = [f"{where}: unknown key {key!r}" for key in sorted(set(data) - _KEYS)]
+    ref = data.get("scenario")
+    scenario = None
+    if not isinstance(ref, str) or not ref:
+        problems.append(f"{where}: scenario: give a bundled scenario's name or a .toml file")
+    else:
+        if ref.endswith(".toml") and base is not None and not Path(ref).is_absolute():
+            ref = str((base / ref).resolve())
+        try:
+            scenario = load_scenario(ref)
+        except ScenarioError as err:
+            problems.append(str(err))
+    axes_data = data.get("axes", {})
+    axes: dict[str, Any] = {}
+    random: dict[str, tuple[float, float]] = {}
+    if not isinstance(axes_data, dict) or not axes_data:
+        problems.append(f"{where}: [axes] must name at least one axis")
+        axes_data = {}
+    for key, spec in axes_data.items():
+        if key.count(".") < 1 or not all(key.split(".", 1)):
+            problems.append(f"{where}: axes.{key}: name it COMPONENT.VARIABLE")
+        values = _axis(key, spec, where, problems)
+        if isinstance(spec, dict) and set(spec) == {"low", "high"}:
+            random[key] = values  # type: ignore[assignment]
+            axes[key] = None
+        else:
+            axes[key] = values
+    random_spec = data.get("random", {})
+    samples, seed = 0, 0
+    if random:
+        samples, seed = random_spec.get("samples"), random_spec.get("seed", 0)
+        if not (isinstance(samples, int) and not isinstance(samples, bool) and samples >= 1):
+            problems.append(f"{where}: random.samples = {samples!r}: a positive integer, with random axes")
+            samples = 0
+        if not (isinstance(seed, int) and not isinstance(seed, bool) and seed >= 0):
+            problems.append(f"{where}: random.seed = {seed!r}: a non-negative integer")
+            seed = 0
+    ties = data.get("ties", {})
+    if not isinstance(ties, dict) or not all(isinstance(v, str) for v in ties.values()):
+        problems.append(f"{where}: [ties] maps COMPONENT.VARIABLE to an axis name")
+        ties = {}
+    problems += [f"{where}: ties.{tied} = {axis!r}: no such axis" for tied, axis in ties.items()
+                 if axis not in axes]
+    without = data.get("without", [])
+    if not isinstance(without, list) or not all(isinstance(w, str) for w in without):
+        problems.append(f"{where}: without = {without!r}: a list of component names")
+        without = []
+    fixed = data.get("set", {})
+    if not isinstance(fixed, dict) or any(isinstance(v, (dict, list)) for v in fixed.values()):
+        problems.append(f"{where}: [set] maps COMPONENT.VARIABLE to one value each")
+        fixed = {}
+    problems += [f"{where}: set.{key}: name it COMPONENT.VARIABLE" for key in fixed
+                 if key.count(".") < 1 or not all(key.split(".", 1))]
+    times = {}
+    for key in ("stop_time", "step"):
+        value = data.get(key)
+        if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))):
+            problems.append(f"{where}: {key} = {value!r}: a number")
+            value = None
+        times[key] = None if value is None else float(value)
+    metric = data.get("metric", "fell")
+    if metric not in METRICS:
+        problems.append(f"{where}: metric = {metric!r}: one of {', '.join(METRICS)}")
+    plot = data.get("plot", {})
+    lines = plot.get("lines", "") if isinstance(plot, dict) else ""
+    if lines not in ("", "weave-capsize"):
+        problems.append(f"{where}: plot.lines = {lines!r}: only 'weave-capsize'")
+    if problems or scenario is None:
+        raise ScenarioError("\n".join(problems))
+    return Sweep(name=name, description=str(data.get("description", "")), scenario=scenario,
+                 scenario_ref=ref, axes=axes, random=random, samples=samples, seed=seed, ties=dict(ties),
+                 fixed=dict(fixed),
+                 without=tuple(without), stop_time=times["stop_time"], step=times["step"], metric=metric,
+                 lines=lines)
+
+
+def load_sweep(name_or_path: str) -> Sweep:
+    """A bundled sweep by name (``self-stability``) or a sweep file by path."""
+    path = Path(name_or_path)
+    if not (path.suffix == ".toml" and path.is_file()):
+        path = SWEEP_DIR / f"{name_or_path}.toml"
+        if not path.is_file():
+            msg = (f"unknown sweep {name_or_path!r} (bundled: {', '.join(list_sweeps())}; "
+                   "or give a .toml file)")
+            raise ScenarioError(msg)
+    try:
+        data = tomllib.loads(path.read_bytes().decode("utf-8"))
+    except (UnicodeDecodeError, tomllib.TOMLDecodeError, RecursionError) as err:
+        msg = f"{path.name}: not a valid sweep file ({' '.join(str(err).split())})"
+        raise ScenarioError(msg) from None
+    return parse_sweep(data, path.stem, path.name, path.parent)
+
+
+def list_sweeps() -> list[str]:
+    """Names of the bundled sweeps."""
+    return sorted(p.stem for p in SWEEP_DIR.glob("*.toml"))
+
+
+# -- one case -------------------------------------------------------------------------------------------
+def _column(result: RunResult, name: str) -> np.ndarray | None:
+    return result.series(name) if name in result.columns and result.rows else None
+
+
+def case_metrics(result: RunResult) -> dict[str, Any]:
+    """The numbers a sweep reports of one run (None where they do not apply)."""
+    roll = _column(result, "bicycle.roll")
+    out: dict[str, Any] = dict.fromkeys(METRICS)
+    out["fell"], out["fall_time"] = result.fell, result.fall_time
+    if roll is not None:
+        magnitude = np.abs(roll)
+        peak = float(magnitude.max())
+        out["max_abs_roll"], out["final_abs_roll"] = peak, float(magnitude[-1])
+        out["recovered"] = bool(not result.fell and result.status == "completed" and magnitude[-1] < peak)
+        outside = np.nonzero(magnitude > SETTLED * peak)[0]
+        if not result.fell and peak > 0.0 and len(outside) and outside[-1] + 1 < len(magnitude):
+            out["settling_time"] = float(result.times[outside[-1] + 1] - result.times[0])
+    lateral = _column(result, "rider.lateralError")
+    if lateral is not None:
+        out["final_lateral_error"] = float(lateral[-1])
+    torque = _column(result, "rider.steerTorque")
+    if torque is not None:
+        out["steer_torque_peak"] = float(np.abs(torque).max())
+        out["steer_torque_rms"] = float(np.sqrt(np.mean(torque * torque)))
+    return out
+
+
+_SYSTEMS: dict[str, Any] = {}  # per process: system package digest -> the extracted system
+
+
+def _system(ssp: bytes, digest: str) -> Any:
+    """The system package, extracted once per process (into this process's run folder)."""
+    if digest not in _SYSTEMS:
+        import tempfile
+
+        from .ssp import read_ssp
+        from .workdir import PREFIX
+
+        folder = Path(tempfile.mkdtemp(prefix=f"{PREFIX}{os.getpid()}-sweep-"))
+        path = folder / "system.ssp"
+        path.write_bytes(ssp)
+        _SYSTEMS[digest] = (read_ssp(path, folder / "system"), folder)
+    return _SYSTEMS[digest][0]
+
+
+def run_case(sweep: Sweep, case: Case, ssp: bytes, digest: str, keep_series: bool = False
+             ) -> dict[str, Any]:
+    """Run one case; its row (and, with ``keep_series``, its time series as ``series``: CSV text)."""
+    row: dict[str, Any] = {"case": case.index, **case.values, "status": "", "message": ""}
+    row |= dict.fromkeys(METRICS)
+    started = time.perf_counter()
+    try:
+        system = _system(ssp, digest)
+        plan = prepare(sweep.scenario, system.fmus, [Connection(*c) for c in system.connections],
+                       system.parameters, stop_time=sweep.stop_time, step=sweep.step,
+                       overrides=case.overrides(), without=sweep.without)
+        work = _SYSTEMS[digest][1]
+        try:
+            result = simulate(plan, work_dir=work)
+        except CosimError as err:
+            partial = getattr(err, "result", None)
+            row["status"], row["message"] = "error", " ".join(str(err).split())
+            if partial is not None:
+                row |= case_metrics(partial)
+                if keep_series:
+                    row["series"] = _csv_text(partial)
+        else:
+            row |= case_metrics(result)
+            row["status"], row["message"] = result.status, result.message
+            if keep_series:
+                row["series"] = _csv_text(result)
+    except CosimError as err:
+        row["status"], row["message"] = "bad input", " ".join(str(err).split())
+    except Exception as err:  # noqa: BLE001 - any failure of a case is its row, never the sweep's end
+        row["status"], row["message"] = "error", f"{type(err).__name__}: {err}"
+    row["wall_time"] = time.perf_counter() - started
+    row["command"] = sweep.command(case)
+    return row
+
+
+def _csv_text(result: RunResult) -> str:
+    import csv
+    import io
+
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, quoting=csv.QUOTE_NONNUMERIC, lineterminator="\n")
+    writer.writerow(["time", *result.columns])
+    for t, values in zip(result.times, result.rows):
+        writer.writerow([float(t), *(float(v) for v in values)])
+    return buffer.getvalue()
+
+
+def run_cases(sweep: Sweep, ssp_path: Path, *, scheduler: str | None = None, workers: int | None = None,
+              keep_series: bool = False, progress: Any = None, stop: Any = None) -> list[dict[str, Any]]:
+    """Run every case on Dask; the rows in case order (finished ones only, if stopped).
+
+    Parameters
+    ----------
+    sweep : Sweep
+        The sweep.
+    ssp_path : Path
+        The system package; its bytes go to every worker once.
+    scheduler : str, optional
+        Address of a Dask scheduler (``tcp://host:8786``); None: a local
+        cluster of ``workers`` processes (default: one per core), one thread each.
+    keep_series : bool
+        Return each case's time series (``row["series"]``).
+    progress : callable, optional
+        Called with (cases done, cases) after each case.
+    stop : callable, optional
+        Asked after each case; a reason ends the sweep with the finished rows.
+    """
+    import hashlib
+
+    from distributed import Client, LocalCluster, as_completed
+
+    ssp = ssp_path.read_bytes()
+    digest = hashlib.sha256(ssp).hexdigest()
+    cases = sweep.cases()
+    rows: dict[int, dict[str, Any]] = {}
+    cluster = None
+    if scheduler is None:
+        cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
+                               processes=True, dashboard_address=None, silence_logs=logging.ERROR,
+                               scheduler_port=0)
+        client = Client(cluster)
+    else:
+        try:
+            client = Client(scheduler, timeout=10)
+        except OSError as err:
+            msg = f"--scheduler {scheduler}: cannot connect ({err})"
+            raise CosimError(msg) from None
+    try:
+        shared = client.scatter(ssp, broadcast=True)
+        futures = [client.submit(_run_remote, sweep, case, shared, digest, keep_series, pure=False)
+                   for case in cases]
+        for future in as_completed(futures):
+            row = future.result()
+            rows[row["case"]] = row
+            if progress is not None:
+                progress(len(rows), len(cases))
+            if stop is not None and stop():
+                for pending in futures:
+                    pending.cancel()
+                break
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    return [rows[i] for i in sorted(rows)]
+
+
+def _run_remote(sweep: Sweep, case: Case, ssp: bytes, digest: str, keep_series: bool) -> dict[str, Any]:
+    return run_case(sweep, case, ssp, digest, keep_series)
