@@ -26,7 +26,8 @@ def main() -> None:
     args = parser.parse_args()
     sweep = parse_sweep({"scenario": "lane-change",
                          "axes": {"bicycle.speed_start": {"from": 3.0, "to": 7.0, "num": args.cases}},
-                         "ties": {"rider.targetSpeed": "bicycle.speed_start"}}, "bench", "benchmarks/sweep.py")
+                         "ties": {"rider.targetSpeed": "bicycle.speed_start"}},
+                        "bench", "benchmarks/sweep.py")
     times = {}
     for workers in (1, 2):
         start = time.perf_counter()
