@@ -241,9 +241,11 @@ def time_problems(start: float, stop: float, h: float) -> list[str]:
         return [f"stop time = {stop!r}: must be after the start time {start!r}"]
     if h > stop - start:
         return [f"step = {h!r}: larger than the run, from {start!r} to {stop!r} s"]
-    if start + h == start or (stop - start) / h > MAX_STEPS:
+    if start + h == start:
+        return [f"step = {h!r}: below the resolution of time at the start time {start!r} s"]
+    if (stop - start) / h > MAX_STEPS:
         return [f"step = {h!r}: {(stop - start) / h:.3g} communication steps from {start!r} to {stop!r} s, "
-                f"more than {MAX_STEPS:.0e} (or below the resolution of time there)"]
+                f"more than {MAX_STEPS:.0e}"]
     return []
 
 

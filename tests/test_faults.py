@@ -219,13 +219,22 @@ def test_a_failed_step_exits_1_with_the_results_so_far_and_no_leftovers(workdir,
     assert leftovers(tmpdir_env) == []
 
 
-def test_a_start_time_beyond_the_resolution_of_time_is_refused(workdir, tmpdir_env):
+def test_a_step_below_the_resolution_of_time_is_refused(workdir, tmpdir_env):
     path = write_scenario(workdir, "late", "start_time = 1e15\n").read_text()
     late = workdir / "late.toml"
     late.write_text(path.replace("stop_time = 2.0", "stop_time = 1.0000000000000002e15"), encoding="utf-8")
     done = cli("run", str(late), "--out", "late", cwd=workdir, tmp=tmpdir_env)
-    assert done.returncode in (1, 2), done.stderr
-    assert "Traceback" not in done.stderr
+    one_line_error(done, 2, "step = 0.01: below the resolution of time at the start time 1000000000000000.0 s")
+
+
+def test_a_run_the_fmu_cannot_integrate_exits_1(workdir, tmpdir_env):
+    path = write_scenario(workdir, "late2", "start_time = 1e15\n").read_text()
+    late = workdir / "late2.toml"
+    late.write_text(path.replace("stop_time = 2.0", "stop_time = 1.00000000000001e15").replace(
+        "step = 0.01", "step = 1.0"), encoding="utf-8")
+    done = cli("run", str(late), "--out", "late", cwd=workdir, tmp=tmpdir_env)
+    assert done.returncode == 1, done.stderr
+    assert "terminated (bicycle: integration failed" in done.stdout and "Traceback" not in done.stderr
 
 
 # -- 5. no silent coercion ----------------------------------------------------------------------------
