@@ -33,18 +33,23 @@ import os
 import shutil
 import sys
 import tempfile
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
 
 from pythonfmu import FmuBuilder
 
-__all__ = ["DRIVEN", "FMUS", "SENSED", "SOURCES", "FmuSpec", "build", "build_all", "package_folder",
-           "source_digest", "write_system"]
+from . import documentation, reproducible
+
+__all__ = ["DRIVEN", "FMUS", "SENSED", "SOURCES", "FmuSpec", "build", "build_all", "finish",
+           "package_folder", "source_digest", "write_system"]
 
 HERE = Path(__file__).resolve().parent
 # installed: the copy of fmu_src/ inside this package; in a checkout: fmu_src/ itself
 SOURCES = HERE / "fmu_src" if (HERE / "fmu_src").is_dir() else HERE.parent
+# the checkout the sources are in (None when installed): its pyproject and last commit
+CHECKOUT = SOURCES.parent if (SOURCES.parent / "pyproject.toml").is_file() else None
 _IGNORED = ("__pycache__", "*.pyc", "_kernel.so*")  # never bundled: caches and the host's own kernel
 
 
@@ -126,12 +131,38 @@ def build(spec: FmuSpec, out: Path) -> Path:
             documentation_folder=docs if docs.is_dir() else None,
             needsExecutionTool=False, canGetAndSetFMUstate=True, canSerializeFMUstate=True,
             canInterpolateInputs=False)
-    front.add_front(Path(fmu))
+    finish(Path(fmu), spec)
     # pythonfmu leaves the script and its modules imported from the staging
     # folder; drop them so that another build in this process starts clean
     for module in (spec.script, *spec.modules.values()):
         sys.modules.pop(Path(module).stem, None)
     return Path(fmu)
+
+
+def finish(fmu: Path, spec: FmuSpec) -> Path:
+    """Complete what pythonfmu wrote: metadata, the front, documentation and icon, a reproducible zip.
+
+    The model description gets the project's version, generation tool and
+    build time and a GUID derived from its content (:mod:`.reproducible`);
+    the front is compiled with that GUID; ``documentation/index.html`` is
+    generated from the result's model description and ``model.png`` drawn
+    (:mod:`.documentation`); the zip is rewritten with sorted entries and
+    fixed time stamps, so the same sources give the same bytes.
+    """
+    epoch = reproducible.build_time(CHECKOUT)
+    version = reproducible.package_version(CHECKOUT)
+    entries = reproducible.read_zip(fmu)
+    import pythonfmu
+
+    entries["modelDescription.xml"] = reproducible.stamp_model_description(
+        entries["modelDescription.xml"], version=version, epoch=epoch,
+        tool=f"bicycle-fmu {version} (bicycle_fmu_build, PythonFMU {pythonfmu.__version__})")
+    reproducible.write_zip(fmu, entries, epoch)
+    front.add_front(fmu)
+    entries = reproducible.read_zip(fmu)
+    entries["documentation/index.html"] = documentation.index_html(spec.name, fmu).encode()
+    entries["model.png"] = documentation.icon_png(spec.name)
+    return reproducible.write_zip(fmu, entries, epoch)
 
 
 # The rider senses these bicycle outputs (same names on both sides) and drives these inputs.
@@ -149,9 +180,13 @@ def write_system(out: Path, bicycle: Path, rider: Path) -> Path:
                  for k, v in BenchmarkParameters.benchmark().to_dict().items()}
     connections = [("bicycle", n, "rider", n) for n in SENSED]
     connections += [("rider", n, "bicycle", n) for n in DRIVEN]
-    return write_ssp(out / "BicycleRider.ssp", {"bicycle": bicycle, "rider": rider}, connections,
-                     parameter_set=benchmark, start_time=0.0, stop_time=10.0, step_size=0.01,
-                     description="A rider FMU balancing and steering the nonlinear bicycle FMU")
+    ssp = write_ssp(out / "BicycleRider.ssp", {"bicycle": bicycle, "rider": rider}, connections,
+                    parameter_set=benchmark, start_time=0.0, stop_time=10.0, step_size=0.01,
+                    description="A rider FMU balancing and steering the nonlinear bicycle FMU")
+    # the same entries with the build's time stamp, sorted; the FMUs stay stored, as written
+    with zipfile.ZipFile(ssp) as archive:
+        stored = tuple(i.filename for i in archive.infolist() if i.compress_type == zipfile.ZIP_STORED)
+    return reproducible.write_zip(ssp, reproducible.read_zip(ssp), reproducible.build_time(CHECKOUT), stored)
 
 
 def build_all(out: Path) -> dict[str, Path]:
@@ -163,9 +198,10 @@ def build_all(out: Path) -> dict[str, Path]:
 
 def _source_files() -> dict[str, Path]:
     """Every file the FMUs and the system package are built from, by a name that does not depend on where."""
-    files = {"bicycle_fmu_build/__init__.py": Path(__file__).resolve(),
+    files = {f"bicycle_fmu_build/{p.name}": p for p in sorted(HERE.glob("*.py"))}
+    files.update({
              "front/build_front.py": SOURCES / "front" / "build_front.py",
-             "front/fmi2_front.c": SOURCES / "front" / "fmi2_front.c"}
+             "front/fmi2_front.c": SOURCES / "front" / "fmi2_front.c"})
     for spec in FMUS.values():
         for source in (spec.script, *spec.modules):
             files[source] = SOURCES / source
