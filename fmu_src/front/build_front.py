@@ -150,8 +150,9 @@ def compile_front(header: str, out: Path) -> Path:
         raise FrontBuildError(msg)
     with tempfile.TemporaryDirectory(prefix="front_") as tmp:
         (Path(tmp) / "front_model.h").write_text(header, encoding="utf-8")
-        command = [compiler(), *CFLAGS, f"-I{tmp}", f"-I{_fmi_headers()}", f"-I{include}",
-                   str(SOURCE), "-o", str(out), *LDFLAGS]
+        # the header's temporary folder must not reach the debug information: same sources, same bytes
+        command = [compiler(), *CFLAGS, f"-ffile-prefix-map={tmp}=front", f"-I{tmp}", f"-I{_fmi_headers()}",
+                   f"-I{include}", str(SOURCE), "-o", str(out), *LDFLAGS]
         done = subprocess.run(command, capture_output=True, text=True, check=False)  # noqa: S603
     if done.returncode != 0:
         msg = f"compiling the FMI front failed:\n{' '.join(command)}\n{done.stderr}"
