@@ -67,3 +67,21 @@ def system(fmus) -> Path:
     """dist/BicycleRider.ssp, written by build_fmu.py next to the fresh FMUs."""
     import build_fmu
     return build_fmu.write_system(fmus["Bicycle"].parent, fmus["Bicycle"], fmus["Rider"])
+
+
+@pytest.fixture(scope="module")
+def workdir(tmp_path_factory, system) -> Path:
+    """A fresh folder (one per test module) with dist/ holding the freshly built system package."""
+    folder = tmp_path_factory.mktemp("work")
+    (folder / "dist").mkdir()
+    (folder / "dist" / "BicycleRider.ssp").write_bytes(Path(system).read_bytes())
+    return folder
+
+
+def run_cli(*args: str, cwd: Path, env: dict[str, str] | None = None, timeout: float = 600):
+    """``python -m cosim ARGS`` in ``cwd``; the completed process (stdout and stderr as text)."""
+    import subprocess
+    import sys
+
+    return subprocess.run([sys.executable, "-m", "cosim", *args], capture_output=True, text=True, cwd=cwd,
+                          env=env, timeout=timeout, check=False)

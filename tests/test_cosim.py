@@ -4,12 +4,11 @@ from __future__ import annotations
 
 import json
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import run_cli as cli
 
 from cosim.master import Connection, prepare, simulate
 from cosim.scenario import load_scenario, parse_scenario
@@ -158,18 +157,6 @@ def test_jacobi_agrees_with_libcosim(loaded, system):
 
 
 # -- the command line --------------------------------------------------------------------------
-def cli(*args: str, cwd: Path) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "cosim", *args], capture_output=True, text=True,
-                          cwd=cwd, timeout=600, check=False)
-
-
-@pytest.fixture(scope="module")
-def workdir(tmp_path_factory, system):
-    """A folder with dist/ holding the freshly built system."""
-    folder = tmp_path_factory.mktemp("work")
-    (folder / "dist").mkdir()
-    (folder / "dist" / "BicycleRider.ssp").write_bytes(Path(system).read_bytes())
-    return folder
 
 
 def test_cli_run_writes_results_and_plots(workdir):

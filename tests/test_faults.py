@@ -18,16 +18,9 @@ import zipfile
 from pathlib import Path
 
 import pytest
+from conftest import run_cli
 
 pytestmark = pytest.mark.integration
-
-
-@pytest.fixture(scope="module")
-def workdir(tmp_path_factory, system):
-    folder = tmp_path_factory.mktemp("faults")
-    (folder / "dist").mkdir()
-    (folder / "dist" / "BicycleRider.ssp").write_bytes(Path(system).read_bytes())
-    return folder
 
 
 @pytest.fixture
@@ -42,8 +35,7 @@ def env_with(tmp: Path) -> dict[str, str]:
 
 
 def cli(*args: str, cwd: Path, tmp: Path, timeout: float = 600) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "cosim", *args], capture_output=True, text=True, cwd=cwd,
-                          env=env_with(tmp), timeout=timeout, check=False)
+    return run_cli(*args, cwd=cwd, env=env_with(tmp), timeout=timeout)
 
 
 def leftovers(tmp: Path) -> list[str]:

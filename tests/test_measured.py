@@ -9,13 +9,13 @@ of its nonlinear equations.  ``bicycleparameters`` is in the ``dev`` extra.
 from __future__ import annotations
 
 import json
-import subprocess
 import sys
 import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import run_cli as cli
 from scipy.optimize import linear_sum_assignment
 
 from bicycle import BenchmarkParameters, linear
@@ -144,17 +144,6 @@ def test_read_ssv_lists_problems_naming_the_file(tmp_path):
 
 
 # -- the co-simulation takes them ----------------------------------------------------------------------
-def cli(*args: str, cwd: Path) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "cosim", *args], capture_output=True, text=True,
-                          cwd=cwd, timeout=600, check=False)
-
-
-@pytest.fixture(scope="module")
-def workdir(tmp_path_factory, system):
-    folder = tmp_path_factory.mktemp("measured")
-    (folder / "dist").mkdir()
-    (folder / "dist" / "BicycleRider.ssp").write_bytes(Path(system).read_bytes())
-    return folder
 
 
 @pytest.mark.integration
