@@ -2,19 +2,28 @@
 
 Usage::
 
-    python build_fmu.py [--out DIR] [--only NAME ...]
+    python build_fmu.py [--out DIR] [--only NAME ...] [--cross-check DIR [--fmucheck PATH]]
 
 writes ``DIR/Bicycle.fmu``, ``DIR/Rider.fmu`` and ``DIR/BicycleRider.ssp``
 (default DIR: ``dist``).  The checkout's entry point to the builder,
 ``fmu_src/bicycle_fmu_build`` (installed as the package
 ``bicycle_fmu_build``, behind ``bicycle-cosim build``), which is loaded
 from this checkout and says what the FMUs and the system package hold.
+
+``--cross-check DIR`` also writes the FMUs as an FMI cross-check submission
+under ``DIR`` (``fmus/2.0/cs/linux64/bicycle-fmu/<version>/<Model>/``, see
+``fmu_src/bicycle_fmu_build/cross_check.py``), running the FMU Compliance
+Checker given by ``--fmucheck`` or ``$FMUCHECK`` (else ``fmuCheck`` or
+``fmuCheck.linux64`` on PATH; without one the ``_cc`` log and results are
+left out and the ReadMe says so).
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib.util
+import os
+import shutil
 import sys
 from pathlib import Path
 from types import ModuleType
@@ -52,13 +61,23 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=ROOT / "dist", help="output folder (default: dist)")
     parser.add_argument("--only", nargs="+", choices=sorted(FMUS), help="build only these FMUs")
+    parser.add_argument("--cross-check", type=Path, metavar="DIR",
+                        help="also write the FMUs as an FMI cross-check submission under DIR")
+    parser.add_argument("--fmucheck", metavar="PATH", help="the FMU Compliance Checker (default: $FMUCHECK, "
+                        "else fmuCheck or fmuCheck.linux64 on PATH)")
     args = parser.parse_args(argv)
-    if args.only:
-        for name in args.only:
-            print(build(FMUS[name], args.out))
-    else:
-        for path in build_all(args.out).values():
-            print(path)
+    built = {name: build(FMUS[name], args.out) for name in args.only} if args.only else build_all(args.out)
+    for path in built.values():
+        print(path)
+    if args.cross_check:
+        from bicycle_fmu_build import cross_check, reproducible
+
+        checker = (args.fmucheck or os.environ.get("FMUCHECK") or shutil.which("fmuCheck")
+                   or shutil.which("fmuCheck.linux64"))
+        fmus = {name: path for name, path in built.items() if name in FMUS}
+        version = reproducible.package_version(ROOT)
+        for folder in cross_check.write_cross_check(args.cross_check, fmus, version, checker).values():
+            print(folder)
     return 0
 
 
