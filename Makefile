@@ -6,7 +6,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test quick-test fmus clean
+.PHONY: demo test quick-test fmus clean cross-check examples
 
 KERNEL := fmu_src/bicycle/native/_kernel.so
 
@@ -31,6 +31,20 @@ test: $(STAMP) $(KERNEL)
 # a quicker local run without the slow tests (CI runs everything)
 quick-test: $(STAMP) $(KERNEL)
 	$(PY) -m pytest -q -m "not slow"
+
+# the FMUs as an FMI cross-check submission (modelica/fmi-cross-check layout) in cross-check/;
+# FMUCHECK=/path/to/fmuCheck also runs the FMU Compliance Checker for the _cc files
+cross-check: $(STAMP) $(KERNEL)
+	FMUCHECK="$(FMUCHECK)" $(PY) build_fmu.py --cross-check cross-check
+
+# the examples of examples/, on the FMUs in dist/, their plots and results in results/examples
+examples: $(STAMP) $(KERNEL)
+	$(PY) build_fmu.py
+	mkdir -p results/examples
+	$(PY) examples/simulate_bicycle.py --out results/examples/bicycle_pulse.png
+	$(PY) examples/cosim_by_hand.py --csv results/examples/lane_change_by_hand.csv
+	$(PY) examples/run_system.py --out results/examples
+	$(PY) examples/eigenvalues.py --out results/examples/eigenvalues.png
 
 clean:
 	rm -rf $(VENV) dist results .pytest_cache $(KERNEL)

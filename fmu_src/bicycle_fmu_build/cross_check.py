@@ -130,7 +130,7 @@ interpolation between rows, a repeated time is a step).
 - `{name}_ref.csv`: **the FMU's own run through fmpy {fmpy_version}** (`fmpy.simulate_fmu` with
   `{name}_in.csv`, output interval = step size), not an independent solution.  Variables:
   {", ".join(experiment.outputs)}.  Compare with the tolerance band of the cross-check
-  (`fmpy.cross_check.validate_result`); RelTol {experiment.rel_tol}.
+  (`fmpy.util.validate_result`); RelTol {experiment.rel_tol}.
 - `{name}_cc.sh`: the FMU Compliance Checker's command for this experiment (run in this folder, with
   the checker as `./fmuCheck.linux64`).
 - {checked}
