@@ -120,7 +120,7 @@ def test_metadata_in_the_model_description_and_fmpy_info(fmus, name):
     assert "Copyright" in md.copyright
     assert md.generationTool.startswith(f"bicycle-fmu {VERSION}") and "PythonFMU 0.7.0" in md.generationTool
     assert re.fullmatch(r"\d{4}-\d\d-\d\dT\d\d:\d\d:\d\dZ", md.generationDateAndTime)
-    assert re.fullmatch(r"\{[0-9a-f-]{36}\}", md.guid)
+    assert re.fullmatch(r"[0-9a-f-]{36}", md.guid)
     info = fmu_info(str(fmus[name]))  # what `fmpy info` prints: of the metadata, tool and date
     assert f"Generation Tool    {md.generationTool}" in info
     assert f"Generation Date    {md.generationDateAndTime}" in info

@@ -93,7 +93,7 @@ def stamp_model_description(xml: bytes, *, version: str, tool: str, epoch: int) 
         tag = _set_attribute(tag, name, value)
     unstamped = xml[:match.start()] + _set_attribute(tag, "generationDateAndTime", "") + xml[match.end():]
     guid = uuid.uuid5(GUID_NAMESPACE, hashlib.sha256(unstamped).hexdigest())
-    tag = _set_attribute(tag, "guid", f"{{{guid}}}")
+    tag = _set_attribute(tag, "guid", str(guid))
     return xml[:match.start()] + tag + xml[match.end():]
 
 
