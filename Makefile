@@ -6,7 +6,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test quick-test fmus clean cross-check examples
+.PHONY: demo test quick-test fmus clean cross-check examples images
 
 KERNEL := fmu_src/bicycle/native/_kernel.so
 
@@ -48,3 +48,8 @@ examples: $(STAMP) $(KERNEL)
 
 clean:
 	rm -rf $(VENV) dist results .pytest_cache $(KERNEL)
+
+# the README's pictures (docs/images/), drawn as make demo draws them
+images: $(STAMP) $(KERNEL)
+	$(PY) build_fmu.py
+	$(PY) docs/scripts/readme_images.py --out docs/images

@@ -33,6 +33,27 @@ def pyplot() -> Any:
     return plt
 
 
+# What the last pictures drawn look like, by file name: their size and axes (see ``describe``).
+DRAWN: dict[str, dict[str, Any]] = {}
+
+
+def describe(fig: Any, dpi: float) -> dict[str, Any]:
+    """A figure's size in pixels and its axes (title, labels, limits to 2 significant digits)."""
+    def rounded(limits: tuple[float, float]) -> list[float]:
+        return [float(f"{v:.2g}") for v in limits]
+    width, height = fig.get_size_inches() * dpi
+    return {"size": [round(width), round(height)],
+            "axes": [{"title": ax.get_title(), "xlabel": ax.get_xlabel(), "ylabel": ax.get_ylabel(),
+                      "xlim": rounded(ax.get_xlim()), "ylim": rounded(ax.get_ylim())} for ax in fig.axes]}
+
+
+def save(fig: Any, path: Path, dpi: float) -> Path:
+    """Save a figure as PNG and note what it looks like in ``DRAWN``."""
+    fig.savefig(path, dpi=dpi)
+    DRAWN[Path(path).name] = describe(fig, dpi)
+    return path
+
+
 def _get(result: RunResult, column: str) -> np.ndarray | None:
     return result.series(column) if column in result.columns else None
 
@@ -80,7 +101,7 @@ def plot_time_histories(result: RunResult, path: Path, title: str = "") -> Path:
     fig.suptitle(_title(title or result.name))
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    save(fig, path, dpi=110)
     plt.close(fig)
     return path
 
@@ -107,7 +128,7 @@ def plot_path(result: RunResult, path: Path, title: str = "") -> Path:
     ax.set_title(_title(title or f"{result.name}: top view"))
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    save(fig, path, dpi=110)
     plt.close(fig)
     return path
 
@@ -169,5 +190,6 @@ def animate(result: RunResult, path: Path, fps: int = 15, max_frames: int = 240)
     anim = FuncAnimation(fig, draw, frames=n, blit=False)
     path.parent.mkdir(parents=True, exist_ok=True)
     anim.save(str(path), writer=PillowWriter(fps=fps))
+    DRAWN[Path(path).name] = {**describe(fig, 100), "frames": n}
     plt.close(fig)
     return path

@@ -19,13 +19,8 @@ from bicycle import BenchmarkParameters
 from bicycle.linear import capsize_speed, eigenvalues, weave_speed
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Write the plot and print where it is."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=Path("results/stability.png"))
-    parser.add_argument("--params", type=Path, help="parameter set (JSON); default the benchmark")
-    args = parser.parse_args(argv)
-    params = BenchmarkParameters.from_json(args.params) if args.params else BenchmarkParameters.benchmark()
+def draw(params: BenchmarkParameters) -> tuple[plt.Figure, float, float]:
+    """The figure, the weave speed and the capsize speed."""
     speeds = np.linspace(0.0, 10.0, 501)
     ev = np.array([eigenvalues(params, v) for v in speeds])
     v_w, v_c = weave_speed(params), capsize_speed(params)
@@ -42,9 +37,23 @@ def main(argv: list[str] | None = None) -> int:
     ax.set_ylabel("eigenvalue [1/s]")
     ax.set_title("Linearized nonlinear model about upright straight running")
     ax.legend(loc="lower left")
-    args.out.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
-    fig.savefig(args.out, dpi=120)
+    return fig, v_w, v_c
+
+
+DPI = 120
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Write the plot and print where it is."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=Path("results/stability.png"))
+    parser.add_argument("--params", type=Path, help="parameter set (JSON); default the benchmark")
+    args = parser.parse_args(argv)
+    params = BenchmarkParameters.from_json(args.params) if args.params else BenchmarkParameters.benchmark()
+    fig, v_w, v_c = draw(params)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(args.out, dpi=DPI)
     print(f"weave speed {v_w:.6f} m/s, capsize speed {v_c:.6f} m/s")
     print(f"stability plot written to {args.out}")
     return 0
