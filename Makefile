@@ -25,8 +25,9 @@ demo: $(STAMP) $(KERNEL)
 	$(PY) docs/scripts/stability_plot.py --out results/stability.png
 	$(PY) -m cosim run lane-change --out results --animate
 
+# each test file on one of 2 processes (pytest-xdist): module fixtures are made once
 test: $(STAMP) $(KERNEL)
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n 2 --dist loadfile
 
 # a quicker local run without the slow tests (CI runs everything)
 quick-test: $(STAMP) $(KERNEL)

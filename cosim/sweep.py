@@ -390,7 +390,7 @@ def run_cases(sweep: Sweep, ssp_path: Path, *, scheduler: str | None = None, wor
     cluster = None
     if scheduler is None:
         cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
-                               processes=True, dashboard_address=None, silence_logs=logging.ERROR,
+                               processes=True, dashboard_address=":0", silence_logs=logging.ERROR,
                                scheduler_port=0)
         client = Client(cluster)
     else:

@@ -124,8 +124,15 @@ def test_installed_package_builds_its_fmus_once_and_runs(installed, tmp_path):
         with zipfile.ZipFile(work / "d" / f"{name}.fmu") as a, zipfile.ZipFile(checkout) as b:
             assert sorted(a.namelist()) == sorted(b.namelist())
             for entry in a.namelist():
-                if not entry.endswith((".so", "modelDescription.xml")):
+                if entry == "documentation/index.html":  # it shows the GUID and the build time too
+                    assert _without_build_stamp(a.read(entry)) == _without_build_stamp(b.read(entry))
+                elif not entry.endswith((".so", "modelDescription.xml")):
                     assert a.read(entry) == b.read(entry), entry
+
+
+def _without_build_stamp(page: bytes) -> list[bytes]:
+    """The page's lines but the GUID and the generation time (the copy built has no git history)."""
+    return [line for line in page.splitlines() if not line.startswith((b"<dt>GUID", b"<dt>generated"))]
 
 
 def _fake_build(calls: list[Path], barrier: threading.Barrier | None = None):
