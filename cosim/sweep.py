@@ -53,9 +53,11 @@ from typing import Any
 
 import numpy as np
 
+from .archive import remove
 from .errors import CosimError, ScenarioError
 from .master import Connection, RunResult, prepare, simulate
 from .scenario import Scenario, load_scenario
+from .workdir import PREFIX, remove_stale
 
 __all__ = ["METRICS", "SWEEP_DIR", "Case", "Sweep", "case_metrics", "list_sweeps", "load_sweep",
            "run_case", "run_cases"]
@@ -380,18 +382,23 @@ def run_cases(sweep: Sweep, ssp_path: Path, *, scheduler: str | None = None, wor
         Asked after each case; a reason ends the sweep with the finished rows.
     """
     import hashlib
+    import tempfile
 
+    import dask
     from distributed import Client, LocalCluster, as_completed
 
+    remove_stale()
     ssp = ssp_path.read_bytes()
     digest = hashlib.sha256(ssp).hexdigest()
     cases = sweep.cases()
     rows: dict[int, dict[str, Any]] = {}
-    cluster = None
+    cluster = scratch = None
     if scheduler is None:
-        cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
-                               processes=True, dashboard_address=":0", silence_logs=logging.ERROR,
-                               scheduler_port=0)
+        scratch = tempfile.mkdtemp(prefix=f"{PREFIX}{os.getpid()}-dask-")  # the workers' scratch space
+        with dask.config.set({"temporary-directory": scratch}):
+            cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
+                                   processes=True, dashboard_address=":0", silence_logs=logging.ERROR,
+                                   scheduler_port=0, local_directory=scratch)
         client = Client(cluster)
     else:
         try:
@@ -416,6 +423,8 @@ def run_cases(sweep: Sweep, ssp_path: Path, *, scheduler: str | None = None, wor
         client.close()
         if cluster is not None:
             cluster.close()
+            remove(scratch)
+            remove_stale()  # the workers' folders (each worker extracts the system once)
     return [rows[i] for i in sorted(rows)]
 
 

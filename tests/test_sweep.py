@@ -114,6 +114,16 @@ def test_a_dask_scheduler_and_two_workers_give_the_same_table(grid, local_rows, 
     assert strip == [{k: v for k, v in r.items() if k != "wall_time"} for r in local_rows]
 
 
+def test_a_local_sweep_leaves_no_temporary_folder(system, tmp_path, monkeypatch):
+    import tempfile
+
+    monkeypatch.setenv("TMPDIR", str(tmp_path))
+    monkeypatch.setattr(tempfile, "tempdir", None)  # this process reads TMPDIR again
+    sweep = sweep_of({"scenario": "lane-change", "stop_time": 0.2, "axes": {"bicycle.speed_start": [4.0, 5.0]}})
+    assert [r["status"] for r in run_cases(sweep, Path(system), workers=2)] == ["completed"] * 2
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_a_failing_case_is_a_row_and_the_sweep_goes_on(system):
     sweep = sweep_of({"scenario": "lane-change", "stop_time": 0.5,
                       "axes": {"bicycle.w": [1.02, 20.0], "bicycle.roll_start": [0.0, 1.5]},
