@@ -33,8 +33,7 @@ from fmpy.cross_check.validate_vendor_repo import validate_test_fmu
 from fmpy.util import read_csv, read_ref_opt_file
 
 ROOT = Path(__file__).resolve().parents[1]
-CHECKER = os.environ.get("FMUCHECK") or shutil.which("fmuCheck") or (
-    "/work/shared/tools/bin/fmuCheck" if Path("/work/shared/tools/bin/fmuCheck").is_file() else None)
+CHECKER = os.environ.get("FMUCHECK") or shutil.which("fmuCheck")  # the FMU Compliance Checker, if installed
 
 pytestmark = pytest.mark.integration
 
