@@ -28,12 +28,13 @@ faults on with SIGBUS).
 
 from __future__ import annotations
 
-import os
 import platform
-import shutil
 import struct
 import zipfile
+import zlib
 from pathlib import Path
+
+import fmpy
 
 from .errors import ArchiveError, FmuLoadError
 
@@ -99,20 +100,13 @@ def extract(archive: str | Path, target: str | Path, what: str = "archive") -> P
                         _check_sizes(where, written, packed)
                         _check_sizes(f"{where}: member {member.filename!r}", own, member.compress_size)
                         sink.write(chunk)
-            except (zipfile.BadZipFile, zlib_errors()) as err:
+            except (zipfile.BadZipFile, zlib.error) as err:
                 msg = f"{where}: member {member.filename!r} is corrupt ({err})"
                 raise ArchiveError(msg) from err
             except OSError as err:
                 msg = f"{where}: cannot extract {member.filename!r} ({err.strerror or err})"
                 raise ArchiveError(msg) from err
     return target
-
-
-def zlib_errors() -> type[Exception]:
-    """The exception zlib raises for corrupt data."""
-    import zlib
-
-    return zlib.error
 
 
 def _check_sizes(where: str, size: int, packed: int) -> None:
@@ -168,33 +162,17 @@ def check_shared_library(path: str | Path, where: str) -> None:
         raise FmuLoadError(msg)
 
 
-def platform_folder() -> str:
-    """The FMI 2.0 binaries folder of this platform (``linux64``, ...)."""
-    system = {"Linux": "linux", "Darwin": "darwin", "Windows": "win"}.get(platform.system(), "linux")
-    return f"{system}{64 if struct.calcsize('P') == 8 else 32}"
-
-
 def check_fmu_binaries(unzip_dir: str | Path, model_identifier: str, where: str) -> None:
     """The extracted FMU's binary for this platform exists, and it and its siblings are loadable."""
-    folder = Path(unzip_dir) / "binaries" / platform_folder()
-    suffix = {"linux": ".so", "darwin": ".dylib", "win": ".dll"}[platform_folder().rstrip("0123456789")]
-    main = folder / f"{model_identifier}{suffix}"
+    folder = Path(unzip_dir) / "binaries" / fmpy.platform  # the folder and suffix fmpy loads from
+    main = folder / f"{model_identifier}{fmpy.sharedLibraryExtension}"
     if not main.is_file():
-        msg = f"{where}: no binary for this platform (binaries/{platform_folder()}/{main.name} is missing)"
+        msg = f"{where}: no binary for this platform (binaries/{fmpy.platform}/{main.name} is missing)"
         raise FmuLoadError(msg)
-    if suffix != ".so":
+    if fmpy.sharedLibraryExtension != ".so":
         return
     for library in sorted(folder.glob("*.so")):
-        check_shared_library(library, f"{where}: binaries/{platform_folder()}/{library.name}")
+        check_shared_library(library, f"{where}: binaries/{fmpy.platform}/{library.name}")
     for library in sorted((Path(unzip_dir) / "resources").rglob("*.so")):
         check_shared_library(library, f"{where}: {library.relative_to(unzip_dir)}")
 
-
-def remove(folder: str | Path) -> None:
-    """Remove a folder and everything in it (no error if it is gone)."""
-    shutil.rmtree(folder, ignore_errors=True)
-    if os.path.lexists(folder):  # a read-only leftover: try once more with write permission
-        for root, dirs, _ in os.walk(folder):
-            for d in dirs:
-                Path(root, d).chmod(0o700)
-        shutil.rmtree(folder, ignore_errors=True)

@@ -147,9 +147,7 @@ def _build(folder: str) -> int:
     try:
         built = build_dist(folder)
     except CosimError as err:
-        for line in str(err).splitlines():
-            print(f"error: {line}", file=sys.stderr)
-        return 2
+        return _error(err)
     for path in built.values():
         print(path)
     return 0

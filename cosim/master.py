@@ -278,7 +278,7 @@ def _steps(start: float, stop: float, h: float, n_full: int,
         yield t, h, t_next
         t = t_next
     if last is not None:
-        yield t, stop - t, stop
+        yield t, last, stop
 
 
 _INT32 = (-(2**31), 2**31 - 1)

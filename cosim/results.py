@@ -8,17 +8,18 @@ communication point, full double precision.
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 import os
 import tempfile
 from pathlib import Path
-from typing import Any
+from typing import Any, TextIO
 
 from .errors import CosimError
 from .master import RunResult
 
-__all__ = ["CsvStream", "check_folder", "summary", "write_csv", "write_summary"]
+__all__ = ["CsvStream", "check_folder", "csv_text", "summary", "write_csv", "write_summary"]
 
 
 def check_folder(folder: str | Path) -> Path:
@@ -48,9 +49,9 @@ class CsvStream:
     step).  ``close`` ends the file.
     """
 
-    def __init__(self, path: Path) -> None:
+    def __init__(self, path: Path, file: TextIO | None = None) -> None:
         self.path = path
-        self._file = path.open("w", newline="", encoding="utf-8")
+        self._file = path.open("w", newline="", encoding="utf-8") if file is None else file
         self._writer = csv.writer(self._file, quoting=csv.QUOTE_NONNUMERIC, lineterminator="\n")
 
     def header(self, columns: list[str]) -> None:
@@ -63,6 +64,12 @@ class CsvStream:
         self._writer.writerow([float(t), *(float(v) for v in values)])
         self._file.flush()
 
+    def write(self, result: RunResult) -> None:
+        """A whole run's header and rows."""
+        self.header(result.columns)
+        for t, values in zip(result.times, result.rows):
+            self.row(t, values)
+
     def close(self) -> Path:
         """Close the file; returns its path."""
         self._file.close()
@@ -72,12 +79,16 @@ class CsvStream:
 def write_csv(result: RunResult, path: Path) -> Path:
     """Write the time histories; returns ``path``."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    with path.open("w", newline="", encoding="utf-8") as f:
-        writer = csv.writer(f, quoting=csv.QUOTE_NONNUMERIC, lineterminator="\n")
-        writer.writerow(["time", *result.columns])
-        for t, row in zip(result.times, result.rows):
-            writer.writerow([float(t), *(float(v) for v in row)])
-    return path
+    stream = CsvStream(path)
+    stream.write(result)
+    return stream.close()
+
+
+def csv_text(result: RunResult) -> str:
+    """The time histories as :func:`write_csv` writes them, as text."""
+    buffer = io.StringIO(newline="")
+    CsvStream(Path(), buffer).write(result)
+    return buffer.getvalue()
 
 
 def _last(result: RunResult, column: str) -> float | None:

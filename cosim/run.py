@@ -100,15 +100,21 @@ def parse_parameters(items: Sequence[str] | None) -> list[tuple[str, dict[str, d
     return out
 
 
-def _system(name: str, ssp: str | Path | None, dist: str | Path | None, unzip_dir: Path | None = None) -> Any:
+def _system_path(name: str, ssp: str | Path | None, dist: str | Path | None) -> Path:
+    """The system package: ``ssp`` if given, else ``name`` where :func:`cosim.dist.find_system` finds it."""
     from .dist import find_system
-    from .ssp import read_ssp
 
     path = Path(ssp) if ssp else find_system(dist, name)
     if not path.is_file():
         msg = f"system {path} not found"
         raise CosimError(msg)
-    return read_ssp(path, unzip_dir)
+    return path
+
+
+def _system(name: str, ssp: str | Path | None, dist: str | Path | None, unzip_dir: Path | None = None) -> Any:
+    from .ssp import read_ssp
+
+    return read_ssp(_system_path(name, ssp, dist), unzip_dir)
 
 
 def run_scenario(scenario: str, *, stop_time: float | None = None, step: float | None = None,
@@ -236,7 +242,6 @@ def run_sweep(sweep: str, *, out: str | Path = "results", scheduler: str | None 
     import time
 
     from . import sweep_report
-    from .dist import find_system
     from .sweep import load_sweep, run_cases
 
     folder = results.check_folder(out)
@@ -244,10 +249,7 @@ def run_sweep(sweep: str, *, out: str | Path = "results", scheduler: str | None 
     if workers is not None and workers < 1:
         msg = f"--workers {workers}: must be at least 1"
         raise CosimError(msg)
-    path = Path(ssp) if ssp else find_system(dist, sw.scenario.system)
-    if not path.is_file():
-        msg = f"system {path} not found"
-        raise CosimError(msg)
+    path = _system_path(sw.scenario.system, ssp, dist)
     started = time.perf_counter()
     rows = run_cases(sw, path, scheduler=scheduler, workers=workers, keep_series=keep_series,
                      progress=progress, stop=stop)

@@ -44,6 +44,7 @@ import logging
 import math
 import os
 import shlex
+import shutil
 import time
 import tomllib
 from dataclasses import dataclass, field
@@ -53,11 +54,11 @@ from typing import Any
 
 import numpy as np
 
-from .archive import remove
 from .errors import CosimError, ScenarioError
 from .master import Connection, RunResult, prepare, simulate
+from .results import csv_text
 from .scenario import Scenario, load_scenario
-from .workdir import PREFIX, remove_stale
+from .workdir import new_folder, remove_stale
 
 __all__ = ["METRICS", "SWEEP_DIR", "Case", "Sweep", "case_metrics", "list_sweeps", "load_sweep",
            "run_case", "run_cases"]
@@ -296,22 +297,19 @@ def case_metrics(result: RunResult) -> dict[str, Any]:
     return out
 
 
-_SYSTEMS: dict[str, Any] = {}  # per process: system package digest -> the extracted system
+_SYSTEMS: dict[str, tuple[Any, Path]] = {}  # per process: package digest -> (system, its run folder)
 
 
-def _system(ssp: bytes, digest: str) -> Any:
-    """The system package, extracted once per process (into this process's run folder)."""
+def _system(ssp: bytes, digest: str) -> tuple[Any, Path]:
+    """The system package, extracted once per process into a run folder; and the folder."""
     if digest not in _SYSTEMS:
-        import tempfile
-
         from .ssp import read_ssp
-        from .workdir import PREFIX
 
-        folder = Path(tempfile.mkdtemp(prefix=f"{PREFIX}{os.getpid()}-sweep-"))
+        folder = new_folder("sweep")
         path = folder / "system.ssp"
         path.write_bytes(ssp)
         _SYSTEMS[digest] = (read_ssp(path, folder / "system"), folder)
-    return _SYSTEMS[digest][0]
+    return _SYSTEMS[digest]
 
 
 def run_case(sweep: Sweep, case: Case, ssp: bytes, digest: str, keep_series: bool = False
@@ -321,11 +319,10 @@ def run_case(sweep: Sweep, case: Case, ssp: bytes, digest: str, keep_series: boo
     row |= dict.fromkeys(METRICS)
     started = time.perf_counter()
     try:
-        system = _system(ssp, digest)
+        system, work = _system(ssp, digest)
         plan = prepare(sweep.scenario, system.fmus, [Connection(*c) for c in system.connections],
                        system.parameters, stop_time=sweep.stop_time, step=sweep.step,
                        overrides=case.overrides(), without=sweep.without)
-        work = _SYSTEMS[digest][1]
         try:
             result = simulate(plan, work_dir=work)
         except CosimError as err:
@@ -334,12 +331,12 @@ def run_case(sweep: Sweep, case: Case, ssp: bytes, digest: str, keep_series: boo
             if partial is not None:
                 row |= case_metrics(partial)
                 if keep_series:
-                    row["series"] = _csv_text(partial)
+                    row["series"] = csv_text(partial)
         else:
             row |= case_metrics(result)
             row["status"], row["message"] = result.status, result.message
             if keep_series:
-                row["series"] = _csv_text(result)
+                row["series"] = csv_text(result)
     except CosimError as err:
         row["status"], row["message"] = "bad input", " ".join(str(err).split())
     except Exception as err:  # noqa: BLE001 - any failure of a case is its row, never the sweep's end
@@ -347,18 +344,6 @@ def run_case(sweep: Sweep, case: Case, ssp: bytes, digest: str, keep_series: boo
     row["wall_time"] = time.perf_counter() - started
     row["command"] = sweep.command(case)
     return row
-
-
-def _csv_text(result: RunResult) -> str:
-    import csv
-    import io
-
-    buffer = io.StringIO()
-    writer = csv.writer(buffer, quoting=csv.QUOTE_NONNUMERIC, lineterminator="\n")
-    writer.writerow(["time", *result.columns])
-    for t, values in zip(result.times, result.rows):
-        writer.writerow([float(t), *(float(v) for v in values)])
-    return buffer.getvalue()
 
 
 def run_cases(sweep: Sweep, ssp_path: Path, *, scheduler: str | None = None, workers: int | None = None,
@@ -382,7 +367,6 @@ def run_cases(sweep: Sweep, ssp_path: Path, *, scheduler: str | None = None, wor
         Asked after each case; a reason ends the sweep with the finished rows.
     """
     import hashlib
-    import tempfile
 
     import dask
     from distributed import Client, LocalCluster, as_completed
@@ -394,7 +378,7 @@ def run_cases(sweep: Sweep, ssp_path: Path, *, scheduler: str | None = None, wor
     rows: dict[int, dict[str, Any]] = {}
     cluster = scratch = None
     if scheduler is None:
-        scratch = tempfile.mkdtemp(prefix=f"{PREFIX}{os.getpid()}-dask-")  # the workers' scratch space
+        scratch = new_folder("dask")  # the workers' scratch space
         with dask.config.set({"temporary-directory": scratch}):
             cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
                                    processes=True, dashboard_address=":0", silence_logs=logging.ERROR,
@@ -408,7 +392,7 @@ def run_cases(sweep: Sweep, ssp_path: Path, *, scheduler: str | None = None, wor
             raise CosimError(msg) from None
     try:
         shared = client.scatter(ssp, broadcast=True)
-        futures = [client.submit(_run_remote, sweep, case, shared, digest, keep_series, pure=False)
+        futures = [client.submit(run_case, sweep, case, shared, digest, keep_series, pure=False)
                    for case in cases]
         for future in as_completed(futures):
             row = future.result()
@@ -423,10 +407,7 @@ def run_cases(sweep: Sweep, ssp_path: Path, *, scheduler: str | None = None, wor
         client.close()
         if cluster is not None:
             cluster.close()
-            remove(scratch)
+            shutil.rmtree(scratch, ignore_errors=True)
             remove_stale()  # the workers' folders (each worker extracts the system once)
     return [rows[i] for i in sorted(rows)]
 
-
-def _run_remote(sweep: Sweep, case: Case, ssp: bytes, digest: str, keep_series: bool) -> dict[str, Any]:
-    return run_case(sweep, case, ssp, digest, keep_series)

@@ -37,6 +37,8 @@ def _cell(value: Any) -> Any:
         return ""
     if isinstance(value, bool):
         return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value)  # every digit: the table reads back to the same numbers
     return value
 
 
@@ -47,8 +49,7 @@ def write_table(sweep: Sweep, rows: list[dict[str, Any]], path: Path) -> Path:
         writer = csv.writer(f, lineterminator="\n")
         writer.writerow(names)
         for row in rows:
-            writer.writerow([_cell(row.get(n)) if not isinstance(row.get(n), float) else repr(row[n])
-                             for n in names])
+            writer.writerow([_cell(row.get(n)) for n in names])
     return path
 
 

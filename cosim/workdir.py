@@ -12,13 +12,12 @@ from __future__ import annotations
 
 import contextlib
 import os
+import shutil
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
-from .archive import remove
-
-__all__ = ["PREFIX", "remove_stale", "run_folder"]
+__all__ = ["PREFIX", "new_folder", "remove_stale", "run_folder"]
 
 PREFIX = "bicycle-cosim-"
 
@@ -40,17 +39,22 @@ def remove_stale(parent: str | Path | None = None) -> list[Path]:
     for folder in parent.glob(f"{PREFIX}*-*"):
         pid_text = folder.name[len(PREFIX):].split("-", 1)[0]
         if folder.is_dir() and pid_text.isdigit() and not _alive(int(pid_text)):
-            remove(folder)
+            shutil.rmtree(folder, ignore_errors=True)
             removed.append(folder)
     return removed
+
+
+def new_folder(tag: str = "") -> Path:
+    """A new folder of this process, named so that :func:`remove_stale` finds it once the process is gone."""
+    return Path(tempfile.mkdtemp(prefix=f"{PREFIX}{os.getpid()}-{tag + '-' if tag else ''}"))
 
 
 @contextlib.contextmanager
 def run_folder() -> Iterator[Path]:
     """A new run folder (stale ones removed first); removed when the block ends, however it ends."""
     remove_stale()
-    folder = Path(tempfile.mkdtemp(prefix=f"{PREFIX}{os.getpid()}-"))
+    folder = new_folder()
     try:
         yield folder
     finally:
-        remove(folder)
+        shutil.rmtree(folder, ignore_errors=True)
