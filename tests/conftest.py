@@ -85,3 +85,16 @@ def run_cli(*args: str, cwd: Path, env: dict[str, str] | None = None, timeout: f
 
     return subprocess.run([sys.executable, "-m", "cosim", *args], capture_output=True, text=True, cwd=cwd,
                           env=env, timeout=timeout, check=False)
+
+
+def energy_drift(params, t_end: float) -> float:
+    """Relative change of the total energy over an unforced ride of ``t_end`` s (roll 0.05 rad, 5 m/s)."""
+    from bicycle.simulator import Simulator
+
+    sim = Simulator.from_start_values(params, roll=0.05, speed=5.0, tolerance=1e-10)
+    before = sim.outputs()
+    assert sim.advance(t_end).status == "ok"
+    after = sim.outputs()
+    e0 = before["kinetic_energy"] + before["potential_energy"]
+    e1 = after["kinetic_energy"] + after["potential_energy"]
+    return abs(e1 - e0) / abs(e0)

@@ -15,13 +15,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import run_cli as cli
+from conftest import energy_drift, run_cli as cli
 from scipy.optimize import linear_sum_assignment
 
 from bicycle import BenchmarkParameters, linear
 from bicycle.measured import MEASURED, measured, measured_values
 from bicycle.parameters import InertiaWarning
-from bicycle.simulator import Simulator
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE_SETS = ("Benchmark", "Browser", "Browserins", "Crescendo", "Fisher", "Pista", "Rigid", "Silver",
@@ -93,13 +92,7 @@ def test_eigenvalues_equal_those_of_bicycleparameters_benchmark_model(name):
 
 @pytest.mark.parametrize("name", ["Browser", "BrowserJason", "Yellowrev"])
 def test_the_nonlinear_model_rides_each_with_energy_conserved(name):
-    sim = Simulator.from_start_values(quiet(name), roll=0.05, speed=5.0, tolerance=1e-10)
-    before = sim.outputs()
-    assert sim.advance(2.0).status == "ok"
-    after = sim.outputs()
-    e0 = before["kinetic_energy"] + before["potential_energy"]
-    e1 = after["kinetic_energy"] + after["potential_energy"]
-    assert abs(e1 - e0) < 1e-7 * abs(e0)
+    assert energy_drift(quiet(name), 2.0) < 1e-7
 
 
 # -- the .ssv files -----------------------------------------------------------------------------------

@@ -189,18 +189,12 @@ def test_the_browser_rides_with_energy_conserved(data_dir):
     import warnings
 
     from bicycle.parameters import InertiaWarning
-    from bicycle.simulator import Simulator
+    from conftest import energy_drift
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", InertiaWarning)
         p = BenchmarkParameters(**_browser(data_dir))
-    sim = Simulator.from_start_values(p, roll=0.05, speed=5.0, tolerance=1e-10)
-    out0 = sim.outputs()
-    assert sim.advance(3.0).status == "ok"
-    out1 = sim.outputs()
-    e0 = out0["kinetic_energy"] + out0["potential_energy"]
-    e1 = out1["kinetic_energy"] + out1["potential_energy"]
-    assert abs(e1 - e0) < 1e-7 * abs(e0)
+    assert energy_drift(p, 3.0) < 1e-7
 
 
 @pytest.mark.parametrize(("field", "value"), [
