@@ -111,7 +111,6 @@ class Bicycle(FmiSlave):
         tables = self.physics.parameters
         self._output_names: dict[str, str] = {}  # FMI name -> simulator output
         self._inputs = [camel(n) for n, _, _ in tables.INPUT_TABLE]
-        self._input_limits = [(camel(n), *tables.INPUT_BOUNDS[n]) for n, _, _ in tables.INPUT_TABLE]
         self._tolerance_override: float | None = None
         self._start_time = 0.0
         self._sim: Any = None
@@ -288,11 +287,10 @@ class Bicycle(FmiSlave):
         """What the FMI front checks already, checked again where no front runs (win64)."""
         if not (math.isfinite(step_size) and step_size > 0.0):
             return f"communicationStepSize = {step_size!r}: must be positive and finite"
-        values = self.values
-        for name, low, high in self._input_limits:
-            if not low <= values[name] <= high:  # also NaN
-                return (f"input {name} = {values[name]!r} at t = {current_time!r} s: outside its physical "
-                        f"bounds [{low:g}, {high:g}] (its min and max); the step is refused, the state kept")
+        problem = self.physics.simulator.input_problem([self.values[n] for n in self._inputs], current_time,
+                                                       self._inputs)
+        if problem:
+            return problem
         now = self._sim.time
         if not math.isfinite(current_time) or abs(current_time - now) > 1e-9 * max(1.0, abs(now)):
             return f"currentCommunicationPoint = {current_time!r} s, but the FMU is at t = {now!r} s"

@@ -35,13 +35,14 @@ from .integrator import DormandPrince, IntegrationError, NativeDormandPrince
 from .model import REDUCED_NAMES, State, initial_state, reduced_rhs, to_reduced
 from .parameters import INPUT_BOUNDS, INPUT_TABLE, OUTPUT_TABLE, BenchmarkParameters
 
-__all__ = ["OUTPUT_NAMES", "SimulationError", "Simulator", "StepResult"]
+__all__ = ["INPUT_NAMES", "OUTPUT_NAMES", "SimulationError", "Simulator", "StepResult", "input_problem"]
 
 OUTPUT_NAMES = tuple(name for name, _, _ in OUTPUT_TABLE)
 _NATIVE_OUTPUTS = tuple(n for n in OUTPUT_NAMES if n != "fallen")  # bk_outputs' order
 _ROLL = REDUCED_NAMES.index("roll")
 _STEER = REDUCED_NAMES.index("steer")
-_INPUT_LIMITS = tuple((name, *INPUT_BOUNDS[name]) for name, _, _ in INPUT_TABLE)
+INPUT_NAMES = tuple(name for name, _, _ in INPUT_TABLE)
+_INPUT_LIMITS = tuple(INPUT_BOUNDS[name] for name in INPUT_NAMES)
 STEER_LIMIT = 0.5 * math.pi
 # The fall event of the rolling constraints: det A_d down to this fraction of its upright value
 # (Whipple.singularity_measure; docs/falls.md shows why det A_d and why 2 %).
@@ -57,11 +58,17 @@ class SimulationError(ValueError):
     """Invalid settings or start values; the message names the variable and the value."""
 
 
-def input_problem(name: str, value: float, t: float) -> str:
-    """Why an input is refused: not finite, or outside its physical bounds (``INPUT_BOUNDS``)."""
-    low, high = INPUT_BOUNDS[name]
-    return (f"input {name} = {value!r} at t = {t!r} s: outside its physical bounds [{low:g}, {high:g}] "
-            "(bicycle.parameters.INPUT_BOUNDS); the step is refused and the state kept")
+def input_problem(inputs: Sequence[float], t: float, names: Sequence[str] = INPUT_NAMES) -> str:
+    """Why the first input that is not within its physical bounds (``INPUT_BOUNDS``) is refused; "" if none.
+
+    ``inputs`` in ``INPUT_TABLE`` order; ``names``: how the message names them.
+    """
+    for (low, high), value, name in zip(_INPUT_LIMITS, inputs, names):
+        if not low <= value <= high:  # also NaN
+            return (f"input {name} = {value!r} at t = {t!r} s: outside its physical bounds "
+                    f"[{low:g}, {high:g}] (bicycle.parameters.INPUT_BOUNDS, the FMU's min and max); "
+                    "the step is refused and the state kept")
+    return ""
 
 
 @dataclass(frozen=True)
@@ -230,9 +237,9 @@ class Simulator:
             return StepResult("failed", self.time,
                               f"the bicycle has fallen at t = {self.time!r} s; the simulation has ended")
         held = tuple(map(float, inputs))
-        for (name, low, high), value in zip(_INPUT_LIMITS, held):
-            if not low <= value <= high:  # also NaN
-                return StepResult("failed", self.time, input_problem(name, value, self.time))
+        problem = input_problem(held, self.time)
+        if problem:
+            return StepResult("failed", self.time, problem)
         native = self.backend == "native"
         saved = None if native else self.get_state()
         try:
