@@ -41,6 +41,7 @@ try:  # inside the FMU, build_fmu.py bundles the support module under this name
     from bicycle_fmu_support import (
         HALF_PI,
         FmiSlave,
+        NativeStep,
         benchmark_parameters,
         camel,
         fmi_message,
@@ -51,6 +52,7 @@ except ImportError:  # the source tree
     from fmi_support import (
         HALF_PI,
         FmiSlave,
+        NativeStep,
         benchmark_parameters,
         camel,
         fmi_message,
@@ -243,6 +245,22 @@ class Bicycle(FmiSlave):
             out = self._sim.output_values()
             return [*map(self.values.__getitem__, inputs), *out[:-1]], [out[-1]]
         return publish
+
+    def native_step(self) -> NativeStep | None:
+        """The kernel's step (``bk_step``), once initialized, on the native backend, until a fall."""
+        entry = None if self._sim is None else self._sim.native_entry()
+        if entry is None:
+            return None
+        bounds, sim = self.physics.parameters.INPUT_BOUNDS, self.physics.simulator
+        fmi_names = {name: fmi for fmi, name in self._output_names.items()}
+        return NativeStep(*entry, inputs=tuple(self._inputs),
+                          bounds=tuple(bounds[n] for n in sim.INPUT_NAMES),
+                          outputs=tuple(fmi_names[n] for n in sim.OUTPUT_NAMES if n != "fallen"))
+
+    def native_steps_taken(self) -> None:
+        """The simulator takes its inputs and outputs from the kernel."""
+        self._sim.resync()
+        self._stale = True
 
     def setup(self, start_time: float, stop_time: float | None,  # noqa: ARG002 - FMI's
               tolerance: float | None) -> None:

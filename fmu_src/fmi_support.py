@@ -25,6 +25,7 @@ import math
 import sys
 import warnings
 from collections.abc import Callable, Iterable
+from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
 from typing import Any
@@ -43,8 +44,8 @@ from pythonfmu import (
 )
 from pythonfmu.enums import Fmi2Status
 
-__all__ = ["FRONT_CHANNEL", "HALF_PI", "UNITS", "FmiSlave", "benchmark_parameters", "camel", "fmi_message",
-           "load_package", "parameter_name"]
+__all__ = ["FRONT_CHANNEL", "HALF_PI", "UNITS", "FmiSlave", "NativeStep", "benchmark_parameters", "camel",
+           "fmi_message", "load_package", "parameter_name"]
 
 HALF_PI = f"{math.pi / 2:.16g}"
 
@@ -70,10 +71,14 @@ UNITS: dict[str, tuple[dict[str, str], tuple[tuple[str, float], ...]]] = {
 }
 
 # fmi2SetString of this value reference (in no model description) hands the slave the address
-# of the front's mirror (fmu_src/front/fmi2_front.c): a header of four uint64 (generation, slots,
-# consumes, pending), then a double per value reference, then a dirty byte per value reference.
+# of the front's mirror (fmu_src/front/fmi2_front.c): a header of 16 uint64 (mirror_header there),
+# then a double per value reference, then a dirty byte per value reference.
 MIRROR_VR = 0x7FFFFFFF
-_MIRROR_HEADER_BYTES = 32
+_MIRROR_HEADER_WORDS = 16
+_MIRROR_HEADER_BYTES = 8 * _MIRROR_HEADER_WORDS
+# the header's words
+(_GENERATION, _SLOTS, _CONSUMES, _PENDING, _STEP_FUNCTION, _STEP_CONTEXT, _CONTEXT_BYTES, _N_INPUTS,
+ _INPUT_REFS, _INPUT_MIN, _INPUT_MAX, _N_OUTPUTS, _OUTPUT_REFS, _NATIVE_STEPS) = range(14)
 
 # The log category on which a slave tells the front the time its outputs hold after a refused
 # step (fmi2LastSuccessfulTime); the front reads it and passes it on to nobody.
@@ -161,6 +166,29 @@ def _dedupe_sys_path(resources: str | None) -> None:
 VERSION = "0.1.0"
 
 
+@dataclass(frozen=True)
+class NativeStep:
+    """A step in native code that the FMI front may make without entering Python.
+
+    ``function`` is the address of a C function ``int step(void *context,
+    double t_end, const double *inputs, double *outputs)`` that advances
+    ``context`` (the step's complete state, ``context_bytes`` long) to
+    ``t_end`` with ``inputs`` held and writes ``outputs``; it returns 0 for
+    a completed step, anything else for a step the slave must make itself
+    (the front then restores the context and forwards the call).
+    ``inputs`` and ``outputs`` are the FMI names in the function's order;
+    ``bounds`` the (min, max) of each input beyond which the slave refuses
+    the step.  See docs/fmi-boundary.md.
+    """
+
+    function: int
+    context: int
+    context_bytes: int
+    inputs: tuple[str, ...]
+    bounds: tuple[tuple[float, float], ...]
+    outputs: tuple[str, ...]
+
+
 class FmiSlave(Fmi2Slave):
     """pythonfmu slave with units, ranges and a complete model structure.
 
@@ -182,6 +210,8 @@ class FmiSlave(Fmi2Slave):
         self.xml_attributes: dict[str, dict[str, str]] = {}
         self.outputs: dict[str, Any] = {}
         self._mirror: Any = None  # the front's mirror header, once attached
+        self._native_seen = 0  # the front's count of native steps when this slave last ran
+        self._offered: tuple[NativeStep, tuple] | None = None  # the native step offered, its C arrays
         self._publishing = False
         self._publish_refused = False
 
@@ -318,8 +348,8 @@ class FmiSlave(Fmi2Slave):
     def _attach_mirror(self, address: str) -> None:
         """Take the front's mirror: publish inputs and outputs there, take inputs from it."""
         base = int(address)
-        header = (ctypes.c_uint64 * 4).from_address(base)
-        slots = int(header[1])
+        header = (ctypes.c_uint64 * _MIRROR_HEADER_WORDS).from_address(base)
+        slots = int(header[_SLOTS])
         if not self.vars or max(self.vars) >= slots:
             return  # not this FMU's front: leave it forwarding every call
         self._mirror_values = (ctypes.c_double * slots).from_address(base + _MIRROR_HEADER_BYTES)
@@ -336,12 +366,65 @@ class FmiSlave(Fmi2Slave):
         self._mirror_span = (reals[0], reals[-1] + 1) if reals and reals == list(
             range(reals[0], reals[-1] + 1)) else None
         self._mirror = header
-        header[2] = 1  # consumes: the front may keep inputs for fmi2DoStep
+        self._native_seen = int(header[_NATIVE_STEPS])
+        header[_CONSUMES] = 1  # the front may keep inputs for fmi2DoStep
+
+    def native_step(self) -> NativeStep | None:
+        """The native step the front may make in the slave's present state (default: none)."""
+        return None
+
+    def native_steps_taken(self) -> None:
+        """The front made native steps since the slave last ran: bring its Python side up to date.
+
+        The inputs in ``values`` are updated already.
+        """
+
+    def _offer_native_step(self) -> None:
+        """Tell the front which native step it may make now (or that it may make none)."""
+        header = self._mirror
+        offer = self.native_step() if self.ready_to_publish() else None
+        if offer is None:
+            header[_STEP_FUNCTION] = 0
+            self._offered = None
+            return
+        if self._offered is None or self._offered[0] != offer:
+            refs = {v.name: vr for vr, v in self.vars.items()}
+            arrays = ((ctypes.c_uint32 * len(offer.inputs))(*(refs[n] for n in offer.inputs)),
+                      (ctypes.c_double * len(offer.inputs))(*(low for low, _ in offer.bounds)),
+                      (ctypes.c_double * len(offer.inputs))(*(high for _, high in offer.bounds)),
+                      (ctypes.c_uint32 * len(offer.outputs))(*(refs[n] for n in offer.outputs)))
+            self._offered = (offer, arrays)
+        arrays = self._offered[1]
+        header[_STEP_FUNCTION] = 0  # while the offer changes
+        header[_STEP_CONTEXT], header[_CONTEXT_BYTES] = offer.context, offer.context_bytes
+        header[_N_INPUTS], header[_N_OUTPUTS] = len(offer.inputs), len(offer.outputs)
+        header[_INPUT_REFS], header[_INPUT_MIN], header[_INPUT_MAX], header[_OUTPUT_REFS] = (
+            ctypes.addressof(a) for a in arrays)
+        header[_STEP_FUNCTION] = offer.function
+
+    def _catch_up(self) -> None:
+        """After native steps of the front: the inputs they took, then :meth:`native_steps_taken`."""
+        header = self._mirror
+        if header is None or header[_NATIVE_STEPS] == self._native_seen:
+            return
+        self._native_seen = int(header[_NATIVE_STEPS])
+        mirrored, values = self._mirror_values, self.values
+        for vr, name in self._mirror_inputs:
+            values[name] = mirrored[vr]
+        self.native_steps_taken()
 
     def _publish(self) -> None:
-        """Give the front what fmi2Get* would answer now for the inputs and outputs."""
+        """Give the front what fmi2Get* would answer now for the inputs and outputs, and the native step."""
         header = self._mirror
-        if header is None or not self.ready_to_publish():
+        if header is None:
+            return
+        try:
+            self._offer_native_step()
+        except Exception as err:  # noqa: BLE001 - no exception leaves the slave; the steps stay in Python
+            header[_STEP_FUNCTION] = 0
+            self._offered = None
+            self.log(f"the native step is not offered: {type(err).__name__}: {err}", Fmi2Status.ok)
+        if not self.ready_to_publish():
             return
         self._publishing, self._publish_refused = True, False
         try:
@@ -364,19 +447,19 @@ class FmiSlave(Fmi2Slave):
                 mirrored[vr] = value
         for (vr, _), value in zip(self._mirror_others, others):
             mirrored[vr] = float(value)
-        header[0] += 1
+        header[_GENERATION] += 1
 
     def _take_inputs(self) -> None:
         """The inputs the front kept since the last step."""
         header = self._mirror
-        if header is None or not header[3]:
+        if header is None or not header[_PENDING]:
             return
         dirty, mirrored, values = self._mirror_dirty, self._mirror_values, self.values
         for vr, name in self._mirror_inputs:
             if dirty[vr]:
                 values[name] = mirrored[vr]
                 dirty[vr] = 0
-        header[3] = 0
+        header[_PENDING] = 0
 
     def _warning(self, message: Warning | str, category: type[Warning], *_: Any, **__: Any) -> None:
         self.log(f"{category.__name__}: {message}", Fmi2Status.warning)
@@ -390,6 +473,7 @@ class FmiSlave(Fmi2Slave):
         shown = warnings.showwarning
         warnings.showwarning = self._warning
         try:
+            self._catch_up()
             return function(*args)
         except Exception as err:  # noqa: BLE001 - every error must reach the FMI log, never the host
             self.refuse(f"{function.__name__}: internal error: {type(err).__name__}: {err}")
@@ -488,6 +572,7 @@ class FmiSlave(Fmi2Slave):
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         """Run :meth:`step`; on a refused step, tell the front the time the outputs hold."""
+        self._guard(self._catch_up)
         self._take_inputs()
         done = self._guard(self.step, current_time, step_size, default=False)
         if not done:

@@ -72,11 +72,14 @@ class _Counter:
             setattr(slave, name, counted)
 
 
-@pytest.mark.parametrize("mirror", ["on", "off"])
-def test_one_call_into_python_per_communication_step(fmus, monkeypatch, mirror):
-    """With the mirror a master's step (set inputs, step, get outputs) reaches Python once; without, 4 times."""
+@pytest.mark.parametrize("mirror", ["native", "on", "off"])
+def test_calls_into_python_per_communication_step(fmus, monkeypatch, mirror):
+    """A master's step (set inputs, step, get outputs) reaches Python: never with the native step,
+    once with the mirror alone (BICYCLE_FMU_NATIVE_STEP=off), 4 times without the mirror."""
     if mirror == "off":
         monkeypatch.setenv("BICYCLE_FMU_MIRROR", "off")
+    if mirror == "on":
+        monkeypatch.setenv("BICYCLE_FMU_NATIVE_STEP", "off")
     gc.collect()
     with Slave(fmus["Bicycle"], "counted") as slave:
         slave.setup(0.0, stop_time=10.0)
@@ -89,7 +92,8 @@ def test_one_call_into_python_per_communication_step(fmus, monkeypatch, mirror):
             assert exchange.step(k * 0.01, 0.01).status == "ok"
             values = exchange.read()
         assert len(values) == len(outputs)
-    expected = {"on": dict.fromkeys(_Counter.NAMES, 0) | {"do_step": 20},
+    expected = {"native": dict.fromkeys(_Counter.NAMES, 0),
+                "on": dict.fromkeys(_Counter.NAMES, 0) | {"do_step": 20},
                 "off": dict.fromkeys(_Counter.NAMES, 0) | {"do_step": 20, "set_real": 20, "get_real": 20,
                                                           "get_boolean": 20}}
     assert counter.calls == expected[mirror]

@@ -405,6 +405,21 @@ class NativeDormandPrince:
         self._raise(status, t)
         return status == native.EVENT, self._out[:]
 
+    def entry(self) -> tuple[int, int, int]:
+        """For a native caller: the address of ``bk_step``, of this solver's ``bk_solver``, and its size.
+
+        ``bk_step(solver, t_end, inputs, outputs)`` is :meth:`step` in one C
+        call (0: the step completed; else an event or an error, and on an
+        error nothing changed).  After such calls :meth:`inputs` tells the
+        inputs the solver holds.
+        """
+        function = ctypes.cast(self._step, ctypes.c_void_p).value
+        return int(function or 0), ctypes.addressof(self.s), ctypes.sizeof(self.s)
+
+    def inputs(self) -> tuple[float, ...]:
+        """The inputs the solver holds."""
+        return tuple(self.s.model.inputs)
+
     def outputs(self) -> list[float]:
         """``simulator.OUTPUT_NAMES`` but ``fallen``, at the current state."""
         status = self._lib.bk_outputs(ctypes.byref(self.s.model), self.s.y, self._out)

@@ -265,6 +265,29 @@ class Simulator:
                               f"the bicycle fell ({self._why_fallen()}) at t = {self.time:.9f} s")
         return StepResult("ok", self.time)
 
+    def native_entry(self) -> tuple[int, int, int] | None:
+        """The one-step C function, its solver and the solver's size, for a caller in native code.
+
+        ``bk_step(solver, t_end, inputs, outputs)`` (``native/kernel.h``) is
+        :meth:`advance` in one C call, without the input bounds check
+        (``INPUT_BOUNDS``) and without the fall's bookkeeping: it returns 0
+        for a completed step, and for anything else (a fall, a failure) the
+        caller must restore the solver's bytes it saved and call
+        :meth:`advance` instead.  After completed steps, :meth:`resync`
+        brings this object up to date.  None on the Python backend or once
+        fallen.
+        """
+        if self.backend != "native" or self.fallen:
+            return None
+        return self._solver.entry()
+
+    def resync(self) -> None:
+        """Take the inputs and outputs from the kernel after steps made through :meth:`native_entry`."""
+        if self.backend == "native":
+            self._inputs = self._solver.inputs()
+            self._native_values = self._solver.outputs()
+            self._outputs = None
+
     # -- outputs ------------------------------------------------------------------
     def _compute_outputs(self) -> dict[str, float | bool]:
         if self.backend == "native":

@@ -148,14 +148,40 @@ typedef struct {
  * step of a master is one call into Python.  The front hands the mirror's address to the slave
  * as fmi2SetString of MIRROR_VR, a value reference no model description has; a slave that does
  * not answer by setting `consumes` gets every call forwarded.
+ *
+ * A slave whose step is native code may also offer the front that code (the native step): a C
+ * function `int step(void *context, double t_end, const double *inputs, double *outputs)`, its
+ * context (the complete state of the step, `context_bytes` long, constant data only by pointer),
+ * the value references of its inputs with their bounds and those of its outputs.  fmi2DoStep
+ * then calls it without entering Python when the inputs are within their bounds; it returns 0
+ * for a completed step.  For anything else (a fall, a failure, inputs out of bounds) the front
+ * restores the context it saved before the call and forwards fmi2DoStep, so the slave does the
+ * same step itself and says what happened.  The front counts the native steps (`native_steps`):
+ * the slave brings what it keeps in Python up to date from the context when it next runs.  The
+ * slave sets or clears the offer after every call that reaches it.
  */
 #define MIRROR_VR 0x7FFFFFFFu /* pythonfmu passes value references to Python as C int */
+#define NATIVE_CONTEXT_MAX 16384u /* a larger context is never stepped natively */
+
+typedef int native_step_function(void *context, double t_end, const double *inputs, double *outputs);
 
 typedef struct {
     uint64_t generation; /* the slave adds 1 each time it has published */
     uint64_t slots;      /* FRONT_SLOTS */
     uint64_t consumes;   /* set by the slave: it takes pending inputs at fmi2DoStep */
     uint64_t pending;    /* inputs set since the slave last took them */
+    /* the native step, set by the slave (0: none) */
+    uint64_t step_function;  /* address of a native_step_function */
+    uint64_t step_context;   /* its first argument */
+    uint64_t context_bytes;  /* the size of the context */
+    uint64_t n_inputs;       /* number of inputs, in the order of the function's `inputs` */
+    uint64_t input_refs;     /* address of uint32 value references [n_inputs] */
+    uint64_t input_min;      /* address of double [n_inputs]: lower bounds */
+    uint64_t input_max;      /* address of double [n_inputs]: upper bounds */
+    uint64_t n_outputs;      /* number of outputs, in the order of the function's `outputs` */
+    uint64_t output_refs;    /* address of uint32 value references [n_outputs] */
+    uint64_t native_steps;   /* steps the front made natively, counted by the front */
+    uint64_t reserved[2];
     /* followed by double value[slots], then unsigned char dirty[slots] */
 } mirror_header;
 
@@ -184,6 +210,7 @@ typedef struct component {
     double *mirrored;      /* the mirror's values, by value reference */
     unsigned char *dirty;  /* inputs set but not yet taken by the slave */
     int mirror_valid;      /* the slave has published since the last call that reached it */
+    int native_allowed;    /* the slave's native step may be used (BICYCLE_FMU_NATIVE_STEP != off) */
 } component;
 
 struct front_state {
@@ -651,6 +678,8 @@ static void attach_mirror(component *c)
     c->mirror = m;
     c->mirrored = (double *)(m + 1);
     c->dirty = (unsigned char *)(c->mirrored + FRONT_SLOTS);
+    const char *native = getenv("BICYCLE_FMU_NATIVE_STEP");
+    c->native_allowed = !(native && strcmp(native, "off") == 0); /* off: fmi2DoStep always forwarded */
 }
 
 static uint64_t generation(const component *c) { return c->mirror ? c->mirror->generation : 0u; }
@@ -685,6 +714,63 @@ static fmi2Status forwarded(component *c, uint64_t before, fmi2Status bridge_sta
 
 #define FORWARD(S, CALL) do { flush_inputs(c); uint64_t g_ = generation(c); fmi2Status b_ = (CALL); \
     (S) = forwarded(c, g_, b_); } while (0)
+
+/* Is the slave's native step offered, and are its value references its Real inputs and outputs? */
+static native_step_function *native_offer(const component *c)
+{
+    const mirror_header *m = c->mirror;
+    if (!m || !m->step_function || !m->step_context || m->context_bytes > NATIVE_CONTEXT_MAX ||
+        m->n_inputs > FRONT_SLOTS || m->n_outputs > FRONT_SLOTS || !m->input_refs || !m->input_min ||
+        !m->input_max || !m->output_refs)
+        return NULL;
+    const uint32_t *in = (const uint32_t *)(uintptr_t)m->input_refs;
+    const uint32_t *out = (const uint32_t *)(uintptr_t)m->output_refs;
+    for (uint64_t i = 0; i < m->n_inputs; i++) {
+        const front_variable *v = variable(in[i]);
+        if (!v || v->type != T_REAL || v->causality != C_INPUT) return NULL;
+    }
+    for (uint64_t i = 0; i < m->n_outputs; i++) {
+        const front_variable *v = variable(out[i]);
+        if (!v || v->type != T_REAL || v->causality != C_OUTPUT) return NULL;
+    }
+    return (native_step_function *)(uintptr_t)m->step_function;
+}
+
+/* fmi2DoStep to t_end through the slave's native step; 0 (nothing changed) if it was not made. */
+static int native_step(component *c, double t_end)
+{
+    if (!c->mirror_valid || !c->native_allowed) return 0;
+    native_step_function *step = native_offer(c);
+    if (!step) return 0;
+    mirror_header *m = c->mirror;
+    const uint32_t *in_vr = (const uint32_t *)(uintptr_t)m->input_refs;
+    const uint32_t *out_vr = (const uint32_t *)(uintptr_t)m->output_refs;
+    const double *low = (const double *)(uintptr_t)m->input_min;
+    const double *high = (const double *)(uintptr_t)m->input_max;
+    double inputs[FRONT_SLOTS], outputs[FRONT_SLOTS];
+    for (uint64_t i = 0; i < m->n_inputs; i++) {
+        inputs[i] = c->mirrored[in_vr[i]];
+        if (!(inputs[i] >= low[i] && inputs[i] <= high[i])) return 0; /* the slave refuses it */
+    }
+    void *context = (void *)(uintptr_t)m->step_context;
+    unsigned char saved[NATIVE_CONTEXT_MAX];
+    memcpy(saved, context, m->context_bytes);
+    int status = step(context, t_end, inputs, outputs);
+    for (uint64_t i = 0; status == 0 && i < m->n_outputs; i++) {
+        if (!isfinite(outputs[i])) status = -1;
+    }
+    if (status != 0) {
+        memcpy(context, saved, m->context_bytes);
+        return 0;
+    }
+    for (uint64_t i = 0; i < m->n_outputs; i++) c->mirrored[out_vr[i]] = outputs[i];
+    if (m->pending) { /* the inputs the step took */
+        memset(c->dirty, 0, FRONT_SLOTS);
+        m->pending = 0;
+    }
+    m->native_steps++;
+    return 1;
+}
 
 /* Can fmi2Get* of these be answered from the mirror? */
 static int mirrored(component *c, const fmi2ValueReference vr[], size_t nvr)
@@ -1354,6 +1440,10 @@ fmi2Status fmi2DoStep(fmi2Component cv, fmi2Real currentCommunicationPoint, fmi2
         front_log(c, fmi2Error, "fmi2DoStep: communicationStepSize = %s s is below the resolution of the "
                   "time at t = %s s (t + h == t)", real_text(h, a), real_text(t, b));
         return fmi2Error;
+    }
+    if (native_step(c, t + h)) {
+        c->time = c->last_successful_time = t + h;
+        return finish(c, fmi2OK);
     }
     /* the slave takes the pending inputs from the mirror itself */
     uint64_t before = generation(c);
