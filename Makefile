@@ -9,6 +9,7 @@ STAMP := $(VENV)/.installed
 .PHONY: demo test quick-test fmus clean cross-check examples images
 
 KERNEL := fmu_src/bicycle/native/_kernel.so
+RIDER_KERNEL := fmu_src/rider/native/_rider_kernel.so
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -16,30 +17,32 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet -e ".[dev]"
 	touch $(STAMP)
 
-# the physics package's native kernel (the system C compiler)
+# the native kernels of the physics package and of the rider's control law (the system C compiler)
 $(KERNEL): $(STAMP) $(wildcard fmu_src/bicycle/native/*.c fmu_src/bicycle/native/*.h)
 	$(PY) -m bicycle.native
+$(RIDER_KERNEL): $(STAMP) $(wildcard fmu_src/rider/native/*.c fmu_src/rider/native/*.h)
+	$(PY) -m rider.native
 
-demo: $(STAMP) $(KERNEL)
+demo: $(STAMP) $(KERNEL) $(RIDER_KERNEL)
 	$(PY) build_fmu.py
 	$(PY) docs/scripts/stability_plot.py --out results/stability.png
 	$(PY) -m cosim run lane-change --out results --animate
 
 # each test file on one of 2 processes (pytest-xdist): module fixtures are made once
-test: $(STAMP) $(KERNEL)
+test: $(STAMP) $(KERNEL) $(RIDER_KERNEL)
 	$(PY) -m pytest -q -n 2 --dist loadfile
 
 # a quicker local run without the slow tests (CI runs everything)
-quick-test: $(STAMP) $(KERNEL)
+quick-test: $(STAMP) $(KERNEL) $(RIDER_KERNEL)
 	$(PY) -m pytest -q -m "not slow"
 
 # the FMUs as an FMI cross-check submission (modelica/fmi-cross-check layout) in cross-check/;
 # FMUCHECK=/path/to/fmuCheck also runs the FMU Compliance Checker for the _cc files
-cross-check: $(STAMP) $(KERNEL)
+cross-check: $(STAMP) $(KERNEL) $(RIDER_KERNEL)
 	FMUCHECK="$(FMUCHECK)" $(PY) build_fmu.py --cross-check cross-check
 
 # the examples of examples/, on the FMUs in dist/, their plots and results in results/examples
-examples: $(STAMP) $(KERNEL)
+examples: $(STAMP) $(KERNEL) $(RIDER_KERNEL)
 	$(PY) build_fmu.py
 	mkdir -p results/examples
 	$(PY) examples/simulate_bicycle.py --out results/examples/bicycle_pulse.png
@@ -48,9 +51,9 @@ examples: $(STAMP) $(KERNEL)
 	$(PY) examples/eigenvalues.py --out results/examples/eigenvalues.png
 
 clean:
-	rm -rf $(VENV) dist results .pytest_cache $(KERNEL)
+	rm -rf $(VENV) dist results .pytest_cache $(KERNEL) $(RIDER_KERNEL)
 
 # the README's pictures (docs/images/), drawn as make demo draws them
-images: $(STAMP) $(KERNEL)
+images: $(STAMP) $(KERNEL) $(RIDER_KERNEL)
 	$(PY) build_fmu.py
 	$(PY) docs/scripts/readme_images.py --out docs/images

@@ -16,13 +16,17 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import re
 from pathlib import Path
 from typing import Any
 
+from pythonfmu.enums import Fmi2Status
+
 try:  # inside the FMU, build_fmu.py bundles the support module under this name
     from rider_fmu_support import (
         FmiSlave,
+        NativeStep,
         benchmark_parameters,
         camel,
         fmi_message,
@@ -30,7 +34,15 @@ try:  # inside the FMU, build_fmu.py bundles the support module under this name
         parameter_name,
     )
 except ImportError:  # the source tree
-    from fmi_support import FmiSlave, benchmark_parameters, camel, fmi_message, load_package, parameter_name
+    from fmi_support import (
+        FmiSlave,
+        NativeStep,
+        benchmark_parameters,
+        camel,
+        fmi_message,
+        load_package,
+        parameter_name,
+    )
 
 __all__ = ["Rider"]
 
@@ -68,7 +80,7 @@ class Rider(FmiSlave):
         super().__init__(**kwargs)
         here = Path(__file__).parent
         self.physics = load_package(self.resources, "bicycle", PHYSICS, here, ("parameters", "linear"))
-        self.control = load_package(self.resources, "rider", CONTROL, here, ("control",))
+        self.control = load_package(self.resources, "rider", CONTROL, here, ("control", "native"))
         fields = tuple(f.name for f in dataclasses.fields(self.control.control.Measurements))
         if fields != tuple(p for _, p in INPUTS):  # _measurements builds them positionally
             msg = f"Measurements' fields {fields} are not in the order of INPUTS"
@@ -132,12 +144,27 @@ class Rider(FmiSlave):
             last = self._last_measurements = (key, self.control.control.Measurements(*key))
         return last[1]
 
+    def _native(self) -> bool:
+        """Whether the law runs in C: where its kernel loads, unless $BICYCLE_BACKEND is python.
+
+        Where it does not load, the log says so once.
+        """
+        native = self.control.native
+        if os.environ.get("BICYCLE_BACKEND") == "python":
+            return False
+        if native.library() is None:
+            if not getattr(self, "_fallback_said", False):
+                self._fallback_said = True
+                self.log(f"the control law runs in Python ({native.unavailable_reason()})", Fmi2Status.ok)
+            return False
+        return True
+
     def _make_rider(self, values: dict[str, float], start: dict[str, float]) -> Any:
         phys, ctrl = self.physics, self.control.control
         params = benchmark_parameters(phys.parameters.BenchmarkParameters, values)
         settings = ctrl.RiderSettings(**{name: values[camel(name)] for name, *_ in ctrl.SETTINGS_TABLE})
-        return ctrl.Rider(settings, phys.linear.canonical_matrices(params), params.g,
-                          self._measurements(start))
+        kind = self.control.native.NativeRider if self._native() else ctrl.Rider
+        return kind(settings, phys.linear.canonical_matrices(params), params.g, self._measurements(start))
 
     def _commands(self, rider: Any, t: float, values: dict[str, float]) -> dict[str, float]:
         m = self._measurements(values)
@@ -197,9 +224,28 @@ class Rider(FmiSlave):
             text = fmi_message(str(err), (name for name, *_ in self.control.control.SETTINGS_TABLE))
             self.refuse(f"fmi2ExitInitializationMode: invalid parameter or input: {text}")
             return
+        if self._is_native(rider):
+            rider.t = self._time
         self._rider = rider
         self._cache = None
         self._refresh()
+
+    def _is_native(self, rider: Any) -> bool:
+        return isinstance(rider, self.control.native.NativeRider)
+
+    def native_step(self) -> NativeStep | None:
+        """``rk_step`` of the native control law, once built."""
+        rider = self._rider
+        if rider is None or not self._is_native(rider):
+            return None
+        return NativeStep(rider.step_function_address, rider.context_address, rider.context_size,
+                          inputs=_INPUT_NAMES, bounds=((-math.inf, math.inf),) * len(_INPUT_NAMES),
+                          outputs=tuple(name for name, _, _ in OUTPUTS))
+
+    def native_steps_taken(self) -> None:
+        """The time is the law's; the outputs are made again when read."""
+        self._time = self._rider.t
+        self._cache = None
 
     def current_time(self) -> float:
         """The time of the rider's state."""
@@ -222,7 +268,15 @@ class Rider(FmiSlave):
             self.refuse(f"currentCommunicationPoint = {current_time!r} s, but the FMU is at "
                         f"t = {self._time!r} s")
             return False
-        self._rider.advance(current_time, step_size, self._measurements(self.values))
+        m = self._measurements(self.values)
+        try:
+            if self._is_native(self._rider):  # as the front's native step makes it
+                self._rider.step(current_time + step_size, m)
+            else:
+                self._rider.advance(current_time, step_size, m)
+        except (ValueError, ArithmeticError) as err:  # nothing has changed
+            self.refuse(f"fmi2DoStep at t = {current_time!r} s: {err}")
+            return False
         self._time = current_time + step_size
         return True
 
@@ -246,6 +300,8 @@ class Rider(FmiSlave):
             if state["rider"] is not None:
                 rider = self._make_rider(values, {**values, **state["start"]})
                 rider.set_state(state["rider"])
+                if self._is_native(rider):
+                    rider.t = time
         except (KeyError, TypeError, ValueError, AttributeError, ArithmeticError) as err:
             self.refuse(f"fmi2SetFMUstate: not a valid state of this FMU ({err})")
             return

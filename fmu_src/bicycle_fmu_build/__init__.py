@@ -50,7 +50,8 @@ HERE = Path(__file__).resolve().parent
 SOURCES = HERE / "fmu_src" if (HERE / "fmu_src").is_dir() else HERE.parent
 # the checkout the sources are in (None when installed): its pyproject and last commit
 CHECKOUT = SOURCES.parent if (SOURCES.parent / "pyproject.toml").is_file() else None
-_IGNORED = ("__pycache__", "*.pyc", "_kernel.so*")  # never bundled: caches and the host's own kernel
+# never bundled: caches and the host's own kernels
+_IGNORED = ("__pycache__", "*.pyc", "_kernel.so*", "_rider_kernel.so*")
 
 
 def _load_front_builder() -> ModuleType:
@@ -111,6 +112,10 @@ def _copy_package(name: str, dest: Path) -> Path:
         from bicycle import native
 
         native.build(target / "native" / "_kernel.so")
+    if name == "rider":  # the control law's native step, compiled for this FMU
+        from rider import native as rider_native
+
+        rider_native.build(target / "native" / "_rider_kernel.so")
     return target
 
 

@@ -294,7 +294,7 @@ class Turn(Path):
         """Distance to the circle, polar angle about the centre, signed lateral error."""
         r = self.radius
         dx, dy = xi - self.start, eta - r
-        rho = math.hypot(dx, dy)
+        rho = math.sqrt(dx * dx + dy * dy)  # as rider/native computes it (math.hypot is not libm's)
         beta = math.atan2(dy, dx)
         # left turn: travel counter-clockwise, the left is towards the centre
         lateral = (abs(r) - rho) if r > 0.0 else (rho - abs(r))

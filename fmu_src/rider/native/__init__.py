@@ -1,0 +1,386 @@
+"""The native twin of the rider's per-step control law, in C, loaded with ctypes.
+
+``rider_kernel.c`` mirrors ``control.Rider`` (commands, references,
+path_point, _speed_terms, derivatives, advance), the paths of
+``manoeuvres`` and the interpolation of ``lqr.GainSchedule`` operation for
+operation, so that :class:`NativeRider` and ``control.Rider`` agree bit for
+bit.  The gain table is still computed in Python (the LQR, at construction)
+and handed to the C code by pointer; only the per-step arithmetic is native.
+The Rider FMU's front calls ``rk_step`` through a function pointer
+(:attr:`NativeRider.step_function_address`) on the struct at
+:attr:`NativeRider.context_address`, so that a communication step does not
+enter Python.
+
+The shared library ``_rider_kernel.so`` is built next to the sources with
+the system C compiler (:func:`build`, or ``python -m rider.native``).  The
+package imports its parent relatively only, so that it works under another
+package name (the Rider FMU loads the rider package as ``rider_fmu__rider``).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import os
+import shutil
+import subprocess
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from .. import control  # noqa: TID252 - relative: the package works under any name
+
+__all__ = ["KernelError", "NativeRider", "RiderStruct", "build", "library", "unavailable_reason"]
+
+HERE = Path(__file__).resolve().parent
+LIBRARY = HERE / "_rider_kernel.so"
+SOURCES = ("rider_kernel.c",)
+CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-ffp-contract=off", "-fvisibility=default",
+          "-Wall", "-Wextra", "-Werror")
+VERSION = 1
+N_MEASUREMENTS = 8
+N_OUTPUTS = 7
+# The outputs of rk_commands and rk_step, in their order.
+OUTPUT_NAMES = ("steer_torque", "drive_torque", "roll_reference", "heading_reference", "lateral_error",
+                "path_x", "path_y")
+
+# Status codes of rider_kernel.h.
+OK, MEASUREMENT, STEP, OUTPUT, STATE, RIDER = range(6)
+
+_MEASUREMENT_NAMES = ("x", "y", "yaw", "roll", "roll_rate", "steer", "steer_rate", "speed")
+
+
+class KernelError(RuntimeError):
+    """The native rider kernel cannot be built or loaded."""
+
+
+_D = ctypes.c_double
+_P = ctypes.POINTER(ctypes.c_double)
+
+
+class RiderStruct(ctypes.Structure):
+    """``rk_rider`` of rider_kernel.h: the settings used per step, the path, the gain table, the state."""
+
+    _fields_ = (
+        *((name, _D) for name in (
+            "target_speed", "max_steer_torque", "max_drive_torque", "speed_kp", "speed_ki",
+            "speed_tracking_time", "gain_speed_min", "preview_time", "min_preview_distance",
+            "heading_time", "curvature_preview_time", "max_roll_reference", "g",
+            "start_x", "start_y", "start_yaw", "cos0", "sin0")),
+        ("maneuver", ctypes.c_int),
+        *((name, _D) for name in (
+            "path_start", "lane_offset", "lane_change_length", "turn_radius", "slalom_amplitude",
+            "slalom_wavelength")),
+        ("n", ctypes.c_long),
+        ("grid", _P), ("gains", _P), ("feedforward", _P),
+        ("t", _D),
+        ("drive_integral", _D),
+    )
+
+
+def build(out: Path | None = None) -> Path:
+    """Compile the kernel with ``$CC`` (default ``cc``) into ``out`` (default: ``_rider_kernel.so`` here).
+
+    Parameters
+    ----------
+    out : Path or None
+        The shared library to write (replaced atomically).
+
+    Returns
+    -------
+    Path
+        The library written.
+
+    Raises
+    ------
+    KernelError
+        No compiler, or the compilation failed (with the compiler's messages).
+    """
+    out = LIBRARY if out is None else Path(out)
+    cc = os.environ.get("CC", "cc")
+    if shutil.which(cc) is None:
+        msg = f"no C compiler found (CC={cc!r}) to build the native rider kernel"
+        raise KernelError(msg)
+    tmp = out.with_name(out.name + f".{os.getpid()}.tmp")
+    command = [cc, *CFLAGS, *(str(HERE / s) for s in SOURCES), "-o", str(tmp), "-lm"]
+    done = subprocess.run(command, capture_output=True, text=True, check=False)  # noqa: S603
+    if done.returncode != 0:
+        tmp.unlink(missing_ok=True)
+        msg = f"compiling the native rider kernel failed:\n{' '.join(command)}\n{done.stderr}"
+        raise KernelError(msg)
+    tmp.replace(out)  # atomic: a process that loaded the old library keeps its copy
+    return out
+
+
+_library: ctypes.CDLL | None = None
+_reason = ""
+
+
+def _bind(lib: ctypes.CDLL) -> ctypes.CDLL:
+    d, p, rider = ctypes.c_double, _P, ctypes.POINTER(RiderStruct)
+    lib.rk_version.argtypes = []
+    lib.rk_version.restype = ctypes.c_int
+    lib.rk_sizeof_rider.argtypes = []
+    lib.rk_sizeof_rider.restype = ctypes.c_size_t
+    lib.rk_commands.argtypes = [rider, p, p]
+    lib.rk_derivatives.argtypes = [rider, p, p]
+    lib.rk_advance.argtypes = [rider, d, p]
+    lib.rk_step.argtypes = [rider, d, p, p]
+    for name in ("rk_commands", "rk_derivatives", "rk_advance", "rk_step"):
+        getattr(lib, name).restype = ctypes.c_int
+    if lib.rk_version() != VERSION or lib.rk_sizeof_rider() != ctypes.sizeof(RiderStruct):
+        msg = f"{LIBRARY} is of another version of the kernel: rebuild it (python -m rider.native)"
+        raise KernelError(msg)
+    return lib
+
+
+def library() -> ctypes.CDLL | None:
+    """The loaded kernel, or None (see :func:`unavailable_reason`)."""
+    global _library, _reason  # noqa: PLW0603 - loaded once per process
+    if _library is None and not _reason:
+        if not LIBRARY.is_file():
+            _reason = f"{LIBRARY} is not built (python -m rider.native)"
+        else:
+            try:
+                _library = _bind(ctypes.CDLL(str(LIBRARY)))
+            except (OSError, KernelError, AttributeError) as err:
+                _reason = f"{LIBRARY} cannot be loaded: {err}"
+    return _library
+
+
+def unavailable_reason() -> str:
+    """Why the native kernel is not available ('' if it is)."""
+    library()
+    return _reason
+
+
+def _doubles(values: Sequence[float]) -> ctypes.Array:
+    return (ctypes.c_double * max(1, len(values)))(*values)
+
+
+class NativeRider:
+    """``control.Rider`` with the per-step arithmetic in C (the same results, bit for bit).
+
+    Parameters
+    ----------
+    settings : control.RiderSettings
+        Manoeuvre, saturations and tuning.
+    canonical : (M, C1, K0, K2)
+        Meijaard's canonical matrices of the bicycle.
+    g : float
+        Gravitational acceleration [m/s^2] (> 0).
+    start : control.Measurements
+        The bicycle's pose at initialization (the path is laid out from it).
+
+    Raises
+    ------
+    KernelError
+        The native kernel is not available.
+    ValueError, TypeError
+        As ``control.Rider`` (which is built to validate the arguments and
+        compute the gain table).
+
+    Notes
+    -----
+    The internal state is the speed loop's integral (:attr:`drive_integral`)
+    and the time of the state (:attr:`t`, 0 at construction; set by
+    :meth:`step` and :meth:`advance`).  Measurements are
+    ``control.Measurements`` or, for :meth:`outputs` and :meth:`step`, also
+    a sequence of the 8 values in its field order.  Non-finite measurements
+    raise the ValueError of ``Measurements.check``; where the law itself
+    would give a non-finite output (only for absurd measurements, such as
+    positions near the largest float) a ValueError is raised too.
+    """
+
+    def __init__(self, settings: control.RiderSettings, canonical: Sequence[Any], g: float,
+                 start: control.Measurements) -> None:
+        lib = library()
+        if lib is None:
+            raise KernelError(unavailable_reason())
+        reference = control.Rider(settings, canonical, g, start)
+        self._reference = reference  # for validation (set_state) only: its state is not kept
+        self._lib = lib
+        self.settings = reference.settings
+        self.canonical = reference.canonical
+        self.g = reference.g
+        self.start = reference.start
+        self.schedule = reference.schedule
+        self.path = reference.path
+        s, sched = self.settings, self.schedule
+        # the table, as the schedule's rows of plain floats; kept alive as long as the struct points to it
+        self._grid = _doubles(sched.speeds.tolist())
+        self._gains = _doubles(sched.gains.reshape(-1).tolist())
+        self._feedforward = _doubles(sched.feedforward.reshape(-1).tolist())
+        self._struct = RiderStruct(
+            target_speed=s.target_speed, max_steer_torque=s.max_steer_torque,
+            max_drive_torque=s.max_drive_torque, speed_kp=s.speed_kp, speed_ki=s.speed_ki,
+            speed_tracking_time=s.speed_tracking_time, gain_speed_min=s.gain_speed_min,
+            preview_time=s.preview_time, min_preview_distance=s.min_preview_distance,
+            heading_time=s.heading_time, curvature_preview_time=s.curvature_preview_time,
+            max_roll_reference=s.max_roll_reference, g=self.g,
+            start_x=float(start.x), start_y=float(start.y), start_yaw=float(start.yaw),
+            cos0=math.cos(start.yaw), sin0=math.sin(start.yaw),  # as control.Rider computes them
+            maneuver=s.maneuver, path_start=float(s.target_speed * s.maneuver_start),  # as make_path
+            lane_offset=s.lane_offset, lane_change_length=s.lane_change_length, turn_radius=s.turn_radius,
+            slalom_amplitude=s.slalom_amplitude, slalom_wavelength=s.slalom_wavelength,
+            n=len(sched.speeds), grid=ctypes.cast(self._grid, _P), gains=ctypes.cast(self._gains, _P),
+            feedforward=ctypes.cast(self._feedforward, _P), t=0.0, drive_integral=0.0)
+        self._ref = ctypes.byref(self._struct)
+        self._m = (ctypes.c_double * N_MEASUREMENTS)()
+        self._out = (ctypes.c_double * N_OUTPUTS)()
+        self._dx = (ctypes.c_double * 1)()
+
+    # -- the state ---------------------------------------------------------------------------------
+    @property
+    def drive_integral(self) -> float:
+        """The speed loop's integral term [N m] (the rider's internal state)."""
+        return self._struct.drive_integral
+
+    @drive_integral.setter
+    def drive_integral(self, value: float) -> None:
+        self._struct.drive_integral = float(value)
+
+    @property
+    def t(self) -> float:
+        """Time of the state [s]: where :meth:`step` advances from."""
+        return self._struct.t
+
+    @t.setter
+    def t(self, value: float) -> None:
+        value = float(value)
+        if not math.isfinite(value):
+            msg = f"t = {value!r}: must be finite"
+            raise ValueError(msg)
+        self._struct.t = value
+
+    def state_vector(self) -> list[float]:
+        """The internal state as a list (the order of :meth:`derivatives`)."""
+        return [self.drive_integral]
+
+    def set_state_vector(self, values: Sequence[float]) -> None:
+        """Set the internal state from a list in the order of :meth:`derivatives`."""
+        (self.drive_integral,) = (float(v) for v in values)
+
+    def get_state(self) -> dict[str, Any]:
+        """The complete internal state, as ``control.Rider.get_state`` (either restores it)."""
+        return {"version": control.STATE_VERSION, "drive_integral": self.drive_integral}
+
+    def set_state(self, d: dict[str, Any]) -> None:
+        """Restore a state from :meth:`get_state` (of this class or of ``control.Rider``)."""
+        self._reference.set_state(d)  # its validation and messages
+        self.drive_integral = self._reference.drive_integral
+
+    # -- the law -------------------------------------------------------------------------------------
+    def _load(self, m: control.Measurements | Sequence[float]) -> ctypes.Array:
+        """The measurements in the C array (ValueError if one is not a finite number)."""
+        if isinstance(m, control.Measurements):
+            m.check()
+            self._m[:] = (m.x, m.y, m.yaw, m.roll, m.roll_rate, m.steer, m.steer_rate, m.speed)
+            return self._m
+        values = tuple(m)
+        if len(values) != N_MEASUREMENTS:
+            names = ", ".join(_MEASUREMENT_NAMES)
+            msg = f"measurements = {values!r}: must be {N_MEASUREMENTS} values ({names})"
+            raise ValueError(msg)
+        try:
+            self._m[:] = values
+        except TypeError:
+            control.Measurements(*values).check()  # names the culprit
+            raise
+        return self._m
+
+    def _fail(self, status: int, what: str, m: object, h: float | None = None) -> None:
+        if status == MEASUREMENT:
+            values = m if isinstance(m, control.Measurements) else control.Measurements(*m)  # type: ignore[misc]
+            values.check()
+        if status == STEP:
+            msg = f"h = {h!r}: must be a non-negative finite step"
+            raise ValueError(msg)
+        if status == STATE:
+            msg = f"{what}: the speed loop's integral would not be finite at {m!r}"
+            raise ValueError(msg)
+        if status == RIDER:
+            msg = "the native rider's struct is not valid"
+            raise KernelError(msg)
+        msg = f"{what}: the rider's outputs are not finite at {m!r}"
+        raise ValueError(msg)
+
+    def outputs(self, m: control.Measurements | Sequence[float]) -> list[float]:
+        """The 7 outputs at ``m`` in one C call (the order of :data:`OUTPUT_NAMES`).
+
+        Steer and drive torque [N m], roll and heading reference [rad],
+        lateral error [m], path point X and Y [m].
+        """
+        status = self._lib.rk_commands(self._ref, self._load(m), self._out)
+        if status:
+            self._fail(status, "outputs", m)
+        return self._out[:]
+
+    def commands(self, t: float, m: control.Measurements) -> control.Commands:  # noqa: ARG002
+        """Steer and drive torques (saturated) and the references, at the measurements ``m``."""
+        out = self.outputs(m)
+        return control.Commands(steer_torque=out[0], drive_torque=out[1], roll_reference=out[2],
+                                heading_reference=out[3], lateral_error=out[4])
+
+    def references(self, m: control.Measurements) -> tuple[float, float, float]:
+        """Outer loop: (roll reference, heading reference, lateral error)."""
+        out = self.outputs(m)
+        return out[2], out[3], out[4]
+
+    def path_point(self, m: control.Measurements) -> tuple[float, float]:
+        """Inertial (X, Y) [m] of the path point closest to the rear contact."""
+        out = self.outputs(m)
+        return out[5], out[6]
+
+    def derivatives(self, t: float, m: control.Measurements) -> list[float]:  # noqa: ARG002
+        """Time derivative of the internal state [drive_integral] at the measurements ``m``."""
+        status = self._lib.rk_derivatives(self._ref, self._load(m), self._dx)
+        if status:
+            self._fail(status, "derivatives", m)
+        return [self._dx[0]]
+
+    def advance(self, t: float, h: float, m: control.Measurements) -> None:
+        """Advance the internal state over [t, t + h] with ``m`` held (exact solution); :attr:`t` = t + h."""
+        if not (math.isfinite(h) and h >= 0.0):
+            msg = f"h = {h!r}: must be a non-negative finite step"
+            raise ValueError(msg)
+        status = self._lib.rk_advance(self._ref, h, self._load(m))
+        if status:
+            self._fail(status, "advance", m, h)
+        t_end = t + h
+        if math.isfinite(t_end):
+            self._struct.t = t_end
+
+    def step(self, t_end: float, m: control.Measurements | Sequence[float]) -> list[float]:
+        """One ``rk_step``: advance from :attr:`t` to ``t_end`` with ``m`` held, then the outputs at ``m``.
+
+        Returns the 7 outputs of :meth:`outputs`; on a ValueError (bad
+        measurement, ``t_end`` before :attr:`t`, a non-finite result) the
+        state is unchanged.
+        """
+        status = self._lib.rk_step(self._ref, t_end, self._load(m), self._out)
+        if status:
+            self._fail(status, "step", m, t_end - self._struct.t)
+        return self._out[:]
+
+    # -- for the FMU's front ---------------------------------------------------------------------------
+    @property
+    def step_function_address(self) -> int:
+        """Address of ``int rk_step(rk_rider *, double t_end, const double *m, double *out)``."""
+        return ctypes.cast(self._lib.rk_step, ctypes.c_void_p).value
+
+    @property
+    def context_address(self) -> int:
+        """Address of this rider's ``rk_rider`` struct (valid as long as this object lives)."""
+        return ctypes.addressof(self._struct)
+
+    @property
+    def context_size(self) -> int:
+        """``sizeof(rk_rider)``: what a memcpy saves and restores the complete state with."""
+        return ctypes.sizeof(self._struct)
+
+
+def main() -> int:
+    """``python -m rider.native``: build the kernel next to its sources."""
+    print(build())  # noqa: T201 - a command
+    return 0
