@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import ctypes
 import shutil
+import struct
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -337,6 +338,9 @@ class Exchange:
         self._in = (ctypes.c_double * len(inputs))()
         self._n_in = ctypes.c_size_t(len(inputs))
         self._n = len(outputs)
+        # the quickest ways from and to the C arrays: a memoryview's tolist, struct's pack_into
+        self._out_view = memoryview(self._out).cast("B").cast("d")
+        self._pack_inputs = struct.Struct(f"={len(inputs)}d").pack_into
 
     def _check(self, function: str, status: int, since: int) -> None:
         if status > 1:
@@ -348,30 +352,33 @@ class Exchange:
     def write(self, values: list[float]) -> None:
         """``fmi2SetReal`` of the inputs."""
         if values:
-            self._in[:] = values
+            self._pack_inputs(self._in, 0, *values)
             since = len(self.slave.messages)
             status = self._set_real(self._c, self._in_vr, self._n_in, self._in)
             if status > 1:
                 self._check("fmi2SetReal", status, since)
 
-    def read(self) -> list[Any]:
-        """``fmi2GetReal`` (and ``fmi2GetBoolean``) of the outputs: a new list, in ``outputs`` order."""
+    def read(self) -> list[float]:
+        """``fmi2GetReal`` (and ``fmi2GetBoolean``) of the outputs: a new list, in ``outputs`` order.
+
+        Booleans are given as 1.0 (true) and 0.0 (false), as they are recorded.
+        """
         since = len(self.slave.messages)
         status = self._get_real(self._c, self._out_vr, self._n_real, self._out)
         if status > 1:
             self._check("fmi2GetReal", status, since)
         if not self._bool:  # all Real, in order
-            return self._out[:]
+            return self._out_view.tolist()
         status = self._get_boolean(self._c, self._bool_vr, self._n_bool, self._bools)
         if status > 1:
             self._check("fmi2GetBoolean", status, since)
         if self._reals_first:
-            return self._out[:] + [v != 0 for v in self._bools]
-        values: list[Any] = [None] * self._n
+            return self._out_view.tolist() + [1.0 if v else 0.0 for v in self._bools]
+        values: list[float] = [0.0] * self._n
         for i, v in zip(self._real, self._out):
             values[i] = v
         for i, v in zip(self._bool, self._bools):
-            values[i] = v != 0
+            values[i] = 1.0 if v else 0.0
         return values
 
     def step(self, time: float, step: float) -> StepOutcome:

@@ -508,8 +508,11 @@ def _step(run: _Run, order: list[str], plan: Plan, t: float, h: float, result: R
 
 
 def _record(result: RunResult, run: _Run, plan: Plan, t: float, sink: Any = None) -> None:
-    row = [float(v) for n in run.slaves for v in run.values[n]]
-    row += [d.value(t, 0.0) for d in plan.disturbances]
+    row: list[float] = []
+    for values in run.values.values():  # floats already (cosim.fmu.Exchange.read), in the slaves' order
+        row += values
+    if plan.disturbances:
+        row += [d.value(t, 0.0) for d in plan.disturbances]
     result.times.append(t)
     result.rows.append(row)
     if sink is not None:
