@@ -350,7 +350,9 @@ class _Run:
         self.exchanges: dict[str, Exchange] = {}
         self.values: dict[str, list[Any]] = {}  # latest outputs, in the order of self.outputs
         self.sources: dict[str, list[tuple[str, int]]] = {}  # per connected input: (source, output index)
-        self.disturbed: set[str] = {d.component for d in plan.disturbances}
+        # disturbances on Real inputs that are not connected: written with the connected inputs, after them
+        self.driven: dict[str, list[Disturbance]] = {}
+        self.disturbed: set[str] = set()  # components with other disturbances, set on their own
 
     def open(self) -> None:
         for name, path in self.plan.fmus.items():
@@ -360,7 +362,15 @@ class _Run:
                                   if v.causality == "output"]
         for name, slave in self.slaves.items():
             incoming = [c for c in self.plan.connections if c.target == name]
-            self.exchanges[name] = Exchange(slave, self.outputs[name], [c.input for c in incoming])
+            connected = {c.input for c in incoming}
+            own = [d for d in self.plan.disturbances if d.component == name]
+            real_inputs = {v.name for v in slave.model.modelVariables
+                           if v.type == "Real" and v.causality == "input"}
+            self.driven[name] = [d for d in own if d.variable in real_inputs - connected]
+            if len(self.driven[name]) < len(own):
+                self.disturbed.add(name)
+            inputs = [c.input for c in incoming] + [d.variable for d in self.driven[name]]
+            self.exchanges[name] = Exchange(slave, self.outputs[name], inputs)
             self.sources[name] = [(c.source, self.outputs[c.source].index(c.output)) for c in incoming]
             self.values[name] = [0.0] * len(self.outputs[name])
 
@@ -381,14 +391,21 @@ class _Run:
     def publish(self, name: str) -> None:
         self.values[name] = self.exchanges[name].read()
 
-    def feed(self, name: str, values: dict[str, list[Any]] | None = None) -> None:
+    def feed(self, name: str, t: float, values: dict[str, list[Any]] | None = None) -> None:
+        """The inputs at ``t``: connected ones from ``values`` (default: the latest), then disturbances."""
         source = self.values if values is None else values
-        self.exchanges[name].write([source[s][i] for s, i in self.sources[name]])
+        inputs = [source[s][i] for s, i in self.sources[name]]
+        if self.driven[name]:
+            inputs += [d.value(t, 0.0) for d in self.driven[name]]
+        self.exchanges[name].write(inputs)
+        if name in self.disturbed:
+            self.disturb(name, t)
 
     def disturb(self, name: str, t: float) -> None:
-        if name in self.disturbed:
-            self.slaves[name].set({d.variable: d.value(t, 0.0) for d in self.plan.disturbances
-                                   if d.component == name})
+        """Set the disturbances that are not written with the inputs (not Real inputs, or connected)."""
+        driven = self.driven[name]
+        self.slaves[name].set({d.variable: d.value(t, 0.0) for d in self.plan.disturbances
+                               if d.component == name and d not in driven})
 
 
 def simulate(plan: Plan, progress: Callable[[float], None] | None = None, *,
@@ -468,11 +485,11 @@ def _initialize(run: _Run, order: list[str], plan: Plan) -> None:
         if values:
             slave.set(values)
     for name in order:
-        run.feed(name)
+        run.feed(name, plan.start_time)
         run.slaves[name].exit_initialization()
         run.publish(name)
     for name in order:  # inputs from components initialized later
-        run.feed(name)
+        run.feed(name, plan.start_time)
     for name in order:
         run.publish(name)
 
@@ -482,13 +499,19 @@ def _step(run: _Run, order: list[str], plan: Plan, t: float, h: float, result: R
     snapshot = dict(run.values) if plan.algorithm == "jacobi" else None
     if snapshot is not None:
         for name in order:
-            run.feed(name, snapshot)
-            run.disturb(name, t)
+            run.feed(name, t, snapshot)
+    values, exchanges, sources, driven, disturbed = run.values, run.exchanges, run.sources, run.driven, \
+        run.disturbed
     for name in order:
-        if snapshot is None:
-            run.feed(name)
-            run.disturb(name, t)
-        outcome = run.exchanges[name].step(t, h)
+        exchange = exchanges[name]
+        if snapshot is None:  # run.feed, inlined: this is the master's inner loop
+            inputs = [values[s][i] for s, i in sources[name]]
+            if driven[name]:
+                inputs += [d.value(t, 0.0) for d in driven[name]]
+            exchange.write(inputs)
+            if name in disturbed:
+                run.disturb(name, t)
+        outcome = exchange.step(t, h)
         if outcome.status != "ok":
             run.publish(name)
             result.status = "terminated" if outcome.terminated else "discarded"
@@ -500,7 +523,7 @@ def _step(run: _Run, order: list[str], plan: Plan, t: float, h: float, result: R
             _record(result, run, plan, t_end, sink)
             return True
         if snapshot is None:
-            run.publish(name)
+            values[name] = exchange.read()
     if snapshot is not None:
         for name in order:
             run.publish(name)

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import ctypes
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 
 from . import native
 from .eom import PitchError
@@ -118,19 +118,28 @@ class DormandPrince:
         s = 0.0
         for ei, a, b in zip(e, y0, y1):
             sc = atol + rtol * max(abs(a), abs(b))
-            s += (ei / sc) ** 2
+            q = ei / sc
+            s += q * q  # a product, not ** 2 (libm's pow): the native kernel's arithmetic
         return math.sqrt(s / len(e))
+
+    @staticmethod
+    def _sum_of_squares(values: Iterable[float]) -> float:
+        """Sum of squares, left to right from 0.0 (plain additions: what the native kernel does)."""
+        s = 0.0
+        for v in values:
+            s += v * v
+        return s
 
     def _initial_step(self) -> float:
         y0, f0 = self.y, self.f
-        d0 = math.sqrt(sum((v / (self.atol + self.rtol * abs(v))) ** 2 for v in y0) / len(y0))
-        d1 = math.sqrt(sum((fv / (self.atol + self.rtol * abs(v))) ** 2
-                           for fv, v in zip(f0, y0)) / len(y0))
+        sq = self._sum_of_squares
+        d0 = math.sqrt(sq(v / (self.atol + self.rtol * abs(v)) for v in y0) / len(y0))
+        d1 = math.sqrt(sq(fv / (self.atol + self.rtol * abs(v)) for fv, v in zip(f0, y0)) / len(y0))
         h0 = 1e-6 if d0 < 1e-5 or d1 < 1e-5 else 0.01 * d0 / d1
         y1 = [v + h0 * fv for v, fv in zip(y0, f0)]
         f1 = self.fun(self.t + h0, y1)
-        d2 = math.sqrt(sum(((a - b) / (self.atol + self.rtol * abs(v))) ** 2
-                           for a, b, v in zip(f1, f0, y0)) / len(y0)) / h0
+        d2 = math.sqrt(sq((a - b) / (self.atol + self.rtol * abs(v))
+                          for a, b, v in zip(f1, f0, y0)) / len(y0)) / h0
         dmax = max(d1, d2)
         h1 = max(1e-6, h0 * 1e-3) if dmax <= 1e-15 else (0.01 / dmax) ** 0.2
         return min(100.0 * h0, h1)

@@ -38,7 +38,7 @@ N_PARAMETERS = 26
 N_INPUTS = 4
 N_OUTPUTS = 18
 N_CONSTANTS = 240
-VERSION = 3
+VERSION = 4
 
 _log = logging.getLogger(__name__)
 
@@ -54,7 +54,10 @@ class Model(ctypes.Structure):
 
     _fields_ = (("k", ctypes.c_double * N_CONSTANTS), ("rR", ctypes.c_double),
                 ("inputs", ctypes.c_double * N_INPUTS), ("n_rhs", ctypes.c_long),
-                ("det_upright", ctypes.c_double))
+                ("det_upright", ctypes.c_double),
+                ("pitch_at", ctypes.c_double * 2), ("pitch", ctypes.c_double), ("pitch_known", ctypes.c_int),
+                ("constraint_at", ctypes.c_double * 3), ("constraint", ctypes.c_double * 18),
+                ("constraint_known", ctypes.c_int))
 
 
 class Solver(ctypes.Structure):

@@ -23,14 +23,14 @@
 #define STEPS_PER_SECOND 20000.0 /* integrator._STEPS_PER_SECOND */
 #define SINGULARITY_LIMIT 0.02   /* simulator.SINGULARITY_LIMIT */
 
-int bk_version(void) { return 3; }
+int bk_version(void) { return 4; }
 
 size_t bk_sizeof_solver(void) { return sizeof(bk_solver); }
 
 /* integrator.step_budget */
 double bk_step_budget(double interval) { return BASE_STEPS + STEPS_PER_SECOND * interval; }
 
-static double constraint_det(const bk_model *m, double roll, double pitch, double steer);
+static double constraint_det(bk_model *m, double roll, double pitch, double steer);
 
 void bk_model_init(bk_model *m, const double *p)
 {
@@ -105,29 +105,55 @@ static double det3(double a00, double a01, double a02, double a10, double a11, d
     return a00 * c00 + a01 * c01 + a02 * c02;
 }
 
-/* eom.Whipple.constraint_det: det A_d, the dependent-speed block of the constraints */
-static double constraint_det(const bk_model *m, double roll, double pitch, double steer)
+/* bk_pitch(m, roll, steer, 0.0, pitch), answered from the model's memo at the same roll and steer */
+static int pitch_from_zero(bk_model *m, double roll, double steer, double *pitch)
 {
-    double a[18];
-    whipple_constraint(roll, pitch, steer, m->k, a);
+    const double at[2] = {roll, steer};
+    if (m->pitch_known && memcmp(at, m->pitch_at, sizeof at) == 0) {
+        *pitch = m->pitch;
+        return BK_OK;
+    }
+    int status = bk_pitch(m, roll, steer, 0.0, pitch);
+    if (status) return status;
+    memcpy(m->pitch_at, at, sizeof at);
+    m->pitch = *pitch;
+    m->pitch_known = 1;
+    return BK_OK;
+}
+
+/* whipple_constraint(roll, pitch, steer), answered from the model's memo at the same arguments */
+static const double *constraint_rows(bk_model *m, double roll, double pitch, double steer)
+{
+    const double at[3] = {roll, pitch, steer};
+    if (!m->constraint_known || memcmp(at, m->constraint_at, sizeof at) != 0) {
+        whipple_constraint(roll, pitch, steer, m->k, m->constraint);
+        memcpy(m->constraint_at, at, sizeof at);
+        m->constraint_known = 1;
+    }
+    return m->constraint;
+}
+
+/* eom.Whipple.constraint_det: det A_d, the dependent-speed block of the constraints */
+static double constraint_det(bk_model *m, double roll, double pitch, double steer)
+{
+    const double *a = constraint_rows(m, roll, pitch, steer);
     return det3(a[3], a[4], a[5], a[9], a[10], a[11], a[15], a[16], a[17]);
 }
 
 /* eom.Whipple.singularity_measure: det A_d / det A_d upright, pitch solved */
-int bk_singularity_measure(const bk_model *m, double roll, double steer, double *measure)
+int bk_singularity_measure(bk_model *m, double roll, double steer, double *measure)
 {
     double pitch;
-    int status = bk_pitch(m, roll, steer, 0.0, &pitch);
+    int status = pitch_from_zero(m, roll, steer, &pitch);
     if (status) return status;
     *measure = constraint_det(m, roll, pitch, steer) / m->det_upright;
     return BK_OK;
 }
 
 /* eom.Whipple._speed_map: inv = A_d^-1, c = -A_d^-1 A_i */
-static int speed_map(const bk_model *m, double roll, double pitch, double steer, double *inv, double *c)
+static int speed_map(bk_model *m, double roll, double pitch, double steer, double *inv, double *c)
 {
-    double a[18];
-    whipple_constraint(roll, pitch, steer, m->k, a);
+    const double *a = constraint_rows(m, roll, pitch, steer);
     const double *ra = a, *rb = a + 6, *rc = a + 12;
     int status = inverse3(ra[3], ra[4], ra[5], rb[3], rb[4], rb[5], rc[3], rc[4], rc[5], inv);
     if (status) return status;
@@ -140,7 +166,7 @@ static int speed_map(const bk_model *m, double roll, double pitch, double steer,
 }
 
 /* eom.Whipple.accelerations */
-int bk_accelerations(const bk_model *m, double roll, double pitch, double steer, double u_roll, double u_steer,
+int bk_accelerations(bk_model *m, double roll, double pitch, double steer, double u_roll, double u_steer,
                      double u_rear, const double *inputs, double *u, double *du)
 {
     double inv[9], c[9], g[30], n[9];
@@ -215,7 +241,7 @@ int bk_rhs(bk_model *m, const double *y, double *dy)
 {
     double pitch, u[6], du[6];
     m->n_rhs++;
-    int status = bk_pitch(m, y[3], y[4], 0.0, &pitch);
+    int status = pitch_from_zero(m, y[3], y[4], &pitch);
     if (status) return status;
     status = bk_accelerations(m, y[3], pitch, y[4], y[7], y[8], y[9], m->inputs, u, du);
     if (status) return status;
@@ -247,6 +273,8 @@ static const double A[7][6] = {
 };
 static const double E[7] = {71.0 / 57600, 0.0, -71.0 / 16695, 71.0 / 1920, -17253.0 / 339200, 22.0 / 525,
                             -1.0 / 40};
+
+static double square(double x) { return x * x; }
 
 static int all_finite(const double *v)
 {
@@ -291,7 +319,8 @@ static double error_norm(const bk_solver *s, double h, double k[7][BK_N], const 
     double sum = 0.0;
     for (int n = 0; n < BK_N; n++) {
         const double sc = s->atol + s->rtol * fmax(fabs(y0[n]), fabs(y1[n]));
-        sum += pow(e[n] / sc, 2.0);
+        const double q = e[n] / sc;
+        sum += q * q;
     }
     return sqrt(sum / BK_N);
 }
@@ -301,8 +330,8 @@ static int initial_step(bk_solver *s, double *h_out)
 {
     const double *y0 = s->y, *f0 = s->f;
     double a = 0.0, b = 0.0;
-    for (int n = 0; n < BK_N; n++) a += pow(y0[n] / (s->atol + s->rtol * fabs(y0[n])), 2.0);
-    for (int n = 0; n < BK_N; n++) b += pow(f0[n] / (s->atol + s->rtol * fabs(y0[n])), 2.0);
+    for (int n = 0; n < BK_N; n++) a += square(y0[n] / (s->atol + s->rtol * fabs(y0[n])));
+    for (int n = 0; n < BK_N; n++) b += square(f0[n] / (s->atol + s->rtol * fabs(y0[n])));
     const double d0 = sqrt(a / BK_N), d1 = sqrt(b / BK_N);
     const double h0 = (d0 < 1e-5 || d1 < 1e-5) ? 1e-6 : 0.01 * d0 / d1;
     double y1[BK_N], f1[BK_N];
@@ -310,7 +339,7 @@ static int initial_step(bk_solver *s, double *h_out)
     int status = bk_rhs(&s->model, y1, f1);
     if (status) return status;
     double c = 0.0;
-    for (int n = 0; n < BK_N; n++) c += pow((f1[n] - f0[n]) / (s->atol + s->rtol * fabs(y0[n])), 2.0);
+    for (int n = 0; n < BK_N; n++) c += square((f1[n] - f0[n]) / (s->atol + s->rtol * fabs(y0[n])));
     const double d2 = sqrt(c / BK_N) / h0;
     const double dmax = fmax(d1, d2);
     const double h1 = dmax <= 1e-15 ? fmax(1e-6, h0 * 1e-3) : pow(0.01 / dmax, 0.2);
@@ -391,7 +420,7 @@ static int step(bk_solver *s, double t_limit, int *landed)
 }
 
 /* simulator.Simulator._event */
-static double event(const bk_solver *s, const double *y)
+static double event(bk_solver *s, const double *y)
 {
     const double g = fmin(s->roll_limit - fabs(y[3]), STEER_LIMIT - fabs(y[4]));
     double measure;
@@ -508,10 +537,10 @@ int bk_advance(bk_solver *s, double t_end)
 /* simulator.Simulator._compute_outputs (without "fallen"):
    x y yaw roll pitch steer chi_r chi_f yaw_rate roll_rate pitch_rate steer_rate rear_wheel_rate speed
    front_contact_x front_contact_y kinetic_energy potential_energy */
-int bk_outputs(const bk_model *m, const double *y, double *out)
+int bk_outputs(bk_model *m, const double *y, double *out)
 {
     double pitch, inv[9], c[9], fc[2], en[2];
-    int status = bk_pitch(m, y[3], y[4], 0.0, &pitch);
+    int status = pitch_from_zero(m, y[3], y[4], &pitch);
     if (status) return status;
     status = speed_map(m, y[3], pitch, y[4], inv, c);
     if (status) return status;

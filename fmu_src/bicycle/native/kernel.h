@@ -38,6 +38,13 @@ typedef struct {
     double inputs[BK_N_INPUTS];
     long n_rhs; /* right-hand-side evaluations, for the record */
     double det_upright; /* det A_d upright (roll = steer = 0); NAN if the front wheel cannot touch the ground */
+    /* The last pitch solved from guess 0 and the last constraint matrix, with their arguments: both
+       are pure functions of their arguments, asked for again at the same configuration within a step
+       (the last stage, the fall event, new inputs, the outputs), and answered from here then. */
+    double pitch_at[2], pitch; /* roll, steer -> pitch */
+    int pitch_known;
+    double constraint_at[3], constraint[18]; /* roll, pitch, steer -> whipple_constraint */
+    int constraint_known;
 } bk_model;
 
 typedef struct {
@@ -53,15 +60,15 @@ size_t bk_sizeof_solver(void);
 double bk_step_budget(double interval);
 void bk_model_init(bk_model *m, const double *p);
 int bk_pitch(const bk_model *m, double roll, double steer, double guess, double *pitch);
-int bk_accelerations(const bk_model *m, double roll, double pitch, double steer, double u_roll, double u_steer,
+int bk_accelerations(bk_model *m, double roll, double pitch, double steer, double u_roll, double u_steer,
                      double u_rear, const double *inputs, double *u, double *du);
 int bk_rhs(bk_model *m, const double *y, double *dy);
 int bk_solver_init(bk_solver *s, const double *p, double t0, const double *y0, double rtol, double atol,
                    double roll_limit, const double *inputs);
 int bk_set_inputs(bk_solver *s, const double *inputs);
 int bk_advance(bk_solver *s, double t_end);
-int bk_outputs(const bk_model *m, const double *y, double *out);
-int bk_singularity_measure(const bk_model *m, double roll, double steer, double *measure);
+int bk_outputs(bk_model *m, const double *y, double *out);
+int bk_singularity_measure(bk_model *m, double roll, double steer, double *measure);
 int bk_step(bk_solver *s, double t_end, const double *inputs, double *out);
 
 #endif /* BICYCLE_KERNEL_H */
