@@ -65,6 +65,9 @@ class _Powers:
                 return "(" + "*".join([b] * n) + ")"
             if -4 <= n <= -2:
                 return "(1/(" + "*".join([b] * -n) + "))"
+        if exp.is_Rational and exp.q == 2 and 3 <= abs(exp.p) <= 7:  # b**(n/2) = b*...*b*sqrt(b): no pow
+            product = "*".join([b] * (abs(exp.p) // 2) + [f"sqrt({self._print(base)})"])
+            return f"({product})" if exp.p > 0 else f"(1/({product}))"
         if exp.is_Rational and exp.q == 2:
             return f"({b}**{float(exp)!r})"
         return f"({b}**{self._print(exp)})"

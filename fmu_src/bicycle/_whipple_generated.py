@@ -161,7 +161,7 @@ def holonomic(roll, pitch, steer, k):
     x19 = x17*x18
     x20 = x0*(x5*x9 + x6*x9)
     x21 = x13*x20
-    x22 = k_6/(x15**1.5)
+    x22 = k_6/(x15*sqrt(x15))
     return (k_3*(x0*(x10*x11 + x10*x12) - x8*x9) + k_8*x3 + k_9*x0*x4 + x1 + x13*x19 + x17 + x7*(x5 + x6), k_10*x16*x21 + k_3*x0*(k_2*x10*x2 + k_5*x10*x4) + k_9*x3 + x1*x4 + x14*x18*x20*x22 + x19*x20 + x21*x22 + x7*(x11 + x12),)
 
 
@@ -525,7 +525,7 @@ def dynamics(roll, pitch, steer, u_roll, u_steer, u_rear, u_yaw, u_pitch, u_fron
     x33 = k_4*x5
     x34 = u_steer*x4
     x35 = x12*x34 + x13*x34 + x31*x32 + x31*x33
-    x36 = x24*(2.0*u_steer*x0*x3 + 2.0*x1*x35 - 2.0*x28 - 2.0*x30)/(x26**1.5)
+    x36 = x24*(2.0*u_steer*x0*x3 + 2.0*x1*x35 - 2.0*x28 - 2.0*x30)/(x26*sqrt(x26))
     x37 = u_pitch*x1
     x38 = u_yaw*x37
     x39 = x32 + x33

@@ -427,7 +427,7 @@ void whipple_holonomic(double roll, double pitch, double steer, const double *k,
     const double x19 = x17*x18;
     const double x20 = x0*(x5*x9 + x6*x9);
     const double x21 = x13*x20;
-    const double x22 = k_6/pow(x15, 1.5);
+    const double x22 = k_6/(x15*sqrt(x15));
     out[0] = k_3*(x0*(x10*x11 + x10*x12) - x8*x9) + k_8*x3 + k_9*x0*x4 + x1 + x13*x19 + x17 + x7*(x5 + x6);
     out[1] = k_10*x16*x21 + k_3*x0*(k_2*x10*x2 + k_5*x10*x4) + k_9*x3 + x1*x4 + x14*x18*x20*x22 + x19*x20 + x21*x22 + x7*(x11 + x12);
 }
@@ -811,7 +811,7 @@ void whipple_dynamics(double roll, double pitch, double steer, double u_roll, do
     const double x33 = k_4*x5;
     const double x34 = u_steer*x4;
     const double x35 = x12*x34 + x13*x34 + x31*x32 + x31*x33;
-    const double x36 = x24*(2.0*u_steer*x0*x3 + 2.0*x1*x35 - 2.0*x28 - 2.0*x30)/pow(x26, 1.5);
+    const double x36 = x24*(2.0*u_steer*x0*x3 + 2.0*x1*x35 - 2.0*x28 - 2.0*x30)/(x26*sqrt(x26));
     const double x37 = u_pitch*x1;
     const double x38 = u_yaw*x37;
     const double x39 = x32 + x33;
