@@ -58,7 +58,7 @@ def main() -> int:
         lib.fmi2DoStep(c, 0.0, 0.01, 1)
         return c
 
-    for _ in range(100):  # warm up the allocator's arenas and the caches
+    for _ in range(400):  # warm up the allocator's arenas and the caches (they grow over the first 300)
         lib.fmi2FreeInstance(start())
     gc.collect()
     before = rss()

@@ -256,6 +256,7 @@ def pair_figures(out: Path, bicycle: Path, rider: Path, rounds: int = 9) -> dict
         masters.append(master_run({"a": a, "b": b}, trivial_connections))
         lanes.append(master_run({"bicycle": bicycle, "rider": rider}, connections, scenario="lane-change"))
     return {"floor": min(floors), "master_trivial": min(masters), "lane_change": min(lanes),
+            "lane_change_median": statistics.median(lanes),
             "master_ratio": min(masters) / min(floors), "lane_ratio": min(lanes) / min(floors),
             "master_ratio_median": statistics.median(m / f for m, f in zip(masters, floors)),
             "lane_ratio_median": statistics.median(la / f for la, f in zip(lanes, floors))}
@@ -316,11 +317,13 @@ def main() -> None:
               f"   master / floor = {pair['master_ratio']:.2f} ({pair['master_ratio_median']:.2f})")
         print(f"   lane change through the project's master    {pair['lane_change'] * 1e3:8.2f} ms"
               f"   / floor = {pair['lane_ratio']:.2f} ({pair['lane_ratio_median']:.2f})  (goal <= 2); "
-              f"{10.0 / pair['lane_change']:.0f} x real time (goal >= 300; the floor itself: "
-              f"{10.0 / pair['floor']:.0f} x)")
+              f"{10.0 / pair['lane_change']:.0f} x real time (goal >= 300; median of the rounds "
+              f"{10.0 / pair['lane_change_median']:.0f} x; the floor itself: {10.0 / pair['floor']:.0f} x)")
         cycles, per = memory_figures(bicycle)
         print("\n5. memory (Bicycle.fmu, in a fresh process)")
-        print(f"   RSS growth over 200 instantiate/free cycles  {cycles:6.2f} MiB")
+        per_cycle = cycles / 200 * 1024
+        print(f"   RSS growth over 200 instantiate/free cycles  {cycles:6.2f} MiB  ({per_cycle:.2f} kB per "
+              "cycle; pythonfmu's binary leaks about 1 kB per instantiation, docs/fmi-boundary.md)")
         print(f"   each further live instance                   {per:6.3f} MiB  (goal <= 0.2)")
         gc.collect()
 

@@ -271,10 +271,15 @@ def _steps(start: float, stop: float, h: float, n_full: int,
     shortest decimal forms), rounded once to the nearest double: with a step
     of 0.1, the points are 0.1, 0.2, 0.3, ..., never 0.30000000000000004.
     """
+    # start = s / scale and h = q / scale exactly (integers, scale a power of ten), so that t_k =
+    # (s + k q) / scale: Python's integer division is correctly rounded, as float(Decimal) is
     d_start, d_h = Decimal(repr(start)), Decimal(repr(h))
+    places = max(0, -int(d_start.as_tuple().exponent), -int(d_h.as_tuple().exponent))
+    scale = 10**places
+    s, q = int(d_start.scaleb(places)), int(d_h.scaleb(places))
     t = start
     for k in range(1, n_full + 1):
-        t_next = float(d_start + k * d_h)
+        t_next = (s + k * q) / scale
         yield t, h, t_next
         t = t_next
     if last is not None:
