@@ -15,6 +15,7 @@ import math
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -178,3 +179,42 @@ def test_inputs_beyond_their_bounds_are_refused_by_the_slave_and_the_state_kept(
     with _bicycle(fmus, "c", rollRate_start=0.3) as c:
         assert _ride(c, 0.0, 10) == before
         assert _ride(c, 0.1, 10) == after
+
+
+def test_the_lane_change_in_python_agrees_with_the_native_one(fmus, monkeypatch):
+    """BICYCLE_BACKEND=python: both FMUs step in Python (the rider's law in rider.control)."""
+    native = _lane_change(fmus)
+    monkeypatch.setenv("BICYCLE_BACKEND", "python")
+    python = _lane_change(fmus)
+    assert native.status == python.status == "completed"
+    assert native.columns == python.columns
+    np.testing.assert_allclose(np.array(native.rows), np.array(python.rows), rtol=1e-9, atol=1e-9)
+    assert np.max(native.series("bicycle.y")) > 1.0  # a lane change was ridden, not a straight line
+
+
+@pytest.mark.parametrize(("saved_in", "restored_in"), [("native", "python"), ("python", "native")])
+def test_a_rider_state_restores_in_the_other_path(fmus, monkeypatch, saved_in, restored_in):
+    def rider(backend: str) -> Slave:
+        monkeypatch.setenv("BICYCLE_BACKEND", backend)
+        r = Slave(fmus["Rider"], backend)
+        r.setup(0.0, stop_time=10.0)
+        r.set({"maneuver": 1, "targetSpeed": 6.0})
+        r.exit_initialization()
+        return r
+
+    def ride(r: Slave, t0: float) -> list[list[float]]:
+        rows = []
+        for k in range(30):
+            r.set({"speed": 5.0 + 0.01 * k, "roll": 0.01 * math.sin(k), "x": 5.0 * (t0 + 0.01 * k)})
+            assert r.do_step(t0 + 0.01 * k, 0.01).status == "ok"
+            rows.append(r.get(["steerTorque", "driveTorque", "lateralError", "pathX"]))
+        return rows
+
+    with rider(saved_in) as a:
+        ride(a, 0.0)
+        data = a.serialize_state(a.get_state())
+        expected = ride(a, 0.3)
+    with rider(restored_in) as b:
+        b.set_state(b.deserialize_state(data))
+        got = ride(b, 0.3)
+    np.testing.assert_allclose(np.array(got), np.array(expected), rtol=1e-12, atol=1e-12)
