@@ -218,3 +218,37 @@ def test_a_rider_state_restores_in_the_other_path(fmus, monkeypatch, saved_in, r
         b.set_state(b.deserialize_state(data))
         got = ride(b, 0.3)
     np.testing.assert_allclose(np.array(got), np.array(expected), rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("model", ["Bicycle", "Rider"])
+def test_after_fmi2reset_the_instance_steps_as_a_fresh_one_natively(fmus, way, model):
+    """fmi2Reset makes a new Python slave: the front hands it the mirror, and its native step is used."""
+    inputs = DRIVEN if model == "Bicycle" else SENSED
+
+    def ride(slave: Slave) -> list[list[float]]:
+        outputs = [v.name for v in slave.model.modelVariables if v.causality == "output"]
+        exchange = Exchange(slave, outputs, inputs)
+        rows = []
+        for k in range(20):
+            exchange.write([0.02 * math.sin(k + i) for i in range(len(inputs))])
+            assert exchange.step(k * 0.01, 0.01).status == "ok"
+            rows.append(exchange.read())
+        return rows
+
+    def initialize(slave: Slave) -> None:
+        slave.setup(0.0, stop_time=10.0)
+        slave.set({"rollRate_start": 0.3} if model == "Bicycle" else {"maneuver": 3})
+        slave.exit_initialization()
+
+    gc.collect()
+    with Slave(fmus[model], "reset") as s:
+        initialize(s)
+        ride(s)
+        s._fmu.reset()  # noqa: SLF001 - fmi2Reset, which cosim's Slave does not offer
+        initialize(s)
+        count = _steps_into_python(model)
+        again = ride(s)
+    with Slave(fmus[model], "fresh") as f:
+        initialize(f)
+        assert ride(f) == again
+    assert count[0] == (0 if way == "native" else 20)

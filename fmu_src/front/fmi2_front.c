@@ -657,6 +657,18 @@ static const front_variable *variable(fmi2ValueReference vr)
 
 /* -- the mirror ---------------------------------------------------------------------------- */
 
+/* Hand the mirror m to the slave; 1 if it takes it. */
+static int offer_mirror(component *c, mirror_header *m)
+{
+    char address[32];
+    snprintf(address, sizeof address, "%" PRIuPTR, (uintptr_t)m);
+    const fmi2ValueReference vr = MIRROR_VR;
+    fmi2String value = address;
+    fmi2Status s = bridge.SetString(c->inner, &vr, 1, &value);
+    c->call_status = fmi2OK;
+    return s == fmi2OK && m->consumes == 1;
+}
+
 static void attach_mirror(component *c)
 {
     const char *setting = getenv("BICYCLE_FMU_MIRROR");
@@ -665,13 +677,7 @@ static void attach_mirror(component *c)
     mirror_header *m = calloc(1, bytes);
     if (!m) return; /* no mirror: slower, not wrong */
     m->slots = FRONT_SLOTS;
-    char address[32];
-    snprintf(address, sizeof address, "%" PRIuPTR, (uintptr_t)m);
-    const fmi2ValueReference vr = MIRROR_VR;
-    fmi2String value = address;
-    fmi2Status s = bridge.SetString(c->inner, &vr, 1, &value);
-    c->call_status = fmi2OK;
-    if (s != fmi2OK || m->consumes != 1) {
+    if (!offer_mirror(c, m)) {
         free(m);
         return;
     }
@@ -680,6 +686,25 @@ static void attach_mirror(component *c)
     c->dirty = (unsigned char *)(c->mirrored + FRONT_SLOTS);
     const char *native = getenv("BICYCLE_FMU_NATIVE_STEP");
     c->native_allowed = !(native && strcmp(native, "off") == 0); /* off: fmi2DoStep always forwarded */
+}
+
+/* After fmi2Reset the bridge runs a new slave: forget what the old one offered and published, and
+   hand the mirror to the new one (without it, every call is forwarded). */
+static void reattach_mirror(component *c)
+{
+    mirror_header *m = c->mirror;
+    if (!m) return;
+    m->step_function = 0;
+    m->consumes = 0;
+    m->pending = 0;
+    memset(c->dirty, 0, FRONT_SLOTS);
+    c->mirror_valid = 0;
+    if (!offer_mirror(c, m)) {
+        free(m);
+        c->mirror = NULL;
+        c->mirrored = NULL;
+        c->dirty = NULL;
+    }
 }
 
 static uint64_t generation(const component *c) { return c->mirror ? c->mirror->generation : 0u; }
@@ -1027,6 +1052,7 @@ fmi2Status fmi2Reset(fmi2Component cv)
         c->state = S_INSTANTIATED;
         c->time = c->last_successful_time = 0.0;
         c->terminated = 0;
+        reattach_mirror(c);
     }
     return s;
 }
