@@ -313,7 +313,11 @@ class Exchange:
     def __init__(self, slave: Slave, outputs: list[str], inputs: list[str]) -> None:
         self.slave = slave
         fmu = slave._fmu  # noqa: SLF001 - the same module
-        dll = ctypes.CDLL(fmu.dll._name, handle=fmu.dll._handle)  # noqa: SLF001 - the library fmpy loaded
+        # The library fmpy loaded, its functions called with the GIL held (ctypes.PyDLL): releasing and
+        # taking it again costs about as much as one of these short calls (the FMUs step natively).
+        # A call that reaches a Python slave takes the GIL again in this thread; the front holds no
+        # lock of its own across a call into Python, so other threads cannot deadlock with it.
+        dll = ctypes.PyDLL(fmu.dll._name, handle=fmu.dll._handle)  # noqa: SLF001
         self._get_real, self._get_boolean = dll.fmi2GetReal, dll.fmi2GetBoolean
         self._set_real, self._do_step = dll.fmi2SetReal, dll.fmi2DoStep
         self._c = ctypes.c_void_p(fmu.component)
