@@ -145,9 +145,9 @@ typedef struct {
  * those variables from the mirror.  In Step Complete the front also keeps fmi2SetReal of inputs
  * there (`dirty`, `pending`), and the slave takes them at the start of fmi2DoStep; before any
  * other call reaches the slave they are passed on as one fmi2SetReal.  So one communication
- * step of a master is one call into Python.  The front hands the mirror's address to the slave
- * as fmi2SetString of MIRROR_VR, a value reference no model description has; a slave that does
- * not answer by setting `consumes` gets every call forwarded.
+ * step of a master is one call into Python (none with the native step below).  The front hands
+ * the mirror's address to the slave as fmi2SetString of MIRROR_VR, a value reference no model
+ * description has; a slave that does not answer by setting `consumes` gets every call forwarded.
  *
  * A slave whose step is native code may also offer the front that code (the native step): a C
  * function `int step(void *context, double t_end, const double *inputs, double *outputs)`, its
