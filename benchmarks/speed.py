@@ -152,6 +152,53 @@ def fmu_ride(path: Path, h: float, starts: dict[str, float], outputs: list[str])
     return elapsed
 
 
+def exchange_steps(path: Path, inputs: list[str], starts: dict[str, float], values: list[list[float]],
+                   h: float = 0.01) -> float:
+    """Seconds of 1000 steps of one FMU as the master makes them (cosim.fmu.Exchange: set, step, get).
+
+    ``values``: the inputs of each step (taken in turn).
+    """
+    from cosim.fmu import Exchange, Slave
+
+    with Slave(path, path.stem) as slave:
+        slave.setup(0.0, stop_time=1e9)
+        if starts:
+            slave.set(starts)
+        slave.exit_initialization()
+        outputs = [v.name for v in slave.model.modelVariables if v.causality == "output"]
+        exchange = Exchange(slave, outputs, inputs)
+        t0 = time.perf_counter()
+        for k in range(1000):
+            exchange.write(values[k % len(values)])
+            exchange.step(k * h, h)
+            exchange.read()
+        return time.perf_counter() - t0
+
+
+def each_fmu(bicycle: Path, rider: Path) -> dict[str, float]:
+    """Seconds per 1000 master steps of each FMU alone, with the inputs of a lane change's first 10 s."""
+    from cosim import master
+
+    connections = [master.Connection("bicycle", n, "rider", n) for n in build_fmu.SENSED]
+    connections += [master.Connection("rider", n, "bicycle", n) for n in build_fmu.DRIVEN]
+    run = master.simulate(master.prepare(
+        _scenario("lane-change"), {"bicycle": bicycle, "rider": rider}, connections, {}, stop_time=10.0,
+        step=0.01))
+    column = {c: i for i, c in enumerate(run.columns)}
+    driven = [[row[column[f"rider.{n}"]] for n in build_fmu.DRIVEN] for row in run.rows]
+    sensed = [[row[column[f"bicycle.{n}"]] for n in build_fmu.SENSED] for row in run.rows]
+    rounds = range(7)
+    return {"bicycle": min(exchange_steps(bicycle, list(build_fmu.DRIVEN), {}, driven) for _ in rounds),
+            "rider": min(exchange_steps(rider, list(build_fmu.SENSED), {"maneuver": 1}, sensed)
+                         for _ in rounds)}
+
+
+def _scenario(name: str) -> object:
+    from cosim.scenario import load_scenario
+
+    return load_scenario(name)
+
+
 # -- 4: the pair ---------------------------------------------------------------------------------------
 TRIVIAL = textwrap.dedent('''
     from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
@@ -319,6 +366,11 @@ def main() -> None:
               f"   / floor = {pair['lane_ratio']:.2f} ({pair['lane_ratio_median']:.2f})  (goal <= 2); "
               f"{10.0 / pair['lane_change']:.0f} x real time (goal >= 300; median of the rounds "
               f"{10.0 / pair['lane_change_median']:.0f} x; the floor itself: {10.0 / pair['floor']:.0f} x)")
+        alone = each_fmu(bicycle, rider)
+        print("   each FMU alone, 1000 steps as the master makes them (set inputs, step, get outputs), with "
+              "the lane change's inputs:")
+        bike, rider_alone = alone["bicycle"] * 1e3, alone["rider"] * 1e3
+        print(f"     Bicycle.fmu {bike:8.2f} ms    Rider.fmu {rider_alone:8.2f} ms")
         cycles, per = memory_figures(bicycle)
         print("\n5. memory (Bicycle.fmu, in a fresh process)")
         per_cycle = cycles / 200 * 1024
