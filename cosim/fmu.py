@@ -385,6 +385,41 @@ class Exchange:
             values[i] = 1.0 if v else 0.0
         return values
 
+    def cycle(self, values: list[float], time: float, step: float) -> tuple[StepOutcome, list[float] | None]:
+        """:meth:`write` of ``values``, :meth:`step`, and if the step completed :meth:`read`: one call.
+
+        The master's inner loop.  Returns the step's outcome and, if it is
+        ``ok``, the outputs (else None: read them with :meth:`read`).
+        """
+        slave = self.slave
+        since = len(slave.messages)
+        c = self._c
+        if values:
+            self._pack_inputs(self._in, 0, *values)
+            status = self._set_real(c, self._in_vr, self._n_in, self._in)
+            if status > 1:
+                self._check("fmi2SetReal", status, since)
+        status = self._do_step(c, ctypes.c_double(time), ctypes.c_double(step), 1)
+        if status > 1:
+            if status != 2:
+                slave.time = time
+                self._check("fmi2DoStep", status, since)
+            return slave.discarded(), None
+        slave.time = time + step
+        status = self._get_real(c, self._out_vr, self._n_real, self._out)
+        if status > 1:
+            self._check("fmi2GetReal", status, since)
+        if not self._bool:
+            return _OK, self._out_view.tolist()
+        if self._reals_first and len(self._bool) == 1:  # one Boolean after the Reals (Bicycle.fmu's fallen)
+            status = self._get_boolean(c, self._bool_vr, self._n_bool, self._bools)
+            if status > 1:
+                self._check("fmi2GetBoolean", status, since)
+            out = self._out_view.tolist()
+            out.append(1.0 if self._bools[0] else 0.0)
+            return _OK, out
+        return _OK, self.read()
+
     def step(self, time: float, step: float) -> StepOutcome:
         """``fmi2DoStep``; a Discard is returned as :meth:`Slave.do_step` returns it."""
         slave = self.slave

@@ -509,14 +509,18 @@ def _step(run: _Run, order: list[str], plan: Plan, t: float, h: float, result: R
         run.disturbed
     for name in order:
         exchange = exchanges[name]
-        if snapshot is None:  # run.feed, inlined: this is the master's inner loop
+        if snapshot is None and name not in disturbed:  # run.feed, step and publish in one: the inner loop
             inputs = [values[s][i] for s, i in sources[name]]
             if driven[name]:
                 inputs += [d.value(t, 0.0) for d in driven[name]]
-            exchange.write(inputs)
-            if name in disturbed:
-                run.disturb(name, t)
-        outcome = exchange.step(t, h)
+            outcome, out = exchange.cycle(inputs, t, h)
+            if out is not None:
+                values[name] = out
+                continue
+        else:
+            if snapshot is None:
+                run.feed(name, t)
+            outcome = exchange.step(t, h)
         if outcome.status != "ok":
             run.publish(name)
             result.status = "terminated" if outcome.terminated else "discarded"
