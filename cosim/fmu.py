@@ -371,14 +371,19 @@ class Exchange:
         status = self._get_real(self._c, self._out_vr, self._n_real, self._out)
         if status > 1:
             self._check("fmi2GetReal", status, since)
-        if not self._bool:  # all Real, in order
-            return self._out_view.tolist()
+        return self._out_view.tolist() if not self._bool else self._with_booleans(since)
+
+    def _with_booleans(self, since: int) -> list[float]:
+        """``fmi2GetBoolean`` of the Boolean outputs, and every output (the Reals read already) in order."""
         status = self._get_boolean(self._c, self._bool_vr, self._n_bool, self._bools)
         if status > 1:
             self._check("fmi2GetBoolean", status, since)
         if self._reals_first:
-            return self._out_view.tolist() + [1.0 if v else 0.0 for v in self._bools]
-        values: list[float] = [0.0] * self._n
+            values = self._out_view.tolist()
+            for v in self._bools:  # a loop: for one or two Booleans quicker than a comprehension
+                values.append(1.0 if v else 0.0)
+            return values
+        values = [0.0] * self._n
         for i, v in zip(self._real, self._out):
             values[i] = v
         for i, v in zip(self._bool, self._bools):
@@ -386,10 +391,12 @@ class Exchange:
         return values
 
     def cycle(self, values: list[float], time: float, step: float) -> tuple[StepOutcome, list[float] | None]:
-        """:meth:`write` of ``values``, :meth:`step`, and if the step completed :meth:`read`: one call.
+        """:meth:`write` of ``values``, :meth:`step`, and if the step completed :meth:`read`.
 
-        The master's inner loop.  Returns the step's outcome and, if it is
-        ``ok``, the outputs (else None: read them with :meth:`read`).
+        The master's inner loop in one call (the three inlined: each Python
+        call is a measurable part of a step of two native FMUs).  Returns the
+        step's outcome and, if it is ``ok``, the outputs (else None: read
+        them with :meth:`read`).
         """
         slave = self.slave
         since = len(slave.messages)
@@ -409,16 +416,7 @@ class Exchange:
         status = self._get_real(c, self._out_vr, self._n_real, self._out)
         if status > 1:
             self._check("fmi2GetReal", status, since)
-        if not self._bool:
-            return _OK, self._out_view.tolist()
-        if self._reals_first and len(self._bool) == 1:  # one Boolean after the Reals (Bicycle.fmu's fallen)
-            status = self._get_boolean(c, self._bool_vr, self._n_bool, self._bools)
-            if status > 1:
-                self._check("fmi2GetBoolean", status, since)
-            out = self._out_view.tolist()
-            out.append(1.0 if self._bools[0] else 0.0)
-            return _OK, out
-        return _OK, self.read()
+        return _OK, (self._out_view.tolist() if not self._bool else self._with_booleans(since))
 
     def step(self, time: float, step: float) -> StepOutcome:
         """``fmi2DoStep``; a Discard is returned as :meth:`Slave.do_step` returns it."""

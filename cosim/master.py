@@ -355,9 +355,10 @@ class _Run:
         self.exchanges: dict[str, Exchange] = {}
         self.values: dict[str, list[Any]] = {}  # latest outputs, in the order of self.outputs
         self.sources: dict[str, list[tuple[str, int]]] = {}  # per connected input: (source, output index)
-        # disturbances on Real inputs that are not connected: written with the connected inputs, after them
+        # per component: the disturbances on Real inputs that are not connected, written with the
+        # connected inputs (after them), and the others, set on their own after those
         self.driven: dict[str, list[Disturbance]] = {}
-        self.disturbed: set[str] = set()  # components with other disturbances, set on their own
+        self.set_apart: dict[str, list[Disturbance]] = {}
 
     def open(self) -> None:
         for name, path in self.plan.fmus.items():
@@ -372,8 +373,7 @@ class _Run:
             real_inputs = {v.name for v in slave.model.modelVariables
                            if v.type == "Real" and v.causality == "input"}
             self.driven[name] = [d for d in own if d.variable in real_inputs - connected]
-            if len(self.driven[name]) < len(own):
-                self.disturbed.add(name)
+            self.set_apart[name] = [d for d in own if d not in self.driven[name]]
             inputs = [c.input for c in incoming] + [d.variable for d in self.driven[name]]
             self.exchanges[name] = Exchange(slave, self.outputs[name], inputs)
             self.sources[name] = [(c.source, self.outputs[c.source].index(c.output)) for c in incoming]
@@ -396,21 +396,22 @@ class _Run:
     def publish(self, name: str) -> None:
         self.values[name] = self.exchanges[name].read()
 
-    def feed(self, name: str, t: float, values: dict[str, list[Any]] | None = None) -> None:
-        """The inputs at ``t``: connected ones from ``values`` (default: the latest), then disturbances."""
+    def inputs(self, name: str, t: float, values: dict[str, list[Any]] | None = None) -> list[float]:
+        """What the exchange writes at ``t``: connected inputs, then the disturbances written with them.
+
+        The connected inputs come from ``values`` (default: the latest outputs).
+        """
         source = self.values if values is None else values
         inputs = [source[s][i] for s, i in self.sources[name]]
         if self.driven[name]:
             inputs += [d.value(t, 0.0) for d in self.driven[name]]
-        self.exchanges[name].write(inputs)
-        if name in self.disturbed:
-            self.disturb(name, t)
+        return inputs
 
-    def disturb(self, name: str, t: float) -> None:
-        """Set the disturbances that are not written with the inputs (not Real inputs, or connected)."""
-        driven = self.driven[name]
-        self.slaves[name].set({d.variable: d.value(t, 0.0) for d in self.plan.disturbances
-                               if d.component == name and d not in driven})
+    def feed(self, name: str, t: float, values: dict[str, list[Any]] | None = None) -> None:
+        """Write the :meth:`inputs` at ``t``, then set the disturbances set apart."""
+        self.exchanges[name].write(self.inputs(name, t, values))
+        if self.set_apart[name]:
+            self.slaves[name].set({d.variable: d.value(t, 0.0) for d in self.set_apart[name]})
 
 
 def simulate(plan: Plan, progress: Callable[[float], None] | None = None, *,
@@ -501,27 +502,25 @@ def _initialize(run: _Run, order: list[str], plan: Plan) -> None:
 
 def _step(run: _Run, order: list[str], plan: Plan, t: float, h: float, result: RunResult, sink: Any) -> bool:
     """One communication step; True if the run ended (a component terminated)."""
-    snapshot = dict(run.values) if plan.algorithm == "jacobi" else None
-    if snapshot is not None:
+    jacobi = plan.algorithm == "jacobi"
+    if jacobi:  # every component's inputs from the outputs at t, then every step
+        snapshot = dict(run.values)
         for name in order:
             run.feed(name, t, snapshot)
-    values, exchanges, sources, driven, disturbed = run.values, run.exchanges, run.sources, run.driven, \
-        run.disturbed
+    values, exchanges, sources, driven, set_apart = run.values, run.exchanges, run.sources, run.driven, \
+        run.set_apart
+    stepped: dict[str, list[float]] = {}  # Jacobi: the outputs at t + h, taken once all have stepped
     for name in order:
-        exchange = exchanges[name]
-        if snapshot is None and name not in disturbed:  # run.feed, step and publish in one: the inner loop
-            inputs = [values[s][i] for s, i in sources[name]]
-            if driven[name]:
-                inputs += [d.value(t, 0.0) for d in driven[name]]
-            outcome, out = exchange.cycle(inputs, t, h)
-            if out is not None:
-                values[name] = out
-                continue
-        else:
-            if snapshot is None:
+        inputs: list[float] = []  # already written (Jacobi, disturbances set apart)
+        if not jacobi:
+            if set_apart[name]:
                 run.feed(name, t)
-            outcome = exchange.step(t, h)
-        if outcome.status != "ok":
+            else:  # run.inputs, inlined: this is the master's inner loop
+                inputs = [values[s][i] for s, i in sources[name]]
+                if driven[name]:
+                    inputs += [d.value(t, 0.0) for d in driven[name]]
+        outcome, out = exchanges[name].cycle(inputs, t, h)
+        if out is None:
             run.publish(name)
             result.status = "terminated" if outcome.terminated else "discarded"
             result.message = f"{name}: {outcome.message}"
@@ -531,11 +530,12 @@ def _step(run: _Run, order: list[str], plan: Plan, t: float, h: float, result: R
                 result.fell, result.fall_time = True, t_end
             _record(result, run, plan, t_end, sink)
             return True
-        if snapshot is None:
-            values[name] = exchange.read()
-    if snapshot is not None:
-        for name in order:
-            run.publish(name)
+        if jacobi:
+            stepped[name] = out
+        else:  # Gauss-Seidel: the next component takes these
+            values[name] = out
+    if jacobi:
+        values.update(stepped)
     return False
 
 
