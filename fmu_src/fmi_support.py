@@ -572,8 +572,7 @@ class FmiSlave(Fmi2Slave):
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         """Run :meth:`step`; on a refused step, tell the front the time the outputs hold."""
-        self._guard(self._catch_up)
-        self._take_inputs()
+        self._guard(self._take_inputs)  # after catching up with native steps (every guarded call does)
         done = self._guard(self.step, current_time, step_size, default=False)
         if not done:
             self.log(repr(float(self.current_time())), category=FRONT_CHANNEL)

@@ -115,16 +115,15 @@ class DormandPrince:
 
     def _norm(self, e: Sequence[float], y0: Sequence[float], y1: Sequence[float]) -> float:
         atol, rtol = self.atol, self.rtol
-        s = 0.0
-        for ei, a, b in zip(e, y0, y1):
-            sc = atol + rtol * max(abs(a), abs(b))
-            q = ei / sc
-            s += q * q  # a product, not ** 2 (libm's pow): the native kernel's arithmetic
+        s = self._sum_of_squares(ei / (atol + rtol * max(abs(a), abs(b))) for ei, a, b in zip(e, y0, y1))
         return math.sqrt(s / len(e))
 
     @staticmethod
     def _sum_of_squares(values: Iterable[float]) -> float:
-        """Sum of squares, left to right from 0.0 (plain additions: what the native kernel does)."""
+        """Sum of squares, left to right from 0.0: products and plain additions, as the native kernel sums.
+
+        Not ``** 2`` (libm's pow, not always equal to x * x) and not ``sum`` (compensated from Python 3.12).
+        """
         s = 0.0
         for v in values:
             s += v * v
