@@ -53,6 +53,9 @@ from _slave import initialized  # noqa: E402
 PEER_VENV = ROOT / "benchmarks" / ".peer-venv"
 PEER_PACKAGES = ("pydy==0.9.4", "cython", "sympy==1.14.0", "numpy", "scipy", "setuptools")
 RTOL = ATOL = 1e-8
+# the lane change's connections: (source, output, target, input)
+PAIR_CONNECTIONS = (*(("bicycle", n, "rider", n) for n in build_fmu.SENSED),
+                    *(("rider", n, "bicycle", n) for n in build_fmu.DRIVEN))
 PAIR_ROUNDS = 15
 
 
@@ -154,7 +157,7 @@ def fmu_ride(path: Path, h: float, starts: dict[str, float], outputs: list[str])
 
 def exchange_steps(path: Path, inputs: list[str], starts: dict[str, float], values: list[list[float]],
                    h: float = 0.01) -> float:
-    """Seconds of 1000 steps of one FMU as the master makes them (cosim.fmu.Exchange: set, step, get).
+    """Seconds of 1000 steps of one FMU as the master makes them (``Exchange.cycle``: set, step, get).
 
     ``values``: the inputs of each step (taken in turn).
     """
@@ -169,21 +172,18 @@ def exchange_steps(path: Path, inputs: list[str], starts: dict[str, float], valu
         exchange = Exchange(slave, outputs, inputs)
         t0 = time.perf_counter()
         for k in range(1000):
-            exchange.write(values[k % len(values)])
-            exchange.step(k * h, h)
-            exchange.read()
+            exchange.cycle(values[k % len(values)], k * h, h)
         return time.perf_counter() - t0
 
 
 def each_fmu(bicycle: Path, rider: Path) -> dict[str, float]:
     """Seconds per 1000 master steps of each FMU alone, with the inputs of a lane change's first 10 s."""
     from cosim import master
+    from cosim.scenario import load_scenario
 
-    connections = [master.Connection("bicycle", n, "rider", n) for n in build_fmu.SENSED]
-    connections += [master.Connection("rider", n, "bicycle", n) for n in build_fmu.DRIVEN]
     run = master.simulate(master.prepare(
-        _scenario("lane-change"), {"bicycle": bicycle, "rider": rider}, connections, {}, stop_time=10.0,
-        step=0.01))
+        load_scenario("lane-change"), {"bicycle": bicycle, "rider": rider},
+        [master.Connection(*c) for c in PAIR_CONNECTIONS], {}, stop_time=10.0, step=0.01))
     column = {c: i for i, c in enumerate(run.columns)}
     driven = [[row[column[f"rider.{n}"]] for n in build_fmu.DRIVEN] for row in run.rows]
     sensed = [[row[column[f"bicycle.{n}"]] for n in build_fmu.SENSED] for row in run.rows]
@@ -192,11 +192,6 @@ def each_fmu(bicycle: Path, rider: Path) -> dict[str, float]:
             "rider": min(exchange_steps(rider, list(build_fmu.SENSED), {"maneuver": 1}, sensed)
                          for _ in rounds)}
 
-
-def _scenario(name: str) -> object:
-    from cosim.scenario import load_scenario
-
-    return load_scenario(name)
 
 
 # -- 4: the pair ---------------------------------------------------------------------------------------
@@ -295,8 +290,7 @@ def pair_figures(out: Path, bicycle: Path, rider: Path, rounds: int = 9) -> dict
     a, b = trivial_pair(out)
     trivial_connections = [("a", f"out{i}", "b", f"in{i}") for i in range(8)]
     trivial_connections += [("b", f"out{i}", "a", f"in{i}") for i in range(8)]
-    connections = [("bicycle", n, "rider", n) for n in build_fmu.SENSED]
-    connections += [("rider", n, "bicycle", n) for n in build_fmu.DRIVEN]
+    connections = list(PAIR_CONNECTIONS)
     floors, masters, lanes = [], [], []
     for _ in range(rounds):
         floors.append(hand_loop(a, b))
