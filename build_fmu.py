@@ -6,13 +6,13 @@ Usage::
 
 writes ``DIR/Bicycle.fmu``, ``DIR/Rider.fmu`` and ``DIR/BicycleRider.ssp``
 (default DIR: ``dist``).  The checkout's entry point to the builder,
-``fmu_src/bicycle_fmu_build`` (installed as the package
-``bicycle_fmu_build``, behind ``bicycle-cosim build``), which is loaded
-from this checkout and says what the FMUs and the system package hold.
+``fmu_src/fmi/builder`` (installed as the package ``bicycle_fmi.builder``,
+behind ``bicycle-cosim build``), which is loaded from this checkout and says
+what the FMUs and the system package hold.
 
 ``--cross-check DIR`` also writes the FMUs as an FMI cross-check submission
 under ``DIR`` (``fmus/2.0/cs/linux64/bicycle-fmu/<version>/<Model>/``, see
-``fmu_src/bicycle_fmu_build/cross_check.py``), running the FMU Compliance
+``fmu_src/fmi/builder/cross_check.py``), running the FMU Compliance
 Checker given by ``--fmucheck`` or ``$FMUCHECK`` (else ``fmuCheck`` or
 ``fmuCheck.linux64`` on PATH; without one the ``_cc`` log and results are
 left out and the ReadMe says so).
@@ -21,6 +21,7 @@ left out and the ReadMe says so).
 from __future__ import annotations
 
 import argparse
+import importlib
 import importlib.util
 import os
 import shutil
@@ -29,20 +30,22 @@ from pathlib import Path
 from types import ModuleType
 
 ROOT = Path(__file__).resolve().parent
-SRC = ROOT / "fmu_src"
+FMI = ROOT / "fmu_src" / "fmi"
 
 
 def _load_builder() -> ModuleType:
-    """The builder of this checkout, also where another copy of it is installed."""
-    init = SRC / "bicycle_fmu_build" / "__init__.py"
-    loaded = sys.modules.get("bicycle_fmu_build")
-    if loaded is not None and Path(loaded.__file__).resolve() == init:
-        return loaded
-    spec = importlib.util.spec_from_file_location("bicycle_fmu_build", init)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return module
+    """The builder of this checkout (``bicycle_fmi.builder``), also where another copy of it is installed."""
+    init = FMI / "__init__.py"
+    loaded = sys.modules.get("bicycle_fmi")
+    if loaded is None or Path(loaded.__file__).resolve() != init:
+        for name in [m for m in sys.modules if m == "bicycle_fmi" or m.startswith("bicycle_fmi.")]:
+            del sys.modules[name]
+        spec = importlib.util.spec_from_file_location("bicycle_fmi", init,
+                                                      submodule_search_locations=[str(FMI)])
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[spec.name] = module
+        spec.loader.exec_module(module)
+    return importlib.import_module("bicycle_fmi.builder")
 
 
 _builder = _load_builder()
@@ -70,7 +73,7 @@ def main(argv: list[str] | None = None) -> int:
     for path in built.values():
         print(path)
     if args.cross_check:
-        from bicycle_fmu_build import cross_check, reproducible
+        from bicycle_fmi.builder import cross_check, reproducible
 
         checker = (args.fmucheck or os.environ.get("FMUCHECK") or shutil.which("fmuCheck")
                    or shutil.which("fmuCheck.linux64"))

@@ -18,7 +18,7 @@ build goes into a temporary folder next to the cache folder, renamed to it
 when complete: two runs that start at once both build, the first rename
 wins, and neither sees a half-written folder.
 
-The building itself is the project's builder (``bicycle_fmu_build``, the
+The building itself is the project's builder (``bicycle_fmi.builder``, the
 code behind ``python build_fmu.py``); this module only calls it.
 """
 
@@ -42,12 +42,12 @@ _DISTRIBUTION = "bicycle-fmu"
 
 def _builder() -> ModuleType:
     try:
-        import bicycle_fmu_build
+        from bicycle_fmi import builder
     except ImportError as err:
         msg = (f"the FMU builder cannot be imported ({err}); reinstall the project "
                "(pip install .), or in a checkout build with: python build_fmu.py")
         raise CosimError(msg) from err
-    return bicycle_fmu_build
+    return builder
 
 
 def cache_root() -> Path:

@@ -45,7 +45,7 @@ def package(fmus, tmp_path_factory):
         import build_fmu
     finally:
         sys.path.remove(str(ROOT))
-    from bicycle_fmu_build import cross_check, reproducible
+    from bicycle_fmi.builder import cross_check, reproducible
 
     root = tmp_path_factory.mktemp("cross-check")
     version = reproducible.package_version(ROOT)

@@ -1,4 +1,4 @@
-"""The FMI 2.0 contract at the boundary of both FMUs (the front in fmu_src/front).
+"""The FMI 2.0 contract at the boundary of both FMUs (the front in fmu_src/fmi/front).
 
 Each scenario of tests/fmi_probe.py runs in a process of its own, through
 ctypes, so that a crash is seen as the child's exit status; the assertions
@@ -218,9 +218,8 @@ def test_non_finite_inputs_are_refused_and_the_previous_value_stays(fmu):
     assert all("refused: values must be finite" in e for e in r["errors"])
 
 
-def test_python_warnings_inside_a_slave_go_to_the_fmi_log(capfd, monkeypatch):
-    monkeypatch.syspath_prepend(str(HERE.parent / "fmu_src"))
-    from fmi_support import FmiSlave
+def test_python_warnings_inside_a_slave_go_to_the_fmi_log(capfd):
+    from bicycle_fmi.slave import FmiSlave
     from pythonfmu.enums import Fmi2Status
 
     class Noisy(FmiSlave):

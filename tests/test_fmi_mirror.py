@@ -1,4 +1,4 @@
-"""The front's mirror (fmu_src/front, docs/fmi-boundary.md): the same answers, fewer calls into Python.
+"""The front's mirror (fmu_src/fmi/front, docs/fmi-boundary.md): the same answers, fewer calls into Python.
 
 With the mirror, fmi2Get* of inputs and outputs is answered from values the
 slave published after its last call, and fmi2SetReal of inputs in Step

@@ -127,11 +127,7 @@ def test_metadata_in_the_model_description_and_fmpy_info(fmus, name):
 
 
 def test_guid_follows_the_content():
-    sys.path.insert(0, str(ROOT / "fmu_src"))
-    try:
-        from bicycle_fmu_build import reproducible
-    finally:
-        sys.path.remove(str(ROOT / "fmu_src"))
+    from bicycle_fmi.builder import reproducible
     xml = (b'<?xml version="1.0"?>\n<fmiModelDescription fmiVersion="2.0" guid="x" '
            b'generationDateAndTime="now"><ModelVariables unit="m"/></fmiModelDescription>')
     stamp = {"version": "1", "tool": "t", "epoch": 0}

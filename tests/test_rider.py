@@ -539,12 +539,9 @@ def test_bad_settings_raise_naming_field_and_value(field, value):
 
 
 def test_settings_table_lists_every_field_with_an_fmi_unit():
-    sys.path.insert(0, str(ROOT / "fmu_src"))
-    try:
-        from fmi_support import UNITS
-    finally:
-        sys.path.remove(str(ROOT / "fmu_src"))
     import dataclasses
+
+    from bicycle_fmi.slave import UNITS
 
     from rider.control import SETTINGS_TABLE
     assert [row[0] for row in SETTINGS_TABLE] == [f.name for f in dataclasses.fields(RiderSettings)]

@@ -22,6 +22,7 @@ import pytest
 from bicycle import BenchmarkParameters
 from fmpy import read_model_description
 from lxml import etree
+from bicycle_fmi.builder import copy_slave_package
 from pythonfmu import FmuBuilder
 
 from cosim.errors import CosimError, SspError
@@ -75,13 +76,14 @@ def rider_fmu(ssp_data, tmp_path_factory) -> Path:
         staging = Path(tmp)
         for name in ("standin_rider.py", "standin_rider_adapter.py"):
             shutil.copy2(source / name, staging / name)
-        shutil.copy2(ROOT / "fmu_src" / "fmi_support.py", staging / "standin_rider_support.py")
+        support = copy_slave_package(staging, "standin_rider_support")
         fmu = FmuBuilder.build_FMU(
             staging / "standin_rider.py", dest=out / "Rider.fmu",
-            project_files=[staging / "standin_rider_adapter.py", staging / "standin_rider_support.py"],
+            project_files=[staging / "standin_rider_adapter.py", support],
             needsExecutionTool=False, canInterpolateInputs=False)
-    for module in ("standin_rider", "standin_rider_adapter", "standin_rider_support"):
-        sys.modules.pop(module, None)
+    for module in list(sys.modules):
+        if module.split(".")[0] in ("standin_rider", "standin_rider_adapter", "standin_rider_support"):
+            del sys.modules[module]
     return Path(fmu)
 
 

@@ -22,12 +22,10 @@ from typing import Any
 
 from pythonfmu import DefaultExperiment
 
-try:  # inside the FMU the tests bundle fmi_support.py under this name
-    from standin_rider_support import FmiSlave
-except ImportError:  # pragma: no cover - the source tree
-    from fmi_support import FmiSlave
+# inside the FMU the tests bundle the slave base class (fmu_src/fmi/slave) under this name
+from standin_rider_support import FmiSlave
 
-# References to the globals of every execution of standin_rider.py (see fmu_src/bicycle_fmu.py).
+# References to the globals of every execution of standin_rider.py (see fmu_src/fmi/models/bicycle_fmu.py).
 SCRIPT_GLOBALS: list[dict[str, Any]] = []
 
 MEIJAARD = (("w", "m", 1.02), ("c", "m", 0.08), ("lambda", "rad", 0.3141592653589793),

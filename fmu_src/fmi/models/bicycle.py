@@ -7,7 +7,7 @@ the variables (names, units and descriptions come from the tables of
 ``bicycle.simulator.Simulator``.  The physics package is bundled into the
 FMU's resources and imported under a private module name.
 
-Error handling (see ``fmi_support``: the slave logs at the status the call
+Error handling (see ``slave``: the slave logs at the status the call
 returns; the project's FMI front has already refused illegal calls, unknown
 value references, wrong types and non-finite values):
 
@@ -37,19 +37,7 @@ from typing import Any
 
 from pythonfmu.enums import Fmi2Status
 
-try:  # inside the FMU, build_fmu.py bundles the support module under this name
-    from bicycle_fmu_support import (
-        HALF_PI,
-        FmiSlave,
-        NativeStep,
-        benchmark_parameters,
-        camel,
-        fmi_message,
-        load_package,
-        parameter_name,
-    )
-except ImportError:  # the source tree
-    from fmi_support import (
+from ..slave import (
         HALF_PI,
         FmiSlave,
         NativeStep,
@@ -108,7 +96,7 @@ class Bicycle(FmiSlave):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
-        self.physics = load_package(self.resources, "bicycle", PHYSICS, Path(__file__).parent,
+        self.physics = load_package(self.resources, "bicycle", PHYSICS, Path(__file__).parents[2],
                                     ("parameters", "simulator", "native"))
         tables = self.physics.parameters
         self._output_names: dict[str, str] = {}  # FMI name -> simulator output

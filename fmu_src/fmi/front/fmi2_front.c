@@ -25,7 +25,7 @@
  *
  * The slave tells the front how a call went through the log: the status of
  * a call is the worst status among the messages the slave logged during it
- * (see fmu_src/fmi_support.py), and it reports the time its outputs hold
+ * (see fmu_src/fmi/slave), and it reports the time its outputs hold
  * after a refused step on the internal category FRONT_CHANNEL.
  *
  * A call refused with fmi2Error changes nothing: the instance stays in the

@@ -6,18 +6,20 @@ build`` (an installed package): :func:`build_all` writes ``Bicycle.fmu``,
 (SSP 1.0) holds both FMUs as the components ``bicycle`` and ``rider``, all
 connections, one parameter set bound to both (the 26 Meijaard parameters of
 the benchmark bicycle), a default experiment and the OSP step-size
-annotation.  Each FMU bundles the physics package ``bicycle`` as a project
-folder; the adapter script imports it under a private module name (see
-``fmu_src/bicycle_fmu.py``).  FMUs are built with
+annotation.  Each FMU bundles its model (``models/<model>.py``) and the
+slave base class (``slave/``) as the package ``<prefix>_fmi`` (e.g.
+``bicycle_fmu_fmi``), and the physics package ``bicycle`` as a project
+folder, which the model imports under a private module name (see
+``models/bicycle_fmu.py``).  FMUs are built with
 ``needsExecutionTool="false"`` and FMU-state support, never with
 interpolated inputs.  Their linux64 binary is the project's FMI front
-(``fmu_src/front``), compiled here with the system C compiler, in front of
-pythonfmu's binary; the bundled physics package carries its native kernel
-(``bicycle/native/_kernel.so``), compiled here too.
+(``front/``), compiled here with the system C compiler (:mod:`.front`), in
+front of pythonfmu's binary; the bundled physics package carries its native
+kernel (``bicycle/native/_kernel.so``), compiled here too.
 
 Where the sources come from (:data:`SOURCES`, :func:`package_folder`): the
-FMUs' scripts, adapters and the front from ``fmu_src/`` in a checkout, or
-from its copy installed inside this package (``bicycle_fmu_build/fmu_src/``);
+FMUs' scripts, models, slave base class and the front from this package's
+own folder (``fmu_src/fmi`` in a checkout, ``bicycle_fmi`` when installed);
 the packages an FMU bundles (``bicycle``, ``rider``) from wherever Python
 imports them (in a checkout's editable install: ``fmu_src/bicycle``,
 ``fmu_src/rider``).  The FMUs are the same either way.
@@ -28,7 +30,6 @@ from __future__ import annotations
 import fnmatch
 import hashlib
 import importlib
-import importlib.util
 import os
 import shutil
 import sys
@@ -36,62 +37,72 @@ import tempfile
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
-from types import ModuleType
 
 from pythonfmu import FmuBuilder
 
-from . import documentation, reproducible
+from . import documentation, front, reproducible
 
-__all__ = ["DRIVEN", "FMUS", "SENSED", "SOURCES", "FmuSpec", "build", "build_all", "finish",
-           "package_folder", "source_digest", "write_system"]
+__all__ = ["DRIVEN", "FMUS", "SENSED", "SOURCES", "FmuSpec", "build", "build_all", "copy_slave_package",
+           "finish", "package_folder", "source_digest", "write_system"]
 
 HERE = Path(__file__).resolve().parent
-# installed: the copy of fmu_src/ inside this package; in a checkout: fmu_src/ itself
-SOURCES = HERE / "fmu_src" if (HERE / "fmu_src").is_dir() else HERE.parent
+# the FMI layer's folder: fmu_src/fmi in a checkout, the installed package bicycle_fmi
+SOURCES = HERE.parent
 # the checkout the sources are in (None when installed): its pyproject and last commit
-CHECKOUT = SOURCES.parent if (SOURCES.parent / "pyproject.toml").is_file() else None
+CHECKOUT = SOURCES.parent.parent if (SOURCES.parent.parent / "pyproject.toml").is_file() else None
 # never bundled: caches and the host's own kernels
 _IGNORED = ("__pycache__", "*.pyc", "_kernel.so*", "_rider_kernel.so*")
 
 
-def _load_front_builder() -> ModuleType:
-    spec = importlib.util.spec_from_file_location("_build_front", SOURCES / "front" / "build_front.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-front = _load_front_builder()
-
-
 @dataclass(frozen=True)
 class FmuSpec:
-    """One FMU: the script pythonfmu loads, its modules and the packages it bundles.
+    """One FMU: the script pythonfmu loads, its model and the packages it bundles.
 
-    ``fmi_support.py`` goes in as ``<prefix>_support.py``, so that no two
-    FMUs share a module name.
+    The model (``models/<model>.py``) and the slave base class (``slave/``)
+    go in as the package ``<prefix>_fmi``, so that no two FMUs share a
+    module name.
     """
 
     name: str
     prefix: str
+    model: str
     packages: tuple[str, ...]
 
     @property
     def script(self) -> str:
-        """The script pythonfmu loads."""
+        """The script pythonfmu loads (in ``models/``)."""
         return f"{self.prefix}.py"
 
     @property
-    def modules(self) -> dict[str, str]:
-        """Bundled module file names: source name -> name inside the FMU."""
-        return {f"{self.prefix}_adapter.py": f"{self.prefix}_adapter.py",
-                "fmi_support.py": f"{self.prefix}_support.py"}
+    def fmi_package(self) -> str:
+        """The name of the FMI package inside the FMU."""
+        return f"{self.prefix}_fmi"
+
+    @property
+    def fmi_files(self) -> tuple[str, ...]:
+        """The files of this package's folder that the FMU's FMI package holds."""
+        slave = sorted(p.relative_to(SOURCES).as_posix() for p in (SOURCES / "slave").glob("*.py"))
+        return ("__init__.py", *slave, "models/__init__.py", f"models/{self.model}.py")
 
 
 FMUS = {
-    "Bicycle": FmuSpec("Bicycle", "bicycle_fmu", ("bicycle",)),
-    "Rider": FmuSpec("Rider", "rider_fmu", ("bicycle", "rider")),
+    "Bicycle": FmuSpec("Bicycle", "bicycle_fmu", "bicycle", ("bicycle",)),
+    "Rider": FmuSpec("Rider", "rider_fmu", "rider", ("bicycle", "rider")),
 }
+
+
+def copy_slave_package(dest: Path, name: str) -> Path:
+    """Copy the slave base class (``slave/``) into ``dest`` as the package ``name``, for an FMU of one's own.
+
+    A pythonfmu slave built on :class:`FmiSlave` imports it there by that
+    name (``from <name> import FmiSlave``); the package imports only
+    relatively, so any name that no other FMU uses will do.
+    """
+    target = dest / name
+    target.mkdir(parents=True, exist_ok=True)
+    for source in sorted((SOURCES / "slave").glob("*.py")):
+        shutil.copy2(source, target / source.name)
+    return target
 
 
 def package_folder(name: str) -> Path:
@@ -125,22 +136,23 @@ def build(spec: FmuSpec, out: Path) -> Path:
     with tempfile.TemporaryDirectory(prefix=f"build_{spec.name}_") as tmp:
         staging = Path(tmp)
         script = staging / spec.script
-        shutil.copy2(SOURCES / spec.script, script)
+        shutil.copy2(SOURCES / "models" / spec.script, script)
         files = [_copy_package(p, staging) for p in spec.packages]
-        for source, target in spec.modules.items():
-            shutil.copy2(SOURCES / source, staging / target)
-            files.append(staging / target)
-        docs = SOURCES / "documentation" / spec.name
+        package = staging / spec.fmi_package
+        for name in spec.fmi_files:
+            (package / name).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(SOURCES / name, package / name)
+        files.append(package)
         fmu = FmuBuilder.build_FMU(
             script, dest=out / f"{spec.name}.fmu", project_files=files,
-            documentation_folder=docs if docs.is_dir() else None,
             needsExecutionTool=False, canGetAndSetFMUstate=True, canSerializeFMUstate=True,
             canInterpolateInputs=False)
     finish(Path(fmu), spec)
     # pythonfmu leaves the script and its modules imported from the staging
     # folder; drop them so that another build in this process starts clean
-    for module in (spec.script, *spec.modules.values()):
-        sys.modules.pop(Path(module).stem, None)
+    for module in list(sys.modules):
+        if module == Path(spec.script).stem or module.split(".")[0] == spec.fmi_package:
+            del sys.modules[module]
     return Path(fmu)
 
 
@@ -161,7 +173,7 @@ def finish(fmu: Path, spec: FmuSpec) -> Path:
 
     entries["modelDescription.xml"] = reproducible.stamp_model_description(
         entries["modelDescription.xml"], version=version, epoch=epoch,
-        tool=f"bicycle-fmu {version} (bicycle_fmu_build, PythonFMU {pythonfmu.__version__})")
+        tool=f"bicycle-fmu {version} (bicycle_fmi.builder, PythonFMU {pythonfmu.__version__})")
     reproducible.write_zip(fmu, entries, epoch)
     front.add_front(fmu)
     entries = reproducible.read_zip(fmu)
@@ -203,16 +215,11 @@ def build_all(out: Path) -> dict[str, Path]:
 
 def _source_files() -> dict[str, Path]:
     """Every file the FMUs and the system package are built from, by a name that does not depend on where."""
-    files = {f"bicycle_fmu_build/{p.name}": p for p in sorted(HERE.glob("*.py"))}
-    files.update({
-             "front/build_front.py": SOURCES / "front" / "build_front.py",
-             "front/fmi2_front.c": SOURCES / "front" / "fmi2_front.c"})
+    files = {f"fmi/builder/{p.name}": p for p in sorted(HERE.glob("*.py"))}
+    files.update({f"fmi/front/{p.name}": p for p in sorted((SOURCES / "front").iterdir()) if p.is_file()})
     for spec in FMUS.values():
-        for source in (spec.script, *spec.modules):
-            files[source] = SOURCES / source
-        docs = SOURCES / "documentation" / spec.name
-        if docs.is_dir():
-            files.update({p.relative_to(SOURCES).as_posix(): p for p in _package_files(docs)})
+        files[f"fmi/models/{spec.script}"] = SOURCES / "models" / spec.script
+        files.update({f"fmi/{name}": SOURCES / name for name in spec.fmi_files})
         for name in spec.packages:
             folder = package_folder(name)
             files.update({f"{name}/{p.relative_to(folder).as_posix()}": p for p in _package_files(folder)})

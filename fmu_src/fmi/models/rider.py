@@ -23,18 +23,7 @@ from typing import Any
 
 from pythonfmu.enums import Fmi2Status
 
-try:  # inside the FMU, build_fmu.py bundles the support module under this name
-    from rider_fmu_support import (
-        FmiSlave,
-        NativeStep,
-        benchmark_parameters,
-        camel,
-        fmi_message,
-        load_package,
-        parameter_name,
-    )
-except ImportError:  # the source tree
-    from fmi_support import (
+from ..slave import (
         FmiSlave,
         NativeStep,
         benchmark_parameters,
@@ -78,7 +67,7 @@ class Rider(FmiSlave):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
-        here = Path(__file__).parent
+        here = Path(__file__).parents[2]
         self.physics = load_package(self.resources, "bicycle", PHYSICS, here, ("parameters", "linear"))
         self.control = load_package(self.resources, "rider", CONTROL, here, ("control", "native"))
         fields = tuple(f.name for f in dataclasses.fields(self.control.control.Measurements))

@@ -1,0 +1,74 @@
+"""The base class of the project's pythonfmu slaves: FMI only, no physics.
+
+* :class:`FmiSlave` extends pythonfmu's ``Fmi2Slave`` with what its model
+  description lacks: units (``UnitDefinitions``) and ranges on the variables,
+  ``dependencies`` of the outputs, and ``InitialUnknowns`` (:mod:`.variables`);
+* it registers variables from (name, unit, description) tables and keeps
+  their values in one dict;
+* no Python exception leaves it (pythonfmu 0.7.0's binary would answer
+  fmi2Fatal and then release its references twice): every entry point
+  reports how it went by logging at the status the call is to return, which
+  the project's FMI front (``fmu_src/fmi/front``) turns into the call's
+  status; Python warnings raised inside go to the FMI log as warnings
+  (:mod:`.calls`);
+* it shares the front's mirror and offers the front its native step
+  (:mod:`.mirror`), and saves and restores FMU states (:mod:`.states`);
+* :func:`load_package` imports a bundled package under a private name, so
+  that several FMUs and the host never share modules (:mod:`.names`).
+
+The builder bundles this package into each FMU under that FMU's own name
+(``bicycle_fmu_fmi.slave``, ``rider_fmu_fmi.slave``); it imports only
+relatively.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from pythonfmu import DefaultExperiment, Fmi2Slave
+
+from .calls import Calls
+from .mirror import FRONT_CHANNEL, Mirror, NativeStep
+from .names import (
+    HALF_PI,
+    benchmark_parameters,
+    camel,
+    dedupe_sys_path,
+    fmi_message,
+    load_package,
+    parameter_name,
+)
+from .states import States
+from .variables import UNITS, Variables
+
+__all__ = ["FRONT_CHANNEL", "HALF_PI", "UNITS", "FmiSlave", "NativeStep", "benchmark_parameters", "camel",
+           "fmi_message", "load_package", "parameter_name"]
+
+VERSION = "0.1.0"
+
+
+class FmiSlave(Calls, States, Mirror, Variables, Fmi2Slave):
+    """pythonfmu slave with units, ranges and a complete model structure.
+
+    Subclasses register variables with :meth:`parameter`, :meth:`input`,
+    :meth:`output`, give a ``description`` and :meth:`initial_dependencies`
+    (and, for direct feedthrough, :meth:`output_dependencies`).
+    """
+
+    author = "bicycle-fmu developers"
+    license = "BSD-3-Clause"
+    version = VERSION
+    copyright = "Copyright (c) 2026 bicycle-fmu developers"
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=0.01)
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        dedupe_sys_path(self.resources)
+        self.values: dict[str, Any] = {}
+        self.xml_attributes: dict[str, dict[str, str]] = {}
+        self.outputs: dict[str, Any] = {}
+        self._mirror: Any = None  # the front's mirror header, once attached
+        self._native_seen = 0  # the front's count of native steps when this slave last ran
+        self._offered: tuple[NativeStep, tuple] | None = None  # the native step offered, its C arrays
+        self._publishing = False
+        self._publish_refused = False

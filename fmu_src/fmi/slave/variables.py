@@ -1,0 +1,160 @@
+"""Variables of a slave: registration from tables, units, ranges and the model structure in the XML."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterable
+from typing import Any
+from xml.etree.ElementTree import Element, SubElement
+
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Variability, Integer, Real
+
+__all__ = ["UNITS", "Variables"]
+
+# SI exponents of the units (FMI 2.0 BaseUnit) and display units (name, factor).
+UNITS: dict[str, tuple[dict[str, str], tuple[tuple[str, float], ...]]] = {
+    "1": ({}, ()),
+    "s": ({"s": "1"}, ()),
+    "m": ({"m": "1"}, ()),
+    "rad": ({"rad": "1"}, (("deg", 180.0 / math.pi),)),
+    "rad/s": ({"rad": "1", "s": "-1"}, (("deg/s", 180.0 / math.pi),)),
+    "1/m": ({"m": "-1"}, ()),
+    "m/s": ({"m": "1", "s": "-1"}, (("km/h", 3.6),)),
+    "m/s2": ({"m": "1", "s": "-2"}, ()),
+    "kg": ({"kg": "1"}, ()),
+    "kg.m2": ({"kg": "1", "m": "2"}, ()),
+    "N": ({"kg": "1", "m": "1", "s": "-2"}, ()),
+    "N.m": ({"kg": "1", "m": "2", "s": "-2"}, ()),
+    "N.m/rad": ({"kg": "1", "m": "2", "s": "-2", "rad": "-1"}, ()),
+    "N.m.s/rad": ({"kg": "1", "m": "2", "s": "-1", "rad": "-1"}, ()),
+    "N.m.s/m": ({"kg": "1", "m": "1", "s": "-1"}, ()),
+    "N.m/m": ({"kg": "1", "m": "1", "s": "-2"}, ()),
+    "J": ({"kg": "1", "m": "2", "s": "-2"}, ()),
+}
+
+
+class Variables:
+    """What pythonfmu's model description lacks: units, ranges, output dependencies, InitialUnknowns.
+
+    Subclasses register variables with :meth:`parameter`, :meth:`input`,
+    :meth:`output` and give :meth:`initial_dependencies` (and, for direct
+    feedthrough, :meth:`output_dependencies`).
+    """
+
+    def _getter(self, name: str) -> Callable[[], Any]:
+        return lambda: self.values[name]
+
+    def _setter(self, name: str, kind: type) -> Callable[[Any], None]:
+        def set_value(value: Any) -> None:
+            self.values[name] = kind(value)
+        return set_value
+
+    def parameter(self, name: str, unit: str, description: str, start: Any,
+                  ranges: dict[str, str] | None = None, kind: type = float) -> None:
+        """A fixed parameter (initial exact); ``kind`` float, int or bool."""
+        self.values[name] = kind(start)
+        variable = {float: Real, int: Integer, bool: Boolean}[kind]
+        self.register_variable(variable(
+            name, causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
+            initial=Fmi2Initial.exact, start=kind(start), description=description,
+            getter=self._getter(name), setter=self._setter(name, kind)))
+        if kind is float:
+            self.xml_attributes[name] = {"unit": unit, **(ranges or {})}
+        elif ranges:
+            self.xml_attributes[name] = dict(ranges)
+
+    def input(self, name: str, unit: str, description: str, start: float = 0.0, *,
+              ranges: dict[str, str] | None = None) -> None:
+        """A continuous Real input (``ranges``: its min and max, as XML attribute text)."""
+        self.values[name] = float(start)
+        self.register_variable(Real(
+            name, causality=Fmi2Causality.input, variability=Fmi2Variability.continuous,
+            start=float(start), description=description, getter=self._getter(name),
+            setter=self._setter(name, float)))
+        self.xml_attributes[name] = {"unit": unit, **(ranges or {})}
+
+    def output(self, name: str, unit: str, description: str, *, boolean: bool = False,
+               ranges: dict[str, str] | None = None) -> None:
+        """An output (continuous Real, or discrete Boolean) read from ``self.outputs``."""
+        if boolean:
+            self.register_variable(Boolean(
+                name, causality=Fmi2Causality.output, variability=Fmi2Variability.discrete,
+                initial=Fmi2Initial.calculated, description=description,
+                getter=lambda: bool(self.outputs.get(name, False))))
+            return
+        self.register_variable(Real(
+            name, causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
+            initial=Fmi2Initial.calculated, description=description,
+            getter=lambda: float(self.outputs.get(name, 0.0))))
+        self.xml_attributes[name] = {"unit": unit, **(ranges or {})}
+
+    def output_names(self) -> list[str]:
+        """Names of the outputs, in registration order."""
+        return [v.name for v in self.vars.values() if v.causality == Fmi2Causality.output]
+
+    # -- model structure ------------------------------------------------------------------
+    def output_dependencies(self) -> dict[str, Iterable[str]]:
+        """Inputs each output depends on directly (default: none, the outputs are states)."""
+        return dict.fromkeys(self.output_names(), ())
+
+    def initial_dependencies(self) -> dict[str, Iterable[str]]:
+        """Parameters and inputs each output depends on at initialization."""
+        raise NotImplementedError
+
+    def to_xml(self, model_options: dict[str, str] | None = None) -> Element:
+        """Pythonfmu's model description plus units, ranges and the model structure."""
+        root = super().to_xml(model_options or {})
+        units = Element("UnitDefinitions")
+        used = {a["unit"] for a in self.xml_attributes.values() if "unit" in a}
+        for unit, (exponents, displays) in UNITS.items():
+            if unit not in used:
+                continue
+            u = SubElement(units, "Unit", name=unit)
+            SubElement(u, "BaseUnit", exponents)
+            for display, factor in displays:
+                SubElement(u, "DisplayUnit", name=display, factor=f"{factor:.16g}")
+        unknown_units = used - set(UNITS)
+        if unknown_units:
+            msg = f"units without a definition: {sorted(unknown_units)}"
+            raise ValueError(msg)
+        root.insert(list(root).index(root.find("CoSimulation")) + 1, units)
+
+        index = {}
+        for i, sv in enumerate(root.find("ModelVariables"), start=1):
+            index[sv.get("name")] = i
+            for key, value in self.xml_attributes.get(sv.get("name"), {}).items():
+                sv[0].set(key, value)
+            if sv[0].tag == "Real" and sv[0].get("start") is not None:
+                # pythonfmu writes 16 significant digits, which do not always
+                # round-trip (9.2 -> 9.199999999999999); repr does
+                sv[0].set("start", repr(float(self.vars[int(sv.get("valueReference"))].getter())))
+
+        def indices(names: Iterable[str]) -> str:
+            return " ".join(str(i) for i in sorted(index[n] for n in names))
+
+        structure = root.find("ModelStructure")
+        direct = self.output_dependencies()
+        for unknown in structure.find("Outputs"):
+            name = root.find("ModelVariables")[int(unknown.get("index")) - 1].get("name")
+            unknown.set("dependencies", indices(direct[name]))
+        initial = SubElement(structure, "InitialUnknowns")
+        dependencies = self.initial_dependencies()
+        for name in self.output_names():
+            SubElement(initial, "Unknown", index=str(index[name]),
+                       dependencies=indices(dependencies[name]))
+        return root
+
+
+    def range_problems(self) -> list[str]:
+        """The values outside the min/max their variables declare, one message each."""
+        problems = []
+        for name, attributes in self.xml_attributes.items():
+            value = self.values.get(name)
+            if value is None:
+                continue
+            low, high = attributes.get("min"), attributes.get("max")
+            if low is not None and not value >= float(low):
+                problems.append(f"{name} = {value!r} is below its minimum {low}")
+            elif high is not None and not value <= float(high):
+                problems.append(f"{name} = {value!r} is above its maximum {high}")
+        return problems
