@@ -16,8 +16,7 @@ from importlib.metadata import version
 from pathlib import Path
 
 from bicycle.measured import MEASURED, measured, measured_values
-
-from cosim.ssp import write_ssv
+from bicycle_fmi.system.write import write_ssv
 
 FMU_NAME = {"lam": "lambda"}  # Bicycle.fmu's name where it differs from Meijaard's symbol
 ROOT = Path(__file__).resolve().parents[1]

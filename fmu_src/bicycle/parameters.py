@@ -316,9 +316,9 @@ class BenchmarkParameters:
         ``name`` is one of ``bicycle.measured.MEASURED`` (e.g. ``"Browser"``);
         see :func:`bicycle.measured.measured`.
         """
-        from .measured import measured
+        from ._moore2012 import measured_values
 
-        return measured(name)
+        return cls(**measured_values(name, cls.names()))
 
     @classmethod
     def names(cls) -> tuple[str, ...]:

@@ -190,8 +190,7 @@ DRIVEN = ("steerTorque", "driveTorque")
 def write_system(out: Path, bicycle: Path, rider: Path) -> Path:
     """Write ``out/BicycleRider.ssp`` connecting the two FMUs."""
     from bicycle.parameters import BenchmarkParameters
-
-    from cosim.ssp import write_ssp
+    from bicycle_fmi.system.write import write_ssp
 
     benchmark = {("lambda" if k == "lam" else k): v
                  for k, v in BenchmarkParameters.benchmark().to_dict().items()}
