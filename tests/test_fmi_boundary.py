@@ -195,11 +195,15 @@ def test_serialized_states_carry_format_guid_and_checksum(fmu):
 def test_states_that_are_no_state_of_the_bicycle_are_refused(bicycle):
     r = probe(bicycle, "invalid_state_content")
     for case, words in {"roll_beyond_limit": "roll = 3.0 rad lies beyond rollLimit",
-                        "roll_nan": "roll = nan is not finite", "time_nan": "time = nan is not finite",
+                        "roll_nan": "roll = nan is not finite",
                         "derivative_mismatch": "stored derivative does not match"}.items():
         assert r[case]["deserialize"] == OK and r[case]["set"] == ERROR, case
         assert words in r[case]["errors"][0], (case, r[case])
         assert r[case]["roll_after"] == r["roll"]  # the instance kept its own state
+    # a content time that is not the header's: refused as soon as it is read
+    assert r["time_nan"]["deserialize"] == ERROR
+    assert "its header says t = 0.09999999999999999 s, its content t = nan s" in r["time_nan"]["errors"][0]
+    assert r["time_nan"]["roll_after"] == r["roll"]
     assert r["moved_x"]["set"] == OK  # a translated bicycle is a valid state
     assert r["then"] == OK
 

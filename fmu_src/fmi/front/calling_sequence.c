@@ -66,7 +66,6 @@ component *begin(fmi2Component cv, int mask, const char *function)
 fmi2Status finish(component *c, fmi2Status bridge_status)
 {
     fmi2Status s = worst(bridge_status, c->call_status);
-    if (bridge_status == fmi2Fatal) c->abandoned = 1;
     if (s == fmi2Fatal) c->state = S_FATAL;
     return s;
 }
@@ -77,23 +76,41 @@ const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 
 const char *fmi2GetVersion(void) { return fmi2Version; }
 
-static int resource_path(const char *uri, char *path, size_t size)
+static int hex_digit(char ch)
+{
+    if (ch >= '0' && ch <= '9') return ch - '0';
+    if (ch >= 'a' && ch <= 'f') return ch - 'a' + 10;
+    if (ch >= 'A' && ch <= 'F') return ch - 'A' + 10;
+    return -1;
+}
+
+/* The folder a file: URI names (RFC 8089: file:///p, file://localhost/p, file:/p), its %XX decoded
+   once; 0 with `why` set if it is not one. */
+static int resource_path(const char *uri, char *path, size_t size, const char **why)
 {
     const char *p;
+    *why = "is not a file: URI";
     if (strncmp(uri, "file://localhost/", 17) == 0) p = uri + 16;
     else if (strncmp(uri, "file:///", 8) == 0) p = uri + 7;
-    else if (strncmp(uri, "file:/", 6) == 0) p = uri + 5;
+    else if (strncmp(uri, "file://", 7) == 0) {
+        *why = "names another host (only local folders can be resources)";
+        return 0;
+    } else if (strncmp(uri, "file:/", 6) == 0) p = uri + 5;
     else return 0;
     size_t j = 0;
     for (size_t i = 0; p[i]; i++) {
-        if (j + 1 >= size) return 0;
+        if (j + 1 >= size) {
+            *why = "is too long for a path of this system";
+            return 0;
+        }
         char ch = p[i];
         if (ch == '%') {
-            char hex[3] = {p[i + 1], p[i + 1] ? p[i + 2] : '\0', '\0'};
-            char *end;
-            long code = strtol(hex, &end, 16);
-            if (end != hex + 2 || code == 0) return 0;
-            ch = (char)code;
+            int hi = hex_digit(p[i + 1]), lo = hi < 0 ? -1 : hex_digit(p[i + 2]);
+            if (hi < 0 || lo < 0 || (hi == 0 && lo == 0)) {
+                *why = "has a % not followed by two hexadecimal digits (or %00)";
+                return 0;
+            }
+            ch = (char)(hi * 16 + lo);
             i += 2;
         }
         path[j++] = ch;
@@ -110,6 +127,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     if (!functions || !functions->logger) return NULL;
     const char *name = instanceName ? instanceName : "";
     char reason[MESSAGE_SIZE], path[PATH_MAX], marker[PATH_MAX + 32];
+    const char *uri_problem = "";
     reason[0] = '\0';
     if (!instanceName) {
         snprintf(reason, sizeof reason, "instanceName must not be NULL");
@@ -119,14 +137,16 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     } else if (!fmuGUID || strcmp(fmuGUID, FRONT_GUID) != 0) {
         snprintf(reason, sizeof reason, "fmuGUID = \"%.100s\" is not this FMU's GUID \"%s\"",
                  fmuGUID ? fmuGUID : "(NULL)", FRONT_GUID);
-    } else if (!fmuResourceLocation || !resource_path(fmuResourceLocation, path, sizeof path)) {
-        snprintf(reason, sizeof reason, "fmuResourceLocation = \"%.1000s\" is not a file: URI",
-                 fmuResourceLocation ? fmuResourceLocation : "(NULL)");
+    } else if (!fmuResourceLocation || !resource_path(fmuResourceLocation, path, sizeof path, &uri_problem)) {
+        snprintf(reason, sizeof reason, "fmuResourceLocation = \"%.1000s\" %s",
+                 fmuResourceLocation ? fmuResourceLocation : "(NULL)", fmuResourceLocation ? uri_problem :
+                 "must not be NULL");
     } else if (snprintf(marker, sizeof marker, "%s/slavemodule.txt", path), !is_dir(path) || !is_file(marker)) {
         snprintf(reason, sizeof reason, "fmuResourceLocation = \"%.1000s\": %.1000s is not this FMU's "
                  "resources folder (no slavemodule.txt)", fmuResourceLocation, path);
     } else if (!ensure_python()) {
-        snprintf(reason, sizeof reason, "%s", python_problem);
+        host_log(functions, name, fmi2Error, "logStatusError", python_problem); /* long: never cut */
+        return NULL;
     }
     if (reason[0]) {
         host_log(functions, name, fmi2Error, "logStatusError", reason);
@@ -148,7 +168,6 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     c->state = S_INSTANTIATED;
     /* the bridge logs everything; the front decides what reaches the host */
     c->inner = bridge.Instantiate(name, fmuType, fmuGUID, path, &c->to_bridge, visible, fmi2True);
-    bridge.finalizePythonInterpreter(); /* see load_bridge; the interpreter is the front's, not touched */
     if (!c->inner) {
         front_log(c, fmi2Error, "fmi2Instantiate: the Python slave could not be created (see above)");
         free(c->name);
@@ -175,10 +194,10 @@ void fmi2FreeInstance(fmi2Component cv)
     while (c->states) {
         front_state *s = c->states;
         c->states = s->next;
-        if (!c->abandoned) bridge.FreeFMUstate(c->inner, &s->inner);
+        bridge.FreeFMUstate(c->inner, &s->inner);
         free(s);
     }
-    if (!c->abandoned) bridge.FreeInstance(c->inner); /* pythonfmu's binary has released it already */
+    bridge.FreeInstance(c->inner);
     free(c->mirror);
     free(c->name);
     free(c);

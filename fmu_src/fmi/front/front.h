@@ -42,12 +42,16 @@
 #ifndef FRONT_H
 #define FRONT_H
 
-#include <Python.h> /* first, as Python asks; it also defines _GNU_SOURCE */
+#ifndef _GNU_SOURCE
+#define _GNU_SOURCE /* dladdr, RTLD_DEFAULT */
+#endif
 
+#include <limits.h>
 #include <stddef.h>
 #include <stdint.h>
 
 #include "fmi2Functions.h"
+#include "python_api.h"
 
 /* not exported from the binary (the build also sets -fvisibility=hidden) */
 #define FRONT_HIDDEN __attribute__((visibility("hidden")))
@@ -73,6 +77,11 @@ typedef struct {
 #define N_CATEGORIES (sizeof FRONT_LOG_CATEGORIES / sizeof FRONT_LOG_CATEGORIES[0])
 #define FRONT_CHANNEL "frontChannel"
 #define MESSAGE_SIZE 2048
+#define PROBLEM_SIZE 16384 /* why no Python can run: every candidate with its reason, never cut */
+
+/* the CPython versions the front starts and the FMUs are tested with: 3.9 to 3.13 */
+#define FRONT_PYTHON_MIN_MINOR 9
+#define FRONT_PYTHON_MAX_MINOR 13
 
 /* -- states of the FMI 2.0 co-simulation state machine ------------------------------------- */
 
@@ -100,7 +109,7 @@ enum {
 
 FRONT_HIDDEN const char *state_name(int state);
 
-/* -- the bridge: pythonfmu's binary -------------------------------------------------------- */
+/* -- the bridge: the calls into the Python slave (bridge.c) ------------------------------- */
 
 typedef struct {
     fmi2InstantiateTYPE *Instantiate;
@@ -125,7 +134,6 @@ typedef struct {
     fmi2SerializeFMUstateTYPE *SerializeFMUstate;
     fmi2DeSerializeFMUstateTYPE *DeSerializeFMUstate;
     fmi2DoStepTYPE *DoStep;
-    void (*finalizePythonInterpreter)(void);
 } bridge_functions;
 
 /*
@@ -191,7 +199,6 @@ typedef struct component {
     int logging_on;
     unsigned categories; /* bit i: FRONT_LOG_CATEGORIES[i] enabled */
     fmi2Status call_status; /* worst status the slave logged during the current call */
-    int abandoned;          /* the bridge returned fmi2Fatal: its instance must not be touched */
     int slave_time_reported;
     double slave_time;
     double time;
@@ -216,8 +223,11 @@ struct front_state {
 
 /* -- shared state -------------------------------------------------------------------------- */
 
-FRONT_HIDDEN extern bridge_functions bridge; /* bound by load_bridge (python.c) */
-FRONT_HIDDEN extern char python_problem[MESSAGE_SIZE]; /* why Python cannot run here ("" if it can) */
+FRONT_HIDDEN extern bridge_functions bridge; /* set by ensure_python (python.c): python_slaves */
+FRONT_HIDDEN extern char python_problem[PROBLEM_SIZE]; /* why Python cannot run here ("" if it can) */
+FRONT_HIDDEN extern const python_api *python; /* the C API, bound by ensure_python */
+FRONT_HIDDEN extern PyObject *python_bridge; /* the namespace of bridge.py, run by ensure_python */
+FRONT_HIDDEN extern PyObject *python_none;
 
 /* -- calling_sequence.c -------------------------------------------------------------------- */
 
@@ -239,8 +249,18 @@ FRONT_HIDDEN void front_log(component *c, fmi2Status status, const char *format,
 FRONT_HIDDEN void bridge_logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
                                 fmi2String category, fmi2String message, ...);
 
-/* -- python.c ------------------------------------------------------------------------------ */
+/* -- python.c, python_find.c, bridge.c ----------------------------------------------------- */
 
+typedef struct {
+    char exe[PATH_MAX];  /* the interpreter (its sys.executable: a virtual environment's own) */
+    char lib[PATH_MAX];  /* its shared libpython */
+    char version[32];    /* e.g. 3.12.1 */
+} python_choice;
+
+FRONT_HIDDEN int find_python(python_choice *choice, char *problem, size_t size);
+FRONT_HIDDEN extern const bridge_functions python_slaves;
+/* the time the outputs of a slave's state hold, as the slave says; 0 where it cannot say */
+FRONT_HIDDEN int bridge_state_time(fmi2Component inner, fmi2FMUstate state, double *time);
 FRONT_HIDDEN int is_file(const char *path);
 FRONT_HIDDEN int is_dir(const char *path);
 FRONT_HIDDEN void append(char *buffer, size_t size, const char *format, ...)

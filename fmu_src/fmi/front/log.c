@@ -32,22 +32,30 @@ static int wants_message(const component *c, fmi2Status status, const char *cate
 }
 
 /* The FMI logger is printf-like: a literal '%' in a message is passed on as "%%". */
-static void escape_percent(const char *in, char *out, size_t size)
+static void escape_percent(const char *in, char *out)
 {
     size_t j = 0;
-    for (size_t i = 0; in[i] && j + 2 < size; i++) {
+    for (size_t i = 0; in[i]; i++) {
         if (in[i] == '%') out[j++] = '%';
         out[j++] = in[i];
     }
     out[j] = '\0';
 }
 
+/* A message to the host's logger, whole, however long. */
 void host_log(const fmi2CallbackFunctions *host, const char *name, fmi2Status status,
                      const char *category, const char *message)
 {
-    char escaped[2 * MESSAGE_SIZE];
-    escape_percent(message, escaped, sizeof escaped);
+    char small[2 * MESSAGE_SIZE];
+    size_t need = 2 * strlen(message) + 1;
+    char *escaped = need <= sizeof small ? small : malloc(need);
+    if (!escaped) { /* no memory for the escape: the message without its '%' */
+        host->logger(host->componentEnvironment, name, status, category, "%s", message);
+        return;
+    }
+    escape_percent(message, escaped);
     host->logger(host->componentEnvironment, name, status, category, escaped);
+    if (escaped != small) free(escaped);
 }
 
 static const char *status_category(fmi2Status status)

@@ -67,7 +67,7 @@ fmi2Status fmi2GetFMUstate(fmi2Component cv, fmi2FMUstate *FMUstate)
     flush_inputs(c); /* the state includes the inputs set */
     fmi2Status st = finish(c, bridge.GetFMUstate(c->inner, &inner));
     if (st > fmi2Warning || !inner) {
-        if (inner && !c->abandoned) bridge.FreeFMUstate(c->inner, &inner);
+        if (inner) bridge.FreeFMUstate(c->inner, &inner);
         if (created) free(s);
         return st > fmi2Warning ? st : fmi2Error;
     }
@@ -229,9 +229,18 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component cv, const fmi2Byte serializedSt
     fmi2Status st = finish(c, bridge.DeSerializeFMUstate(c->inner, serializedState + sizeof h,
                                                          (size_t)h.payload_size, &inner));
     if (st > fmi2Warning || !inner) {
-        if (inner && !c->abandoned) bridge.FreeFMUstate(c->inner, &inner);
+        if (inner) bridge.FreeFMUstate(c->inner, &inner);
         if (created) free(s);
         return st > fmi2Warning ? st : fmi2Error;
+    }
+    double content_time;
+    if (bridge_state_time(c->inner, inner, &content_time) && content_time != h.time) {
+        char a[REAL_TEXT], b[REAL_TEXT];
+        front_log(c, fmi2Error, "fmi2DeSerializeFMUstate: refused %zu bytes: its header says t = %s s, its "
+                  "content t = %s s (edited?)", size, real_text(h.time, a), real_text(content_time, b));
+        bridge.FreeFMUstate(c->inner, &inner);
+        if (created) free(s);
+        return fmi2Error;
     }
     if (s->inner) bridge.FreeFMUstate(c->inner, &s->inner);
     s->inner = inner;

@@ -309,6 +309,14 @@ class Bicycle(FmiSlave):
                 "start_time": self._start_time,
                 "simulator": None if self._sim is None else self._sim.get_state()}
 
+    def state_time(self, state: Any) -> float | None:
+        """The simulator's time, or the start time before initialization."""
+        if not isinstance(state, dict):
+            return None
+        simulator = state.get("simulator")
+        time = simulator.get("t") if isinstance(simulator, dict) else state.get("start_time")
+        return float(time) if isinstance(time, (int, float)) else None
+
     def set_state(self, state: Any) -> None:
         """Restore a state; everything is checked before anything changes."""
         try:

@@ -277,6 +277,11 @@ class Rider(FmiSlave):
                 {f: getattr(self._rider.start, p) for f, p in INPUTS},
                 "rider": None if self._rider is None else self._rider.get_state()}
 
+    def state_time(self, state: Any) -> float | None:
+        """The time of the rider's state."""
+        time = state.get("time") if isinstance(state, dict) else None
+        return float(time) if isinstance(time, (int, float)) else None
+
     def set_state(self, state: Any) -> None:
         """Restore a state; everything is checked before anything changes."""
         try:

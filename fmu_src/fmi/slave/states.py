@@ -55,6 +55,12 @@ class States:
                 raise ValueError(msg)
         return values
 
+    def state_time(self, state: Any) -> float | None:  # noqa: ARG002 - for the subclasses
+        """The time the outputs of ``state`` (of :meth:`get_state`) hold; None where it cannot be told.
+
+        The front checks the header of a serialized state against it.
+        """
+        return None
 
     def get_state(self) -> dict[str, Any]:
         """Everything that determines the future (JSON-serializable)."""
