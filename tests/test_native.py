@@ -7,6 +7,7 @@ import random
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -161,3 +162,31 @@ def test_python_path_is_chosen_with_one_line_when_the_kernel_is_missing(tmp_path
     assert lines[-1] == "python python"
     said = [line for line in lines if "native kernel is not available" in line]
     assert len(said) == 1 and "missing.so is not built" in said[0]
+
+
+# -- Meijaard's canonical matrices in closed form (canonical.c) --------------------------------------
+def test_canonical_matrices_in_c_equal_the_published_benchmark():
+    import json
+
+    data = json.loads((Path(__file__).parent / "data" / "meijaard2007.json").read_text())
+    published = data["canonical_matrices"]
+    got = dict(zip(("M", "C1", "K0", "K2"), native.canonical_matrices(BenchmarkParameters.benchmark())))
+    for name, value in published.items():
+        if name not in got:
+            continue
+        ref = np.array(value["value"] if isinstance(value, dict) else value, dtype=float)
+        assert np.allclose(np.array(got[name]), ref, rtol=1e-12, atol=1e-12), name
+
+
+def test_canonical_matrices_in_c_equal_the_linearized_model_for_random_bicycles():
+    from bicycle import linear
+
+    rng = np.random.default_rng(7)
+    base = BenchmarkParameters.benchmark().to_dict()
+    for _ in range(20):
+        values = {k: v * (1.0 + rng.uniform(-0.1, 0.1)) if k[:2] not in ("la", "g", "IR", "IF") else v
+                  for k, v in base.items()}  # the wheels' inertias stay a disc's
+        values["lam"] = base["lam"] + rng.uniform(-0.2, 0.2)
+        p = BenchmarkParameters(**values)
+        for c, lin in zip(native.canonical_matrices(p), linear.canonical_matrices(p)):
+            assert np.max(np.abs(np.array(c) - lin)) <= 1e-12 * max(1.0, np.max(np.abs(lin)))

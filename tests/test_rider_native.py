@@ -49,9 +49,11 @@ def kernel():
 
 
 def pair(start: Measurements | None = None, **kw) -> tuple[Rider, native.NativeRider]:
+    """control.Rider and NativeRider on one gain table (the law's arithmetic is what is compared)."""
     settings = RiderSettings(**kw)
     start = Measurements(speed=settings.target_speed) if start is None else start
-    return Rider(settings, CANONICAL, P.g, start), native.NativeRider(settings, CANONICAL, P.g, start)
+    py = Rider(settings, CANONICAL, P.g, start)
+    return py, native.NativeRider(settings, CANONICAL, P.g, start, schedule=py.schedule)
 
 
 def as_list(c: rcontrol.Commands, point: tuple[float, float]) -> list[float]:
@@ -412,11 +414,82 @@ def test_loads_under_another_package_name():
         nat_mod = importlib.import_module(f"{alias}.native")
         ctrl = importlib.import_module(f"{alias}.control")
         settings, start = ctrl.RiderSettings(maneuver=1), ctrl.Measurements(speed=5.0)
-        nat = nat_mod.NativeRider(settings, CANONICAL, P.g, start)
         py = Rider(RiderSettings(maneuver=1), CANONICAL, P.g, Measurements(speed=5.0))
+        nat = nat_mod.NativeRider(settings, CANONICAL, P.g, start, schedule=py.schedule)
         m = ctrl.Measurements(x=12.0, y=0.5, speed=4.0)
         assert nat.outputs(m) == as_list(py.commands(0.0, Measurements(x=12.0, y=0.5, speed=4.0)),
                                          py.path_point(Measurements(x=12.0, y=0.5, speed=4.0)))
     finally:
         for name in [n for n in sys.modules if n == alias or n.startswith(alias + ".")]:
             del sys.modules[name]
+
+
+# -- the gain table in C (gain_schedule.c) against lqr.GainSchedule (numpy) ----------------------------
+def perturbed(rng: np.random.Generator) -> BenchmarkParameters:
+    """The benchmark bicycle with each length and mass changed by up to 10 % (inertias by up to 5 %)."""
+    values = P.to_dict()
+    for name in ("w", "c", "rR", "rF", "xB", "zB", "xH", "zH", "mR", "mB", "mH", "mF"):
+        values[name] *= 1.0 + rng.uniform(-0.1, 0.1)
+    for name in ("IBxx", "IByy", "IBzz", "IHxx", "IHyy", "IHzz"):
+        values[name] *= 1.0 + rng.uniform(-0.05, 0.05)
+    return BenchmarkParameters(**values)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_gain_table_in_c_equals_the_numpy_lqr_to_1e12(seed):
+    rng = np.random.default_rng(seed)
+    bicycle = P if seed == 0 else perturbed(rng)
+    canonical = blinear.canonical_matrices(bicycle)
+    settings = RiderSettings(lqr_roll_scale=float(rng.uniform(0.02, 0.2)), lqr_torque_scale=float(rng.uniform(2, 20)))
+    weights, r = settings.lqr_weights()
+    py = Rider(settings, canonical, bicycle.g, Measurements(speed=5.0)).schedule
+    table = native.gain_schedule(canonical, bicycle.g, settings.speed_grid(), weights=weights, r=r)
+    gains = np.array(table.gains)
+    assert np.max(np.abs(gains - py.gains) / np.maximum(1.0, np.abs(py.gains))) < 1e-12
+    assert np.array(table.feedforward).tolist() == py.feedforward.tolist()  # the same operations
+    assert list(table.speeds) == py.speeds.tolist()
+
+
+def test_gain_table_in_c_of_the_hand_tuned_law_is_its_gains():
+    settings = RiderSettings(controller=0)
+    py = Rider(settings, CANONICAL, P.g, Measurements(speed=5.0)).schedule
+    nat = native.NativeRider(settings, CANONICAL, P.g, Measurements(speed=5.0)).schedule
+    assert np.array(nat.gains).tolist() == py.gains.tolist()
+    assert np.array(nat.feedforward).tolist() == py.feedforward.tolist()
+
+
+def test_gain_table_in_c_is_made_once_per_values():
+    settings = RiderSettings()
+    a = native.NativeRider(settings, CANONICAL, P.g, Measurements(speed=5.0)).schedule
+    b = native.NativeRider(settings, CANONICAL, P.g, Measurements(speed=2.0, x=3.0)).schedule
+    c = native.NativeRider(RiderSettings(lqr_roll_scale=0.037), CANONICAL, P.g, Measurements(speed=5.0)).schedule
+    assert a is b and a is not c
+
+
+def test_gain_table_refusals_as_in_python():
+    settings = RiderSettings(gain_speed_min=0.5)  # below the speed of no steady turn (about 0.58 m/s)
+    with pytest.raises(ValueError) as py:
+        Rider(settings, CANONICAL, P.g, Measurements())
+    with pytest.raises(ValueError) as nat:
+        native.NativeRider(settings, CANONICAL, P.g, Measurements())
+    assert str(nat.value) == str(py.value)
+    assert "no steady turn at about 0.5" in str(nat.value)
+
+
+def test_the_native_rider_needs_no_numpy():
+    code = (
+        "import sys\n"
+        "sys.modules['numpy'] = None\n"  # importing numpy would now fail
+        f"sys.path.insert(0, {str(ROOT / 'fmu_src')!r})\n"
+        "from rider import control, native\n"
+        "from bicycle import BenchmarkParameters, native as kernel\n"
+        "p = BenchmarkParameters.benchmark()\n"
+        "r = native.NativeRider(control.RiderSettings(maneuver=1), kernel.canonical_matrices(p), p.g,\n"
+        "                       control.Measurements(speed=5.0))\n"
+        "print(r.step(0.01, control.Measurements(speed=5.0))[0])\n"
+    )
+    import subprocess
+
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
+    assert done.returncode == 0, done.stderr
+    assert math.isfinite(float(done.stdout))

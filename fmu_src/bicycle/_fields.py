@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import dataclasses
+import sys
 from collections.abc import Iterator, Mapping, Sequence
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
-import numpy as np
+if TYPE_CHECKING:  # imported where an array is made: an FMU's steps need no numpy
+    import numpy as np
 
 __all__ = ["NamedFields"]
 
@@ -42,7 +44,9 @@ class NamedFields:
                 msg = f"unknown {cls.KIND}(s): {', '.join(unknown)}"
                 raise ValueError(msg)
             return cls(**{k: float(v) for k, v in value.items()})
-        if isinstance(value, (Sequence, np.ndarray)) and not isinstance(value, str):
+        numpy = sys.modules.get("numpy")  # a value can be an array only where numpy is imported
+        if (isinstance(value, Sequence) or (numpy is not None and isinstance(value, numpy.ndarray))) \
+                and not isinstance(value, str):
             if len(value) != len(names):
                 msg = f"expected {len(names)} {cls.KIND} values, got {len(value)}"
                 raise ValueError(msg)
@@ -67,6 +71,8 @@ class NamedFields:
 
     def as_array(self) -> np.ndarray:
         """Values as a float array in declaration order."""
+        import numpy as np
+
         return np.array(self.as_tuple(), dtype=float)
 
     def to_dict(self) -> dict[str, float]:

@@ -26,9 +26,7 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import lru_cache
-from typing import Any, ClassVar
-
-import numpy as np
+from typing import TYPE_CHECKING, Any, ClassVar
 
 from . import native
 from ._fields import NamedFields
@@ -36,6 +34,9 @@ from .eom import PitchError, Whipple
 from .integrator import DormandPrince, NativeDormandPrince
 from .native import resolve_backend
 from .parameters import INPUT_TABLE, STATE_TABLE, BenchmarkParameters
+
+if TYPE_CHECKING:  # numpy is imported where arrays are made: an FMU's steps need none
+    import numpy as np
 
 __all__ = [
     "Inputs",
@@ -321,4 +322,6 @@ def simulate(params: BenchmarkParameters, state: Any, t_end: float, *,
     for t in times[1:]:
         solver.advance_to(t)
         rows.append(from_reduced(wh, solver.y).as_tuple())
+    import numpy as np
+
     return Trajectory(np.array(times), np.array(rows))

@@ -1,8 +1,11 @@
 """The rider: balance, path following and speed control of the bicycle (no FMI here).
 
-Only numpy and the standard library: this module runs inside the Rider FMU,
-where the bicycle's physics is loaded under another name; the rider receives
-the linearized bicycle as Meijaard's canonical matrices (M, C1, K0, K2) and g.
+Only numpy and the standard library (numpy only where :class:`Rider` is built:
+the Rider FMU's native law, ``native.NativeRider``, uses the settings and
+measurements of this module without it): this module runs inside the Rider
+FMU, where the bicycle's physics is loaded under another name; the rider
+receives the linearized bicycle as Meijaard's canonical matrices (M, C1, K0,
+K2) and g.
 
 Structure (``docs/rider.md`` gives the derivation and the references):
 
@@ -39,10 +42,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
-
-from .lqr import GainSchedule
 from .manoeuvres import Path, make_path, wrap
+from .schedule import checked_canonical
 
 __all__ = ["SETTINGS_TABLE", "Commands", "Measurements", "Rider", "RiderSettings"]
 
@@ -279,6 +280,35 @@ def _clip(value: float, limit: float) -> float:
     return max(-limit, min(limit, value))
 
 
+def check_arguments(settings: RiderSettings, g: float, start: Measurements) -> None:
+    """The checks of a rider's settings, g and start pose (TypeError, ValueError naming the culprit)."""
+    if not isinstance(settings, RiderSettings):
+        msg = f"settings = {settings!r}: must be a RiderSettings"
+        raise TypeError(msg)
+    if not (isinstance(g, numbers.Real) and math.isfinite(g) and g > 0.0):
+        msg = f"g = {g!r}: must be positive"
+        raise ValueError(msg)
+    start.check()
+
+
+def checked_state(d: Any) -> float:
+    """The speed loop's integral of a rider state of :meth:`Rider.get_state` (ValueError if it is none)."""
+    if not isinstance(d, dict) or d.get("version") != STATE_VERSION:
+        msg = f"not a rider state of version {STATE_VERSION}: {d!r}"
+        raise ValueError(msg)
+    value = d.get("drive_integral")
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
+        msg = f"drive_integral = {value!r}: must be a finite number"
+        raise ValueError(msg)
+    return float(value)
+
+
+def schedule_problem(settings: RiderSettings, reason: str) -> str:
+    """The message for a gain table that cannot be built for these settings."""
+    return (f"gain_speed_min = {settings.gain_speed_min!r}, gain_speed_max = {settings.gain_speed_max!r}: "
+            f"no gain table over this speed range ({reason})")
+
+
 class Rider:
     """The rider of one bicycle.
 
@@ -304,21 +334,12 @@ class Rider:
 
     def __init__(self, settings: RiderSettings, canonical: Sequence[Any], g: float,
                  start: Measurements) -> None:
-        if not isinstance(settings, RiderSettings):
-            msg = f"settings = {settings!r}: must be a RiderSettings"
-            raise TypeError(msg)
-        mats = tuple(np.array(m, dtype=float) for m in canonical)
-        if len(mats) != 4 or any(m.shape != (2, 2) for m in mats) or \
-                not all(np.all(np.isfinite(m)) for m in mats):
-            msg = "canonical must be four finite 2 x 2 matrices (M, C1, K0, K2)"
-            raise ValueError(msg)
-        if np.linalg.det(mats[0]) <= 0.0 or mats[0][0, 0] <= 0.0:
-            msg = "canonical: the mass matrix M must be positive definite"
-            raise ValueError(msg)
-        if not (isinstance(g, numbers.Real) and math.isfinite(g) and g > 0.0):
-            msg = f"g = {g!r}: must be positive"
-            raise ValueError(msg)
-        start.check()
+        import numpy as np
+
+        from .lqr import GainSchedule
+
+        check_arguments(settings, g, start)
+        mats = tuple(np.array(m, dtype=float) for m in checked_canonical(canonical))
         self.settings = settings
         self.canonical = mats
         self.g = float(g)
@@ -334,9 +355,7 @@ class Rider:
                                  -s.hand_roll_rate_gain, s.hand_steer_rate_gain])
                 self.schedule = GainSchedule(mats, self.g, grid, gains=lambda _v: hand)
         except ValueError as err:
-            msg = (f"gain_speed_min = {s.gain_speed_min!r}, gain_speed_max = {s.gain_speed_max!r}: "
-                   f"no gain table over this speed range ({err})")
-            raise ValueError(msg) from err
+            raise ValueError(schedule_problem(s, str(err))) from err
         self.path: Path = make_path(
             s.maneuver, s.target_speed * s.maneuver_start, lane_offset=s.lane_offset,
             lane_change_length=s.lane_change_length, turn_radius=s.turn_radius,
@@ -470,11 +489,4 @@ class Rider:
 
     def set_state(self, d: dict[str, Any]) -> None:
         """Restore a state from :meth:`get_state`."""
-        if not isinstance(d, dict) or d.get("version") != STATE_VERSION:
-            msg = f"not a rider state of version {STATE_VERSION}: {d!r}"
-            raise ValueError(msg)
-        value = d.get("drive_integral")
-        if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
-            msg = f"drive_integral = {value!r}: must be a finite number"
-            raise ValueError(msg)
-        self.drive_integral = float(value)
+        self.drive_integral = checked_state(d)

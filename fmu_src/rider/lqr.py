@@ -26,6 +26,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from .schedule import coupling_problem, grid_problem
+
 __all__ = [
     "GainSchedule",
     "care",
@@ -175,19 +177,13 @@ class GainSchedule:
     def __init__(self, canonical: Sequence[np.ndarray], g: float, speeds: Sequence[float], *,
                  weights: Sequence[float] = (1.0, 1.0, 1.0, 1.0), r: float = 1.0,
                  gains=None) -> None:  # noqa: ANN001
+        problem = grid_problem([float(v) for v in speeds])
+        if problem:
+            raise ValueError(problem)
         self.speeds = np.array([float(v) for v in speeds])
-        if self.speeds.size < 2 or np.any(np.diff(self.speeds) <= 0.0):
-            msg = "the speed grid must hold at least two increasing speeds"
-            raise ValueError(msg)
-        _, _, k0, k2 = (np.asarray(m, dtype=float) for m in canonical)
-        coupling = g * k0[0, 1] + self.speeds ** 2 * k2[0, 1]  # static steer -> roll coupling
-        if not (np.all(coupling > 0.0) or np.all(coupling < 0.0)):
-            ratio = -g * k0[0, 1] / k2[0, 1] if k2[0, 1] != 0.0 else math.inf
-            where = f"about {math.sqrt(ratio):.4g} m/s" if 0.0 < ratio < math.inf else "some speed"
-            msg = (f"the linear model has no steady turn at {where}, within the speed grid "
-                   f"[{float(self.speeds[0])!r}, {float(self.speeds[-1])!r}] m/s "
-                   "(steer does not hold a lean there)")
-            raise ValueError(msg)
+        problem = coupling_problem(canonical, g, [float(v) for v in self.speeds])
+        if problem:
+            raise ValueError(problem)
         q = np.diag([float(x) for x in weights])
         rr = np.array([[float(r)]])
         k_rows, ff_rows = [], []

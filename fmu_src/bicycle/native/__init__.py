@@ -18,18 +18,15 @@ library loads and Python otherwise (with one logged line saying why).
 from __future__ import annotations
 
 import ctypes
-import logging
 import os
-import shutil
-import subprocess
 from pathlib import Path
 
-__all__ = ["BACKENDS", "KernelError", "build", "library", "raw_library", "resolve_backend",
-           "unavailable_reason"]
+__all__ = ["BACKENDS", "KernelError", "build", "canonical_matrices", "library", "raw_library",
+           "resolve_backend", "unavailable_reason"]
 
 HERE = Path(__file__).resolve().parent
 LIBRARY = HERE / "_kernel.so"
-SOURCES = ("kernel.c", "whipple_generated.c")
+SOURCES = ("kernel.c", "whipple_generated.c", "canonical.c")
 CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-ffp-contract=off", "-fvisibility=default",
           "-Wall", "-Wextra", "-Werror")
 BACKENDS = ("native", "python")
@@ -38,9 +35,8 @@ N_PARAMETERS = 26
 N_INPUTS = 4
 N_OUTPUTS = 18
 N_CONSTANTS = 240
-VERSION = 4
+VERSION = 5
 
-_log = logging.getLogger(__name__)
 
 OK, PITCH, SINGULAR, STEP, TOO_MANY, NONFINITE, EVENT = range(7)
 
@@ -72,6 +68,9 @@ class Solver(ctypes.Structure):
 def build(out: Path | None = None) -> Path:
     """Compile the kernel with ``$CC`` (default ``cc``) into ``out`` (default: ``_kernel.so`` here)."""
     out = LIBRARY if out is None else Path(out)
+    import shutil  # building only: an FMU that loads the kernel never imports these
+    import subprocess
+
     cc = os.environ.get("CC", "cc")
     if shutil.which(cc) is None:
         msg = f"no C compiler found (CC={cc!r}) to build the native kernel"
@@ -107,6 +106,8 @@ def _bind(lib: ctypes.CDLL) -> ctypes.CDLL:
     lib.bk_singularity_measure.argtypes = [ctypes.POINTER(Model), d, d, p]
     lib.bk_step_budget.argtypes = [d]
     lib.bk_step_budget.restype = d
+    lib.bk_canonical.argtypes = [p, p]
+    lib.bk_canonical.restype = None
     for name in ("bk_pitch", "bk_accelerations", "bk_rhs", "bk_solver_init", "bk_set_inputs", "bk_advance",
                  "bk_outputs", "bk_step", "bk_singularity_measure"):
         getattr(lib, name).restype = ctypes.c_int
@@ -165,9 +166,33 @@ def resolve_backend(backend: str | None) -> str:
         return "native"
     if not _announced:
         _announced = True
-        _log.warning("bicycle: the native kernel is not available, using the Python path: %s",
-                     unavailable_reason())
+        import logging
+
+        logging.getLogger(__name__).warning("bicycle: the native kernel is not available, using the Python "
+                                            "path: %s", unavailable_reason())
     return "python"
+
+
+def canonical_matrices(params: object) -> tuple[tuple[tuple[float, float], tuple[float, float]], ...]:
+    """Meijaard's canonical matrices (M, C1, K0, K2) in closed form, by the kernel; no numpy.
+
+    ``params`` is a ``BenchmarkParameters`` (or anything with ``as_tuple()`` in
+    its order).  Each matrix is a 2 x 2 tuple of rows.  The same matrices as
+    ``bicycle.linear.canonical_matrices`` (which linearizes the nonlinear
+    model) to about 1e-14 relative.
+
+    Raises
+    ------
+    KernelError
+        The kernel is not available.
+    """
+    lib = library()
+    if lib is None:
+        raise KernelError(unavailable_reason())
+    out = (ctypes.c_double * 16)()
+    lib.bk_canonical(doubles(params.as_tuple(), 26), out)
+    v = out[:]
+    return tuple(((v[4 * k], v[4 * k + 1]), (v[4 * k + 2], v[4 * k + 3])) for k in range(4))
 
 
 def doubles(values: object, n: int) -> ctypes.Array:

@@ -23,7 +23,7 @@
 #define STEPS_PER_SECOND 20000.0 /* integrator._STEPS_PER_SECOND */
 #define SINGULARITY_LIMIT 0.02   /* simulator.SINGULARITY_LIMIT */
 
-int bk_version(void) { return 4; }
+int bk_version(void) { return 5; }
 
 size_t bk_sizeof_solver(void) { return sizeof(bk_solver); }
 

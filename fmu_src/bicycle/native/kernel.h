@@ -71,4 +71,8 @@ int bk_outputs(bk_model *m, const double *y, double *out);
 int bk_singularity_measure(bk_model *m, double roll, double steer, double *measure);
 int bk_step(bk_solver *s, double t_end, const double *inputs, double *out);
 
+/* Meijaard's canonical matrices in closed form (canonical.c): out = M, C1, K0, K2, each 2 x 2 row-major,
+   of the parameters p[26] (bicycle.parameters order). */
+void bk_canonical(const double *p, double *out);
+
 #endif /* BICYCLE_KERNEL_H */

@@ -20,7 +20,6 @@ import importlib
 import importlib.util
 import sys
 import threading
-import traceback
 from pathlib import Path
 from types import ModuleType
 from typing import Any
@@ -40,6 +39,8 @@ class RefusalError(Exception):
 
 def _where(exc: BaseException) -> str:
     """`` (file, line N)`` of the innermost frame of ``exc``'s traceback, or ''."""
+    import traceback  # only for a failure: it costs 15 ms to import
+
     frames = traceback.extract_tb(exc.__traceback__)
     if not frames:
         return ""
@@ -84,19 +85,23 @@ def _lean_pythonfmu(resources: str) -> None:
     never needs.  The package is made from the copy the FMU carries, with its ``__init__`` run only
     when something asks for a name it defines (PEP 562).
     """
-    if "pythonfmu" in sys.modules:
-        return
     folder = Path(resources) / "pythonfmu"
     init = folder / "__init__.py"
+    loaded = sys.modules.get("pythonfmu")
+    if loaded is not None:
+        path = getattr(loaded, "__path__", None)
+        if getattr(loaded, "__bicycle_fmu_lean__", False) and path is not None and str(folder) not in path:
+            path.insert(0, str(folder))  # this FMU's copy first: an earlier FMU's folder may be gone
+        return
     if not init.is_file():
         return  # the interpreter's own pythonfmu, imported as usual
     spec = importlib.util.spec_from_file_location("pythonfmu", init, submodule_search_locations=[str(folder)])
     package = importlib.util.module_from_spec(spec)
-    loaded: list[bool] = []
+    done: list[bool] = []
 
     def __getattr__(name: str) -> Any:  # noqa: N807 - PEP 562
-        if not loaded:
-            loaded.append(True)
+        if not done:
+            done.append(True)
             del package.__getattr__
             spec.loader.exec_module(package)
         try:
@@ -106,6 +111,7 @@ def _lean_pythonfmu(resources: str) -> None:
             raise AttributeError(msg) from None
 
     package.__getattr__ = __getattr__
+    package.__bicycle_fmu_lean__ = True  # the other FMUs' fronts know it by this
     sys.modules["pythonfmu"] = package
 
 

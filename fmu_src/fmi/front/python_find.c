@@ -9,9 +9,10 @@
  *      runs the version pyenv selects, and where that fails the shim's pyenv root's
  *      versions/<newest first>/bin/python3 are tried next;
  *   4. the Python that built the FMU (never required).
- * Each candidate is probed by running it once (python -c, a few milliseconds, nothing imported
+ * Each candidate is probed by running it once (python -c, 20-30 milliseconds, nothing imported
  * but sysconfig): it names its real executable, version, the folder of its libpython and whether
- * numpy can be found.  Every candidate passed over gets its reason, and the message for "none
+ * numpy can be found.  A virtual environment whose base libpython and numpy are where a CPython
+ * build's venv keeps them is taken without running it.  Every candidate passed over gets its reason, and the message for "none
  * found" ends with the fix for the nearest miss.
  */
 #include "front.h"
@@ -330,6 +331,43 @@ static int first_file(char *lib, size_t size, const char *const *tries, int n)
     return 0;
 }
 
+/* A virtual environment's interpreter whose pyvenv.cfg, base libpython and numpy are where a venv of a
+   CPython build keeps them: usable without running it (it saves the probe's 20-30 ms).  0 when anything
+   is elsewhere: the probe then decides. */
+static int quick_venv(const char *path, python_choice *choice)
+{
+    char root[PATH_MAX], cfg[PATH_MAX + 16];
+    snprintf(root, sizeof root, "%s", path);
+    for (int up = 0; up < 2; up++) { /* <venv>/bin/python -> <venv> */
+        char *slash = strrchr(root, '/');
+        if (!slash) return 0;
+        *slash = '\0';
+    }
+    snprintf(cfg, sizeof cfg, "%s/pyvenv.cfg", root);
+    FILE *f = fopen(cfg, "r");
+    if (!f) return 0;
+    char line[PATH_MAX + 64], home[PATH_MAX] = "", version[32] = "";
+    while (fgets(line, sizeof line, f)) {
+        char key[32], value[PATH_MAX];
+        if (sscanf(line, " %31[a-z_] = %4095[^\r\n]", key, value) != 2) continue;
+        if (strcmp(key, "home") == 0) snprintf(home, sizeof home, "%s", value);
+        else if (strcmp(key, "version_info") == 0 || (strcmp(key, "version") == 0 && !version[0]))
+            snprintf(version, sizeof version, "%s", value);
+    }
+    fclose(f);
+    int major = 0, minor = 0;
+    if (!home[0] || sscanf(version, "%d.%d", &major, &minor) != 2 || major != 3 ||
+        minor < FRONT_PYTHON_MIN_MINOR || minor > FRONT_PYTHON_MAX_MINOR)
+        return 0;
+    char lib[2 * PATH_MAX], numpy[2 * PATH_MAX];
+    snprintf(lib, sizeof lib, "%s/../lib/libpython3.%d.so.1.0", home, minor);
+    snprintf(numpy, sizeof numpy, "%s/lib/python3.%d/site-packages/numpy/__init__.py", root, minor);
+    if (!is_file(lib) || !is_file(numpy) || !realpath(lib, choice->lib)) return 0;
+    snprintf(choice->exe, sizeof choice->exe, "%s", path);
+    snprintf(choice->version, sizeof choice->version, "%s", version);
+    return 1;
+}
+
 /* Probe one candidate: 1 if usable (exe, lib, version set), else 0 with `why` and `m` set. */
 static int probe(const char *path, python_choice *choice, miss *m, char *why, size_t why_size)
 {
@@ -339,6 +377,7 @@ static int probe(const char *path, python_choice *choice, miss *m, char *why, si
         snprintf(why, why_size, "not found");
         return 0;
     }
+    if (in_venv(path) && quick_venv(path, choice)) return 1;
     char out[8 * PATH_MAX], err[512];
     if (run_probe(path, out, sizeof out, err, sizeof err, why, why_size) != 0) {
         m->rank = MISS_NOT_PYTHON;

@@ -15,6 +15,7 @@ held.  The outputs' ``dependencies`` list the inputs each one depends on.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import os
 import re
@@ -58,6 +59,17 @@ OUTPUTS = (
 )
 
 
+def _fmi_descriptions(table: tuple) -> tuple[str, ...]:
+    """The settings' descriptions with every setting named by its FMI name (made once per process)."""
+    return _renamed(tuple((name, text) for name, _, text, _ in table))
+
+
+@functools.lru_cache(maxsize=4)
+def _renamed(texts: tuple[tuple[str, str], ...]) -> tuple[str, ...]:
+    names = {name for name, _ in texts}
+    return tuple(re.sub(r"\w+", lambda m: camel(m[0]) if m[0] in names else m[0], text) for _, text in texts)
+
+
 class Rider(FmiSlave):
     """Rider of the bicycle: balance (LQR or hand-tuned), path following, speed control."""
 
@@ -68,7 +80,7 @@ class Rider(FmiSlave):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         here = Path(__file__).parents[2]
-        self.physics = load_package(self.resources, "bicycle", PHYSICS, here, ("parameters", "linear"))
+        self.physics = load_package(self.resources, "bicycle", PHYSICS, here, ("parameters", "native"))
         self.control = load_package(self.resources, "rider", CONTROL, here, ("control", "native"))
         fields = tuple(f.name for f in dataclasses.fields(self.control.control.Measurements))
         if fields != tuple(p for _, p in INPUTS):  # _measurements builds them positionally
@@ -87,12 +99,9 @@ class Rider(FmiSlave):
             self.parameter(fmi_name, unit, f"Bicycle parameter for the rider's linear model: {text} "
                            "(Meijaard 2007)", getattr(benchmark, name))
         defaults = self.control.control.RiderSettings()
-        fields = [name for name, *_ in self.control.control.SETTINGS_TABLE]
-        for name, unit, text, ranges in self.control.control.SETTINGS_TABLE:
+        table = self.control.control.SETTINGS_TABLE
+        for (name, unit, _, ranges), described in zip(table, _fmi_descriptions(table)):
             kind = int if name in ("controller", "maneuver") else float
-            described = text
-            for other in fields:  # the FMU's users know the settings by their FMI names
-                described = re.sub(rf"\b{other}\b", camel(other), described)
             self.parameter(camel(name), unit, described, getattr(defaults, name), ranges, kind=kind)
         for fmi_name, physics_name in INPUTS:
             self.input(fmi_name, units[physics_name], f"Measured {texts[physics_name][0].lower()}"
@@ -149,11 +158,22 @@ class Rider(FmiSlave):
         return True
 
     def _make_rider(self, values: dict[str, float], start: dict[str, float]) -> Any:
+        """The rider's law: native (no numpy), or in Python.
+
+        The native law's gain table is computed in C from the closed-form
+        canonical matrices; the Python law's by ``lqr`` from the matrices of
+        the linearized model (numpy).
+        """
         phys, ctrl = self.physics, self.control.control
         params = benchmark_parameters(phys.parameters.BenchmarkParameters, values)
         settings = ctrl.RiderSettings(**{name: values[camel(name)] for name, *_ in ctrl.SETTINGS_TABLE})
-        kind = self.control.native.NativeRider if self._native() else ctrl.Rider
-        return kind(settings, phys.linear.canonical_matrices(params), params.g, self._measurements(start))
+        if self._native() and phys.native.library() is not None:
+            canonical = phys.native.canonical_matrices(params)
+            return self.control.native.NativeRider(settings, canonical, params.g, self._measurements(start))
+        import importlib
+
+        linear = importlib.import_module(f"{PHYSICS}.linear")
+        return ctrl.Rider(settings, linear.canonical_matrices(params), params.g, self._measurements(start))
 
     def _commands(self, rider: Any, t: float, values: dict[str, float]) -> dict[str, float]:
         m = self._measurements(values)

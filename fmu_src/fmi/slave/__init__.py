@@ -18,14 +18,16 @@
 
 The builder bundles this package into each FMU under that FMU's own name
 (``bicycle_fmu_fmi.slave``, ``rider_fmu_fmi.slave``); it imports only
-relatively.
+relatively, and pythonfmu only from its modules (``pythonfmu.fmi2slave``,
+...), never the package's ``__init__``, which imports pythonfmu's builder.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-from pythonfmu import DefaultExperiment, Fmi2Slave
+from pythonfmu.default_experiment import DefaultExperiment
+from pythonfmu.fmi2slave import Fmi2Slave
 
 from .calls import Calls
 from .mirror import FRONT_CHANNEL, Mirror, NativeStep

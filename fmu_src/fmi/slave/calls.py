@@ -6,8 +6,9 @@ import warnings
 from collections.abc import Callable
 from typing import Any
 
-from pythonfmu import Fmi2Slave, Real
 from pythonfmu.enums import Fmi2Causality, Fmi2Status
+from pythonfmu.fmi2slave import Fmi2Slave
+from pythonfmu.variables import Real
 
 from .mirror import FRONT_CHANNEL, MIRROR_VR
 

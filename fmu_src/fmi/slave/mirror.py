@@ -6,8 +6,8 @@ import ctypes
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from pythonfmu import Real, String
 from pythonfmu.enums import Fmi2Causality, Fmi2Status
+from pythonfmu.variables import Real, String
 
 __all__ = ["FRONT_CHANNEL", "MIRROR_VR", "Mirror", "NativeStep"]
 

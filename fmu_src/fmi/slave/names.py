@@ -58,10 +58,20 @@ def load_package(resources: str | None, package: str, alias: str, fallback: Path
 
     Looks in the FMU's resources folder, then in ``fallback`` (the source
     tree, for the build); the package must use relative imports only.
+    Where it is imported already (another instance, perhaps of another copy
+    of the FMU, whose folder may be gone since), this instance's folder is
+    put first on its ``__path__``, so that the submodules it imports later
+    (lazily) are found.
     """
-    if alias in sys.modules:
-        return sys.modules[alias]
     folders = [Path(resources) / package] if resources else []
+    if alias in sys.modules:
+        module = sys.modules[alias]
+        path = getattr(module, "__path__", None)
+        here = folders[0] if folders else None
+        if path is not None and here is not None and (here / "__init__.py").is_file() \
+                and str(here) not in path:
+            path.insert(0, str(here))
+        return module
     folders.append(fallback / package)
     for folder in folders:
         init = folder / "__init__.py"

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from pythonfmu import Fmi2Slave
+from pythonfmu.fmi2slave import Fmi2Slave
 
 __all__ = ["States"]
 

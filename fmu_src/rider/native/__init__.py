@@ -4,8 +4,11 @@
 path_point, _speed_terms, derivatives, advance), the paths of
 ``manoeuvres`` and the interpolation of ``lqr.GainSchedule`` operation for
 operation, so that :class:`NativeRider` and ``control.Rider`` agree bit for
-bit.  The gain table is still computed in Python (the LQR, at construction)
-and handed to the C code by pointer; only the per-step arithmetic is native.
+bit on the same gain table.  The table itself is computed in C too
+(``gain_schedule.c``, :func:`gain_schedule`: the LQR from the matrix sign
+function, to about 1e-13 of ``lqr.GainSchedule``'s), once per set of values
+that determine it in a process (a cache), so that the native rider needs no
+numpy; :class:`NativeRider` also takes a ``GainSchedule`` to use instead.
 The Rider FMU's front calls ``rk_step`` through a function pointer
 (:attr:`NativeRider.step_function_address`) on the struct at
 :attr:`NativeRider.context_address`, so that a communication step does not
@@ -22,22 +25,23 @@ from __future__ import annotations
 import ctypes
 import math
 import os
-import shutil
-import subprocess
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 from .. import control  # noqa: TID252 - relative: the package works under any name
+from ..manoeuvres import make_path  # noqa: TID252
+from ..schedule import Matrices, checked_canonical, coupling_problem, grid_problem  # noqa: TID252
 
-__all__ = ["KernelError", "NativeRider", "RiderStruct", "build", "library", "unavailable_reason"]
+__all__ = ["KernelError", "NativeRider", "RiderStruct", "Schedule", "build", "gain_schedule", "library",
+           "unavailable_reason"]
 
 HERE = Path(__file__).resolve().parent
 LIBRARY = HERE / "_rider_kernel.so"
-SOURCES = ("rider_kernel.c",)
+SOURCES = ("rider_kernel.c", "gain_schedule.c")
 CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-ffp-contract=off", "-fvisibility=default",
           "-Wall", "-Wextra", "-Werror")
-VERSION = 1
+VERSION = 2
 N_MEASUREMENTS = 8
 N_OUTPUTS = 7
 # The outputs of rk_commands and rk_step, in their order.
@@ -45,7 +49,7 @@ OUTPUT_NAMES = ("steer_torque", "drive_torque", "roll_reference", "heading_refer
                 "path_x", "path_y")
 
 # Status codes of rider_kernel.h.
-OK, MEASUREMENT, STEP, OUTPUT, STATE, RIDER = range(6)
+OK, MEASUREMENT, STEP, OUTPUT, STATE, RIDER, SCHEDULE, NO_TURN, NO_LQR = range(9)
 
 _MEASUREMENT_NAMES = ("x", "y", "yaw", "roll", "roll_rate", "steer", "steer_rate", "speed")
 
@@ -97,6 +101,9 @@ def build(out: Path | None = None) -> Path:
         No compiler, or the compilation failed (with the compiler's messages).
     """
     out = LIBRARY if out is None else Path(out)
+    import shutil  # building only: an FMU that loads the kernel never imports these
+    import subprocess
+
     cc = os.environ.get("CC", "cc")
     if shutil.which(cc) is None:
         msg = f"no C compiler found (CC={cc!r}) to build the native rider kernel"
@@ -126,7 +133,8 @@ def _bind(lib: ctypes.CDLL) -> ctypes.CDLL:
     lib.rk_derivatives.argtypes = [rider, p, p]
     lib.rk_advance.argtypes = [rider, d, p]
     lib.rk_step.argtypes = [rider, d, p, p]
-    for name in ("rk_commands", "rk_derivatives", "rk_advance", "rk_step"):
+    lib.rk_gain_schedule.argtypes = [p, d, p, ctypes.c_long, p, d, p, p, p, ctypes.POINTER(ctypes.c_long)]
+    for name in ("rk_commands", "rk_derivatives", "rk_advance", "rk_step", "rk_gain_schedule"):
         getattr(lib, name).restype = ctypes.c_int
     if lib.rk_version() != VERSION or lib.rk_sizeof_rider() != ctypes.sizeof(RiderStruct):
         msg = f"{LIBRARY} is of another version of the kernel: rebuild it (python -m rider.native)"
@@ -156,6 +164,86 @@ def unavailable_reason() -> str:
 
 def _doubles(values: Sequence[float]) -> ctypes.Array:
     return (ctypes.c_double * max(1, len(values)))(*values)
+
+
+class Schedule:
+    """A gain table as plain floats: ``speeds``, ``gains`` (rows of 4), ``feedforward`` (rows of 2).
+
+    What :func:`gain_schedule` returns; ``lqr.GainSchedule`` has the same three attributes.
+    """
+
+    def __init__(self, speeds: Sequence[float], gains: Sequence[Sequence[float]],
+                 feedforward: Sequence[Sequence[float]]) -> None:
+        self.speeds = tuple(float(v) for v in speeds)
+        self.gains = tuple(tuple(float(x) for x in row) for row in gains)
+        self.feedforward = tuple(tuple(float(x) for x in row) for row in feedforward)
+
+
+# the tables made in this process, by what determines them (a sweep builds the same rider again and again)
+_SCHEDULES: dict[tuple, Schedule] = {}
+_SCHEDULES_KEPT = 64
+
+
+def gain_schedule(canonical: Sequence[Any], g: float, speeds: Sequence[float], *,
+                  weights: Sequence[float] = (1.0, 1.0, 1.0, 1.0), r: float = 1.0,
+                  hand: Sequence[float] | None = None) -> Schedule:
+    """``lqr.GainSchedule``'s table, computed in C (no numpy); the same ones are made once per process.
+
+    Parameters
+    ----------
+    canonical : (M, C1, K0, K2)
+        The linearized bicycle.
+    g : float
+        Gravitational acceleration [m/s^2].
+    speeds : sequence of float
+        Increasing grid speeds [m/s].
+    weights, r : as for ``lqr.lqr``
+        Q = diag(weights), R = r.
+    hand : 4 floats, or None
+        Gains to use at every speed instead of the LQR (the hand-tuned law).
+
+    Raises
+    ------
+    ValueError
+        As ``lqr.GainSchedule``: no steady turn within the grid, no stabilizing
+        Riccati solution, a grid that is not increasing.
+    KernelError
+        The kernel is not available.
+    """
+    mats = checked_canonical(canonical)
+    grid = tuple(float(v) for v in speeds)
+    key = (mats, float(g), grid, tuple(float(w) for w in weights), float(r),
+           None if hand is None else tuple(float(x) for x in hand))
+    cached = _SCHEDULES.get(key)
+    if cached is not None:
+        return cached
+    problem = grid_problem(grid) or coupling_problem(mats, g, grid)
+    if problem:
+        raise ValueError(problem)
+    lib = library()
+    if lib is None:
+        raise KernelError(unavailable_reason())
+    n = len(grid)
+    flat = [x for m in mats for row in m for x in row]
+    gains, feedforward, at = (ctypes.c_double * (4 * n))(), (ctypes.c_double * (2 * n))(), ctypes.c_long(-1)
+    status = lib.rk_gain_schedule(_doubles(flat), float(g), _doubles(grid), n, _doubles(key[3]), float(r),
+                                  None if hand is None else _doubles(key[5]), gains, feedforward,
+                                  ctypes.byref(at))
+    if status != OK:
+        v = grid[at.value] if 0 <= at.value < n else math.nan
+        if status == NO_TURN:
+            msg = f"v = {v!r}: the linear model has no steady turn at this speed"
+        elif status == NO_LQR:
+            msg = f"v = {v!r}: the Riccati equation has no stabilizing solution at this speed"
+        else:
+            msg = "the speed grid must hold at least two increasing speeds"
+        raise ValueError(msg)
+    table = Schedule(grid, [gains[4 * i:4 * i + 4] for i in range(n)],
+                     [feedforward[2 * i:2 * i + 2] for i in range(n)])
+    if len(_SCHEDULES) >= _SCHEDULES_KEPT:
+        _SCHEDULES.pop(next(iter(_SCHEDULES)))
+    _SCHEDULES[key] = table
+    return table
 
 
 class NativeRider:
@@ -193,24 +281,39 @@ class NativeRider:
     """
 
     def __init__(self, settings: control.RiderSettings, canonical: Sequence[Any], g: float,
-                 start: control.Measurements) -> None:
+                 start: control.Measurements, schedule: Any = None) -> None:
         lib = library()
         if lib is None:
             raise KernelError(unavailable_reason())
-        reference = control.Rider(settings, canonical, g, start)
-        self._reference = reference  # for validation (set_state) only: its state is not kept
+        control.check_arguments(settings, g, start)
+        mats: Matrices = checked_canonical(canonical)
+        s = settings
+        if schedule is None:
+            try:
+                if s.controller == 1:
+                    weights, r = s.lqr_weights()
+                    schedule = gain_schedule(mats, float(g), s.speed_grid(), weights=weights, r=r)
+                else:
+                    hand = (-s.hand_roll_gain, s.hand_steer_gain, -s.hand_roll_rate_gain,
+                            s.hand_steer_rate_gain)
+                    schedule = gain_schedule(mats, float(g), s.speed_grid(), hand=hand)
+            except ValueError as err:
+                raise ValueError(control.schedule_problem(s, str(err))) from err
         self._lib = lib
-        self.settings = reference.settings
-        self.canonical = reference.canonical
-        self.g = reference.g
-        self.start = reference.start
-        self.schedule = reference.schedule
-        self.path = reference.path
-        s, sched = self.settings, self.schedule
-        # the table, as the schedule's rows of plain floats; kept alive as long as the struct points to it
-        self._grid = _doubles(sched.speeds.tolist())
-        self._gains = _doubles(sched.gains.reshape(-1).tolist())
-        self._feedforward = _doubles(sched.feedforward.reshape(-1).tolist())
+        self.settings = s
+        self.canonical = mats
+        self.g = float(g)
+        self.start = start
+        self.schedule = schedule
+        self.path = make_path(
+            s.maneuver, s.target_speed * s.maneuver_start, lane_offset=s.lane_offset,
+            lane_change_length=s.lane_change_length, turn_radius=s.turn_radius,
+            slalom_amplitude=s.slalom_amplitude, slalom_wavelength=s.slalom_wavelength)
+        speeds = [float(v) for v in schedule.speeds]
+        # the table as plain floats; kept alive as long as the struct points to it
+        self._grid = _doubles(speeds)
+        self._gains = _doubles([float(x) for row in schedule.gains for x in row])
+        self._feedforward = _doubles([float(x) for row in schedule.feedforward for x in row])
         self._struct = RiderStruct(
             target_speed=s.target_speed, max_steer_torque=s.max_steer_torque,
             max_drive_torque=s.max_drive_torque, speed_kp=s.speed_kp, speed_ki=s.speed_ki,
@@ -223,7 +326,7 @@ class NativeRider:
             maneuver=s.maneuver, path_start=float(s.target_speed * s.maneuver_start),  # as make_path
             lane_offset=s.lane_offset, lane_change_length=s.lane_change_length, turn_radius=s.turn_radius,
             slalom_amplitude=s.slalom_amplitude, slalom_wavelength=s.slalom_wavelength,
-            n=len(sched.speeds), grid=ctypes.cast(self._grid, _P), gains=ctypes.cast(self._gains, _P),
+            n=len(speeds), grid=ctypes.cast(self._grid, _P), gains=ctypes.cast(self._gains, _P),
             feedforward=ctypes.cast(self._feedforward, _P), t=0.0, drive_integral=0.0)
         self._ref = ctypes.byref(self._struct)
         self._m = (ctypes.c_double * N_MEASUREMENTS)()
@@ -267,8 +370,7 @@ class NativeRider:
 
     def set_state(self, d: dict[str, Any]) -> None:
         """Restore a state from :meth:`get_state` (of this class or of ``control.Rider``)."""
-        self._reference.set_state(d)  # its validation and messages
-        self.drive_integral = self._reference.drive_integral
+        self.drive_integral = control.checked_state(d)
 
     # -- the law -------------------------------------------------------------------------------------
     def _load(self, m: control.Measurements | Sequence[float]) -> ctypes.Array:

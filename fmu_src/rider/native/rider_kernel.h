@@ -6,7 +6,8 @@
  * advance), manoeuvres (wrap, _smoothstep, the paths Straight, LaneChange, Turn
  * and Slalom, _Graph._project and _Graph._preview) and lqr.GainSchedule
  * (_weights, gain, steady), so that both agree bit for bit.  The gain table
- * itself is computed in Python (the LQR, at construction) and passed in by
+ * is computed by rk_gain_schedule (gain_schedule.c: the LQR without numpy, to
+ * about 1e-13 of lqr.GainSchedule's) or handed in from lqr.GainSchedule, by
  * pointer.  Loaded with ctypes by rider/native/__init__.py; the Rider FMU's
  * front calls rk_step through a function pointer.
  */
@@ -15,7 +16,7 @@
 
 #include <stddef.h>
 
-#define RK_VERSION 1
+#define RK_VERSION 2
 #define RK_N_MEASUREMENTS 8 /* x y yaw roll roll_rate steer steer_rate speed (control.Measurements order) */
 #define RK_N_OUTPUTS 7      /* steer_torque drive_torque roll_reference heading_reference lateral_error
                                path_x path_y */
@@ -27,7 +28,10 @@ enum {
     RK_STEP = 2,        /* the step h is not finite or negative */
     RK_OUTPUT = 3,      /* an output is not finite */
     RK_STATE = 4,       /* rk_step: the advanced internal state is not finite */
-    RK_RIDER = 5        /* the struct is not a valid rider (manoeuvre kind, table size or pointers) */
+    RK_RIDER = 5,       /* the struct is not a valid rider (manoeuvre kind, table size or pointers) */
+    RK_SCHEDULE = 6,    /* rk_gain_schedule: fewer than two speeds, or speeds not finite and increasing */
+    RK_NO_TURN = 7,     /* rk_gain_schedule: no steady turn at the speed *at (or changes sign at it) */
+    RK_NO_LQR = 8       /* rk_gain_schedule: no stabilizing Riccati solution at the speed *at */
 };
 
 /* Manoeuvres (RiderSettings.maneuver). */
@@ -71,5 +75,12 @@ int rk_advance(rk_rider *r, double h, const double *m);
    rk_commands at m into out[7].  Returns RK_OK, or an error with r and out unchanged: a measurement or
    h = t_end - r->t not finite, h negative, the advanced state or an output not finite. */
 int rk_step(rk_rider *r, double t_end, const double *m, double *out);
+
+/* lqr.GainSchedule's table at the n increasing speeds: gains[n][4] (u = -K x) from the LQR with
+   Q = diag(weights[4]) and R = r, or hand[4] at every speed where hand is not NULL; feedforward[n][2]
+   the steady-turn ratios (steer / roll, steer torque / roll).  canonical: M, C1, K0, K2, each 2 x 2,
+   row-major.  RK_OK, or RK_SCHEDULE, RK_NO_TURN or RK_NO_LQR with *at the index of the speed. */
+int rk_gain_schedule(const double *canonical, double g, const double *speeds, long n, const double *weights,
+                     double r, const double *hand, double *gains, double *feedforward, long *at);
 
 #endif /* RIDER_KERNEL_H */
