@@ -16,33 +16,21 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from fmpy import read_model_description
+from c_host import CASES, STEP, STOP, build_host, clean_env, run_host
 
 from cosim.fmu import Slave
 
 pytestmark = pytest.mark.integration
 
 HERE = Path(__file__).parent
-CASES = {  # FMU: (outputs, start values)
-    "Bicycle": (["roll", "steer", "x", "y", "yaw", "speed", "kineticEnergy"],
-                {"roll_start": 0.05, "speed_start": 4.0}),
-    "Rider": (["steerTorque", "driveTorque", "rollReference", "headingReference", "lateralError"],
-              {"speed": 4.0, "roll": 0.02, "rollRate": -0.1, "steer": 0.01}),
-}
-STOP, STEP = 10.0, 0.01
 
 
 @pytest.fixture(scope="module")
 def host(tmp_path_factory) -> Path:
-    cc = os.environ.get("CC", "cc")
-    if shutil.which(cc) is None:
-        pytest.skip(f"no C compiler ({cc}) to build the test host")
-    import fmpy
-    out = tmp_path_factory.mktemp("host") / "fmi_host"
-    subprocess.run([cc, "-std=c99", "-D_POSIX_C_SOURCE=200809L", "-Wall", "-Wextra", "-Werror",
-                    f"-I{Path(fmpy.__file__).parent / 'c-code'}", str(HERE / "host" / "fmi_host.c"),
-                    "-o", str(out), "-ldl"], check=True)
-    return out
+    built = build_host(tmp_path_factory.mktemp("host"))
+    if built is None:
+        pytest.skip(f"no C compiler ({os.environ.get('CC', 'cc')}) to build the test host")
+    return built
 
 
 @pytest.fixture(scope="module", params=sorted(CASES))
@@ -51,27 +39,6 @@ def extracted(request, fmus, tmp_path_factory) -> tuple[str, Path, Path]:
     with zipfile.ZipFile(fmus[request.param]) as z:
         z.extractall(folder)
     return request.param, fmus[request.param], folder
-
-
-def clean_env(**extra: str) -> dict[str, str]:
-    """The environment of a non-Python host: nothing that points at a Python."""
-    env = {k: v for k, v in os.environ.items()
-           if k not in ("LD_PRELOAD", "PYTHONPATH", "PYTHONHOME", "VIRTUAL_ENV", "BICYCLE_FMU_PYTHON")}
-    env["PATH"] = os.pathsep.join(p for p in env.get("PATH", "").split(os.pathsep)
-                                  if not Path(p, "activate").exists())  # no venv's bin first
-    env.update(extra)
-    return env
-
-
-def run_host(host: Path, name: str, fmu: Path, folder: Path, env: dict[str, str], stop: float = STOP,
-             wrapper: tuple[str, ...] = ()) -> subprocess.CompletedProcess:
-    md = read_model_description(str(fmu))
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    outputs, starts = CASES[name]
-    return subprocess.run(
-        [*wrapper, str(host), str(folder), name, md.guid, repr(stop), repr(STEP),
-         ",".join(str(vr[n]) for n in outputs), ",".join(f"{vr[k]}={v!r}" for k, v in starts.items())],
-        capture_output=True, text=True, env=env, timeout=1200, check=False)
 
 
 def test_runs_without_set_up_and_equals_fmpy(host, extracted):

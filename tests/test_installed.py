@@ -23,7 +23,8 @@ from cosim import dist
 from cosim.errors import CosimError
 
 ROOT = Path(__file__).resolve().parents[1]
-BUILT = ("Bicycle.fmu", "Rider.fmu", "BicycleRider.ssp")
+BUILT = ("Bicycle.fmu", "Rider.fmu", "BicycleRider.ssp", "BicycleRider-slalom.ssp", "BicycleRider-steady-turn.ssp",
+         "BicycleRider-slow-balance.ssp")
 # never part of what pip installs from a checkout: caches, builds, environments, git
 NOT_SOURCES = {".git", ".venv", "dist", "results", "build", ".pytest_cache", ".ruff_cache", "__pycache__",
                ".peer-venv"}

@@ -56,7 +56,8 @@ def write_ssp(path: str | Path, components: Mapping[str, str | Path],
               connections: Iterable[Sequence[str]], parameter_set: Mapping[str, Any] | None = None,
               bound_to: Iterable[str] | None = None, start_time: float = 0.0, stop_time: float = 10.0,
               step_size: float = 0.01, description: str | None = None, *,
-              system_name: str = "BicycleRider", parameter_set_name: str = "parameters") -> Path:
+              system_name: str = "BicycleRider", parameter_set_name: str = "parameters",
+              more_sets: Sequence[tuple[str, Mapping[str, Any], Iterable[str]]] = ()) -> Path:
     """Write an SSP 1.0 package (``bicycle_fmi.system.write.write_ssp``, whose parameters it takes).
 
     Raises
@@ -67,7 +68,7 @@ def write_ssp(path: str | Path, components: Mapping[str, str | Path],
     try:
         return _write.write_ssp(path, components, connections, parameter_set, bound_to, start_time, stop_time,
                                 step_size, description, system_name=system_name,
-                                parameter_set_name=parameter_set_name)
+                                parameter_set_name=parameter_set_name, more_sets=more_sets)
     except SystemPackageError as err:
         raise _ssp_error(err) from None
 

@@ -8,7 +8,7 @@
  * the binary, instantiates, initializes, steps to STOP printing one CSV row per
  * communication point (time first, %.17g), frees, instantiates and initializes
  * again, frees, unloads the binary and exits 0.  Messages the FMU logs go to
- * stderr.  Exit status: 2 usage, 3 loading, 4 an FMI call failed.
+ * stderr (all of them, loggingOn true, where FMI_HOST_LOGGING is set).  Exit status: 2 usage, 3 loading, 4 an FMI call failed.
  */
 #include <dlfcn.h>
 #include <stdarg.h>
@@ -79,7 +79,9 @@ int main(int argc, char **argv)
     fmi2CallbackFunctions callbacks = {logger, calloc, free, NULL, NULL};
 
     for (int round = 0; round < 2; round++) {
-        fmi2Component c = fmi2Instantiate("host", fmi2CoSimulation, guid, uri, &callbacks, fmi2False, fmi2False);
+        const char *logging = getenv("FMI_HOST_LOGGING");
+        fmi2Component c = fmi2Instantiate("host", fmi2CoSimulation, guid, uri, &callbacks, fmi2False,
+                                          logging && *logging ? fmi2True : fmi2False);
         if (!c) {
             fprintf(stderr, "fmi2Instantiate returned NULL\n");
             return 3;

@@ -2,13 +2,15 @@
 
 The code behind ``python build_fmu.py`` (a checkout) and ``bicycle-cosim
 build`` (an installed package): :func:`build_all` writes ``Bicycle.fmu``,
-``Rider.fmu`` and ``BicycleRider.ssp`` into a folder.  The SSP package
-(SSP 1.0) holds both FMUs as the components ``bicycle`` and ``rider``, all
-connections, one parameter set bound to both (the 26 Meijaard parameters of
-the benchmark bicycle), a default experiment and the OSP step-size
-annotation.  Each FMU bundles its model (``models/<model>.py``) and the
-slave base class (``slave/``) as the package ``<prefix>_fmi`` (e.g.
-``bicycle_fmu_fmi``), and the physics package ``bicycle`` as a project
+``Rider.fmu``, ``BicycleRider.ssp`` and the other systems of
+:data:`SYSTEMS` into a folder.  Each SSP package (SSP 1.0) holds both FMUs
+as the components ``bicycle`` and ``rider``, all connections, one parameter
+set bound to both (the 26 Meijaard parameters of the benchmark bicycle),
+each component's values of the scenario it rides (``BicycleRider.ssp``: the
+lane change), a default experiment and the OSP step-size annotation.  Each
+FMU bundles its model (``models/<model>.py``) and the slave base class
+(``slave/``) as the package ``<prefix>_fmi`` (e.g. ``bicycle_fmu_fmi``),
+and the physics package ``bicycle`` as a project
 folder, which the model imports under a private module name (see
 ``models/bicycle_fmu.py``).  FMUs are built with
 ``needsExecutionTool="false"`` and FMU-state support, never with
@@ -42,8 +44,8 @@ from pythonfmu import FmuBuilder
 
 from . import documentation, front, reproducible
 
-__all__ = ["DRIVEN", "FMUS", "SENSED", "SOURCES", "FmuSpec", "build", "build_all", "copy_slave_package",
-           "finish", "package_folder", "source_digest", "write_system"]
+__all__ = ["DRIVEN", "FMUS", "SENSED", "SOURCES", "SYSTEMS", "FmuSpec", "build", "build_all",
+           "copy_slave_package", "finish", "package_folder", "source_digest", "write_system"]
 
 HERE = Path(__file__).resolve().parent
 # the FMI layer's folder: fmu_src/fmi in a checkout, the installed package bicycle_fmi
@@ -187,18 +189,56 @@ SENSED = ("x", "y", "yaw", "roll", "rollRate", "steer", "steerRate", "speed")
 DRIVEN = ("steerTorque", "driveTorque")
 
 
-def write_system(out: Path, bicycle: Path, rider: Path) -> Path:
-    """Write ``out/BicycleRider.ssp`` connecting the two FMUs."""
+# What the shipped system packages ride, so that a tool that opens one rides it with no edits: the
+# values the bundled scenarios (cosim/scenarios/<name>.toml) set, component by component, and their stop
+# times.  BicycleRider.ssp rides the lane change; BicycleRider-<name>.ssp the others.  The straight push
+# is not among them: its push is a disturbance in time, which an SSP's parameters cannot carry.
+# tests/test_ssp.py checks that these values are the scenarios'.
+SYSTEMS: dict[str, tuple[str, float, dict[str, dict[str, float | int]]]] = {
+    "BicycleRider": ("lane-change", 10.0, {
+        "bicycle": {"speed_start": 5.0},
+        "rider": {"maneuver": 1, "targetSpeed": 5.0, "laneOffset": 3.5, "maneuverStart": 1.0}}),
+    "BicycleRider-slalom": ("slalom", 15.0, {
+        "bicycle": {"speed_start": 5.0},
+        "rider": {"maneuver": 3, "targetSpeed": 5.0, "slalomAmplitude": 1.0, "slalomWavelength": 20.0,
+                  "maneuverStart": 1.0}}),
+    "BicycleRider-steady-turn": ("steady-turn", 20.0, {
+        "bicycle": {"speed_start": 4.0},
+        "rider": {"maneuver": 2, "targetSpeed": 4.0, "turnRadius": 10.0, "maneuverStart": 1.0}}),
+    "BicycleRider-slow-balance": ("slow-balance", 10.0, {
+        "bicycle": {"speed_start": 2.0, "roll_start": 0.05},
+        "rider": {"maneuver": 0, "targetSpeed": 2.0}}),
+}
+_DESCRIPTIONS = {
+    "lane-change": "a lane change of 3.5 m to the left at 5 m/s, starting at t = 1 s",
+    "slalom": "a slalom at 5 m/s: 1 m amplitude, 20 m wavelength",
+    "steady-turn": "a steady left turn of 10 m radius at 4 m/s",
+    "slow-balance": "balancing at 2 m/s, where the bicycle alone is unstable, from a lean of 0.05 rad",
+}
+
+
+def write_system(out: Path, bicycle: Path, rider: Path, name: str = "BicycleRider") -> Path:
+    """Write ``out/<name>.ssp`` connecting the two FMUs, with the parameters of :data:`SYSTEMS` ``[name]``.
+
+    The package binds the 26 Meijaard parameters of the benchmark bicycle
+    to both components (``resources/parameters.ssv``), then each
+    component's values of the scenario (``resources/<scenario>-<component>.ssv``).
+    """
     from bicycle.parameters import BenchmarkParameters
     from bicycle_fmi.system.write import write_ssp
 
+    scenario, stop_time, values = SYSTEMS[name]
     benchmark = {("lambda" if k == "lam" else k): v
                  for k, v in BenchmarkParameters.benchmark().to_dict().items()}
     connections = [("bicycle", n, "rider", n) for n in SENSED]
     connections += [("rider", n, "bicycle", n) for n in DRIVEN]
-    ssp = write_ssp(out / "BicycleRider.ssp", {"bicycle": bicycle, "rider": rider}, connections,
-                    parameter_set=benchmark, start_time=0.0, stop_time=10.0, step_size=0.01,
-                    description="A rider FMU balancing and steering the nonlinear bicycle FMU")
+    ssp = write_ssp(out / f"{name}.ssp", {"bicycle": bicycle, "rider": rider}, connections,
+                    parameter_set=benchmark, start_time=0.0, stop_time=stop_time, step_size=0.01,
+                    description=f"A rider FMU balancing and steering the nonlinear bicycle FMU: "
+                                f"{_DESCRIPTIONS[scenario]}",
+                    system_name="BicycleRider",
+                    more_sets=[(f"{scenario}-{component}", settings, [component])
+                               for component, settings in values.items()])
     # the same entries with the build's time stamp, sorted; the FMUs stay stored, as written
     with zipfile.ZipFile(ssp) as archive:
         stored = tuple(i.filename for i in archive.infolist() if i.compress_type == zipfile.ZIP_STORED)
@@ -206,9 +246,10 @@ def write_system(out: Path, bicycle: Path, rider: Path) -> Path:
 
 
 def build_all(out: Path) -> dict[str, Path]:
-    """Both FMUs and the system package; returns name -> path."""
+    """Both FMUs and the system packages (:data:`SYSTEMS`); returns name -> path."""
     built = {name: build(spec, out) for name, spec in FMUS.items()}
-    built["BicycleRider"] = write_system(out, built["Bicycle"], built["Rider"])
+    for name in SYSTEMS:
+        built[name] = write_system(out, built["Bicycle"], built["Rider"], name)
     return built
 
 

@@ -166,6 +166,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     c->logging_on = loggingOn != fmi2False;
     c->categories = (1u << N_CATEGORIES) - 1u;
     c->state = S_INSTANTIATED;
+    front_log(c, fmi2OK, "fmi2Instantiate: the slave runs on %s", python_description);
     /* the bridge logs everything; the front decides what reaches the host */
     c->inner = bridge.Instantiate(name, fmuType, fmuGUID, path, &c->to_bridge, visible, fmi2True);
     if (!c->inner) {

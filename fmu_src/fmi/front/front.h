@@ -225,6 +225,7 @@ struct front_state {
 
 FRONT_HIDDEN extern bridge_functions bridge; /* set by ensure_python (python.c): python_slaves */
 FRONT_HIDDEN extern char python_problem[PROBLEM_SIZE]; /* why Python cannot run here ("" if it can) */
+FRONT_HIDDEN extern char python_description[2 * PATH_MAX + 64]; /* which Python runs the slaves */
 FRONT_HIDDEN extern const python_api *python; /* the C API, bound by ensure_python */
 FRONT_HIDDEN extern PyObject *python_bridge; /* the namespace of bridge.py, run by ensure_python */
 FRONT_HIDDEN extern PyObject *python_none;

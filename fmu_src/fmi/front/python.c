@@ -27,6 +27,7 @@ const python_api *python = &api;
 PyObject *python_bridge; /* the bridge module's namespace */
 PyObject *python_none;
 char python_problem[PROBLEM_SIZE];
+char python_description[2 * PATH_MAX + 64];
 bridge_functions bridge;
 
 int is_file(const char *path)
@@ -86,6 +87,8 @@ static int use_running(void)
                  "interpreter is Python %.*s", FRONT_PYTHON_MIN_MINOR, FRONT_PYTHON_MAX_MINOR, (int)len, version);
         return 0;
     }
+    snprintf(python_description, sizeof python_description, "the running interpreter, Python %.*s",
+             (int)strcspn(version, " "), version);
     return 1;
 }
 
@@ -117,6 +120,8 @@ static int start_found(const python_choice *choice)
         return 0;
     }
     api.PyEval_SaveThread(); /* release the GIL: each call takes it, from any thread */
+    snprintf(python_description, sizeof python_description, "CPython %s, %s (%s)", choice->version, choice->exe,
+             choice->lib);
     return 1;
 }
 

@@ -104,11 +104,31 @@ static int in_venv(const char *path)
     return 0;
 }
 
+/* Two names of one interpreter are one candidate: the same real file, and for a virtual environment's
+   links also the same folder (the venv is where the link is, not where it points). */
+static void candidate_key(const char *path, char *key, size_t size)
+{
+    char real[PATH_MAX], folder[PATH_MAX], real_folder[PATH_MAX];
+    if (!realpath(path, real)) {
+        snprintf(key, size, "%s", path);
+        return;
+    }
+    if (!in_venv(path)) {
+        snprintf(key, size, "%s", real);
+        return;
+    }
+    snprintf(folder, sizeof folder, "%s", path);
+    char *slash = strrchr(folder, '/');
+    if (slash) *slash = '\0';
+    if (!realpath(folder, real_folder)) snprintf(real_folder, sizeof real_folder, "%s", folder);
+    snprintf(key, size, "%s|%s", real_folder, real);
+}
+
 static void add(candidates *cs, const char *label, const char *path)
 {
     char key[PATH_MAX];
     if (cs->n >= MAX_CANDIDATES) return;
-    if (in_venv(path) || !realpath(path, key)) snprintf(key, sizeof key, "%s", path);
+    candidate_key(path, key, sizeof key);
     for (int i = 0; i < cs->n_seen; i++) {
         if (strcmp(cs->seen[i], key) == 0) return;
     }
@@ -208,8 +228,6 @@ static void gather(candidates *cs, int *only_chosen)
         p += len;
         if (*p == ':') p++;
     }
-    snprintf(label, sizeof label, "the Python that built the FMU: %s", FRONT_BUILD_PYTHON);
-    add(cs, label, FRONT_BUILD_PYTHON);
 }
 
 /* -- the probe ----------------------------------------------------------------------------- */
@@ -374,7 +392,8 @@ static int probe(const char *path, python_choice *choice, miss *m, char *why, si
     m->rank = MISS_NONE;
     m->exe[0] = m->version[0] = '\0';
     if (!executable_file(path)) {
-        snprintf(why, why_size, "not found");
+        struct stat st;
+        snprintf(why, why_size, "%s", stat(path, &st) != 0 ? "not found" : "not an executable file");
         return 0;
     }
     if (in_venv(path) && quick_venv(path, choice)) return 1;
@@ -490,7 +509,15 @@ int find_python(python_choice *choice, char *problem, size_t size)
     char *looked = calloc(1, size);
     miss nearest = {MISS_NONE, "", ""};
     int found = 0;
-    for (int i = 0; looked && i < cs->n && !found; i++) {
+    int built_added = only_chosen; /* the building Python: the last candidate, after any a shim added */
+    for (int i = 0; looked && !found; i++) {
+        if (i == cs->n && !built_added) {
+            built_added = 1;
+            char label[PATH_MAX + 64];
+            snprintf(label, sizeof label, "the Python that built the FMU: %s", FRONT_BUILD_PYTHON);
+            add(cs, label, FRONT_BUILD_PYTHON);
+        }
+        if (i >= cs->n) break;
         char why[PATH_MAX + 256], root[PATH_MAX];
         miss m;
         if (probe(cs->list[i].path, choice, &m, why, sizeof why)) {

@@ -39,6 +39,10 @@ __all__ = ["Rider"]
 PHYSICS = "rider_fmu__bicycle"
 CONTROL = "rider_fmu__rider"
 
+# Where the FMU's default differs from RiderSettings': the FMU rides the README's lane change unless
+# told otherwise, also in a tool that applies no parameters of a system package (fmpy.ssp applies none).
+FMU_DEFAULTS = {"maneuver": (1, " (default: the lane change)")}
+
 # References to the globals of every execution of rider_fmu.py (see bicycle_fmu.py).
 SCRIPT_GLOBALS: list[dict[str, Any]] = []
 
@@ -100,9 +104,10 @@ class Rider(FmiSlave):
                            "(Meijaard 2007)", getattr(benchmark, name))
         defaults = self.control.control.RiderSettings()
         table = self.control.control.SETTINGS_TABLE
-        for (name, unit, _, ranges), described in zip(table, _fmi_descriptions(table)):
+        for (name, unit, _, ranges), text in zip(table, _fmi_descriptions(table)):
             kind = int if name in ("controller", "maneuver") else float
-            self.parameter(camel(name), unit, described, getattr(defaults, name), ranges, kind=kind)
+            start, note = FMU_DEFAULTS.get(name, (getattr(defaults, name), ""))
+            self.parameter(camel(name), unit, text + note, start, ranges, kind=kind)
         for fmi_name, physics_name in INPUTS:
             self.input(fmi_name, units[physics_name], f"Measured {texts[physics_name][0].lower()}"
                        f"{texts[physics_name][1:]} (connect to the bicycle's {fmi_name})")

@@ -149,7 +149,8 @@ def write_ssp(path: str | Path, components: Mapping[str, str | Path],
               connections: Iterable[Sequence[str]], parameter_set: Mapping[str, Any] | None = None,
               bound_to: Iterable[str] | None = None, start_time: float = 0.0, stop_time: float = 10.0,
               step_size: float = 0.01, description: str | None = None, *,
-              system_name: str = "BicycleRider", parameter_set_name: str = "parameters") -> Path:
+              system_name: str = "BicycleRider", parameter_set_name: str = "parameters",
+              more_sets: Sequence[tuple[str, Mapping[str, Any], Iterable[str]]] = ()) -> Path:
     """Write an SSP 1.0 package and return its path.
 
     Parameters
@@ -167,6 +168,10 @@ def write_ssp(path: str | Path, components: Mapping[str, str | Path],
         description         the system's description (None: none)
         system_name         name of the SSD and of its system
         parameter_set_name  name of the parameter set
+        more_sets           further parameter sets (name, parameter name -> value,
+                            components bound to), each written as
+                            ``resources/<name>.ssv`` and bound after the first
+                            (a later binding overrides an earlier one)
 
     Nothing is written if anything is inconsistent: :class:`SspError` lists
     every problem (unknown FMUs, variables, directions, types, parameters).
@@ -211,20 +216,27 @@ def write_ssp(path: str | Path, components: Mapping[str, str | Path],
 
     problems += connection_problems(where, connections, variables)
 
-    # the parameter set
-    bound = list(components) if bound_to is None else list(bound_to)
-    entries: list[tuple[str, str, str]] = []
-    if parameter_set is not None:
-        problems += [f"{where}, {SSV_FILE}: bound to {name!r}, which is no component"
+    # the parameter sets: (file, name, bound to, entries)
+    sets: list[tuple[str, str, list[str], list[tuple[str, str, str]]]] = []
+    given = [(SSV_FILE, parameter_set_name, parameter_set,
+              list(components) if bound_to is None else list(bound_to))] if parameter_set is not None else []
+    if parameter_set is None and bound_to is not None and list(bound_to):
+        problems.append(f"{where}: bound_to is given but there is no parameter set")
+    given += [(f"resources/{name}.ssv", name, values, list(bound)) for name, values, bound in more_sets]
+    for file, set_name, values, bound in given:
+        if file in (f for f, *_ in sets) or file == SSD_FILE:
+            problems.append(f"{where}: a second parameter set named {set_name!r}")
+            continue
+        problems += [f"{where}, {file}: bound to {name!r}, which is no component"
                      for name in bound if name not in components]
-        for parameter, value in parameter_set.items():
-            entry = _ssv_entry(f"{where}, {SSV_FILE}, parameter {parameter!r}", parameter, value,
+        entries: list[tuple[str, str, str]] = []
+        for parameter, value in values.items():
+            entry = _ssv_entry(f"{where}, {file}, parameter {parameter!r}", parameter, value,
                                [(name, variables[name]) for name in bound if name in components],
                                problems)
             if entry is not None:
                 entries.append(entry)
-    elif bound_to is not None and list(bound_to):
-        problems.append(f"{where}: bound_to is given but there is no parameter set")
+        sets.append((file, set_name, bound, entries))
 
     unit_defs, unit_problems = _unit_definitions(models, where)
     problems += unit_problems
@@ -250,9 +262,11 @@ def write_ssp(path: str | Path, components: Mapping[str, str | Path],
                 _connector(connectors, var, set(unit_defs))
                 if var.type == "Real" and unit_of(var) in unit_defs:
                     used_units.add(unit_of(var))
-        if parameter_set is not None and name in bound:
+        mine = [file for file, _, bound, _ in sets if name in bound]
+        if mine:
             bindings = etree.SubElement(component, q("ssd", "ParameterBindings"))
-            etree.SubElement(bindings, q("ssd", "ParameterBinding"), type=SSV_TYPE, source=SSV_FILE)
+            for file in mine:
+                etree.SubElement(bindings, q("ssd", "ParameterBinding"), type=SSV_TYPE, source=file)
     if connections:
         links = etree.SubElement(system, q("ssd", "Connections"))
         for c in connections:
@@ -269,12 +283,12 @@ def write_ssp(path: str | Path, components: Mapping[str, str | Path],
     algorithm = etree.SubElement(annotation, q("osp", "Algorithm"))
     etree.SubElement(algorithm, q("osp", "FixedStepAlgorithm"), baseStepSize=format_real(step_size))
     ssd = etree.ElementTree(root)
-    ssv = parameter_set_xml(parameter_set_name, entries) if parameter_set is not None else None
+    ssvs = [(file, parameter_set_xml(set_name, entries)) for file, set_name, _, entries in sets]
 
     # our own output must be valid: check it the way read_ssp would
     problems = schema_problems(ssd, "SystemStructureDescription.xsd", f"{where}, {SSD_FILE}")
-    if ssv is not None:
-        problems += schema_problems(ssv, "SystemStructureParameterValues.xsd", f"{where}, {SSV_FILE}")
+    for file, ssv in ssvs:
+        problems += schema_problems(ssv, "SystemStructureParameterValues.xsd", f"{where}, {file}")
     if problems:  # pragma: no cover - a bug of this module
         raise SystemPackageError(problems)
 
@@ -284,8 +298,8 @@ def write_ssp(path: str | Path, components: Mapping[str, str | Path],
     try:
         with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED) as zf:
             zf.writestr(SSD_FILE, xml_bytes(ssd))
-            if ssv is not None:
-                zf.writestr(SSV_FILE, xml_bytes(ssv))
+            for file, ssv in ssvs:
+                zf.writestr(file, xml_bytes(ssv))
             for resource, fmu in by_resource.items():
                 zf.write(fmu, resource, compress_type=zipfile.ZIP_STORED)
         Path(tmp).replace(path)
