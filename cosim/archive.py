@@ -14,8 +14,16 @@ Limits of :func:`extract`:
   ``MAX_RATIO`` = 100, for the archive and for each member, once more than
   ``RATIO_FLOOR`` = 16 MiB are uncompressed (the project's FMUs compress
   about 3 to 1; a zip bomb, hundreds to 1);
-- member names that stay inside the target folder.
+- members that are plain files or folders (no symbolic links, devices or
+  pipes), neither encrypted nor compressed by a method other than stored,
+  deflate, bzip2 or lzma, named once, with names that stay inside the
+  target folder, none of them both a file and a folder (a file
+  ``resources`` and a member ``resources/x``), each part of a name at most
+  ``NAME_MAX`` bytes (255 on Linux) and the whole path at most
+  ``PATH_MAX`` = 4096 bytes.
 
+Every member is checked (:func:`check_members`) before anything is
+extracted, so a refused archive leaves nothing behind but an empty target.
 The sizes are counted while writing, so an archive whose headers lie about
 them is stopped at the limit too.
 
@@ -28,28 +36,104 @@ faults on with SIGBUS).
 
 from __future__ import annotations
 
+import lzma
+import os
 import platform
+import stat
 import struct
 import zipfile
 import zlib
-from pathlib import Path
+from pathlib import Path, PurePosixPath
 
 import fmpy
 
 from .errors import ArchiveError, FmuLoadError
 
-__all__ = ["MAX_RATIO", "MAX_TOTAL", "RATIO_FLOOR", "check_fmu_binaries", "check_shared_library", "extract"]
+__all__ = ["MAX_RATIO", "MAX_TOTAL", "PATH_MAX", "RATIO_FLOOR", "check_fmu_binaries", "check_members",
+           "check_shared_library", "extract"]
 
 MAX_TOTAL = 1 << 30
 MAX_RATIO = 100.0
 RATIO_FLOOR = 16 << 20
+PATH_MAX = 4096  # bytes of a path, its terminating NUL included (Linux)
 _CHUNK = 1 << 20
+_METHODS = {zipfile.ZIP_STORED: "stored", zipfile.ZIP_DEFLATED: "deflate", zipfile.ZIP_BZIP2: "bzip2",
+            zipfile.ZIP_LZMA: "lzma"}
+_UNIX = 3  # ZipInfo.create_system of archives made on Unix: the file type is in external_attr's high bits
+
+
+def _label(name: str) -> str:
+    """A member's name as messages show it (a very long one shortened, with its length)."""
+    return repr(name) if len(name) <= 100 else f"{name[:60]!r}... ({len(name)} characters)"
+
+
+def _name_max(target: Path) -> int:
+    try:
+        return os.pathconf(target, "PC_NAME_MAX")
+    except (OSError, ValueError):
+        return 255
+
+
+def _member_problem(member: zipfile.ZipInfo, target: Path, name_max: int) -> str | None:
+    """What is wrong with one member on its own (None: nothing)."""
+    name = member.filename
+    kind = stat.S_IFMT(member.external_attr >> 16) if member.create_system == _UNIX else 0
+    if kind == stat.S_IFLNK:
+        return "is a symbolic link; only files and folders are extracted"
+    if kind not in (0, stat.S_IFREG, stat.S_IFDIR):
+        return "is a special file (a device, pipe or socket); only files and folders are extracted"
+    if member.flag_bits & 0x1:
+        return "is encrypted; encrypted members are not supported"
+    if member.compress_type not in _METHODS:
+        return (f"is compressed by method {member.compress_type}, which is not supported "
+                f"(only {', '.join(_METHODS.values())})")
+    parts = PurePosixPath(name).parts
+    if "\x00" in name or not parts or name.startswith("/") or ".." in parts:
+        return "would be written outside the folder it is extracted to"
+    longest = max(len(os.fsencode(part)) for part in parts)
+    if longest > name_max:
+        return f"has a name of {longest} bytes, more than the {name_max} a file name may have here"
+    length = len(os.fsencode(str(target / name))) + 1
+    if length > PATH_MAX:
+        return f"would have a path of {length} bytes, more than the {PATH_MAX} a path may have"
+    return None
+
+
+def check_members(members: list[zipfile.ZipInfo], target: Path, where: str) -> None:
+    """Refuse the archive unless every member can be extracted as itself (see the module docstring).
+
+    Raises
+    ------
+    ArchiveError
+        Naming the archive and the first member refused, and why.
+    """
+    name_max = _name_max(target)
+    files: dict[PurePosixPath, str] = {}
+    folders: dict[PurePosixPath, str] = {}  # each folder a member needs, and the first member needing it
+    for member in members:
+        problem = _member_problem(member, target, name_max)
+        if problem:
+            msg = f"{where}: member {_label(member.filename)} {problem}"
+            raise ArchiveError(msg)
+        path = PurePosixPath(member.filename)
+        if not member.is_dir():
+            if path in files:
+                msg = f"{where}: member {_label(member.filename)} is given twice"
+                raise ArchiveError(msg)
+            files[path] = member.filename
+        for folder in (path, *path.parents[:-1]) if member.is_dir() else path.parents[:-1]:
+            folders.setdefault(folder, member.filename)
+    for path, name in files.items():
+        if path in folders:
+            msg = (f"{where}: member {_label(name)} is a file, but member {_label(folders[path])} "
+                   "would be inside it")
+            raise ArchiveError(msg)
 
 
 def _member_target(target: Path, name: str, where: str) -> Path:
     path = (target / name).resolve()
     if name.startswith("/") or not path.is_relative_to(target.resolve()):
-        msg = f"{where}: member {name!r} would be written outside the folder it is extracted to"
+        msg = f"{where}: member {_label(name)} would be written outside the folder it is extracted to"
         raise ArchiveError(msg)
     return path
 
@@ -79,32 +163,33 @@ def extract(archive: str | Path, target: str | Path, what: str = "archive") -> P
     target.mkdir(parents=True, exist_ok=True)
     with zf:
         members = zf.infolist()
+        check_members(members, target, where)
         declared = sum(m.file_size for m in members)
         packed = sum(m.compress_size for m in members)
         _check_sizes(where, declared, packed)
         for member in members:
-            _check_sizes(f"{where}: member {member.filename!r}", member.file_size, member.compress_size)
+            _check_sizes(f"{where}: member {_label(member.filename)}", member.file_size, member.compress_size)
         written = 0
         for member in members:
             path = _member_target(target, member.filename, where)
-            if member.is_dir():
-                path.mkdir(parents=True, exist_ok=True)
-                continue
-            path.parent.mkdir(parents=True, exist_ok=True)
             try:
+                if member.is_dir():
+                    path.mkdir(parents=True, exist_ok=True)
+                    continue
+                path.parent.mkdir(parents=True, exist_ok=True)
                 with zf.open(member) as source, path.open("wb") as sink:
                     own = 0
                     while chunk := source.read(_CHUNK):
                         written += len(chunk)
                         own += len(chunk)
                         _check_sizes(where, written, packed)
-                        _check_sizes(f"{where}: member {member.filename!r}", own, member.compress_size)
+                        _check_sizes(f"{where}: member {_label(member.filename)}", own, member.compress_size)
                         sink.write(chunk)
-            except (zipfile.BadZipFile, zlib.error) as err:
-                msg = f"{where}: member {member.filename!r} is corrupt ({err})"
+            except (zipfile.BadZipFile, zlib.error, lzma.LZMAError, EOFError) as err:
+                msg = f"{where}: member {_label(member.filename)} is corrupt ({err})"
                 raise ArchiveError(msg) from err
             except OSError as err:
-                msg = f"{where}: cannot extract {member.filename!r} ({err.strerror or err})"
+                msg = f"{where}: cannot extract {_label(member.filename)} ({err.strerror or err})"
                 raise ArchiveError(msg) from err
     return target
 

@@ -367,3 +367,86 @@ def test_help_documents_the_exit_statuses(workdir, tmpdir_env):
     done = cli("run", "--help", cwd=workdir, tmp=tmpdir_env)
     for status in ("0 ", "1 ", "2 ", "130", "143"):
         assert f"\n  {status}" in done.stdout
+
+
+# -- 19. archives whose members cannot be extracted as themselves ------------------------------------
+def patch_headers(path: Path, member: str, *, flags: int = 0, method: int | None = None) -> None:
+    """Set general-purpose flag bits and/or the compression method of ``member`` in both zip headers."""
+    import struct
+
+    data, name, pos = bytearray(path.read_bytes()), member.encode(), 0
+    while (at := data.find(name, pos)) >= 0:
+        for signature, offset, field in ((b"PK\x03\x04", 30, 6), (b"PK\x01\x02", 46, 8)):
+            header = at - offset
+            if header >= 0 and data[header:header + 4] == signature:
+                bits = struct.unpack_from("<H", data, header + field)[0]
+                struct.pack_into("<H", data, header + field, bits | flags)
+                if method is not None:
+                    struct.pack_into("<H", data, header + field + 2, method)
+        pos = at + 1
+    path.write_bytes(bytes(data))
+
+
+def hostile_zip(source: bytes, kind: str, under: str) -> tuple[bytes, str]:
+    """A copy of the zip ``source`` with one hostile member of ``kind`` under ``under``; and its name."""
+    import io
+    import stat
+    import tempfile
+
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(io.BytesIO(source)) as old, zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as new:
+        if kind == "file-then-folder":  # a file where the archive's folder is: first, so it would be written
+            new.writestr(under, b"a file")
+        for item in old.infolist():
+            new.writestr(item, old.read(item))
+        name = {"file-then-folder": under, "symlink": f"{under}/link", "encrypted": f"{under}/secret.bin",
+                "method-99": f"{under}/aes.bin", "path-max": f"{under}/" + "/".join(["d" * 200] * 25) + "/x",
+                "name-max": f"{under}/" + "n" * 300}[kind]
+        if kind == "symlink":
+            link = zipfile.ZipInfo(name)
+            link.create_system, link.external_attr = 3, (stat.S_IFLNK | 0o777) << 16
+            new.writestr(link, "/etc")
+            new.writestr(f"{name}/passwd", b"below the link")
+        elif kind != "file-then-folder":
+            new.writestr(name, b"data")
+    data = buffer.getvalue()
+    if kind in ("encrypted", "method-99"):
+        with tempfile.TemporaryDirectory() as folder:
+            path = Path(folder) / "archive.zip"
+            path.write_bytes(data)
+            patch_headers(path, name, flags=1 if kind == "encrypted" else 0,
+                          method=99 if kind == "method-99" else None)
+            data = path.read_bytes()
+    return data, name
+
+
+HOSTILE = ("file-then-folder", "symlink", "encrypted", "method-99", "path-max", "name-max")
+REASONS = {"file-then-folder": "is a file, but member 'resources/", "symlink": "is a symbolic link",
+           "encrypted": "is encrypted", "method-99": "compressed by method 99, which is not supported",
+           "path-max": "more than the 4096 a path may have", "name-max": "more than the 255 a file name may have"}
+
+
+@pytest.mark.parametrize("where", ["ssp", "fmu"])
+@pytest.mark.parametrize("kind", HOSTILE)
+def test_an_archive_member_that_cannot_be_extracted_as_itself_is_one_line(workdir, tmpdir_env, kind, where):
+    source = workdir / "dist" / "BicycleRider.ssp"
+    target = workdir / f"hostile-{where}-{kind}.ssp"
+    if where == "ssp":
+        data, name = hostile_zip(source.read_bytes(), kind, "resources")
+        target.write_bytes(data)
+        archive = target.name
+    else:
+        with zipfile.ZipFile(source) as ssp:
+            fmu, name = hostile_zip(ssp.read("resources/Rider.fmu"), kind, "resources")
+        with zipfile.ZipFile(source) as ssp, zipfile.ZipFile(target, "w") as out:
+            for item in ssp.infolist():
+                out.writestr(item, fmu if item.filename == "resources/Rider.fmu" else ssp.read(item))
+        archive = "rider: Rider.fmu"
+    done = cli("run", "lane-change", "--ssp", str(target), "--stop-time", "0.1", "--out", "hostile",
+               cwd=workdir, tmp=tmpdir_env)
+    shown = repr(name) if len(name) <= 100 else repr(name[:60])
+    one_line_error(done, 2, f"{archive}: member {shown}")
+    assert REASONS[kind] in done.stderr
+    assert len(done.stderr.strip().splitlines()) == 1
+    assert leftovers(tmpdir_env) == []  # nothing extracted is left
+    assert not (workdir / "hostile" / "lane-change.csv").exists()  # refused before the run
