@@ -421,6 +421,37 @@ def test_parameter_that_is_an_output(pair_ssp, tmp_path):
         "is an output, not a parameter")]  # on the bicycle steerTorque is an input: settable
 
 
+def test_a_parameter_given_twice_in_the_package_is_refused_as_in_a_parameter_file(pair_ssp, tmp_path):
+    """The same .ssv is refused inside the package and through --parameters: neither value is guessed."""
+    import copy
+
+    from cosim.ssp import read_ssv
+
+    def edit(root):
+        container = root.find("ssv:Parameters", NS)
+        twin = copy.deepcopy(container.find("ssv:Parameter[@name='w']", NS))
+        twin.find("ssv:Real", NS).set("value", "1.5")
+        container.append(twin)
+    bad = tamper(pair_ssp, tmp_path / "BicycleRider.ssp", ssv=edit)
+    assert problems_of(bad, tmp_path) == [
+        "BicycleRider.ssp, resources/parameters.ssv: parameter 'w' is given twice"]  # once, although bound twice
+    alone = tmp_path / "twice.ssv"
+    alone.write_bytes(member(bad, "resources/parameters.ssv"))
+    with pytest.raises(SspError, match=r"twice\.ssv: parameter 'w' is given twice$"):
+        read_ssv(alone)
+
+    def inline(root):  # the same set given inline in the bicycle's binding
+        binding = root.find("ssd:System/ssd:Elements/ssd:Component[@name='bicycle']/ssd:ParameterBindings/"
+                            "ssd:ParameterBinding", NS)
+        del binding.attrib["source"]
+        values = etree.SubElement(binding, f"{{{NS['ssd']}}}ParameterValues")
+        values.append(etree.fromstring(member(bad, "resources/parameters.ssv")))
+    (tmp_path / "inline").mkdir()
+    bad_inline = tamper(pair_ssp, tmp_path / "inline" / "BicycleRider.ssp", ssd=inline)
+    assert "BicycleRider.ssp, component 'bicycle', parameter binding 1: parameter 'w' is given twice" in \
+        problems_of(bad_inline, tmp_path / "inline")
+
+
 def test_bad_parameter_file(pair_ssp, tmp_path):
     bad = tamper(pair_ssp, tmp_path / "BicycleRider.ssp",
                  replace={"resources/parameters.ssv": b"<ssv:ParameterSet"})

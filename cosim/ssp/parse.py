@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections import Counter
 from pathlib import Path
 from urllib.parse import unquote, urlsplit
 
@@ -115,6 +116,10 @@ def parameter_entries(parameter_set: etree._Element, where: str,
     """(name, SSP type, value) of every parameter of an ``ssv:ParameterSet``.
 
     The value is None after a problem, which is appended to ``problems``.
+    A name given twice is a problem (which value would count is not for a
+    reader to guess); its entries have no value.  Every parameter set goes
+    through here: a stand-alone ``.ssv``, one inside a package, an inline
+    ``ParameterValues``.
     """
     out: list[tuple[str, str, Value | None]] = []
     container = parameter_set.find(q("ssv", "Parameters"))
@@ -126,5 +131,7 @@ def parameter_entries(parameter_set: etree._Element, where: str,
             out.append((name, "", None))
         else:
             out.append((name, *parsed))
-    return out
+    twice = {name for name, count in Counter(name for name, _, _ in out).items() if count > 1}
+    problems += [f"{where}: parameter {name!r} is given twice" for name in sorted(twice)]
+    return [(name, kind, None if name in twice else value) for name, kind, value in out]
 

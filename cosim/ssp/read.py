@@ -39,9 +39,6 @@ def read_ssv(path: str | Path) -> dict[str, Value]:
         msg = f"{path}: parameter file not found"
         raise SspError(msg)
     entries, problems = ssv_entries(path, str(path))
-    names = [name for name, _, _ in entries or ()]
-    problems += [f"{path}: parameter {name!r} is given twice" for name in sorted(set(names))
-                 if names.count(name) > 1]
     if problems or entries is None:
         raise SspError("\n".join(problems))
     return {name: value for name, _, value in entries if value is not None}
