@@ -18,6 +18,11 @@ class CosimError(Exception):
 class FmuCallError(CosimError):
     """An FMI call returned error or fatal (or discard where that means failure).
 
+    The message names the instance, the function, the status, the time and
+    the worst of what the FMU logged during the call (``messages``, worst
+    first; for a call fmpy refuses, e.g. fmi2Instantiate returning NULL,
+    fmpy's own text comes last), on one line.
+
     Its exit status is 2 (bad input) where an FMU refused, with fmi2Error,
     the values it was given before the run (setting them, or leaving
     initialization with them), else 1 (the simulation failed).
@@ -36,7 +41,7 @@ class FmuCallError(CosimError):
     def __init__(self, instance: str, function: str, status: str, time: float | None,
                  messages: list[str]) -> None:
         where = f" at t = {time:g} s" if time is not None else ""
-        detail = f": {messages[0]}" if messages else ""
+        detail = f": {' '.join(messages[0].split())}" if messages else ""  # one line, also for a traceback
         super().__init__(f"{instance}: {function} failed with status {status}{where}{detail}")
         self.instance = instance
         self.function = function

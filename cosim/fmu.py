@@ -134,9 +134,10 @@ class Slave:
             (category or b"").decode("utf-8", "replace"), text))
 
     def _problems(self, since: int) -> list[str]:
-        """Messages above ok logged since index ``since``, errors first."""
+        """Messages above ok logged since index ``since``, the worst first (fatal, error, discard, warning)."""
+        rank = {"fatal": 0, "error": 1, "discard": 2, "warning": 3}
         new = [m for m in self.messages[since:] if m.status != "ok"]
-        return [m.text for m in sorted(new, key=lambda m: m.status != "error")]
+        return [m.text for m in sorted(new, key=lambda m: rank.get(m.status, 4))]
 
     def _call(self, function: str, method: Any, *args: Any, **kwargs: Any) -> Any:
         if self.fatal:
@@ -151,8 +152,11 @@ class Slave:
                                else str(err.status), self.time, self._problems(since)) from err
         except CosimError:
             raise
-        except Exception as err:  # ctypes or library loading problems
-            raise FmuCallError(self.name, function, "exception", self.time, [str(err)]) from err
+        except Exception as err:  # fmpy's own failures (fmi2Instantiate returned NULL), ctypes, loading
+            # what the FMU logged during the call says why; fmpy's text ("Failed to instantiate model") only
+            # that it failed
+            raise FmuCallError(self.name, function, "exception", self.time,
+                               [*self._problems(since), str(err)]) from err
 
     # -- variables -----------------------------------------------------------------
     def variable(self, name: str) -> ScalarVariable:

@@ -450,3 +450,58 @@ def test_an_archive_member_that_cannot_be_extracted_as_itself_is_one_line(workdi
     assert len(done.stderr.strip().splitlines()) == 1
     assert leftovers(tmpdir_env) == []  # nothing extracted is left
     assert not (workdir / "hostile" / "lane-change.csv").exists()  # refused before the run
+
+
+# -- 20. what an FMU logs when it cannot be instantiated reaches the user --------------------------------
+LOGGED = """
+import ctypes, sys
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2CallbackAllocateMemoryTYPE, \\
+    fmi2CallbackFreeMemoryTYPE
+from fmpy.fmi1 import calloc, free
+path = sys.argv[1]
+md = read_model_description(path)
+logged = []
+def log(env, name, status, category, message):
+    if status > 0:
+        logged.append((-status, (message or b"").decode("utf-8", "replace")))
+callbacks = fmi2CallbackFunctions()
+callbacks.logger = fmi2CallbackLoggerTYPE(log)
+callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(path), modelIdentifier=md.coSimulation.modelIdentifier,
+                instanceName="probe")
+try:
+    fmu.instantiate(callbacks=callbacks, loggingOn=True)
+except Exception:
+    pass
+else:
+    sys.exit("instantiated")
+print(" ".join(sorted(logged)[0][1].split()))  # the worst message
+"""
+
+
+@pytest.mark.parametrize("fault", ["wrong-guid", "script-raises"])
+def test_the_reason_an_fmu_logs_for_a_failed_instantiate_is_the_error_line(workdir, tmpdir_env, fault):
+    import re
+
+    def change(name: str, data: bytes) -> bytes:
+        if fault == "wrong-guid" and name == "modelDescription.xml":
+            return re.sub(rb'guid="[^"]*"', b'guid="{00000000-0000-0000-0000-000000000000}"', data, count=1)
+        if fault == "script-raises" and name == "resources/bicycle_fmu.py":
+            return b"raise RuntimeError('this script refuses to start')\n" + data
+        return data
+    ssp = repack(workdir / "dist" / "BicycleRider.ssp", workdir / f"{fault}.ssp", "resources/Bicycle.fmu", change)
+    with zipfile.ZipFile(ssp) as z:
+        (tmpdir_env.parent / "Bicycle.fmu").write_bytes(z.read("resources/Bicycle.fmu"))
+    probe = subprocess.run([sys.executable, "-c", LOGGED, str(tmpdir_env.parent / "Bicycle.fmu")],
+                           capture_output=True, text=True, timeout=120, check=False, env=env_with(tmpdir_env.parent))
+    assert probe.returncode == 0 and probe.stdout.strip(), probe  # the FMU refused, and logged why
+    logged = probe.stdout.strip()
+    if fault == "script-raises":
+        assert "this script refuses to start" in logged
+    done = cli("run", "lane-change", "--ssp", str(ssp), "--out", "refused", cwd=workdir, tmp=tmpdir_env)
+    one_line_error(done, 1, f"bicycle: fmi2Instantiate failed with status exception: {logged}")
+    assert len(done.stderr.strip().splitlines()) == 1
+    assert leftovers(tmpdir_env) == []
