@@ -505,3 +505,38 @@ def test_the_reason_an_fmu_logs_for_a_failed_instantiate_is_the_error_line(workd
     one_line_error(done, 1, f"bicycle: fmi2Instantiate failed with status exception: {logged}")
     assert len(done.stderr.strip().splitlines()) == 1
     assert leftovers(tmpdir_env) == []
+
+
+# -- 10. the stale-folder clean-up removes only folders it can prove this program made ---------------------
+def test_a_folder_named_like_a_run_folder_is_left_alone_and_a_stale_one_removed(workdir, tmpdir_env, tmp_path):
+    made = subprocess.run([sys.executable, "-c", "from cosim.workdir import new_folder; print(new_folder())"],
+                          capture_output=True, text=True, env=env_with(tmpdir_env), check=True, timeout=120)
+    stale = Path(made.stdout.strip())  # made by a process that has ended
+    dead = int(stale.name.split("-")[2])
+    assert stale.parent == tmpdir_env and stale.is_dir()
+    theirs = {"results": f"bicycle-cosim-{dead}-results", "no-marker": f"bicycle-cosim-{dead}-x",
+              "forged": f"bicycle-cosim-{dead}-forged"}
+    for name in theirs.values():
+        (tmpdir_env / name).mkdir()
+        (tmpdir_env / name / "thesis.tex").write_text("three years of work\n")
+    (tmpdir_env / theirs["forged"] / ".bicycle-cosim-folder").write_text("pid 1\n")  # another pid than its name's
+    outside = tmp_path / "the-users-data"
+    outside.mkdir()
+    (outside / "notes.txt").write_text("keep\n")
+    (tmpdir_env / f"bicycle-cosim-{dead}-link").symlink_to(outside, target_is_directory=True)
+    if os.geteuid() == 0:  # a marked folder of another user: not this user's to remove
+        other = tmpdir_env / f"bicycle-cosim-{dead}-other"
+        other.mkdir()
+        (other / ".bicycle-cosim-folder").write_text(f"pid {dead}\n")
+        os.chown(other / ".bicycle-cosim-folder", 65534, 65534)
+        os.chown(other, 65534, 65534)
+        theirs["other"] = other.name
+    before = {p.relative_to(tmpdir_env) for p in tmpdir_env.rglob("*")}
+    done = cli("run", "lane-change", "--stop-time", "0.1", "--out", "clean-up", cwd=workdir, tmp=tmpdir_env)
+    assert done.returncode == 0, done.stderr
+    assert not stale.exists()  # the folder this program made and whose process is gone
+    after = {p.relative_to(tmpdir_env) for p in tmpdir_env.rglob("*")}
+    assert after == {p for p in before if stale.name not in p.parts}  # everything else untouched
+    for name in ("results", "no-marker", "forged"):
+        assert (tmpdir_env / theirs[name] / "thesis.tex").read_text() == "three years of work\n"
+    assert (outside / "notes.txt").read_text() == "keep\n"
