@@ -2,7 +2,26 @@
 
 from __future__ import annotations
 
-__all__ = ["ArchiveError", "CosimError", "FmuCallError", "FmuLoadError", "ScenarioError", "SspError"]
+from typing import Any
+
+__all__ = ["ArchiveError", "CosimError", "FmuCallError", "FmuLoadError", "ScenarioError", "SspError",
+           "shown"]
+
+
+def shown(value: Any, limit: int = 60) -> str:
+    """A value from a user's file as a message shows it, in at most about ``limit`` characters.
+
+    A table is named as one and an array that holds tables or arrays by its
+    length, so that no value, however deep or long, costs more than a glance
+    (a repr of a table nested 5000 deep would exceed the recursion limit).
+    """
+    if isinstance(value, dict):
+        return f"a table of {len(value)} key{'s' if len(value) != 1 else ''}"
+    if isinstance(value, (list, tuple)) and any(isinstance(v, (dict, list, tuple)) for v in value):
+        return f"an array of {len(value)} values"
+    text = repr(value)
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
 
 
 class CosimError(Exception):

@@ -42,7 +42,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import CosimError, FmuCallError, ScenarioError
+from .errors import CosimError, FmuCallError, ScenarioError, shown
 from .fmu import Exchange, Slave
 from .scenario import Disturbance, Scenario
 
@@ -188,7 +188,7 @@ def prepare(scenario: Scenario, fmus: dict[str, Path], connections: list[Connect
                 else:
                     checked = value_problem(var, value)
                     if isinstance(checked, str):
-                        problems.append(f"{label}.{variable} = {_shown(value)}: {checked}")
+                        problems.append(f"{label}.{variable} = {shown(value)}: {checked}")
                     else:
                         parameters[component][variable] = checked[0]
     if not kept:
@@ -287,11 +287,6 @@ def _steps(start: float, stop: float, h: float, n_full: int,
 
 
 _INT32 = (-(2**31), 2**31 - 1)
-
-
-def _shown(value: Any) -> str:
-    text = repr(value)
-    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def value_problem(var: Any, value: Any) -> tuple[Any] | str:

@@ -36,7 +36,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .errors import ScenarioError
+from .errors import ScenarioError, shown
 
 __all__ = ["SCENARIO_DIR", "Disturbance", "Scenario", "list_scenarios", "load_scenario"]
 
@@ -98,14 +98,14 @@ def parse_scenario(data: dict[str, Any], name: str, where: str, path: Path | Non
     problems = [f"{where}: unknown key {key!r}" for key in sorted(set(data) - _KEYS)]
     system = data.get("system", "BicycleRider.ssp")
     if not isinstance(system, str) or not system:
-        problems.append(f"{where}: system = {system!r}: must be the name of an .ssp file")
+        problems.append(f"{where}: system = {shown(system)}: must be the name of an .ssp file")
     values = {}
     for key, default in (("stop_time", None), ("step", None), ("start_time", 0.0)):
         value = data.get(key, default)
         if value is None:
             problems.append(f"{where}: {key} is missing")
         elif not _number(value):
-            problems.append(f"{where}: {key} = {value!r}: must be a finite number")
+            problems.append(f"{where}: {key} = {shown(value)}: must be a finite number")
         values[key] = float(value) if _number(value) else math.nan
     if _number(data.get("step")) and not data["step"] > 0:
         problems.append(f"{where}: step = {data['step']!r}: must be positive")
@@ -118,7 +118,7 @@ def parse_scenario(data: dict[str, Any], name: str, where: str, path: Path | Non
         problems.append(f"{where}: algorithm = {algorithm!r}: must be one of {', '.join(ALGORITHMS)}")
     without = data.get("without", [])
     if not isinstance(without, list) or not all(isinstance(w, str) for w in without):
-        problems.append(f"{where}: without = {without!r}: must be a list of component names")
+        problems.append(f"{where}: without = {shown(without)}: must be a list of component names")
         without = []
     parameters = data.get("parameters", {})
     if not isinstance(parameters, dict) or not all(isinstance(v, dict) for v in parameters.values()):
@@ -127,7 +127,7 @@ def parse_scenario(data: dict[str, Any], name: str, where: str, path: Path | Non
     for component, table in parameters.items():
         for variable, value in table.items():
             if not (_number(value) or isinstance(value, (bool, str))):
-                problems.append(f"{where}: parameters.{component}.{variable} = {value!r}: "
+                problems.append(f"{where}: parameters.{component}.{variable} = {shown(value)}: "
                                 "must be a finite number, a boolean or a string")
     disturbances = []
     raw = data.get("disturbances", [])

@@ -54,7 +54,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import CosimError, ScenarioError
+from .errors import CosimError, ScenarioError, shown
 from .master import Connection, RunResult, prepare, simulate
 from .results import csv_text
 from .scenario import Scenario, load_scenario
@@ -165,7 +165,7 @@ def _axis(key: str, spec: Any, where: str, problems: list[str]) -> tuple[Any, ..
             problems.append(f"{where}: axes.{key}: low and high must be finite numbers, low < high")
             return (0.0, 1.0)
         return (float(low), float(high))
-    problems.append(f"{where}: axes.{key} = {spec!r}: give a list, {{from, to, num}} or {{low, high}}")
+    problems.append(f"{where}: axes.{key} = {shown(spec)}: give a list, {{from, to, num}} or {{low, high}}")
     return ()
 
 
@@ -203,10 +203,11 @@ def parse_sweep(data: dict[str, Any], name: str, where: str, base: Path | None =
     if random:
         samples, seed = random_spec.get("samples"), random_spec.get("seed", 0)
         if not (isinstance(samples, int) and not isinstance(samples, bool) and samples >= 1):
-            problems.append(f"{where}: random.samples = {samples!r}: a positive integer, with random axes")
+            problems.append(f"{where}: random.samples = {shown(samples)}: a positive integer, "
+                            "with random axes")
             samples = 0
         if not (isinstance(seed, int) and not isinstance(seed, bool) and seed >= 0):
-            problems.append(f"{where}: random.seed = {seed!r}: a non-negative integer")
+            problems.append(f"{where}: random.seed = {shown(seed)}: a non-negative integer")
             seed = 0
     ties = data.get("ties", {})
     if not isinstance(ties, dict) or not all(isinstance(v, str) for v in ties.values()):
@@ -216,7 +217,7 @@ def parse_sweep(data: dict[str, Any], name: str, where: str, base: Path | None =
                  if axis not in axes]
     without = data.get("without", [])
     if not isinstance(without, list) or not all(isinstance(w, str) for w in without):
-        problems.append(f"{where}: without = {without!r}: a list of component names")
+        problems.append(f"{where}: without = {shown(without)}: a list of component names")
         without = []
     fixed = data.get("set", {})
     if not isinstance(fixed, dict) or any(isinstance(v, (dict, list)) for v in fixed.values()):
@@ -228,16 +229,16 @@ def parse_sweep(data: dict[str, Any], name: str, where: str, base: Path | None =
     for key in ("stop_time", "step"):
         value = data.get(key)
         if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))):
-            problems.append(f"{where}: {key} = {value!r}: a number")
+            problems.append(f"{where}: {key} = {shown(value)}: a number")
             value = None
         times[key] = None if value is None else float(value)
     metric = data.get("metric", "fell")
     if metric not in METRICS:
-        problems.append(f"{where}: metric = {metric!r}: one of {', '.join(METRICS)}")
+        problems.append(f"{where}: metric = {shown(metric)}: one of {', '.join(METRICS)}")
     plot = data.get("plot", {})
     lines = plot.get("lines", "") if isinstance(plot, dict) else ""
     if lines not in ("", "weave-capsize"):
-        problems.append(f"{where}: plot.lines = {lines!r}: only 'weave-capsize'")
+        problems.append(f"{where}: plot.lines = {shown(lines)}: only 'weave-capsize'")
     if problems or scenario is None:
         raise ScenarioError("\n".join(problems))
     return Sweep(name=name, description=str(data.get("description", "")), scenario=scenario,

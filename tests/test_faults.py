@@ -540,3 +540,11 @@ def test_a_folder_named_like_a_run_folder_is_left_alone_and_a_stale_one_removed(
     for name in ("results", "no-marker", "forged"):
         assert (tmpdir_env / theirs[name] / "thesis.tex").read_text() == "three years of work\n"
     assert (outside / "notes.txt").read_text() == "keep\n"
+
+
+# -- 21. a deep file
+def test_a_table_nested_5000_deep_is_one_line(workdir, tmpdir_env):
+    path = workdir / "deep.toml"
+    path.write_text('stop_time = 1.0\nstep = 0.01\n[parameters]\n' + "a." * 5000 + "b = 1\n", encoding="utf-8")
+    one_line_error(cli("run", str(path), "--out", "deep", cwd=workdir, tmp=tmpdir_env), 2,
+                   "deep.toml: parameters.a.a = a table of 1 key: must be a finite number, a boolean or a string")
