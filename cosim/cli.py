@@ -2,7 +2,16 @@
 
 The parser only maps options onto :func:`cosim.run.run_scenario` (its ``dest``
 names are that function's keywords).  Problems are reported in one line per
-problem on stderr with a non-zero exit status, never as a traceback.
+problem on stderr with a non-zero exit status, never as a traceback: every
+failure reaches one printer (:func:`main`), which turns a
+:class:`~cosim.errors.CosimError` into its lines and status, a failure to
+write the standard output (a full disk, ``> /dev/full``) into one line and
+status 1 (a closed pipe ends quietly), and anything unexpected into one line
+naming it and status 1.
+
+SIGINT, SIGTERM and SIGHUP are requests to stop (:class:`_Interrupts`): the
+run ends at its next check point with the results so far, and the exit
+status is 130, 143 or 129 (128 + the signal's number).
 """
 
 from __future__ import annotations
@@ -55,8 +64,10 @@ def _progress(stream=sys.stderr) -> Callable[[float], None]:  # noqa: ANN001
 
 EXIT_STATUSES = """exit status:
   0    completed (a fall is a result: the summary says so)
-  1    the simulation failed (integration failure, fmi2Error or fmi2Fatal, an FMU that cannot be loaded)
-  2    bad input (options, scenario, parameter files, system package)
+  1    the simulation failed (integration failure, fmi2Error or fmi2Fatal, an FMU that cannot be loaded,
+       results that cannot be written, e.g. on a full disk)
+  2    bad input (options, scenario, parameter files, system package, a results folder another run holds)
+  129  interrupted by SIGHUP: the results so far are written
   130  interrupted by SIGINT (Ctrl-C): the results so far are written
   143  interrupted by SIGTERM: the results so far are written"""
 
@@ -121,46 +132,73 @@ def _case_progress(stream=sys.stderr) -> Callable[[int, int], None]:  # noqa: AN
     return report
 
 
+def _say(text: str = "") -> None:
+    """One line of the command's report on stdout (a failure to write it: :class:`_OutputError`)."""
+    try:
+        print(text)
+    except BrokenPipeError:
+        raise
+    except OSError as err:
+        raise _OutputError(err) from None
+
+
+class _OutputError(CosimError):
+    """The standard output cannot be written (a full disk, /dev/full): the command's report is lost."""
+
+    exit_status = 1
+
+    def __init__(self, err: OSError) -> None:
+        super().__init__(f"cannot write to the standard output ({err.strerror or err})")
+
+
 def _sweep(args: dict[str, Any]) -> int:
     from .run import run_sweep
 
     with _Interrupts() as interrupts:
-        try:
-            rows, files = run_sweep(**args, progress=_case_progress(), stop=interrupts.reason)
-        except CosimError as err:
-            return _error(err)
+        rows, files = run_sweep(**args, progress=_case_progress(), stop=interrupts.reason)
     failed = sum(r["status"] not in ("completed", "terminated") for r in rows)
     fell = sum(bool(r.get("fell")) for r in rows)
     if interrupts.received is not None:
         print(f"sweep interrupted by {interrupts.received.name}: {len(rows)} cases finished, "
               f"in {files.table}", file=sys.stderr)
         return _SIGNAL_EXIT[interrupts.received]
-    print(f"{len(rows)} cases: {fell} fell, {failed} failed (see their status and message)")
-    print(f"results: {files.table}  {files.summary}")
+    _say(f"{len(rows)} cases: {fell} fell, {failed} failed (see their status and message)")
+    _say(f"results: {files.table}  {files.summary}")
     if files.picture is not None:
-        print(f"plot: {files.picture}")
+        _say(f"plot: {files.picture}")
     return 0
 
 
 def _build(folder: str) -> int:
     """``build``: both FMUs and the system package into ``folder``; prints their paths."""
-    try:
-        built = build_dist(folder)
-    except CosimError as err:
-        return _error(err)
+    built = build_dist(folder)
     for path in built.values():
-        print(path)
+        _say(str(path))
     return 0
 
 
-_SIGNAL_EXIT = {signal.SIGINT: 130, signal.SIGTERM: 143}
+_SIGNAL_EXIT = {signal.SIGINT: 130, signal.SIGTERM: 143, signal.SIGHUP: 129}
 
 
 class _Interrupts:
-    """SIGINT and SIGTERM end the run at its next communication point (a second one ends it at once)."""
+    """SIGINT, SIGTERM and SIGHUP as requests to stop, each answered once by :meth:`reason`.
+
+    The handler only notes the signal: it never raises, so no exception can
+    land inside an FMU's own Python code (an FMU runs in this process) or
+    between two lines of a results file.  The run asks :meth:`reason` at its
+    check points (the communication points, between the FMI calls of
+    instantiation and initialization, between the cases of a sweep, before
+    each picture and after each frame of the GIF) and ends there.  Each
+    signal answers one question: the run ends at the first; a further signal
+    stops the drawing of the pictures too.  ``received`` is the first signal
+    (the exit status).  A process stuck inside an FMU call ends only by
+    SIGKILL (or SIGQUIT): its CSV still holds complete rows, and the next run
+    removes its run folder.
+    """
 
     def __init__(self) -> None:
         self.received: signal.Signals | None = None
+        self._pending: list[signal.Signals] = []
         self._previous: dict[int, Any] = {}
 
     def __enter__(self) -> Self:
@@ -173,12 +211,14 @@ class _Interrupts:
             signal.signal(sig, handler)
 
     def _handle(self, signum: int, _frame: object) -> None:
-        self.received = signal.Signals(signum)
-        signal.signal(signum, self._previous[signum])  # a second signal: the default action
+        sig = signal.Signals(signum)
+        if self.received is None:
+            self.received = sig
+        self._pending.append(sig)
 
     def reason(self) -> str | None:
-        """The signal's name once one arrived."""
-        return self.received.name if self.received is not None else None
+        """The name of a signal not answered yet (and it is then answered), else None."""
+        return self._pending.pop(0).name if self._pending else None
 
 
 def _error(err: CosimError) -> int:
@@ -189,54 +229,78 @@ def _error(err: CosimError) -> int:
 
 def _run(args: dict[str, Any]) -> int:
     with _Interrupts() as interrupts:
-        try:
-            result, files = run_scenario(**args, progress=_progress(), stop=interrupts.reason)
-        except CosimError as err:
-            return _error(err)
-    if result.status == "interrupted":
-        print(f"{result.name}: {result.message}; the results so far: {files.csv}", file=sys.stderr)
+        result, files = run_scenario(**args, progress=_progress(), stop=interrupts.reason)
+    if interrupts.received is not None:
+        what = (result.message if result.status == "interrupted" else
+                f"{result.status}, then interrupted by {interrupts.received.name} while drawing the pictures "
+                "(those not finished are not written)")
+        print(f"{result.name}: {what}; the results so far: {files.csv}", file=sys.stderr)
         return _SIGNAL_EXIT[interrupts.received]
-    print(f"{result.name}: {result.status}" + (f" ({result.message})" if result.message else ""))
+    _say(f"{result.name}: {result.status}" + (f" ({result.message})" if result.message else ""))
     if result.fell:
-        print(f"the bicycle fell at t = {result.fall_time:.6f} s")
+        _say(f"the bicycle fell at t = {result.fall_time:.6f} s")
     if result.last_step is not None:
-        print(f"the last step was {result.last_step:.6g} s, to end at the stop time")
-    print(f"results: {files.csv}  {files.summary}")
+        _say(f"the last step was {result.last_step:.6g} s, to end at the stop time")
+    _say(f"results: {files.csv}  {files.summary}")
     for picture in (files.time_histories, files.top_view, files.animation):
         if picture is not None:
-            print(f"plot: {picture}")
+            _say(f"plot: {picture}")
     return 0 if result.status == "completed" or result.fell else 1
 
 
+def _list() -> int:
+    for name in list_scenarios():
+        _say(f"{name:16s} {load_scenario(name).description}")
+    from .sweep import list_sweeps, load_sweep
+
+    for name in list_sweeps():
+        _say(f"{name:16s} (sweep) {load_sweep(name).description}")
+    return 0
+
+
+def _quiet_stdout() -> None:
+    """Send what is left of the standard output nowhere (it cannot be written; nothing more to say there)."""
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of ``python -m cosim`` and ``bicycle-cosim``."""
+    """Entry point of ``python -m cosim`` and ``bicycle-cosim``: every failure ends here, as one line."""
     parser = argparse.ArgumentParser(prog="bicycle-cosim", description=__doc__.splitlines()[0],
                                      epilog=EXIT_STATUSES,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     create_command_parser(parser)
     args = vars(parser.parse_args(argv))
     command = args.pop("command")
+    commands: dict[str, Callable[[], int]] = {"list": _list, "build": lambda: _build(args["dist"]),
+                                              "sweep": lambda: _sweep(args), "run": lambda: _run(args)}
     try:
-        if command == "list":
-            for name in list_scenarios():
-                print(f"{name:16s} {load_scenario(name).description}")
-            from .sweep import list_sweeps, load_sweep
-
-            for name in list_sweeps():
-                print(f"{name:16s} (sweep) {load_sweep(name).description}")
-            status = 0
-        elif command == "build":
-            status = _build(args["dist"])
-        elif command == "sweep":
-            status = _sweep(args)
-        else:
-            status = _run(args)
-        sys.stdout.flush()  # a closed pipe shows here, not at exit
+        status = commands[command]()
+        try:
+            sys.stdout.flush()  # a closed pipe or a full device shows here, not at exit
+        except BrokenPipeError:
+            raise
+        except OSError as err:
+            raise _OutputError(err) from None
     except BrokenPipeError:  # the reader went away (| head): end quietly
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())
+        _quiet_stdout()
         return 0
-    except KeyboardInterrupt:  # a second Ctrl-C while the first was being handled: stop at once
+    except _OutputError as err:
+        _quiet_stdout()
+        return _error(err)
+    except CosimError as err:
+        return _error(err)
+    except KeyboardInterrupt:  # a SIGINT outside the handler's time (before it is set up, or after)
         print("error: interrupted", file=sys.stderr)
         return _SIGNAL_EXIT[signal.SIGINT]
+    except RecursionError:
+        print("error: the input is nested too deeply to be handled", file=sys.stderr)
+        return 2
+    except MemoryError:
+        print("error: out of memory", file=sys.stderr)
+        return 1
+    except Exception as err:  # noqa: BLE001 - a bug: still one line, naming it
+        text = " ".join(str(err).split())[:300]
+        print(f"error: internal error, {type(err).__name__}: {text} (please report it)", file=sys.stderr)
+        return 1
     return status

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["ArchiveError", "CosimError", "FmuCallError", "FmuLoadError", "ScenarioError", "SspError",
-           "shown"]
+__all__ = ["ArchiveError", "CosimError", "FmuCallError", "FmuLoadError", "ResultsError", "ScenarioError",
+           "SspError", "shown"]
 
 
 def shown(value: Any, limit: int = 60) -> str:
@@ -23,7 +23,6 @@ def shown(value: Any, limit: int = 60) -> str:
     return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
-
 class CosimError(Exception):
     """Base class: a problem the master reports in one line and exits non-zero for.
 
@@ -32,6 +31,10 @@ class CosimError(Exception):
     """
 
     exit_status = 2
+
+    def also(self, note: str) -> None:
+        """Add ``note`` to the message (still one line): e.g. what became of the results."""
+        self.args = (f"{self}; {note}",)
 
 
 class FmuCallError(CosimError):
@@ -84,5 +87,11 @@ class ArchiveError(CosimError):
 
 class FmuLoadError(CosimError):
     """An FMU cannot be loaded: its binary for this platform is missing or not loadable."""
+
+    exit_status = 1
+
+
+class ResultsError(CosimError):
+    """A results file could not be written (a full disk, a file name too long): the run failed there."""
 
     exit_status = 1

@@ -134,7 +134,7 @@ class Slave:
             (category or b"").decode("utf-8", "replace"), text))
 
     def _problems(self, since: int) -> list[str]:
-        """Messages above ok logged since index ``since``, the worst first (fatal, error, discard, warning)."""
+        """Messages above ok logged since index ``since``, worst first (fatal, error, discard, warning)."""
         rank = {"fatal": 0, "error": 1, "discard": 2, "warning": 3}
         new = [m for m in self.messages[since:] if m.status != "ok"]
         return [m.text for m in sorted(new, key=lambda m: rank.get(m.status, 4))]

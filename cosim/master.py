@@ -26,8 +26,10 @@ It talks to the FMUs only through FMI (:mod:`cosim.fmu`).  One run:
    raises :class:`~cosim.errors.FmuCallError` with the results so far
    attached;
 5. a ``stop`` request (an interrupt) ends the run at the next
-   communication point with status ``interrupted``; the FMUs are
-   terminated and freed in every case.
+   communication point, or before it between the FMI calls that
+   instantiate and initialize the FMUs, with status ``interrupted`` (an FMI
+   call in progress is never interrupted: an FMU's own Python code may be
+   running in it); the FMUs are terminated and freed in every case.
 """
 
 from __future__ import annotations
@@ -339,12 +341,18 @@ def _feedthrough_order(slaves: dict[str, Slave]) -> list[str]:
     return sorted(slaves, key=lambda n: feeds_through(slaves[n]))
 
 
+class _Interrupted(Exception):  # noqa: N818 - not an error: the run ends there
+    """A stop request answered between the FMI calls of instantiation or initialization."""
+
+
 class _Run:
     """State of one run: the slaves, what each exchanges every step, their latest outputs."""
 
-    def __init__(self, plan: Plan, work_dir: Path | None = None) -> None:
+    def __init__(self, plan: Plan, work_dir: Path | None = None,
+                 stop: Callable[[], str | None] | None = None) -> None:
         self.plan = plan
         self.work_dir = work_dir
+        self.stop = stop
         self.slaves: dict[str, Slave] = {}
         self.outputs: dict[str, list[str]] = {}
         self.exchanges: dict[str, Exchange] = {}
@@ -355,12 +363,21 @@ class _Run:
         self.driven: dict[str, list[Disturbance]] = {}
         self.set_apart: dict[str, list[Disturbance]] = {}
 
+    def checkpoint(self, doing: str) -> None:
+        """Between two FMI calls: end the run here if a stop was asked for (raises :class:`_Interrupted`)."""
+        reason = self.stop() if self.stop is not None else None
+        if reason:
+            msg = f"interrupted by {reason} while {doing}"
+            raise _Interrupted(msg)
+
     def open(self) -> None:
         for name, path in self.plan.fmus.items():
+            self.checkpoint("instantiating the FMUs")
             slave = Slave(path, name, work_dir=self.work_dir)
             self.slaves[name] = slave
             self.outputs[name] = [v.name for v in slave.model.modelVariables
                                   if v.causality == "output"]
+        self.checkpoint("instantiating the FMUs")
         for name, slave in self.slaves.items():
             incoming = [c for c in self.plan.connections if c.target == name]
             connected = {c.input for c in incoming}
@@ -421,7 +438,8 @@ def simulate(plan: Plan, progress: Callable[[float], None] | None = None, *,
     progress : callable, optional
         Called with the fraction done after each step.
     stop : callable, optional
-        Asked at every communication point; a reason (e.g. ``"SIGINT"``)
+        Asked at every communication point, and between the FMI calls that
+        instantiate and initialize the FMUs; a reason (e.g. ``"SIGINT"``)
         ends the run there with status ``interrupted``.
     sink : object, optional
         Receives the results as they are recorded: ``sink.header(columns)``
@@ -434,9 +452,12 @@ def simulate(plan: Plan, progress: Callable[[float], None] | None = None, *,
     FmuCallError
         When an FMI call fails other than by a terminating Discard; the
         exception's ``result`` attribute holds the results recorded so far.
+    CosimError
+        Whatever ``sink`` raises (e.g. :class:`~cosim.errors.ResultsError`
+        on a full disk), with ``result`` attached as for an FMI failure.
     """
     result = RunResult(name=plan.name, algorithm=plan.algorithm, step=plan.step)
-    run = _Run(plan, work_dir)
+    run = _Run(plan, work_dir, stop)
     wall = time.perf_counter()
     start, h = plan.start_time, plan.step
     n_full, last = communication_points(start, plan.stop_time, h)
@@ -464,10 +485,13 @@ def simulate(plan: Plan, progress: Callable[[float], None] | None = None, *,
             if progress is not None:
                 progress((k + 1) / n_steps)
         result.step_time = time.perf_counter() - stepping
-    except FmuCallError as err:
+    except _Interrupted as interrupted:  # before the first step
+        result.status, result.message = "interrupted", str(interrupted)
+    except CosimError as err:  # an FMI call failed, or the results could not be written
         result.status, result.message = "error", str(err)
         err.result = result  # type: ignore[attr-defined]
-        err.stepping = stepping is not None
+        if isinstance(err, FmuCallError):
+            err.stepping = stepping is not None
         raise
     finally:
         for name, slave in run.slaves.items():
@@ -485,10 +509,12 @@ def _initialize(run: _Run, order: list[str], plan: Plan) -> None:
                        for d in plan.disturbances if d.component == name})
         if values:
             slave.set(values)
+        run.checkpoint("initializing the FMUs")
     for name in order:
         run.feed(name, plan.start_time)
         run.slaves[name].exit_initialization()
         run.publish(name)
+        run.checkpoint("initializing the FMUs")
     for name in order:  # inputs from components initialized later
         run.feed(name, plan.start_time)
     for name in order:

@@ -7,24 +7,36 @@ Everything is drawn from the recorded FMU outputs (``bicycle.*``,
 from __future__ import annotations
 
 import math
+import os
+import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .master import RunResult
+from .results import write_whole
 
 if TYPE_CHECKING:
     import matplotlib.pyplot as plt
 
-__all__ = ["animate", "plot_path", "plot_time_histories"]
+__all__ = ["Stopped", "animate", "plot_path", "plot_time_histories"]
+
+
+class Stopped(Exception):  # noqa: N818 - not an error: a stop was asked for
+    """Drawing stopped at a stop request (the picture in progress is not written)."""
 
 
 def pyplot() -> Any:
     """The pyplot module of matplotlib on the Agg backend, imported when the first picture is drawn.
 
-    (Importing matplotlib takes about a second; a run that stops at bad input never draws.)
+    (Importing matplotlib takes about a second; a run that stops at bad input never draws.)  The
+    pictures are always drawn on Agg, so a ``MPLBACKEND`` of the user's environment (even one
+    matplotlib refuses) does not apply.
     """
+    if "matplotlib" not in sys.modules:
+        os.environ["MPLBACKEND"] = "Agg"
     import matplotlib as mpl
 
     mpl.use("Agg")
@@ -48,8 +60,8 @@ def describe(fig: Any, dpi: float) -> dict[str, Any]:
 
 
 def save(fig: Any, path: Path, dpi: float) -> Path:
-    """Save a figure as PNG and note what it looks like in ``DRAWN``."""
-    fig.savefig(path, dpi=dpi)
+    """Save a figure as PNG, whole or not at all (:func:`cosim.results.write_whole`); note it in ``DRAWN``."""
+    write_whole(Path(path), lambda temporary: fig.savefig(temporary, dpi=dpi, format="png"))
     DRAWN[Path(path).name] = describe(fig, dpi)
     return path
 
@@ -133,8 +145,13 @@ def plot_path(result: RunResult, path: Path, title: str = "") -> Path:
     return path
 
 
-def animate(result: RunResult, path: Path, fps: int = 15, max_frames: int = 240) -> Path:
-    """Animated GIF: the bicycle seen from behind (lean, steer) and from above."""
+def animate(result: RunResult, path: Path, fps: int = 15, max_frames: int = 240,
+            stop: Callable[[], Any] | None = None) -> Path:
+    """Animated GIF: the bicycle seen from behind (lean, steer) and from above.
+
+    ``stop`` is asked after each frame: a true answer ends the drawing
+    (:class:`Stopped`), and no GIF is written.
+    """
     t = result.t
     roll, steer = _get(result, "bicycle.roll"), _get(result, "bicycle.steer")
     x, y = _get(result, "bicycle.x"), _get(result, "bicycle.y")
@@ -187,9 +204,16 @@ def animate(result: RunResult, path: Path, fps: int = 15, max_frames: int = 240)
         trace.set_data(x[: k + 1], y[: k + 1])
         return frame_line, bar_line, label, body, trace
 
+    def frame_done(_i: int, _n: int) -> None:
+        if stop is not None and stop():
+            raise Stopped
+
     anim = FuncAnimation(fig, draw, frames=n, blit=False)
     path.parent.mkdir(parents=True, exist_ok=True)
-    anim.save(str(path), writer=PillowWriter(fps=fps))
-    DRAWN[Path(path).name] = {**describe(fig, 100), "frames": n}
-    plt.close(fig)
+    try:
+        write_whole(Path(path), lambda temporary: anim.save(str(temporary), writer=PillowWriter(fps=fps),
+                                                            progress_callback=frame_done))
+        DRAWN[Path(path).name] = {**describe(fig, 100), "frames": n}
+    finally:
+        plt.close(fig)
     return path

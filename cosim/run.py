@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 from collections.abc import Callable, Sequence
@@ -10,7 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from . import plots, results
-from .errors import CosimError, FmuCallError
+from .errors import CosimError, ResultsError
 from .master import Connection, RunResult, prepare, simulate
 from .scenario import load_scenario
 from .workdir import run_folder
@@ -158,48 +159,99 @@ def run_scenario(scenario: str, *, stop_time: float | None = None, step: float |
     progress : callable, optional
         Called with the fraction done after each step.
     stop : callable, optional
-        Asked at every communication point; a reason (e.g. ``"SIGINT"``)
+        Asked at every communication point (and between the FMI calls that
+        instantiate and initialize the FMUs); a reason (e.g. ``"SIGINT"``)
         ends the run there, status ``interrupted``, with its results so far.
+        Asked again before each picture and after each frame of the GIF: a
+        reason there stops the drawing, and the picture in progress is not
+        written (the command line's ``stop`` answers each signal once, so a
+        run interrupted while stepping still draws what ran, and a further
+        signal stops that).
 
     Returns
     -------
     RunResult, Outputs
-        What happened, and the files written.  The results folder is checked
-        first; the CSV is written as the run goes (every row flushed); the
-        FMUs and the system package are extracted into one run folder
-        (:mod:`cosim.workdir`), removed however the run ends.  When an FMI
-        call fails the results so far are written first, then the error is
-        raised.
+        What happened, and the files written (a picture not drawn: None).
+        The results folder is checked first, and held while the run writes
+        into it (:func:`cosim.results.hold`: another run into the same
+        folder is refused); the CSV is written as the run goes (each row
+        whole, :class:`cosim.results.CsvStream`); the JSON and the pictures
+        are each written whole or not at all; the FMUs and the system
+        package are extracted into one run folder (:mod:`cosim.workdir`),
+        removed however the run ends.  When an FMI call fails, or a row
+        cannot be written (a full disk), the summary of the results so far
+        is written first, if it can be, then the error is raised, saying
+        whether the summary was written.
     """
     folder = results.check_folder(out)
     sc = load_scenario(scenario)
+    _check_names(folder, sc.name, [".csv", ".json", "_time.png", "_path.png", ".gif"])
     files_given = parse_parameters(parameters)
     overrides = parse_set(set)
-    with run_folder() as work:
-        system = _system(sc.system, ssp, dist, work / "system")
-        plan = prepare(sc, system.fmus, [Connection(*c) for c in system.connections],
-                       system.parameters, stop_time=stop_time, step=step, algorithm=algorithm,
-                       overrides=overrides, without=tuple(without or ()), parameter_files=files_given)
-        stream = results.CsvStream(folder / f"{sc.name}.csv")
+    summary_path = folder / f"{sc.name}.json"
+    with contextlib.ExitStack() as held:
+        with run_folder() as work:
+            system = _system(sc.system, ssp, dist, work / "system")
+            plan = prepare(sc, system.fmus, [Connection(*c) for c in system.connections],
+                           system.parameters, stop_time=stop_time, step=step, algorithm=algorithm,
+                           overrides=overrides, without=tuple(without or ()), parameter_files=files_given)
+            held.enter_context(results.hold(folder))
+            stream = results.CsvStream(folder / f"{sc.name}.csv")
+            try:
+                result = simulate(plan, progress=progress, stop=stop, sink=stream, work_dir=work)
+            except CosimError as err:
+                partial = getattr(err, "result", None)
+                if partial is not None and partial.rows:
+                    _summary_after(err, partial, summary_path, sc.description)
+                raise
+            finally:
+                stream.close()
+        summary = results.write_summary(result, summary_path, sc.description)
+        pictures = _pictures(result, folder, sc, plot=plot, animate=animate, stop=stop)
+    return result, Outputs(csv=stream.path, summary=summary, **pictures)
+
+
+def _check_names(folder: Path, name: str, suffixes: list[str]) -> None:
+    """Refuse a name whose results' file names the folder cannot hold, before anything runs."""
+    problem = results.file_name_problem(folder, [name + suffix for suffix in suffixes])
+    if problem:
+        msg = f"{name[:40]}...: the name makes results' file names too long ({problem}); rename the file"
+        raise CosimError(msg)
+
+
+def _summary_after(err: CosimError, partial: RunResult, path: Path, description: str) -> None:
+    """The summary of a failed run's results so far, and what became of it added to ``err``'s line."""
+    try:
+        results.write_summary(partial, path, description)
+    except ResultsError as failed:
+        err.also(str(failed))
+    else:
+        if isinstance(err, ResultsError):
+            err.also(f"the summary of the rows written is in {path}")
+
+
+def _pictures(result: RunResult, folder: Path, sc: Any, *, plot: bool, animate: bool,
+              stop: Callable[[], str | None] | None) -> dict[str, Path | None]:
+    """The pictures of a run that recorded something, each whole; those not drawn (a stop, no rows) None."""
+    name, title = sc.name, sc.description
+    wanted: list[tuple[str, Path, Callable[[Path], Path]]] = []
+    if plot:
+        wanted += [("time_histories", folder / f"{name}_time.png",
+                    lambda path: plots.plot_time_histories(result, path, title)),
+                   ("top_view", folder / f"{name}_path.png",
+                    lambda path: plots.plot_path(result, path, title))]
+    if animate:
+        wanted.append(("animation", folder / f"{name}.gif",
+                       lambda path: plots.animate(result, path, stop=stop)))
+    drawn: dict[str, Path | None] = dict.fromkeys(("time_histories", "top_view", "animation"))
+    for key, path, draw in wanted if result.rows else ():
+        if stop is not None and stop():
+            break
         try:
-            result = simulate(plan, progress=progress, stop=stop, sink=stream, work_dir=work)
-        except FmuCallError as err:
-            partial = getattr(err, "result", None)
-            if partial is not None and partial.rows:
-                results.write_summary(partial, folder / f"{sc.name}.json", sc.description)
-            raise
-        finally:
-            stream.close()
-    files = Outputs(
-        csv=stream.path,
-        summary=results.write_summary(result, folder / f"{sc.name}.json", sc.description),
-        time_histories=plots.plot_time_histories(result, folder / f"{sc.name}_time.png",
-                                                 sc.description) if plot else None,
-        top_view=plots.plot_path(result, folder / f"{sc.name}_path.png", sc.description)
-        if plot else None,
-        animation=plots.animate(result, folder / f"{sc.name}.gif") if animate else None,
-    )
-    return result, files
+            drawn[key] = draw(path)
+        except plots.Stopped:
+            break
+    return drawn
 
 
 @dataclass(frozen=True)

@@ -46,7 +46,7 @@ def _marker_text(pid: int) -> str:
 
 
 def made_here(folder: Path) -> int | None:
-    """The pid of the process that made ``folder`` with :func:`new_folder`, if the folder proves it; else None.
+    """The pid of the process that made ``folder`` with :func:`new_folder` if the folder proves it, else None.
 
     The proof: ``folder`` is a directory (not a link to one) owned by this
     user, and holds ``MARKER``, a regular file owned by this user whose text

@@ -85,7 +85,7 @@ def assert_prefix_of_a_complete_run(workdir, tmp, header, rows):
         assert got == pytest.approx(want, rel=1e-12, abs=1e-12)
 
 
-@pytest.mark.parametrize(("sig", "status"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+@pytest.mark.parametrize(("sig", "status"), [(signal.SIGINT, 130), (signal.SIGTERM, 143), (signal.SIGHUP, 129)])
 def test_an_interrupt_ends_the_run_with_its_results_and_no_leftovers(workdir, tmpdir_env, sig, status):
     out = f"interrupted-{sig.name}"
     proc = start_long_run(workdir, tmpdir_env, out)
@@ -542,7 +542,143 @@ def test_a_folder_named_like_a_run_folder_is_left_alone_and_a_stale_one_removed(
     assert (outside / "notes.txt").read_text() == "keep\n"
 
 
-# -- 21. a deep file
+# -- 14. signals while the FMUs are instantiated -------------------------------------------------------
+def test_two_sigints_while_the_fmus_are_instantiated_end_the_run_as_an_interrupt(workdir, tmpdir_env):
+    proc = subprocess.Popen([sys.executable, "-m", "cosim", "run", "lane-change", "--out", "instantiating"],
+                            cwd=workdir, env=env_with(tmpdir_env), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    deadline = time.monotonic() + 120
+    while not list(tmpdir_env.glob("bicycle-cosim-*/bicycle_*")):  # the bicycle's folder: its instantiation
+        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+        time.sleep(0.002)
+    proc.send_signal(signal.SIGINT)
+    time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 130, stderr
+    assert "Traceback" not in stderr and stdout == ""
+    lines = stderr.strip().splitlines()
+    assert len(lines) == 1 and "lane-change: interrupted by SIGINT while " in lines[0], stderr
+    assert "instantiating the FMUs" in lines[0] or "initializing the FMUs" in lines[0], stderr
+    summary = json.loads((workdir / "instantiating" / "lane-change.json").read_text())
+    assert summary["status"] == "interrupted" and summary["communication_steps"] == 0
+    assert leftovers(tmpdir_env) == []  # the FMUs were freed and the run folder removed
+
+
+# -- 15. a signal while the pictures are drawn ----------------------------------------------------------
+@pytest.mark.parametrize(("sig", "status"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_a_signal_while_the_pictures_are_drawn_stops_the_drawing(workdir, tmpdir_env, sig, status):
+    out = workdir / f"drawing-{sig.name}"
+    proc = subprocess.Popen([sys.executable, "-m", "cosim", "run", "lane-change", "--animate", "--out", out.name],
+                            cwd=workdir, env=env_with(tmpdir_env), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    deadline = time.monotonic() + 300
+    while not (out / "lane-change.json").exists():  # the summary is written just before the drawing
+        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+        time.sleep(0.01)
+    proc.send_signal(sig)
+    stdout, stderr = proc.communicate(timeout=300)
+    assert proc.returncode == status, stderr
+    assert "Traceback" not in stderr and stdout == ""
+    lines = [line for line in stderr.strip().splitlines() if not line.startswith("run took")]
+    assert len(lines) == 1 and f"completed, then interrupted by {sig.name} while drawing" in lines[0], stderr
+    assert not (out / "lane-change.gif").exists()  # the drawing stopped before the GIF (20 s of drawing)
+    assert not [p.name for p in out.iterdir() if ".partial" in p.name]  # no half-written picture left
+    summary = json.loads((out / "lane-change.json").read_text())
+    assert summary["status"] == "completed"
+    header, rows = read_csv(out / "lane-change.csv")
+    assert rows[-1][0] == 10.0 and summary["end_time"] == 10.0
+    assert_prefix_of_a_complete_run(workdir, tmpdir_env, header, rows)
+
+
+# -- 7. two runs into one results folder -------------------------------------------------------------------
+def test_a_second_run_into_a_folder_another_run_writes_is_refused(workdir, tmpdir_env):
+    first = start_long_run(workdir, tmpdir_env, "shared")
+    wait_for_rows(workdir / "shared" / "lane-change.csv", 50, first)
+    done = cli("run", "lane-change", "--stop-time", "1", "--set", "bicycle.speed_start=4", "--out", "shared",
+               cwd=workdir, tmp=tmpdir_env)
+    one_line_error(done, 2, "--out shared: another run is writing its results there")
+    first.send_signal(signal.SIGINT)
+    _, stderr = first.communicate(timeout=300)
+    assert first.returncode == 130, stderr
+    header, rows = read_csv(workdir / "shared" / "lane-change.csv")  # the first run's, whole
+    summary = json.loads((workdir / "shared" / "lane-change.json").read_text())
+    assert summary["status"] == "interrupted" and summary["end_time"] == rows[-1][0]
+    assert_prefix_of_a_complete_run(workdir, tmpdir_env, header, rows)
+    again = cli("run", "lane-change", "--stop-time", "0.1", "--out", "shared", cwd=workdir, tmp=tmpdir_env)
+    assert again.returncode == 0, again.stderr  # the folder is free once the first run has ended
+
+
+# -- 8. a full disk ----------------------------------------------------------------------------------------
+def in_a_small_filesystem(script: str, size: str = "200k") -> subprocess.CompletedProcess:
+    """``sh -c script`` in a private mount namespace where $SMALL is a new tmpfs of ``size``."""
+    import shutil
+
+    if shutil.which("unshare") is None:
+        pytest.skip("no unshare(1)")
+    prefix = ["unshare", "--mount"] + ([] if os.geteuid() == 0 else ["--map-root-user"])
+    probe = subprocess.run([*prefix, "true"], capture_output=True, check=False)
+    if probe.returncode != 0:
+        pytest.skip(f"cannot make a mount namespace here: {probe.stderr.decode().strip()}")
+    mount = f'SMALL=$(mktemp -d) && mount -t tmpfs -o size={size} tmpfs "$SMALL" && export SMALL && '
+    return subprocess.run([*prefix, "sh", "-c", mount + script], capture_output=True, text=True, check=False,
+                          timeout=600)
+
+
+def test_a_full_disk_cuts_the_csv_back_to_complete_rows_and_says_so_in_one_line(workdir, tmpdir_env, tmp_path):
+    kept = tmp_path / "kept"
+    done = in_a_small_filesystem(
+        f'cd {workdir} && TMPDIR={tmpdir_env} {sys.executable} -m cosim run lane-change --out "$SMALL/r"; '
+        f'status=$?; cp -r "$SMALL/r" {kept}; exit $status')
+    one_line_error(done, 1, "lane-change.csv: cannot write the row at t = ")
+    assert "(No space left on device)" in done.stderr and "it holds the header and the " in done.stderr
+    header, rows = read_csv(kept / "lane-change.csv")
+    assert f"complete rows to t = {rows[-1][0]!r} s" in done.stderr
+    assert 10 < len(rows) < 1001  # the disk was full before the end of the run
+    assert (kept / "lane-change.csv").read_text().endswith("\n")
+    if (kept / "lane-change.json").exists():
+        summary = json.loads((kept / "lane-change.json").read_text())
+        assert summary["status"] == "error" and summary["end_time"] == rows[-1][0]
+        assert "the summary of the rows written is in" in done.stderr
+    else:
+        assert "lane-change.json: not written (No space left on device)" in done.stderr
+    assert not [p.name for p in kept.iterdir() if p.name not in ("lane-change.csv", "lane-change.json")]
+    assert leftovers(tmpdir_env) == []
+    assert_prefix_of_a_complete_run(workdir, tmpdir_env, header, rows)
+
+
+# -- 21. the standard output, the environment, long names, deep files ----------------------------------------
+@pytest.mark.parametrize("command", [("list",), ("run", "lane-change", "--stop-time", "0.2", "--out", "to-full")])
+def test_a_full_standard_output_is_one_line(workdir, tmpdir_env, command):
+    with open("/dev/full", "w") as full:
+        done = subprocess.run([sys.executable, "-m", "cosim", *command], stdout=full, stderr=subprocess.PIPE,
+                              text=True, cwd=workdir, env=env_with(tmpdir_env), timeout=300, check=False)
+    one_line_error(done, 1, "cannot write to the standard output (No space left on device)")
+    assert len(done.stderr.strip().splitlines()) == 1
+    if command[0] == "run":  # the results were written before the report
+        assert json.loads((workdir / "to-full" / "lane-change.json").read_text())["status"] == "completed"
+
+
+def test_an_unknown_matplotlib_backend_of_the_environment_does_not_apply(workdir, tmpdir_env):
+    done = run_cli("run", "lane-change", "--stop-time", "0.2", "--out", "backend", cwd=workdir,
+                   env={**env_with(tmpdir_env), "MPLBACKEND": "garbage"})
+    assert done.returncode == 0, done.stderr
+    assert (workdir / "backend" / "lane-change_time.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_names_too_long_for_the_results_are_refused_before_the_run(workdir, tmpdir_env):
+    long_out = "o" * 300
+    one_line_error(cli("run", "lane-change", "--out", long_out, cwd=workdir, tmp=tmpdir_env), 2,
+                   f"--out {long_out}: cannot write results there (File name too long)")
+    stem = "s" * 248  # <stem>.csv fits in 255 bytes, <stem>_time.png does not
+    write_scenario(workdir, stem, "")
+    done = cli("run", f"{stem}.toml", "--out", "long-name", cwd=workdir, tmp=tmpdir_env)
+    one_line_error(done, 2, "the name makes results' file names too long")
+    assert f"{stem}_time.png"[:40] in done.stderr and "more than the 255 a file name may have" in done.stderr
+    assert list((workdir / "long-name").iterdir()) == []  # refused before anything was written
+    assert leftovers(tmpdir_env) == []
+
+
 def test_a_table_nested_5000_deep_is_one_line(workdir, tmpdir_env):
     path = workdir / "deep.toml"
     path.write_text('stop_time = 1.0\nstep = 0.01\n[parameters]\n' + "a." * 5000 + "b = 1\n", encoding="utf-8")
