@@ -30,8 +30,8 @@ from typing import Any, TextIO
 from .errors import CosimError, ResultsError
 from .master import RunResult
 
-__all__ = ["CsvStream", "LineFile", "check_folder", "csv_text", "file_name_problem", "hold", "summary",
-           "write_csv", "write_summary", "write_whole"]
+__all__ = ["CsvLines", "CsvStream", "LineFile", "check_folder", "csv_text", "file_name_problem", "hold",
+           "summary", "write_csv", "write_summary", "write_whole"]
 
 
 def check_folder(folder: str | Path) -> Path:
@@ -182,14 +182,15 @@ def write_whole(path: Path, write: Callable[[Path], Any]) -> Path:
     return path
 
 
-class _Lines:
-    """CSV lines as text, one at a time (one writer and buffer for every line)."""
+class CsvLines:
+    """CSV lines as text, one at a time (one writer and buffer for every line): ``lines(fields)``."""
 
-    def __init__(self) -> None:
+    def __init__(self, quoting: int = csv.QUOTE_NONNUMERIC) -> None:
         self._buffer = io.StringIO()
-        self._writer = csv.writer(self._buffer, quoting=csv.QUOTE_NONNUMERIC, lineterminator="\n")
+        self._writer = csv.writer(self._buffer, quoting=quoting, lineterminator="\n")
 
     def __call__(self, fields: list[Any]) -> str:
+        """The line of ``fields``, its newline included."""
         self._buffer.seek(0)
         self._buffer.truncate()
         self._writer.writerow(fields)
@@ -211,7 +212,7 @@ class CsvStream:
         self.path = path
         self._text = file  # a text stream instead of the file (csv_text)
         self._file: LineFile | None = None
-        self._line = _Lines()
+        self._line = CsvLines()
         self.rows = 0
         self.last_time: float | None = None
 

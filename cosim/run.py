@@ -254,6 +254,23 @@ def _pictures(result: RunResult, folder: Path, sc: Any, *, plot: bool, animate: 
     return drawn
 
 
+def _sweep_after(err: ResultsError, sw: Any, rows: list[dict[str, Any]], table: Path, summary: Path,
+                 text: str) -> None:
+    """After a sweep's results could not be written: the table in case order and the summary, if they fit."""
+    from . import sweep_report
+
+    try:
+        sweep_report.write_table(sw, rows, table)
+    except ResultsError:
+        err.also(f"{table.name} keeps its {len(rows)} rows in the order the cases finished")
+    else:
+        err.also(f"{table.name} holds the {len(rows)} cases finished")
+    try:
+        results.write_whole(summary, lambda temporary: temporary.write_text(text, encoding="utf-8"))
+    except ResultsError as failed:
+        err.also(str(failed))
+
+
 @dataclass(frozen=True)
 class SweepOutputs:
     """Files a sweep wrote."""
@@ -288,7 +305,16 @@ def run_sweep(sweep: str, *, out: str | Path = "results", scheduler: str | None 
     progress : callable, optional
         Called with (cases done, cases).
     stop : callable, optional
-        Asked after each case; a reason ends the sweep with the finished rows.
+        Asked after each case and while waiting for one; a reason ends the
+        sweep with the finished rows (exit 130/143/129 on the command line).
+
+    The table is written as the cases finish (each row whole, in the order
+    they finish: a killed sweep leaves every finished case's row), and put
+    in case order when the sweep ends; the summary and the picture are
+    written whole.  The results folder is held as for :func:`run_scenario`.
+    A row or file that cannot be written (a full disk) ends the sweep with
+    :class:`~cosim.errors.ResultsError` (exit 1), saying what the table
+    holds and whether the summary was written.
     """
     import json
     import time
@@ -298,29 +324,53 @@ def run_sweep(sweep: str, *, out: str | Path = "results", scheduler: str | None 
 
     folder = results.check_folder(out)
     sw = load_sweep(sweep)
+    _check_names(folder, sw.name, [".csv", ".json", ".png", f"/case-{max(sw.count() - 1, 0)}.csv"])
     if workers is not None and workers < 1:
         msg = f"--workers {workers}: must be at least 1"
         raise CosimError(msg)
     path = _system_path(sw.scenario.system, ssp, dist)
+    n_cases = sw.count()
+    series: list[Path] = []
+    written: list[dict[str, Any]] = []  # the rows in the table
+
+    def finished(row: dict[str, Any]) -> None:  # each row at once, and its series, kept out of memory
+        if keep_series and (case_series := sweep_report.write_series(row, folder / sw.name)) is not None:
+            series.append(case_series)
+            del row["series"]
+        table.row(row)
+        written.append(row)
+
     started = time.perf_counter()
-    rows = run_cases(sw, path, scheduler=scheduler, workers=workers, keep_series=keep_series,
-                     progress=progress, stop=stop)
-    wall = time.perf_counter() - started
-    reason = stop() if stop is not None else None
-    n_cases = len(sw.cases())
-    table = sweep_report.write_table(sw, rows, folder / f"{sw.name}.csv")
-    series = sweep_report.write_series(rows, folder / sw.name) if keep_series else []
-    statuses: dict[str, int] = {}
-    for row in rows:
-        statuses[row["status"]] = statuses.get(row["status"], 0) + 1
-    summary = folder / f"{sw.name}.json"
-    summary.write_text(json.dumps({
-        "sweep": sw.name, "description": sw.description, "scenario": sw.scenario_ref,
-        "status": "interrupted" if reason and len(rows) < n_cases else "completed",
-        "cases": n_cases, "finished": len(rows), "statuses": statuses,
-        "fell": sum(bool(r.get("fell")) for r in rows), "wall_time": wall,
-        "cases_per_second": len(rows) / wall if wall > 0 else None,
-        "scheduler": scheduler or f"local cluster, {workers or os.cpu_count()} workers",
-    }, indent=2) + "\n", encoding="utf-8")
-    picture = sweep_report.plot_sweep(sw, rows, folder / f"{sw.name}.png")
-    return rows, SweepOutputs(table=table, summary=summary, picture=picture, series=series)
+    rows: list[dict[str, Any]] = []
+    with results.hold(folder):
+        table = sweep_report.TableStream(sw, folder / f"{sw.name}.csv")
+        failure: ResultsError | None = None
+        try:
+            rows = run_cases(sw, path, scheduler=scheduler, workers=workers, keep_series=keep_series,
+                             progress=progress, stop=stop, on_row=finished)
+        except ResultsError as err:  # a full disk: the table holds the rows written
+            failure = err
+            rows = sorted(written, key=lambda row: row["case"])
+        finally:
+            table.close()
+        wall = time.perf_counter() - started
+        statuses: dict[str, int] = {}
+        for row in rows:
+            statuses[row["status"]] = statuses.get(row["status"], 0) + 1
+        status = "error" if failure else "interrupted" if len(rows) < n_cases else "completed"
+        text = json.dumps({
+            "sweep": sw.name, "description": sw.description, "scenario": sw.scenario_ref,
+            "status": status, "message": str(failure) if failure else "",
+            "cases": n_cases, "finished": len(rows), "statuses": statuses,
+            "fell": sum(bool(r.get("fell")) for r in rows), "wall_time": wall,
+            "cases_per_second": len(rows) / wall if wall > 0 else None,
+            "scheduler": scheduler or f"local cluster, {workers or os.cpu_count()} workers",
+        }, indent=2) + "\n"
+        summary = folder / f"{sw.name}.json"
+        if failure is not None:
+            _sweep_after(failure, sw, rows, table.path, summary, text)
+            raise failure
+        sweep_report.write_table(sw, rows, table.path)  # in case order
+        results.write_whole(summary, lambda temporary: temporary.write_text(text, encoding="utf-8"))
+        picture = sweep_report.plot_sweep(sw, rows, folder / f"{sw.name}.png")
+    return rows, SweepOutputs(table=table.path, summary=summary, picture=picture, series=series)

@@ -28,7 +28,11 @@ A sweep file (TOML) names a scenario and its axes::
     lines = "weave-capsize"              # the linear weave and capsize speeds on the speed axis
 
 The cases are the product of the grid and list axes (first axis slowest),
-crossed with the random samples (drawn with numpy's PCG64 from the seed).
+crossed with the random samples (drawn with numpy's PCG64 from the seed);
+at most ``MAX_CASES`` = 100 000 of them (a sweep file asking for more is
+refused before anything runs: at 2-3 cases a second on two cores that is
+half a day already).  They are made one by one as the sweep submits them,
+at most ``IN_FLIGHT`` = 256 at a time.
 Each case is one co-simulation through the same master as ``run``
 (:func:`cosim.master.prepare` and :func:`cosim.master.simulate`): its row
 is the same whether it runs alone, in a local cluster or on any Dask
@@ -47,6 +51,7 @@ import shlex
 import shutil
 import time
 import tomllib
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from decimal import Decimal
 from pathlib import Path
@@ -60,8 +65,11 @@ from .results import csv_text
 from .scenario import Scenario, load_scenario
 from .workdir import new_folder, remove_stale
 
-__all__ = ["METRICS", "SWEEP_DIR", "Case", "Sweep", "case_metrics", "list_sweeps", "load_sweep",
-           "run_case", "run_cases"]
+__all__ = ["IN_FLIGHT", "MAX_CASES", "METRICS", "SWEEP_DIR", "Case", "Sweep", "case_metrics", "connect",
+           "list_sweeps", "load_sweep", "run_case", "run_cases"]
+
+MAX_CASES = 100_000  # cases of one sweep
+IN_FLIGHT = 256  # cases submitted and not yet finished, at most
 
 SWEEP_DIR = Path(__file__).parent / "sweeps"
 METRICS = ("fell", "fall_time", "max_abs_roll", "final_abs_roll", "recovered", "final_lateral_error",
@@ -107,23 +115,31 @@ class Sweep:
     metric: str = "fell"
     lines: str = ""
 
-    def cases(self) -> list[Case]:
-        """Every case, numbered from 0."""
+    def count(self) -> int:
+        """How many cases there are (without making them)."""
+        return math.prod(len(v) for v in self.axes.values() if v is not None) * (self.samples if self.random
+                                                                                 else 1)
+
+    def iter_cases(self) -> Iterator[Case]:
+        """Every case, numbered from 0, made one at a time."""
         grid = [(k, v) for k, v in self.axes.items() if v is not None]
         names = [k for k, _ in grid]
-        combos = list(itertools.product(*(v for _, v in grid))) if grid else [()]
         draws: list[dict[str, float]] = [{}]
         if self.random:
             rng = np.random.Generator(np.random.PCG64(self.seed))
             draws = [{k: float(rng.uniform(low, high)) for k, (low, high) in self.random.items()}
                      for _ in range(self.samples)]
-        out = []
-        for combo in combos:
+        index = 0
+        for combo in itertools.product(*(v for _, v in grid)):
             for draw in draws:
                 values = dict(self.fixed) | dict(zip(names, combo)) | draw
                 values |= {tied: values[axis] for tied, axis in self.ties.items()}
-                out.append(Case(len(out), values))
-        return out
+                yield Case(index, values)
+                index += 1
+
+    def cases(self) -> list[Case]:
+        """Every case, numbered from 0."""
+        return list(self.iter_cases())
 
     def command(self, case: Case) -> str:
         """The command line that runs ``case`` alone."""
@@ -153,6 +169,10 @@ def _axis(key: str, spec: Any, where: str, problems: list[str]) -> tuple[Any, ..
         if not (finite and isinstance(num, int) and not isinstance(num, bool) and num >= 1):
             problems.append(f"{where}: axes.{key}: from and to must be finite numbers, "
                             "num a positive integer")
+            return ()
+        if num > MAX_CASES:
+            problems.append(f"{where}: axes.{key}: num = {num}: more than the {MAX_CASES} cases a sweep "
+                            "may have (cosim.sweep.MAX_CASES)")
             return ()
         if num == 1:
             return (float(low),)
@@ -239,6 +259,15 @@ def parse_sweep(data: dict[str, Any], name: str, where: str, base: Path | None =
     lines = plot.get("lines", "") if isinstance(plot, dict) else ""
     if lines not in ("", "weave-capsize"):
         problems.append(f"{where}: plot.lines = {shown(lines)}: only 'weave-capsize'")
+    if random and isinstance(samples, int) and samples > MAX_CASES:
+        problems.append(f"{where}: random.samples = {samples}: more than the {MAX_CASES} cases a sweep "
+                        "may have (cosim.sweep.MAX_CASES)")
+        samples = 0
+    count = math.prod(len(v) for v in axes.values() if v is not None) * (samples if random else 1)
+    if count > MAX_CASES:
+        sizes = " x ".join(str(len(v) if v is not None else samples) for v in axes.values())
+        problems.append(f"{where}: {sizes} = {count} cases, more than the {MAX_CASES} a sweep may have "
+                        "(cosim.sweep.MAX_CASES)")
     if problems or scenario is None:
         raise ScenarioError("\n".join(problems))
     return Sweep(name=name, description=str(data.get("description", "")), scenario=scenario,
@@ -347,9 +376,76 @@ def run_case(sweep: Sweep, case: Case, ssp: bytes, digest: str, keep_series: boo
     return row
 
 
+def connect(scheduler: str, timeout: float = 10.0) -> Any:
+    """A Dask client of the scheduler at ``scheduler``, or a one-line error why not.
+
+    The address is checked first (a scheme Dask knows, a host and a port);
+    then a Dask handshake and an ``identity`` request, bounded as a whole by
+    ``timeout`` seconds, must come back from a scheduler before the client
+    connects: a port that accepts connections but never speaks Dask, or
+    speaks something else, is refused instead of hanging (Dask bounds only
+    the TCP connection) or failing on what it sent (a garbage frame length
+    was "Unable to allocate 3.01 EiB").
+
+    Raises
+    ------
+    CosimError
+        (exit status 2) Naming the address and what went wrong.
+    """
+    import asyncio
+
+    from distributed import Client
+    from distributed.comm import connect as comm_connect
+    from distributed.comm import parse_address
+    from distributed.comm.registry import get_backend
+
+    label = f"--scheduler {scheduler!r}"
+    if not scheduler.strip():
+        msg = f"{label}: give a Dask scheduler's address, e.g. tcp://127.0.0.1:8786"
+        raise CosimError(msg)
+    try:
+        scheme, location = parse_address(scheduler)
+        get_backend(scheme).get_address_host_port(location)
+    except (ValueError, TypeError) as err:
+        msg = f"{label}: not a Dask scheduler's address ({err}); e.g. tcp://127.0.0.1:8786"
+        raise CosimError(msg) from None
+
+    async def identity() -> Any:
+        comm = await comm_connect(scheduler, timeout=timeout)
+        try:
+            await comm.write({"op": "identity", "reply": True})
+            return await comm.read()
+        finally:
+            comm.abort()
+
+    try:
+        reply = asyncio.run(asyncio.wait_for(identity(), timeout))
+    except TimeoutError:
+        msg = f"{label}: no Dask scheduler answered within {timeout:g} s"
+        raise CosimError(msg) from None
+    except Exception as err:  # noqa: BLE001 - whatever the other end did: one line
+        text = " ".join(str(err).split())[:160]
+        msg = f"{label}: cannot connect to a Dask scheduler there ({type(err).__name__}: {text})"
+        raise CosimError(msg) from None
+    if not isinstance(reply, dict) or reply.get("type") != "Scheduler":
+        msg = f"{label}: answers, but not as a Dask scheduler"
+        raise CosimError(msg)
+    try:
+        return Client(scheduler, timeout=timeout)
+    except (OSError, TimeoutError) as err:
+        msg = f"{label}: cannot connect ({err})"
+        raise CosimError(msg) from None
+
+
 def run_cases(sweep: Sweep, ssp_path: Path, *, scheduler: str | None = None, workers: int | None = None,
-              keep_series: bool = False, progress: Any = None, stop: Any = None) -> list[dict[str, Any]]:
+              keep_series: bool = False, progress: Callable[[int, int], None] | None = None,
+              stop: Callable[[], str | None] | None = None,
+              on_row: Callable[[dict[str, Any]], None] | None = None) -> list[dict[str, Any]]:
     """Run every case on Dask; the rows in case order (finished ones only, if stopped).
+
+    The cases are made and submitted as the sweep goes, at most
+    ``IN_FLIGHT`` at a time; the sweep itself and the system package are
+    sent to the workers once.
 
     Parameters
     ----------
@@ -358,14 +454,21 @@ def run_cases(sweep: Sweep, ssp_path: Path, *, scheduler: str | None = None, wor
     ssp_path : Path
         The system package; its bytes go to every worker once.
     scheduler : str, optional
-        Address of a Dask scheduler (``tcp://host:8786``); None: a local
-        cluster of ``workers`` processes (default: one per core), one thread each.
+        Address of a Dask scheduler (``tcp://host:8786``, checked by
+        :func:`connect`); None: a local cluster of ``workers`` processes
+        (default: one per core), one thread each.
     keep_series : bool
         Return each case's time series (``row["series"]``).
     progress : callable, optional
         Called with (cases done, cases) after each case.
     stop : callable, optional
-        Asked after each case; a reason ends the sweep with the finished rows.
+        Asked after each case and while waiting for one (every 0.1 s); a
+        reason ends the sweep with the finished rows (the others are
+        cancelled).
+    on_row : callable, optional
+        Called with each row as its case finishes (in the order they
+        finish), e.g. to write it at once; what it raises ends the sweep
+        (the others cancelled) and goes to the caller.
     """
     import hashlib
 
@@ -375,40 +478,55 @@ def run_cases(sweep: Sweep, ssp_path: Path, *, scheduler: str | None = None, wor
     remove_stale()
     ssp = ssp_path.read_bytes()
     digest = hashlib.sha256(ssp).hexdigest()
-    cases = sweep.cases()
+    total = sweep.count()
     rows: dict[int, dict[str, Any]] = {}
     cluster = scratch = None
-    if scheduler is None:
+    client = connect(scheduler) if scheduler is not None else None
+    if client is None:
         scratch = new_folder("dask")  # the workers' scratch space
         with dask.config.set({"temporary-directory": scratch}):
             cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
                                    processes=True, dashboard_address=":0", silence_logs=logging.ERROR,
                                    scheduler_port=0, local_directory=scratch)
         client = Client(cluster)
-    else:
-        try:
-            client = Client(scheduler, timeout=10)
-        except OSError as err:
-            msg = f"--scheduler {scheduler}: cannot connect ({err})"
-            raise CosimError(msg) from None
+    pending: set[Any] = set()
     try:
-        shared = client.scatter(ssp, broadcast=True)
-        futures = [client.submit(run_case, sweep, case, shared, digest, keep_series, pure=False)
-                   for case in cases]
-        for future in as_completed(futures):
-            row = future.result()
-            rows[row["case"]] = row
-            if progress is not None:
-                progress(len(rows), len(cases))
+        shared = client.scatter(ssp, broadcast=True, hash=False)
+        shared_sweep = client.scatter(sweep, broadcast=True, hash=False)
+        cases = sweep.iter_cases()
+        finished = as_completed()
+
+        def submit() -> None:
+            while len(pending) < IN_FLIGHT and (case := next(cases, None)) is not None:
+                future = client.submit(run_case, shared_sweep, case, shared, digest, keep_series, pure=False)
+                pending.add(future)
+                finished.add(future)
+
+        submit()
+        while pending:
+            batch = finished.next_batch(block=False)
+            if not batch:
+                if stop is not None and stop():
+                    break
+                time.sleep(0.1)
+                continue
+            for future in batch:
+                pending.discard(future)
+                row = future.result()
+                rows[row["case"]] = row
+                if on_row is not None:
+                    on_row(row)
+                if progress is not None:
+                    progress(len(rows), total)
             if stop is not None and stop():
-                for pending in futures:
-                    pending.cancel()
                 break
+            submit()
     finally:
+        if pending:
+            client.cancel(list(pending))
         client.close()
         if cluster is not None:
             cluster.close()
             shutil.rmtree(scratch, ignore_errors=True)
             remove_stale()  # the workers' folders (each worker extracts the system once)
     return [rows[i] for i in sorted(rows)]
-

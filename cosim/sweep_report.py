@@ -3,7 +3,12 @@
 * ``<sweep>.csv``: ``case``, the values each case set (axes, then ties),
   ``status``, ``message``, the metrics of :data:`cosim.sweep.METRICS`,
   ``wall_time`` and ``command`` (the command that runs the case alone).
-  Empty cells where a metric does not apply.
+  Empty cells where a metric does not apply.  The table is written as the
+  cases finish (:class:`TableStream`: the header at once, then each row
+  whole, in the order the cases finish), so that a sweep that is killed
+  leaves the rows of every case it finished, a table that can be
+  continued; when the sweep ends (completed, interrupted or failed) it is
+  put in case order.
 * ``<sweep>/case-<n>.csv`` with ``--keep-series``: the time histories, as
   ``run`` writes them.
 * ``<sweep>.png``: for two axes a heat map of the sweep's metric (grid
@@ -21,10 +26,12 @@ from typing import Any
 
 import numpy as np
 
-from .plots import _title, pyplot
+from .errors import ResultsError
+from .plots import _title, pyplot, save
+from .results import CsvLines, LineFile, write_whole
 from .sweep import METRICS, Sweep
 
-__all__ = ["columns", "plot_sweep", "write_series", "write_table"]
+__all__ = ["TableStream", "columns", "plot_sweep", "write_series", "write_table"]
 
 
 def columns(sweep: Sweep) -> list[str]:
@@ -42,27 +49,49 @@ def _cell(value: Any) -> Any:
     return value
 
 
+class TableStream:
+    """The table written as the cases finish: the header at once, then each row whole as it comes.
+
+    Rows go to a :class:`~cosim.results.LineFile`: a killed sweep leaves
+    complete rows only, and a full disk cuts the table back to its last
+    complete row and raises :class:`~cosim.errors.ResultsError`.
+    """
+
+    def __init__(self, sweep: Sweep, path: Path) -> None:
+        self.path = path
+        self.names = columns(sweep)
+        self._line = CsvLines(csv.QUOTE_MINIMAL)
+        self._file = LineFile(path)
+        self._file.write(self._line(self.names))
+
+    def row(self, row: dict[str, Any]) -> None:
+        """One finished case."""
+        try:
+            self._file.write(self._line([_cell(row.get(n)) for n in self.names]))
+        except ResultsError:
+            msg = (f"{self.path}: cannot write the row of case {row.get('case')} ({self._file.failure}); "
+                   f"it holds the header and {self._file.lines - 1} complete rows")
+            raise ResultsError(msg) from None
+
+    def close(self) -> None:
+        """Close the file."""
+        self._file.close()
+
+
 def write_table(sweep: Sweep, rows: list[dict[str, Any]], path: Path) -> Path:
-    """Write the rows (in case order); returns ``path``."""
-    names = columns(sweep)
-    with path.open("w", newline="", encoding="utf-8") as f:
-        writer = csv.writer(f, lineterminator="\n")
-        writer.writerow(names)
-        for row in rows:
-            writer.writerow([_cell(row.get(n)) for n in names])
-    return path
+    """Write the rows (in case order), whole or not at all; returns ``path``."""
+    names, line = columns(sweep), CsvLines(csv.QUOTE_MINIMAL)
+    text = "".join([line(names), *(line([_cell(row.get(n)) for n in names]) for row in rows)])
+    return write_whole(path, lambda temporary: temporary.write_text(text, encoding="utf-8"))
 
 
-def write_series(rows: list[dict[str, Any]], folder: Path) -> list[Path]:
-    """Each case's time series (rows that carry one) as ``case-<n>.csv``."""
+def write_series(row: dict[str, Any], folder: Path) -> Path | None:
+    """A case's time series (if its row carries one) as ``case-<n>.csv``, whole; the file, else None."""
+    if "series" not in row:
+        return None
     folder.mkdir(parents=True, exist_ok=True)
-    written = []
-    for row in rows:
-        if "series" in row:
-            path = folder / f"case-{row['case']}.csv"
-            path.write_text(row["series"], encoding="utf-8")
-            written.append(path)
-    return written
+    path = folder / f"case-{row['case']}.csv"
+    return write_whole(path, lambda temporary: temporary.write_text(row["series"], encoding="utf-8"))
 
 
 def _numbers(rows: list[dict[str, Any]], key: str) -> np.ndarray:
@@ -132,6 +161,6 @@ def plot_sweep(sweep: Sweep, rows: list[dict[str, Any]], path: Path) -> Path | N
         ax.legend(loc="upper right", fontsize="small")
     ax.set_title(_title(sweep.description or sweep.name))
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save(fig, path, dpi=110)
     plt.close(fig)
     return path

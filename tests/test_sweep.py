@@ -7,6 +7,7 @@ benchmark bicycle, tests/data/meijaard2007.json).
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import dataclasses
 import json
@@ -211,3 +212,175 @@ def test_cli_sweep_writes_table_summary_and_map_and_an_interrupt_keeps_finished_
     rows = read_table(tmp_path / "cut" / "long.csv")
     assert 1 <= len(rows) < 80 and all(r["status"] == "completed" for r in rows)
     assert json.loads((tmp_path / "cut" / "long.json").read_text())["status"] == "interrupted"
+
+
+# -- limits, a killed sweep, a full disk, schedulers that are not ------------------------------------------------
+def test_a_sweep_of_more_cases_than_the_limit_is_refused_before_it_starts(tmp_path):
+    from cosim.sweep import MAX_CASES
+
+    too_many = {"bicycle.speed_start": {"from": 1, "to": 8, "num": 10_000_000}}
+    product = {"bicycle.speed_start": {"from": 1, "to": 8, "num": 1000},
+               "rider.maxRollReference": {"from": 0.1, "to": 0.3, "num": 1000}}
+    for axes, text in ((too_many, "axes.bicycle.speed_start: num = 10000000: more than the 100000 cases"),
+                       (product, f"1000 x 1000 = 1000000 cases, more than the {MAX_CASES} a sweep may have")):
+        with pytest.raises(ScenarioError, match=text):
+            sweep_of({"scenario": "lane-change", "axes": axes})
+    randoms = {"scenario": "lane-change", "axes": {"rider.maxRollReference": {"low": 0.1, "high": 0.3}},
+               "random": {"samples": MAX_CASES + 1}}
+    with pytest.raises(ScenarioError, match=f"random.samples = {MAX_CASES + 1}: more than the {MAX_CASES}"):
+        sweep_of(randoms)
+    at_most = sweep_of({"scenario": "lane-change", "axes": {"bicycle.speed_start": [4.0, 5.0, 6.0],
+                                                            "rider.maxRollReference": [0.1, 0.2]}})
+    assert at_most.count() == len(at_most.cases()) == 6
+    path = tmp_path / "huge.toml"
+    path.write_text('scenario = "lane-change"\n[axes]\n"bicycle.speed_start" = {from = 1, to = 8, num = 10000000}\n',
+                    encoding="utf-8")
+    done = subprocess.run([sys.executable, "-m", "cosim", "sweep", str(path), "--out", str(tmp_path / "out")],
+                          capture_output=True, text=True, timeout=120, check=False)
+    assert done.returncode == 2 and "Traceback" not in done.stderr
+    assert done.stderr.strip() == ("error: huge.toml: axes.bicycle.speed_start: num = 10000000: more than the "
+                                   f"{MAX_CASES} cases a sweep may have (cosim.sweep.MAX_CASES)")
+
+
+def expected_cell(value) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return str(value)
+
+
+def test_a_killed_sweep_leaves_a_table_of_its_finished_cases(system, tmp_path, monkeypatch):
+    import tempfile
+
+    from cosim.sweep import run_case
+
+    monkeypatch.setenv("TMPDIR", str(tmp_path))
+    monkeypatch.setattr(tempfile, "tempdir", None)  # the reference cases below extract into tmp_path
+
+    sweep_file = tmp_path / "killed.toml"
+    sweep_file.write_text('scenario = "lane-change"\nstop_time = 1.0\n'
+                          '[axes]\n"bicycle.speed_start" = {from = 3.0, to = 6.0, num = 60}\n', encoding="utf-8")
+    proc = subprocess.Popen([sys.executable, "-m", "cosim", "sweep", str(sweep_file), "--ssp", str(system),
+                             "--workers", "2", "--out", str(tmp_path / "out")], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        assert proc.stderr is not None
+        for line in proc.stderr:  # a line at the first case, then at every tenth
+            if line.strip() == "6/60 cases":
+                break
+        else:
+            pytest.fail("the sweep ended before a tenth of its cases")
+        proc.kill()  # the sweep's own process, at once
+        proc.wait(timeout=60)
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)  # its local cluster's workers (the session started for it)
+    table = tmp_path / "out" / "killed.csv"
+    assert table.read_text().endswith("\n")
+    rows = read_table(table)
+    assert len(rows) >= 6  # every case reported finished has its row
+    header = table.read_text().splitlines()[0].split(",")
+    assert all(None not in r and len(r) == len(header) for r in rows)  # complete rows only
+    sweep = load_sweep(str(sweep_file))
+    cases = {c.index: c for c in sweep.cases()}
+    ssp = Path(system).read_bytes()
+    for got in rows[:6]:
+        want = run_case(sweep, cases[int(got["case"])], ssp, "reference")  # the same case, alone
+        for key, value in want.items():
+            if key != "wall_time":
+                assert got[key] == expected_cell(value), (got["case"], key)
+
+
+def test_a_full_disk_during_a_sweep_keeps_its_complete_rows_and_says_so(system, tmp_path):
+    import shutil
+
+    if shutil.which("unshare") is None:
+        pytest.skip("no unshare(1)")
+    prefix = ["unshare", "--mount"] + ([] if os.geteuid() == 0 else ["--map-root-user"])
+    if subprocess.run([*prefix, "true"], capture_output=True, check=False).returncode != 0:
+        pytest.skip("cannot make a mount namespace here")
+    sweep_file = tmp_path / "full.toml"
+    sweep_file.write_text('scenario = "lane-change"\nstop_time = 0.2\n'
+                          '[axes]\n"bicycle.speed_start" = {from = 3.0, to = 6.0, num = 40}\n', encoding="utf-8")
+    kept = tmp_path / "kept"
+    script = (f'SMALL=$(mktemp -d) && mount -t tmpfs -o size=8k tmpfs "$SMALL" && '
+              f'TMPDIR={tmp_path} {sys.executable} -m cosim sweep {sweep_file} --ssp {system} --workers 2 '
+              f'--out "$SMALL/out"; status=$?; cp -r "$SMALL/out" {kept}; exit $status')
+    done = subprocess.run([*prefix, "sh", "-c", script], capture_output=True, text=True, timeout=600, check=False)
+    assert done.returncode == 1, done.stderr
+    errors = [line for line in done.stderr.splitlines() if line.startswith("error: ")]
+    assert len(errors) == 1 and "Traceback" not in done.stderr, done.stderr
+    assert "full.csv: cannot write the row of case " in errors[0] and "(No space left on device)" in errors[0]
+    table = kept / "full.csv"
+    assert table.read_text().endswith("\n")
+    rows = read_table(table)
+    header = table.read_text().splitlines()[0].split(",")
+    assert 0 < len(rows) < 40 and all(None not in r and len(r) == len(header) for r in rows)
+    assert f"it holds the header and {len(rows)} complete rows" in errors[0]
+    assert len({r["case"] for r in rows}) == len(rows) and all(r["status"] == "completed" for r in rows)
+    if (kept / "full.json").exists():
+        assert json.loads((kept / "full.json").read_text())["finished"] == len(rows)
+    else:
+        assert "full.json: not written (No space left on device)" in errors[0]
+    assert not [p.name for p in kept.iterdir() if ".partial" in p.name]
+
+
+class FakeScheduler:
+    """A TCP server on the loopback that accepts connections and never speaks Dask (silent, or garbage)."""
+
+    def __init__(self, garbage: bool) -> None:
+        import threading
+
+        self.server = socket.socket()
+        self.server.bind(("127.0.0.1", 0))
+        self.server.listen(8)
+        self.server.settimeout(0.2)
+        self.address = f"tcp://127.0.0.1:{self.server.getsockname()[1]}"
+        self.garbage, self.done, self.held = garbage, threading.Event(), []
+        self.thread = threading.Thread(target=self.serve, daemon=True)
+        self.thread.start()
+
+    def serve(self) -> None:
+        deadline = time.monotonic() + 120
+        while not self.done.is_set() and time.monotonic() < deadline:
+            try:
+                conn, _ = self.server.accept()
+            except OSError:
+                continue
+            self.held.append(conn)
+            if self.garbage:
+                conn.sendall(b"HTTP/1.1 200 OK\r\n\r\n" + b"\xff" * 64)
+
+    def close(self) -> None:
+        self.done.set()
+        self.thread.join(timeout=10)
+        for conn in self.held:
+            conn.close()
+        self.server.close()
+
+
+@pytest.mark.parametrize(("address", "text"), [
+    ("", "give a Dask scheduler's address"),
+    ("garbage", "not a Dask scheduler's address (missing port number"),
+    ("http://127.0.0.1:1", "not a Dask scheduler's address (unknown address scheme 'http'"),
+    ("foo://bar", "not a Dask scheduler's address (unknown address scheme 'foo'"),
+    ("silent", "no Dask scheduler answered within 10 s"),
+    ("garbage-server", "cannot connect to a Dask scheduler there"),
+])
+def test_an_address_where_no_dask_scheduler_answers_is_one_line(system, tmp_path, address, text):
+    fake = FakeScheduler(garbage=address == "garbage-server") if address in ("silent", "garbage-server") else None
+    try:
+        given = fake.address if fake else address
+        sweep_file = tmp_path / "two.toml"
+        sweep_file.write_text('scenario = "lane-change"\nstop_time = 0.2\n[axes]\n"bicycle.speed_start" = [4.0, 5.0]\n',
+                              encoding="utf-8")
+        done = subprocess.run([sys.executable, "-m", "cosim", "sweep", str(sweep_file), "--ssp", str(system),
+                               "--scheduler", given, "--out", str(tmp_path / "out")], capture_output=True,
+                              text=True, timeout=120, check=False)
+    finally:
+        if fake:
+            fake.close()
+    assert done.returncode == 2, done.stderr
+    assert "Traceback" not in done.stderr
+    assert done.stderr.startswith(f"error: --scheduler {given!r}: {text}") and done.stderr.count("\n") == 1
