@@ -6,8 +6,10 @@ problem on stderr with a non-zero exit status, never as a traceback: every
 failure reaches one printer (:func:`main`), which turns a
 :class:`~cosim.errors.CosimError` into its lines and status, a failure to
 write the standard output (a full disk, ``> /dev/full``) into one line and
-status 1 (a closed pipe ends quietly), and anything unexpected into one line
-naming it and status 1.
+status 1 (a closed pipe ends quietly), any other ``OSError`` (a file or name
+the system refuses, e.g. one too long to look up) into one line naming the
+file and status 2, and anything unexpected into one line naming it and
+status 1.
 
 SIGINT, SIGTERM and SIGHUP are requests to stop (:class:`_Interrupts`): the
 run ends at its next check point with the results so far, and the exit
@@ -25,7 +27,7 @@ from collections.abc import Callable
 from typing import Any, Self
 
 from .dist import build_dist
-from .errors import CosimError
+from .errors import CosimError, shown
 from .run import bundled_parameter_sets, run_scenario
 from .scenario import list_scenarios, load_scenario
 
@@ -293,6 +295,10 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:  # a SIGINT outside the handler's time (before it is set up, or after)
         print("error: interrupted", file=sys.stderr)
         return _SIGNAL_EXIT[signal.SIGINT]
+    except OSError as err:  # a file or name given that the system refuses (e.g. a name too long to look up)
+        where = f"{shown(str(err.filename), 80)}: " if err.filename is not None else ""
+        print(f"error: {where}{err.strerror or err}", file=sys.stderr)
+        return 2
     except RecursionError:
         print("error: the input is nested too deeply to be handled", file=sys.stderr)
         return 2

@@ -83,15 +83,21 @@ def hold(folder: Path) -> Iterator[Path]:
 
 
 def file_name_problem(folder: Path, names: list[str]) -> str | None:
-    """Why one of the files ``names`` cannot be made in ``folder`` (a name or path too long), or None."""
+    """Why one of the files ``names`` cannot be made in ``folder`` (a name or path too long), or None.
+
+    A name may hold ``/`` (a file in a folder of its own); each part must fit ``NAME_MAX`` (255 bytes
+    on Linux), the whole path ``PATH_MAX`` (4096).
+    """
     try:
         name_max = os.pathconf(folder, "PC_NAME_MAX")
     except (OSError, ValueError):
         name_max = 255
     for name in names:
-        size = len(os.fsencode(name))
-        if size > name_max:
-            return f"{name[:40]}... is {size} bytes long, more than the {name_max} a file name may have there"
+        for part in name.split("/"):  # a name may be a file in a folder of its own (a sweep's series)
+            size = len(os.fsencode(part))
+            if size > name_max:
+                return (f"{part[:40]}... is {size} bytes long, more than the {name_max} a file name may "
+                        "have there")
         if len(os.fsencode(str(folder.absolute() / name))) >= 4096:
             return f"{folder / name[:40]}... would be a path longer than the 4096 bytes a path may have"
     return None

@@ -677,6 +677,9 @@ def test_names_too_long_for_the_results_are_refused_before_the_run(workdir, tmpd
     assert f"{stem}_time.png"[:40] in done.stderr and "more than the 255 a file name may have" in done.stderr
     assert list((workdir / "long-name").iterdir()) == []  # refused before anything was written
     assert leftovers(tmpdir_env) == []
+    missing = "m" * 300  # no such file, and too long a name to look up as a bundled scenario
+    one_line_error(cli("run", f"{missing}.toml", "--out", "long-name", cwd=workdir, tmp=tmpdir_env), 2,
+                   "File name too long")
 
 
 def test_a_table_nested_5000_deep_is_one_line(workdir, tmpdir_env):
