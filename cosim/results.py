@@ -31,7 +31,7 @@ from .errors import CosimError, ResultsError
 from .master import RunResult
 
 __all__ = ["CsvLines", "CsvStream", "LineFile", "check_folder", "csv_text", "file_name_problem", "hold",
-           "summary", "write_csv", "write_summary", "write_whole"]
+           "summary", "write_csv", "write_summary", "write_text_whole", "write_whole"]
 
 
 def check_folder(folder: str | Path) -> Path:
@@ -188,6 +188,11 @@ def write_whole(path: Path, write: Callable[[Path], Any]) -> Path:
     return path
 
 
+def write_text_whole(path: Path, text: str) -> Path:
+    """:func:`write_whole` of a text (UTF-8); returns ``path``."""
+    return write_whole(path, lambda temporary: temporary.write_text(text, encoding="utf-8"))
+
+
 class CsvLines:
     """CSV lines as text, one at a time (one writer and buffer for every line): ``lines(fields)``."""
 
@@ -311,4 +316,4 @@ def write_summary(result: RunResult, path: Path, description: str = "") -> Path:
     """Write :func:`summary` as JSON, whole or not at all (:func:`write_whole`); returns ``path``."""
     text = json.dumps(summary(result, description), indent=2) + "\n"
     path.parent.mkdir(parents=True, exist_ok=True)
-    return write_whole(path, lambda temporary: temporary.write_text(text, encoding="utf-8"))
+    return write_text_whole(path, text)

@@ -266,7 +266,7 @@ def _sweep_after(err: ResultsError, sw: Any, rows: list[dict[str, Any]], table: 
     else:
         err.also(f"{table.name} holds the {len(rows)} cases finished")
     try:
-        results.write_whole(summary, lambda temporary: temporary.write_text(text, encoding="utf-8"))
+        results.write_text_whole(summary, text)
     except ResultsError as failed:
         err.also(str(failed))
 
@@ -371,6 +371,6 @@ def run_sweep(sweep: str, *, out: str | Path = "results", scheduler: str | None 
             _sweep_after(failure, sw, rows, table.path, summary, text)
             raise failure
         sweep_report.write_table(sw, rows, table.path)  # in case order
-        results.write_whole(summary, lambda temporary: temporary.write_text(text, encoding="utf-8"))
+        results.write_text_whole(summary, text)
         picture = sweep_report.plot_sweep(sw, rows, folder / f"{sw.name}.png")
     return rows, SweepOutputs(table=table.path, summary=summary, picture=picture, series=series)

@@ -28,7 +28,7 @@ import numpy as np
 
 from .errors import ResultsError
 from .plots import _title, pyplot, save
-from .results import CsvLines, LineFile, write_whole
+from .results import CsvLines, LineFile, write_text_whole
 from .sweep import METRICS, Sweep
 
 __all__ = ["TableStream", "columns", "plot_sweep", "write_series", "write_table"]
@@ -82,7 +82,7 @@ def write_table(sweep: Sweep, rows: list[dict[str, Any]], path: Path) -> Path:
     """Write the rows (in case order), whole or not at all; returns ``path``."""
     names, line = columns(sweep), CsvLines(csv.QUOTE_MINIMAL)
     text = "".join([line(names), *(line([_cell(row.get(n)) for n in names]) for row in rows)])
-    return write_whole(path, lambda temporary: temporary.write_text(text, encoding="utf-8"))
+    return write_text_whole(path, text)
 
 
 def write_series(row: dict[str, Any], folder: Path) -> Path | None:
@@ -91,7 +91,7 @@ def write_series(row: dict[str, Any], folder: Path) -> Path | None:
         return None
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / f"case-{row['case']}.csv"
-    return write_whole(path, lambda temporary: temporary.write_text(row["series"], encoding="utf-8"))
+    return write_text_whole(path, row["series"])
 
 
 def _numbers(rows: list[dict[str, Any]], key: str) -> np.ndarray:

@@ -87,6 +87,23 @@ def run_cli(*args: str, cwd: Path, env: dict[str, str] | None = None, timeout: f
                           env=env, timeout=timeout, check=False)
 
 
+def in_a_small_filesystem(script: str, size: str = "200k") -> subprocess.CompletedProcess:
+    """``sh -c script`` in a private mount namespace where $SMALL is a new tmpfs of ``size``."""
+    import os
+    import shutil
+    import subprocess
+
+    if shutil.which("unshare") is None:
+        pytest.skip("no unshare(1)")
+    prefix = ["unshare", "--mount"] + ([] if os.geteuid() == 0 else ["--map-root-user"])
+    probe = subprocess.run([*prefix, "true"], capture_output=True, check=False)
+    if probe.returncode != 0:
+        pytest.skip(f"cannot make a mount namespace here: {probe.stderr.decode().strip()}")
+    script = (f'SMALL=$(mktemp -d) && mount -t tmpfs -o size={size} tmpfs "$SMALL" && export SMALL && '
+              f'( {script} ); status=$?; umount "$SMALL"; rmdir "$SMALL"; exit $status')
+    return subprocess.run([*prefix, "sh", "-c", script], capture_output=True, text=True, check=False, timeout=600)
+
+
 def energy_drift(params, t_end: float) -> float:
     """Relative change of the total energy over an unforced ride of ``t_end`` s (roll 0.05 rad, 5 m/s)."""
     from bicycle.simulator import Simulator

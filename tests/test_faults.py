@@ -18,7 +18,7 @@ import zipfile
 from pathlib import Path
 
 import pytest
-from conftest import run_cli
+from conftest import in_a_small_filesystem, run_cli
 
 pytestmark = pytest.mark.integration
 
@@ -610,21 +610,6 @@ def test_a_second_run_into_a_folder_another_run_writes_is_refused(workdir, tmpdi
 
 
 # -- 8. a full disk ----------------------------------------------------------------------------------------
-def in_a_small_filesystem(script: str, size: str = "200k") -> subprocess.CompletedProcess:
-    """``sh -c script`` in a private mount namespace where $SMALL is a new tmpfs of ``size``."""
-    import shutil
-
-    if shutil.which("unshare") is None:
-        pytest.skip("no unshare(1)")
-    prefix = ["unshare", "--mount"] + ([] if os.geteuid() == 0 else ["--map-root-user"])
-    probe = subprocess.run([*prefix, "true"], capture_output=True, check=False)
-    if probe.returncode != 0:
-        pytest.skip(f"cannot make a mount namespace here: {probe.stderr.decode().strip()}")
-    mount = f'SMALL=$(mktemp -d) && mount -t tmpfs -o size={size} tmpfs "$SMALL" && export SMALL && '
-    return subprocess.run([*prefix, "sh", "-c", mount + script], capture_output=True, text=True, check=False,
-                          timeout=600)
-
-
 def test_a_full_disk_cuts_the_csv_back_to_complete_rows_and_says_so_in_one_line(workdir, tmpdir_env, tmp_path):
     kept = tmp_path / "kept"
     done = in_a_small_filesystem(
@@ -687,3 +672,4 @@ def test_a_table_nested_5000_deep_is_one_line(workdir, tmpdir_env):
     path.write_text('stop_time = 1.0\nstep = 0.01\n[parameters]\n' + "a." * 5000 + "b = 1\n", encoding="utf-8")
     one_line_error(cli("run", str(path), "--out", "deep", cwd=workdir, tmp=tmpdir_env), 2,
                    "deep.toml: parameters.a.a = a table of 1 key: must be a finite number, a boolean or a string")
+

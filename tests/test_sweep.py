@@ -21,6 +21,8 @@ from pathlib import Path
 
 import pytest
 
+from conftest import in_a_small_filesystem
+
 from cosim.errors import ScenarioError
 from cosim.sweep import METRICS, case_metrics, load_sweep, parse_sweep, run_cases
 
@@ -293,21 +295,13 @@ def test_a_killed_sweep_leaves_a_table_of_its_finished_cases(system, tmp_path, m
 
 
 def test_a_full_disk_during_a_sweep_keeps_its_complete_rows_and_says_so(system, tmp_path):
-    import shutil
-
-    if shutil.which("unshare") is None:
-        pytest.skip("no unshare(1)")
-    prefix = ["unshare", "--mount"] + ([] if os.geteuid() == 0 else ["--map-root-user"])
-    if subprocess.run([*prefix, "true"], capture_output=True, check=False).returncode != 0:
-        pytest.skip("cannot make a mount namespace here")
     sweep_file = tmp_path / "full.toml"
     sweep_file.write_text('scenario = "lane-change"\nstop_time = 0.2\n'
                           '[axes]\n"bicycle.speed_start" = {from = 3.0, to = 6.0, num = 40}\n', encoding="utf-8")
     kept = tmp_path / "kept"
-    script = (f'SMALL=$(mktemp -d) && mount -t tmpfs -o size=8k tmpfs "$SMALL" && '
-              f'TMPDIR={tmp_path} {sys.executable} -m cosim sweep {sweep_file} --ssp {system} --workers 2 '
-              f'--out "$SMALL/out"; status=$?; cp -r "$SMALL/out" {kept}; exit $status')
-    done = subprocess.run([*prefix, "sh", "-c", script], capture_output=True, text=True, timeout=600, check=False)
+    done = in_a_small_filesystem(f'TMPDIR={tmp_path} {sys.executable} -m cosim sweep {sweep_file} --ssp {system} '
+                                 f'--workers 2 --out "$SMALL/out"; status=$?; cp -r "$SMALL/out" {kept}; exit $status',
+                                 size="8k")
     assert done.returncode == 1, done.stderr
     errors = [line for line in done.stderr.splitlines() if line.startswith("error: ")]
     assert len(errors) == 1 and "Traceback" not in done.stderr, done.stderr
