@@ -123,7 +123,12 @@ class Slave:
                               instanceName=instance_name)
         self._alive = True
         self.fatal = False  # after fmi2Fatal no function of the FMU may be called (FMI 2.0, 2.1.3)
-        self._call("fmi2Instantiate", self._fmu.instantiate, callbacks=self._callbacks, loggingOn=True)
+        try:
+            self._call("fmi2Instantiate", self._fmu.instantiate, callbacks=self._callbacks, loggingOn=True)
+        except BaseException:  # no instance to free: the copy this object made goes now
+            if self._own_dir:
+                shutil.rmtree(self.unzip_dir, ignore_errors=True)
+            raise
 
     # -- logging and status checks ---------------------------------------------------
     def _log(self, _env: Any, _name: bytes, status: int, category: bytes, message: bytes) -> None:

@@ -20,8 +20,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
-def loaded(system):
-    return read_ssp(system)
+def loaded(system, tmp_path_factory):
+    return read_ssp(system, tmp_path_factory.mktemp("loaded"))  # extracted there, not into /tmp for good
 
 
 def ride(loaded, scenario, *, stop_time=None, step=None, algorithm=None, overrides=None, without=()):

@@ -673,3 +673,21 @@ def test_a_table_nested_5000_deep_is_one_line(workdir, tmpdir_env):
     one_line_error(cli("run", str(path), "--out", "deep", cwd=workdir, tmp=tmpdir_env), 2,
                    "deep.toml: parameters.a.a = a table of 1 key: must be a finite number, a boolean or a string")
 
+
+def test_a_slave_that_cannot_be_instantiated_leaves_no_extracted_copy(workdir, tmp_path, monkeypatch):
+    import tempfile
+
+    from cosim.errors import FmuCallError
+    from cosim.fmu import Slave
+
+    ssp = repack(workdir / "dist" / "BicycleRider.ssp", tmp_path / "guid.ssp", "resources/Bicycle.fmu",
+                 lambda name, data: data.replace(b'guid="', b'guid="{0', 1) if name == "modelDescription.xml" else data)
+    with zipfile.ZipFile(ssp) as z:
+        (tmp_path / "Bicycle.fmu").write_bytes(z.read("resources/Bicycle.fmu"))
+    scratch = tmp_path / "scratch"
+    scratch.mkdir()
+    monkeypatch.setenv("TMPDIR", str(scratch))
+    monkeypatch.setattr(tempfile, "tempdir", None)
+    with pytest.raises(FmuCallError, match="bicycle: fmi2Instantiate failed"):
+        Slave(tmp_path / "Bicycle.fmu", "bicycle")  # extracts into a folder of its own
+    assert list(scratch.iterdir()) == []
