@@ -484,9 +484,12 @@ def run_cases(sweep: Sweep, ssp_path: Path, *, scheduler: str | None = None, wor
     client = connect(scheduler) if scheduler is not None else None
     if client is None:
         scratch = new_folder("dask")  # the workers' scratch space
+        # the workers' own logs stay quiet below CRITICAL: a case's failure is its row, and a worker still
+        # sending its heartbeat while the cluster closes (after a stop or a full disk) logs an ERROR with
+        # a traceback that is no failure of the sweep's
         with dask.config.set({"temporary-directory": scratch}):
             cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
-                                   processes=True, dashboard_address=":0", silence_logs=logging.ERROR,
+                                   processes=True, dashboard_address=":0", silence_logs=logging.CRITICAL,
                                    scheduler_port=0, local_directory=scratch)
         client = Client(cluster)
     pending: set[Any] = set()
