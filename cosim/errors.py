@@ -2,7 +2,25 @@
 
 from __future__ import annotations
 
-__all__ = ["ArchiveError", "CosimError", "FmuCallError", "FmuLoadError", "ScenarioError", "SspError"]
+from typing import Any
+
+__all__ = ["ArchiveError", "CosimError", "FmuCallError", "FmuLoadError", "ResultsError", "ScenarioError",
+           "SspError", "shown"]
+
+
+def shown(value: Any, limit: int = 60) -> str:
+    """A value from a user's file as a message shows it, in at most about ``limit`` characters.
+
+    A table is named as one and an array that holds tables or arrays by its
+    length, so that no value, however deep or long, costs more than a glance
+    (a repr of a table nested 5000 deep would exceed the recursion limit).
+    """
+    if isinstance(value, dict):
+        return f"a table of {len(value)} key{'s' if len(value) != 1 else ''}"
+    if isinstance(value, (list, tuple)) and any(isinstance(v, (dict, list, tuple)) for v in value):
+        return f"an array of {len(value)} values"
+    text = repr(value)
+    return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
 class CosimError(Exception):
@@ -14,9 +32,18 @@ class CosimError(Exception):
 
     exit_status = 2
 
+    def also(self, note: str) -> None:
+        """Add ``note`` to the message (still one line): e.g. what became of the results."""
+        self.args = (f"{self}; {note}",)
+
 
 class FmuCallError(CosimError):
     """An FMI call returned error or fatal (or discard where that means failure).
+
+    The message names the instance, the function, the status, the time and
+    the worst of what the FMU logged during the call (``messages``, worst
+    first; for a call fmpy refuses, e.g. fmi2Instantiate returning NULL,
+    fmpy's own text comes last), on one line.
 
     Its exit status is 2 (bad input) where an FMU refused, with fmi2Error,
     the values it was given before the run (setting them, or leaving
@@ -36,7 +63,7 @@ class FmuCallError(CosimError):
     def __init__(self, instance: str, function: str, status: str, time: float | None,
                  messages: list[str]) -> None:
         where = f" at t = {time:g} s" if time is not None else ""
-        detail = f": {messages[0]}" if messages else ""
+        detail = f": {' '.join(messages[0].split())}" if messages else ""  # one line, also for a traceback
         super().__init__(f"{instance}: {function} failed with status {status}{where}{detail}")
         self.instance = instance
         self.function = function
@@ -60,5 +87,11 @@ class ArchiveError(CosimError):
 
 class FmuLoadError(CosimError):
     """An FMU cannot be loaded: its binary for this platform is missing or not loadable."""
+
+    exit_status = 1
+
+
+class ResultsError(CosimError):
+    """A results file could not be written (a full disk, a file name too long): the run failed there."""
 
     exit_status = 1

@@ -123,7 +123,12 @@ class Slave:
                               instanceName=instance_name)
         self._alive = True
         self.fatal = False  # after fmi2Fatal no function of the FMU may be called (FMI 2.0, 2.1.3)
-        self._call("fmi2Instantiate", self._fmu.instantiate, callbacks=self._callbacks, loggingOn=True)
+        try:
+            self._call("fmi2Instantiate", self._fmu.instantiate, callbacks=self._callbacks, loggingOn=True)
+        except BaseException:  # no instance to free: the copy this object made goes now
+            if self._own_dir:
+                shutil.rmtree(self.unzip_dir, ignore_errors=True)
+            raise
 
     # -- logging and status checks ---------------------------------------------------
     def _log(self, _env: Any, _name: bytes, status: int, category: bytes, message: bytes) -> None:
@@ -134,9 +139,10 @@ class Slave:
             (category or b"").decode("utf-8", "replace"), text))
 
     def _problems(self, since: int) -> list[str]:
-        """Messages above ok logged since index ``since``, errors first."""
+        """Messages above ok logged since index ``since``, worst first (fatal, error, discard, warning)."""
+        rank = {"fatal": 0, "error": 1, "discard": 2, "warning": 3}
         new = [m for m in self.messages[since:] if m.status != "ok"]
-        return [m.text for m in sorted(new, key=lambda m: m.status != "error")]
+        return [m.text for m in sorted(new, key=lambda m: rank.get(m.status, 4))]
 
     def _call(self, function: str, method: Any, *args: Any, **kwargs: Any) -> Any:
         if self.fatal:
@@ -151,8 +157,11 @@ class Slave:
                                else str(err.status), self.time, self._problems(since)) from err
         except CosimError:
             raise
-        except Exception as err:  # ctypes or library loading problems
-            raise FmuCallError(self.name, function, "exception", self.time, [str(err)]) from err
+        except Exception as err:  # fmpy's own failures (fmi2Instantiate returned NULL), ctypes, loading
+            # what the FMU logged during the call says why; fmpy's text ("Failed to instantiate model") only
+            # that it failed
+            raise FmuCallError(self.name, function, "exception", self.time,
+                               [*self._problems(since), str(err)]) from err
 
     # -- variables -----------------------------------------------------------------
     def variable(self, name: str) -> ScalarVariable:

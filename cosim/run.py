@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 from collections.abc import Callable, Sequence
@@ -10,7 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from . import plots, results
-from .errors import CosimError, FmuCallError
+from .errors import CosimError, ResultsError
 from .master import Connection, RunResult, prepare, simulate
 from .scenario import load_scenario
 from .workdir import run_folder
@@ -158,48 +159,116 @@ def run_scenario(scenario: str, *, stop_time: float | None = None, step: float |
     progress : callable, optional
         Called with the fraction done after each step.
     stop : callable, optional
-        Asked at every communication point; a reason (e.g. ``"SIGINT"``)
+        Asked at every communication point (and between the FMI calls that
+        instantiate and initialize the FMUs); a reason (e.g. ``"SIGINT"``)
         ends the run there, status ``interrupted``, with its results so far.
+        Asked again before each picture and after each frame of the GIF: a
+        reason there stops the drawing, and the picture in progress is not
+        written (the command line's ``stop`` answers each signal once, so a
+        run interrupted while stepping still draws what ran, and a further
+        signal stops that).
 
     Returns
     -------
     RunResult, Outputs
-        What happened, and the files written.  The results folder is checked
-        first; the CSV is written as the run goes (every row flushed); the
-        FMUs and the system package are extracted into one run folder
-        (:mod:`cosim.workdir`), removed however the run ends.  When an FMI
-        call fails the results so far are written first, then the error is
-        raised.
+        What happened, and the files written (a picture not drawn: None).
+        The results folder is checked first, and held while the run writes
+        into it (:func:`cosim.results.hold`: another run into the same
+        folder is refused); the CSV is written as the run goes (each row
+        whole, :class:`cosim.results.CsvStream`); the JSON and the pictures
+        are each written whole or not at all; the FMUs and the system
+        package are extracted into one run folder (:mod:`cosim.workdir`),
+        removed however the run ends.  When an FMI call fails, or a row
+        cannot be written (a full disk), the summary of the results so far
+        is written first, if it can be, then the error is raised, saying
+        whether the summary was written.
     """
     folder = results.check_folder(out)
     sc = load_scenario(scenario)
+    _check_names(folder, sc.name, [".csv", ".json", "_time.png", "_path.png", ".gif"])
     files_given = parse_parameters(parameters)
     overrides = parse_set(set)
-    with run_folder() as work:
-        system = _system(sc.system, ssp, dist, work / "system")
-        plan = prepare(sc, system.fmus, [Connection(*c) for c in system.connections],
-                       system.parameters, stop_time=stop_time, step=step, algorithm=algorithm,
-                       overrides=overrides, without=tuple(without or ()), parameter_files=files_given)
-        stream = results.CsvStream(folder / f"{sc.name}.csv")
+    summary_path = folder / f"{sc.name}.json"
+    with contextlib.ExitStack() as held:
+        with run_folder() as work:
+            system = _system(sc.system, ssp, dist, work / "system")
+            plan = prepare(sc, system.fmus, [Connection(*c) for c in system.connections],
+                           system.parameters, stop_time=stop_time, step=step, algorithm=algorithm,
+                           overrides=overrides, without=tuple(without or ()), parameter_files=files_given)
+            held.enter_context(results.hold(folder))
+            stream = results.CsvStream(folder / f"{sc.name}.csv")
+            try:
+                result = simulate(plan, progress=progress, stop=stop, sink=stream, work_dir=work)
+            except CosimError as err:
+                partial = getattr(err, "result", None)
+                if partial is not None and partial.rows:
+                    _summary_after(err, partial, summary_path, sc.description)
+                raise
+            finally:
+                stream.close()
+        summary = results.write_summary(result, summary_path, sc.description)
+        pictures = _pictures(result, folder, sc, plot=plot, animate=animate, stop=stop)
+    return result, Outputs(csv=stream.path, summary=summary, **pictures)
+
+
+def _check_names(folder: Path, name: str, suffixes: list[str]) -> None:
+    """Refuse a name whose results' file names the folder cannot hold, before anything runs."""
+    problem = results.file_name_problem(folder, [name + suffix for suffix in suffixes])
+    if problem:
+        msg = f"{name[:40]}...: the name makes results' file names too long ({problem}); rename the file"
+        raise CosimError(msg)
+
+
+def _summary_after(err: CosimError, partial: RunResult, path: Path, description: str) -> None:
+    """The summary of a failed run's results so far, and what became of it added to ``err``'s line."""
+    try:
+        results.write_summary(partial, path, description)
+    except ResultsError as failed:
+        err.also(str(failed))
+    else:
+        if isinstance(err, ResultsError):
+            err.also(f"the summary of the rows written is in {path}")
+
+
+def _pictures(result: RunResult, folder: Path, sc: Any, *, plot: bool, animate: bool,
+              stop: Callable[[], str | None] | None) -> dict[str, Path | None]:
+    """The pictures of a run that recorded something, each whole; those not drawn (a stop, no rows) None."""
+    name, title = sc.name, sc.description
+    wanted: list[tuple[str, Path, Callable[[Path], Path]]] = []
+    if plot:
+        wanted += [("time_histories", folder / f"{name}_time.png",
+                    lambda path: plots.plot_time_histories(result, path, title)),
+                   ("top_view", folder / f"{name}_path.png",
+                    lambda path: plots.plot_path(result, path, title))]
+    if animate:
+        wanted.append(("animation", folder / f"{name}.gif",
+                       lambda path: plots.animate(result, path, stop=stop)))
+    drawn: dict[str, Path | None] = dict.fromkeys(("time_histories", "top_view", "animation"))
+    for key, path, draw in wanted if result.rows else ():
+        if stop is not None and stop():
+            break
         try:
-            result = simulate(plan, progress=progress, stop=stop, sink=stream, work_dir=work)
-        except FmuCallError as err:
-            partial = getattr(err, "result", None)
-            if partial is not None and partial.rows:
-                results.write_summary(partial, folder / f"{sc.name}.json", sc.description)
-            raise
-        finally:
-            stream.close()
-    files = Outputs(
-        csv=stream.path,
-        summary=results.write_summary(result, folder / f"{sc.name}.json", sc.description),
-        time_histories=plots.plot_time_histories(result, folder / f"{sc.name}_time.png",
-                                                 sc.description) if plot else None,
-        top_view=plots.plot_path(result, folder / f"{sc.name}_path.png", sc.description)
-        if plot else None,
-        animation=plots.animate(result, folder / f"{sc.name}.gif") if animate else None,
-    )
-    return result, files
+            drawn[key] = draw(path)
+        except plots.Stopped:
+            break
+    return drawn
+
+
+def _sweep_after(err: ResultsError, sw: Any, rows: list[dict[str, Any]], table: Path, summary: Path,
+                 text: str) -> None:
+    """After a sweep's results could not be written: the table in case order and the summary, if they fit."""
+    from . import sweep_report
+
+    try:
+        sweep_report.write_table(sw, rows, table)
+    except ResultsError:
+        err.also(f"{table.name} keeps its {len(rows)} rows in the order the cases finished")
+    else:
+        err.also(f"{table.name} holds the {len(rows)} cases finished")
+    try:
+        results.write_text_whole(summary, text)
+    except ResultsError as failed:
+        err.also(str(failed))
 
 
 @dataclass(frozen=True)
@@ -236,7 +305,16 @@ def run_sweep(sweep: str, *, out: str | Path = "results", scheduler: str | None 
     progress : callable, optional
         Called with (cases done, cases).
     stop : callable, optional
-        Asked after each case; a reason ends the sweep with the finished rows.
+        Asked after each case and while waiting for one; a reason ends the
+        sweep with the finished rows (exit 130/143/129 on the command line).
+
+    The table is written as the cases finish (each row whole, in the order
+    they finish: a killed sweep leaves every finished case's row), and put
+    in case order when the sweep ends; the summary and the picture are
+    written whole.  The results folder is held as for :func:`run_scenario`.
+    A row or file that cannot be written (a full disk) ends the sweep with
+    :class:`~cosim.errors.ResultsError` (exit 1), saying what the table
+    holds and whether the summary was written.
     """
     import json
     import time
@@ -246,29 +324,53 @@ def run_sweep(sweep: str, *, out: str | Path = "results", scheduler: str | None 
 
     folder = results.check_folder(out)
     sw = load_sweep(sweep)
+    _check_names(folder, sw.name, [".csv", ".json", ".png", f"/case-{max(sw.count() - 1, 0)}.csv"])
     if workers is not None and workers < 1:
         msg = f"--workers {workers}: must be at least 1"
         raise CosimError(msg)
     path = _system_path(sw.scenario.system, ssp, dist)
+    n_cases = sw.count()
+    series: list[Path] = []
+    written: list[dict[str, Any]] = []  # the rows in the table
+
+    def finished(row: dict[str, Any]) -> None:  # each row at once, and its series, kept out of memory
+        if keep_series and (case_series := sweep_report.write_series(row, folder / sw.name)) is not None:
+            series.append(case_series)
+            del row["series"]
+        table.row(row)
+        written.append(row)
+
     started = time.perf_counter()
-    rows = run_cases(sw, path, scheduler=scheduler, workers=workers, keep_series=keep_series,
-                     progress=progress, stop=stop)
-    wall = time.perf_counter() - started
-    reason = stop() if stop is not None else None
-    n_cases = len(sw.cases())
-    table = sweep_report.write_table(sw, rows, folder / f"{sw.name}.csv")
-    series = sweep_report.write_series(rows, folder / sw.name) if keep_series else []
-    statuses: dict[str, int] = {}
-    for row in rows:
-        statuses[row["status"]] = statuses.get(row["status"], 0) + 1
-    summary = folder / f"{sw.name}.json"
-    summary.write_text(json.dumps({
-        "sweep": sw.name, "description": sw.description, "scenario": sw.scenario_ref,
-        "status": "interrupted" if reason and len(rows) < n_cases else "completed",
-        "cases": n_cases, "finished": len(rows), "statuses": statuses,
-        "fell": sum(bool(r.get("fell")) for r in rows), "wall_time": wall,
-        "cases_per_second": len(rows) / wall if wall > 0 else None,
-        "scheduler": scheduler or f"local cluster, {workers or os.cpu_count()} workers",
-    }, indent=2) + "\n", encoding="utf-8")
-    picture = sweep_report.plot_sweep(sw, rows, folder / f"{sw.name}.png")
-    return rows, SweepOutputs(table=table, summary=summary, picture=picture, series=series)
+    rows: list[dict[str, Any]] = []
+    with results.hold(folder):
+        table = sweep_report.TableStream(sw, folder / f"{sw.name}.csv")
+        failure: ResultsError | None = None
+        try:
+            rows = run_cases(sw, path, scheduler=scheduler, workers=workers, keep_series=keep_series,
+                             progress=progress, stop=stop, on_row=finished)
+        except ResultsError as err:  # a full disk: the table holds the rows written
+            failure = err
+            rows = sorted(written, key=lambda row: row["case"])
+        finally:
+            table.close()
+        wall = time.perf_counter() - started
+        statuses: dict[str, int] = {}
+        for row in rows:
+            statuses[row["status"]] = statuses.get(row["status"], 0) + 1
+        status = "error" if failure else "interrupted" if len(rows) < n_cases else "completed"
+        text = json.dumps({
+            "sweep": sw.name, "description": sw.description, "scenario": sw.scenario_ref,
+            "status": status, "message": str(failure) if failure else "",
+            "cases": n_cases, "finished": len(rows), "statuses": statuses,
+            "fell": sum(bool(r.get("fell")) for r in rows), "wall_time": wall,
+            "cases_per_second": len(rows) / wall if wall > 0 else None,
+            "scheduler": scheduler or f"local cluster, {workers or os.cpu_count()} workers",
+        }, indent=2) + "\n"
+        summary = folder / f"{sw.name}.json"
+        if failure is not None:
+            _sweep_after(failure, sw, rows, table.path, summary, text)
+            raise failure
+        sweep_report.write_table(sw, rows, table.path)  # in case order
+        results.write_text_whole(summary, text)
+        picture = sweep_report.plot_sweep(sw, rows, folder / f"{sw.name}.png")
+    return rows, SweepOutputs(table=table.path, summary=summary, picture=picture, series=series)

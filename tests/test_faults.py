@@ -18,7 +18,7 @@ import zipfile
 from pathlib import Path
 
 import pytest
-from conftest import run_cli
+from conftest import in_a_small_filesystem, run_cli
 
 pytestmark = pytest.mark.integration
 
@@ -85,7 +85,7 @@ def assert_prefix_of_a_complete_run(workdir, tmp, header, rows):
         assert got == pytest.approx(want, rel=1e-12, abs=1e-12)
 
 
-@pytest.mark.parametrize(("sig", "status"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+@pytest.mark.parametrize(("sig", "status"), [(signal.SIGINT, 130), (signal.SIGTERM, 143), (signal.SIGHUP, 129)])
 def test_an_interrupt_ends_the_run_with_its_results_and_no_leftovers(workdir, tmpdir_env, sig, status):
     out = f"interrupted-{sig.name}"
     proc = start_long_run(workdir, tmpdir_env, out)
@@ -367,3 +367,327 @@ def test_help_documents_the_exit_statuses(workdir, tmpdir_env):
     done = cli("run", "--help", cwd=workdir, tmp=tmpdir_env)
     for status in ("0 ", "1 ", "2 ", "130", "143"):
         assert f"\n  {status}" in done.stdout
+
+
+# -- 19. archives whose members cannot be extracted as themselves ------------------------------------
+def patch_headers(path: Path, member: str, *, flags: int = 0, method: int | None = None) -> None:
+    """Set general-purpose flag bits and/or the compression method of ``member`` in both zip headers."""
+    import struct
+
+    data, name, pos = bytearray(path.read_bytes()), member.encode(), 0
+    while (at := data.find(name, pos)) >= 0:
+        for signature, offset, field in ((b"PK\x03\x04", 30, 6), (b"PK\x01\x02", 46, 8)):
+            header = at - offset
+            if header >= 0 and data[header:header + 4] == signature:
+                bits = struct.unpack_from("<H", data, header + field)[0]
+                struct.pack_into("<H", data, header + field, bits | flags)
+                if method is not None:
+                    struct.pack_into("<H", data, header + field + 2, method)
+        pos = at + 1
+    path.write_bytes(bytes(data))
+
+
+def hostile_zip(source: bytes, kind: str, under: str) -> tuple[bytes, str]:
+    """A copy of the zip ``source`` with one hostile member of ``kind`` under ``under``; and its name."""
+    import io
+    import stat
+    import tempfile
+
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(io.BytesIO(source)) as old, zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as new:
+        if kind == "file-then-folder":  # a file where the archive's folder is: first, so it would be written
+            new.writestr(under, b"a file")
+        for item in old.infolist():
+            new.writestr(item, old.read(item))
+        name = {"file-then-folder": under, "symlink": f"{under}/link", "encrypted": f"{under}/secret.bin",
+                "method-99": f"{under}/aes.bin", "path-max": f"{under}/" + "/".join(["d" * 200] * 25) + "/x",
+                "name-max": f"{under}/" + "n" * 300}[kind]
+        if kind == "symlink":
+            link = zipfile.ZipInfo(name)
+            link.create_system, link.external_attr = 3, (stat.S_IFLNK | 0o777) << 16
+            new.writestr(link, "/etc")
+            new.writestr(f"{name}/passwd", b"below the link")
+        elif kind != "file-then-folder":
+            new.writestr(name, b"data")
+    data = buffer.getvalue()
+    if kind in ("encrypted", "method-99"):
+        with tempfile.TemporaryDirectory() as folder:
+            path = Path(folder) / "archive.zip"
+            path.write_bytes(data)
+            patch_headers(path, name, flags=1 if kind == "encrypted" else 0,
+                          method=99 if kind == "method-99" else None)
+            data = path.read_bytes()
+    return data, name
+
+
+HOSTILE = ("file-then-folder", "symlink", "encrypted", "method-99", "path-max", "name-max")
+REASONS = {"file-then-folder": "is a file, but member 'resources/", "symlink": "is a symbolic link",
+           "encrypted": "is encrypted", "method-99": "compressed by method 99, which is not supported",
+           "path-max": "more than the 4096 a path may have", "name-max": "more than the 255 a file name may have"}
+
+
+@pytest.mark.parametrize("where", ["ssp", "fmu"])
+@pytest.mark.parametrize("kind", HOSTILE)
+def test_an_archive_member_that_cannot_be_extracted_as_itself_is_one_line(workdir, tmpdir_env, kind, where):
+    source = workdir / "dist" / "BicycleRider.ssp"
+    target = workdir / f"hostile-{where}-{kind}.ssp"
+    if where == "ssp":
+        data, name = hostile_zip(source.read_bytes(), kind, "resources")
+        target.write_bytes(data)
+        archive = target.name
+    else:
+        with zipfile.ZipFile(source) as ssp:
+            fmu, name = hostile_zip(ssp.read("resources/Rider.fmu"), kind, "resources")
+        with zipfile.ZipFile(source) as ssp, zipfile.ZipFile(target, "w") as out:
+            for item in ssp.infolist():
+                out.writestr(item, fmu if item.filename == "resources/Rider.fmu" else ssp.read(item))
+        archive = "rider: Rider.fmu"
+    done = cli("run", "lane-change", "--ssp", str(target), "--stop-time", "0.1", "--out", "hostile",
+               cwd=workdir, tmp=tmpdir_env)
+    shown = repr(name) if len(name) <= 100 else repr(name[:60])
+    one_line_error(done, 2, f"{archive}: member {shown}")
+    assert REASONS[kind] in done.stderr
+    assert len(done.stderr.strip().splitlines()) == 1
+    assert leftovers(tmpdir_env) == []  # nothing extracted is left
+    assert not (workdir / "hostile" / "lane-change.csv").exists()  # refused before the run
+
+
+# -- 20. what an FMU logs when it cannot be instantiated reaches the user --------------------------------
+LOGGED = """
+import ctypes, sys
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2CallbackAllocateMemoryTYPE, \\
+    fmi2CallbackFreeMemoryTYPE
+from fmpy.fmi1 import calloc, free
+path = sys.argv[1]
+md = read_model_description(path)
+logged = []
+def log(env, name, status, category, message):
+    if status > 0:
+        logged.append((-status, (message or b"").decode("utf-8", "replace")))
+callbacks = fmi2CallbackFunctions()
+callbacks.logger = fmi2CallbackLoggerTYPE(log)
+callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(path), modelIdentifier=md.coSimulation.modelIdentifier,
+                instanceName="probe")
+try:
+    fmu.instantiate(callbacks=callbacks, loggingOn=True)
+except Exception:
+    pass
+else:
+    sys.exit("instantiated")
+print(" ".join(sorted(logged)[0][1].split()))  # the worst message
+"""
+
+
+@pytest.mark.parametrize("fault", ["wrong-guid", "script-raises"])
+def test_the_reason_an_fmu_logs_for_a_failed_instantiate_is_the_error_line(workdir, tmpdir_env, fault):
+    import re
+
+    def change(name: str, data: bytes) -> bytes:
+        if fault == "wrong-guid" and name == "modelDescription.xml":
+            return re.sub(rb'guid="[^"]*"', b'guid="{00000000-0000-0000-0000-000000000000}"', data, count=1)
+        if fault == "script-raises" and name == "resources/bicycle_fmu.py":
+            return b"raise RuntimeError('this script refuses to start')\n" + data
+        return data
+    ssp = repack(workdir / "dist" / "BicycleRider.ssp", workdir / f"{fault}.ssp", "resources/Bicycle.fmu", change)
+    with zipfile.ZipFile(ssp) as z:
+        (tmpdir_env.parent / "Bicycle.fmu").write_bytes(z.read("resources/Bicycle.fmu"))
+    probe = subprocess.run([sys.executable, "-c", LOGGED, str(tmpdir_env.parent / "Bicycle.fmu")],
+                           capture_output=True, text=True, timeout=120, check=False, env=env_with(tmpdir_env.parent))
+    assert probe.returncode == 0 and probe.stdout.strip(), probe  # the FMU refused, and logged why
+    logged = probe.stdout.strip()
+    if fault == "script-raises":
+        assert "this script refuses to start" in logged
+    done = cli("run", "lane-change", "--ssp", str(ssp), "--out", "refused", cwd=workdir, tmp=tmpdir_env)
+    one_line_error(done, 1, f"bicycle: fmi2Instantiate failed with status exception: {logged}")
+    assert len(done.stderr.strip().splitlines()) == 1
+    assert leftovers(tmpdir_env) == []
+
+
+# -- 10. the stale-folder clean-up removes only folders it can prove this program made ---------------------
+def test_a_folder_named_like_a_run_folder_is_left_alone_and_a_stale_one_removed(workdir, tmpdir_env, tmp_path):
+    made = subprocess.run([sys.executable, "-c", "from cosim.workdir import new_folder; print(new_folder())"],
+                          capture_output=True, text=True, env=env_with(tmpdir_env), check=True, timeout=120)
+    stale = Path(made.stdout.strip())  # made by a process that has ended
+    dead = int(stale.name.split("-")[2])
+    assert stale.parent == tmpdir_env and stale.is_dir()
+    theirs = {"results": f"bicycle-cosim-{dead}-results", "no-marker": f"bicycle-cosim-{dead}-x",
+              "forged": f"bicycle-cosim-{dead}-forged"}
+    for name in theirs.values():
+        (tmpdir_env / name).mkdir()
+        (tmpdir_env / name / "thesis.tex").write_text("three years of work\n")
+    (tmpdir_env / theirs["forged"] / ".bicycle-cosim-folder").write_text("pid 1\n")  # another pid than its name's
+    outside = tmp_path / "the-users-data"
+    outside.mkdir()
+    (outside / "notes.txt").write_text("keep\n")
+    (tmpdir_env / f"bicycle-cosim-{dead}-link").symlink_to(outside, target_is_directory=True)
+    if os.geteuid() == 0:  # a marked folder of another user: not this user's to remove
+        other = tmpdir_env / f"bicycle-cosim-{dead}-other"
+        other.mkdir()
+        (other / ".bicycle-cosim-folder").write_text(f"pid {dead}\n")
+        os.chown(other / ".bicycle-cosim-folder", 65534, 65534)
+        os.chown(other, 65534, 65534)
+        theirs["other"] = other.name
+    before = {p.relative_to(tmpdir_env) for p in tmpdir_env.rglob("*")}
+    done = cli("run", "lane-change", "--stop-time", "0.1", "--out", "clean-up", cwd=workdir, tmp=tmpdir_env)
+    assert done.returncode == 0, done.stderr
+    assert not stale.exists()  # the folder this program made and whose process is gone
+    after = {p.relative_to(tmpdir_env) for p in tmpdir_env.rglob("*")}
+    assert after == {p for p in before if stale.name not in p.parts}  # everything else untouched
+    for name in ("results", "no-marker", "forged"):
+        assert (tmpdir_env / theirs[name] / "thesis.tex").read_text() == "three years of work\n"
+    assert (outside / "notes.txt").read_text() == "keep\n"
+
+
+# -- 14. signals while the FMUs are instantiated -------------------------------------------------------
+def test_two_sigints_while_the_fmus_are_instantiated_end_the_run_as_an_interrupt(workdir, tmpdir_env):
+    proc = subprocess.Popen([sys.executable, "-m", "cosim", "run", "lane-change", "--out", "instantiating"],
+                            cwd=workdir, env=env_with(tmpdir_env), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    deadline = time.monotonic() + 120
+    while not list(tmpdir_env.glob("bicycle-cosim-*/bicycle_*")):  # the bicycle's folder: its instantiation
+        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+        time.sleep(0.002)
+    proc.send_signal(signal.SIGINT)
+    time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 130, stderr
+    assert "Traceback" not in stderr and stdout == ""
+    lines = stderr.strip().splitlines()
+    assert len(lines) == 1 and "lane-change: interrupted by SIGINT while " in lines[0], stderr
+    assert "instantiating the FMUs" in lines[0] or "initializing the FMUs" in lines[0], stderr
+    summary = json.loads((workdir / "instantiating" / "lane-change.json").read_text())
+    assert summary["status"] == "interrupted" and summary["communication_steps"] == 0
+    assert leftovers(tmpdir_env) == []  # the FMUs were freed and the run folder removed
+
+
+# -- 15. a signal while the pictures are drawn ----------------------------------------------------------
+@pytest.mark.parametrize(("sig", "status"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_a_signal_while_the_pictures_are_drawn_stops_the_drawing(workdir, tmpdir_env, sig, status):
+    out = workdir / f"drawing-{sig.name}"
+    proc = subprocess.Popen([sys.executable, "-m", "cosim", "run", "lane-change", "--animate", "--out", out.name],
+                            cwd=workdir, env=env_with(tmpdir_env), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    deadline = time.monotonic() + 300
+    while not (out / "lane-change.json").exists():  # the summary is written just before the drawing
+        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+        time.sleep(0.01)
+    proc.send_signal(sig)
+    stdout, stderr = proc.communicate(timeout=300)
+    assert proc.returncode == status, stderr
+    assert "Traceback" not in stderr and stdout == ""
+    lines = [line for line in stderr.strip().splitlines() if not line.startswith("run took")]
+    assert len(lines) == 1 and f"completed, then interrupted by {sig.name} while drawing" in lines[0], stderr
+    assert not (out / "lane-change.gif").exists()  # the drawing stopped before the GIF (20 s of drawing)
+    assert not [p.name for p in out.iterdir() if ".partial" in p.name]  # no half-written picture left
+    summary = json.loads((out / "lane-change.json").read_text())
+    assert summary["status"] == "completed"
+    header, rows = read_csv(out / "lane-change.csv")
+    assert rows[-1][0] == 10.0 and summary["end_time"] == 10.0
+    assert_prefix_of_a_complete_run(workdir, tmpdir_env, header, rows)
+
+
+# -- 7. two runs into one results folder -------------------------------------------------------------------
+def test_a_second_run_into_a_folder_another_run_writes_is_refused(workdir, tmpdir_env):
+    first = start_long_run(workdir, tmpdir_env, "shared")
+    wait_for_rows(workdir / "shared" / "lane-change.csv", 50, first)
+    done = cli("run", "lane-change", "--stop-time", "1", "--set", "bicycle.speed_start=4", "--out", "shared",
+               cwd=workdir, tmp=tmpdir_env)
+    one_line_error(done, 2, "--out shared: another run is writing its results there")
+    first.send_signal(signal.SIGINT)
+    _, stderr = first.communicate(timeout=300)
+    assert first.returncode == 130, stderr
+    header, rows = read_csv(workdir / "shared" / "lane-change.csv")  # the first run's, whole
+    summary = json.loads((workdir / "shared" / "lane-change.json").read_text())
+    assert summary["status"] == "interrupted" and summary["end_time"] == rows[-1][0]
+    assert_prefix_of_a_complete_run(workdir, tmpdir_env, header, rows)
+    again = cli("run", "lane-change", "--stop-time", "0.1", "--out", "shared", cwd=workdir, tmp=tmpdir_env)
+    assert again.returncode == 0, again.stderr  # the folder is free once the first run has ended
+
+
+# -- 8. a full disk ----------------------------------------------------------------------------------------
+def test_a_full_disk_cuts_the_csv_back_to_complete_rows_and_says_so_in_one_line(workdir, tmpdir_env, tmp_path):
+    kept = tmp_path / "kept"
+    done = in_a_small_filesystem(
+        f'cd {workdir} && TMPDIR={tmpdir_env} {sys.executable} -m cosim run lane-change --out "$SMALL/r"; '
+        f'status=$?; cp -r "$SMALL/r" {kept}; exit $status')
+    one_line_error(done, 1, "lane-change.csv: cannot write the row at t = ")
+    assert "(No space left on device)" in done.stderr and "it holds the header and the " in done.stderr
+    header, rows = read_csv(kept / "lane-change.csv")
+    assert f"complete rows to t = {rows[-1][0]!r} s" in done.stderr
+    assert 10 < len(rows) < 1001  # the disk was full before the end of the run
+    assert (kept / "lane-change.csv").read_text().endswith("\n")
+    if (kept / "lane-change.json").exists():
+        summary = json.loads((kept / "lane-change.json").read_text())
+        assert summary["status"] == "error" and summary["end_time"] == rows[-1][0]
+        assert "the summary of the rows written is in" in done.stderr
+    else:
+        assert "lane-change.json: not written (No space left on device)" in done.stderr
+    assert not [p.name for p in kept.iterdir() if p.name not in ("lane-change.csv", "lane-change.json")]
+    assert leftovers(tmpdir_env) == []
+    assert_prefix_of_a_complete_run(workdir, tmpdir_env, header, rows)
+
+
+# -- 21. the standard output, the environment, long names, deep files ----------------------------------------
+@pytest.mark.parametrize("command", [("list",), ("run", "lane-change", "--stop-time", "0.2", "--out", "to-full")])
+def test_a_full_standard_output_is_one_line(workdir, tmpdir_env, command):
+    with open("/dev/full", "w") as full:
+        done = subprocess.run([sys.executable, "-m", "cosim", *command], stdout=full, stderr=subprocess.PIPE,
+                              text=True, cwd=workdir, env=env_with(tmpdir_env), timeout=300, check=False)
+    one_line_error(done, 1, "cannot write to the standard output (No space left on device)")
+    assert len(done.stderr.strip().splitlines()) == 1
+    if command[0] == "run":  # the results were written before the report
+        assert json.loads((workdir / "to-full" / "lane-change.json").read_text())["status"] == "completed"
+
+
+def test_an_unknown_matplotlib_backend_of_the_environment_does_not_apply(workdir, tmpdir_env):
+    done = run_cli("run", "lane-change", "--stop-time", "0.2", "--out", "backend", cwd=workdir,
+                   env={**env_with(tmpdir_env), "MPLBACKEND": "garbage"})
+    assert done.returncode == 0, done.stderr
+    assert (workdir / "backend" / "lane-change_time.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_names_too_long_for_the_results_are_refused_before_the_run(workdir, tmpdir_env):
+    long_out = "o" * 300
+    one_line_error(cli("run", "lane-change", "--out", long_out, cwd=workdir, tmp=tmpdir_env), 2,
+                   f"--out {long_out}: cannot write results there (File name too long)")
+    stem = "s" * 248  # <stem>.csv fits in 255 bytes, <stem>_time.png does not
+    write_scenario(workdir, stem, "")
+    done = cli("run", f"{stem}.toml", "--out", "long-name", cwd=workdir, tmp=tmpdir_env)
+    one_line_error(done, 2, "the name makes results' file names too long")
+    assert f"{stem}_time.png"[:40] in done.stderr and "more than the 255 a file name may have" in done.stderr
+    assert list((workdir / "long-name").iterdir()) == []  # refused before anything was written
+    assert leftovers(tmpdir_env) == []
+    missing = "m" * 300  # no such file, and too long a name to look up as a bundled scenario
+    one_line_error(cli("run", f"{missing}.toml", "--out", "long-name", cwd=workdir, tmp=tmpdir_env), 2,
+                   "File name too long")
+
+
+def test_a_table_nested_5000_deep_is_one_line(workdir, tmpdir_env):
+    path = workdir / "deep.toml"
+    path.write_text('stop_time = 1.0\nstep = 0.01\n[parameters]\n' + "a." * 5000 + "b = 1\n", encoding="utf-8")
+    one_line_error(cli("run", str(path), "--out", "deep", cwd=workdir, tmp=tmpdir_env), 2,
+                   "deep.toml: parameters.a.a = a table of 1 key: must be a finite number, a boolean or a string")
+
+
+def test_a_slave_that_cannot_be_instantiated_leaves_no_extracted_copy(workdir, tmp_path, monkeypatch):
+    import tempfile
+
+    from cosim.errors import FmuCallError
+    from cosim.fmu import Slave
+
+    ssp = repack(workdir / "dist" / "BicycleRider.ssp", tmp_path / "guid.ssp", "resources/Bicycle.fmu",
+                 lambda name, data: data.replace(b'guid="', b'guid="{0', 1) if name == "modelDescription.xml" else data)
+    with zipfile.ZipFile(ssp) as z:
+        (tmp_path / "Bicycle.fmu").write_bytes(z.read("resources/Bicycle.fmu"))
+    scratch = tmp_path / "scratch"
+    scratch.mkdir()
+    monkeypatch.setenv("TMPDIR", str(scratch))
+    monkeypatch.setattr(tempfile, "tempdir", None)
+    with pytest.raises(FmuCallError, match="bicycle: fmi2Instantiate failed"):
+        Slave(tmp_path / "Bicycle.fmu", "bicycle")  # extracts into a folder of its own
+    assert list(scratch.iterdir()) == []
