@@ -173,7 +173,7 @@ def _new_slave(resources: str, name: str, visible: bool, module_name: str, model
     try:
         module = importlib.import_module(module_name)
     except Exception as exc:  # noqa: BLE001 - every failure is one line
-        msg = f"cannot import the slave module {module_name!r} from {resources}: {describe(exc)}"
+        msg = f"cannot import the slave module {module_name!r}: {describe(exc)}"
         raise RefusalError(msg) from None
     cls = _slave_class(module, model)
     try:
