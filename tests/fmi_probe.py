@@ -482,6 +482,57 @@ def scenario_refused_values_name_the_variable(fmu: Raw) -> dict:
     return result
 
 
+# -- the second hostile round (issue 23) -----------------------------------------------------------
+def scenario_resources_of_another_fmu(fmu: Raw) -> dict:
+    """This FMU's binary, instantiated with the other FMU's resources folder (its right GUID)."""
+    other = Raw(sys.argv[3])
+    since = len(fmu.messages)
+    c = fmu.instantiate(uri=other.uri())
+    return {"null": c is None, "errors": fmu.errors(since)}
+
+
+def scenario_header_time_edited(fmu: Raw) -> dict:
+    """A serialized state whose header time, or whose content's time, is edited; its checksum made right."""
+    c = _started(fmu, **({"roll_start": 0.05} if "roll_start" in fmu.vr else {}))
+    for k in range(3):
+        fmu.step(c, k * 0.01, 0.01)
+    _, s = fmu.get_state(c)
+    _, data = fmu.serialize(c, s)
+    header, payload = _split(data)
+    result = {"time": header[4]}
+    for case, value in (("header_100", 100.0), ("header_minus_zero", -0.0)):
+        edited = list(header)
+        edited[4] = value
+        since = len(fmu.messages)
+        status, _ = fmu.deserialize(c, _join(tuple(edited), payload))
+        result[case] = {"status": status, "errors": fmu.errors(since)}
+    state = json.loads(payload)
+    if "simulator" in state:
+        state["simulator"]["t"] = 100.0
+    else:
+        state["time"] = 100.0
+    since = len(fmu.messages)
+    status, _ = fmu.deserialize(c, _join(header, json.dumps(state).encode()))
+    result["content_100"] = {"status": status, "errors": fmu.errors(since)}
+    result["then"] = fmu.step(c, 0.03, 0.01)
+    return result
+
+
+def scenario_huge_steps(fmu: Raw) -> dict:
+    """fmi2DoStep with communication steps of 1e50 s and the largest double."""
+    result = {}
+    for case, h in (("1e50", 1e50), ("1e300", 1e300), ("max", sys.float_info.max)):
+        c = _started(fmu)
+        since = len(fmu.messages)
+        status = fmu.step(c, 0.0, h)
+        out = c_double()
+        fmu.lib.fmi2GetRealStatus(c, LAST_SUCCESSFUL_TIME, byref(out))
+        result[case] = {"status": status, "messages": [m for _, _, m in fmu.messages[since:]],
+                        "last_successful_time": out.value}
+        fmu.lib.fmi2FreeInstance(c)
+    return result
+
+
 def main() -> int:
     """Run the scenario named on the command line; print what it observed as JSON."""
     fmu = Raw(sys.argv[1])

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import re
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -115,14 +116,16 @@ def test_unit_definitions_si_exponents(md):
 
 def test_ranges(md):
     v = {x.name: x for x in md.modelVariables}
+    # a quantity that must be positive: the smallest positive double as its (inclusive) minimum
     for name in ("mR", "mB", "mH", "mF", "IRxx", "IFyy"):
-        assert float(v[name].min) == 0.0, name
+        assert float(v[name].min) == sys.float_info.min, name
     # the documented physical bounds (docs/parameters.md)
-    for name, low, high in (("w", 0.1, 10.0), ("rR", 0.01, 5.0), ("rF", 0.01, 5.0), ("mB", 0.0, 1e4),
+    for name, low, high in (("w", 0.1, 10.0), ("rR", 0.01, 5.0), ("rF", 0.01, 5.0), ("mB", sys.float_info.min, 1e4),
                             ("IBxz", -1e4, 1e4), ("zH", -100.0, 100.0), ("g", 0.0, 100.0)):
         assert (float(v[name].min), float(v[name].max)) == (low, high), name
     assert (float(v["lambda"].min), float(v["lambda"].max)) == (-1.5, 1.5)
-    assert math.isclose(float(v["rollLimit"].max), math.pi / 2)
+    assert float(v["rollLimit"].max) == math.pi / 2  # pi/2 itself: a roll limit of pi/2 is allowed
+    assert float(v["steer_start"].max) == math.nextafter(math.pi / 2, 0.0)  # below pi/2: open interval
     assert float(v["kineticEnergy"].min) == 0.0
     for name, bound in (("steerTorque", 1e4), ("rollTorque", 1e4), ("driveTorque", 1e4), ("lateralForce", 1e5)):
         assert (float(v[name].min), float(v[name].max)) == (-bound, bound), name

@@ -177,7 +177,7 @@ def test_non_finite_start_and_steps_below_the_time_resolution_are_refused(fmu):
     assert r["nan_start"] == ERROR and r["inf_start"] == ERROR and r["init"] == [OK, OK, OK]
     assert r["tiny"] == ERROR
     assert r["tiny_errors"] == ["fmi2DoStep: communicationStepSize = 0.01 s is below the resolution of the "
-                                "time at t = 1e+15 s (t + h == t)"]
+                                "time at t = 1000000000000000.0 s (t + h == t)"]
 
 
 # -- 9. FMU state integrity --------------------------------------------------------------------------

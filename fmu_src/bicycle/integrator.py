@@ -44,13 +44,26 @@ _FAC_MAX = 5.0
 _EVENT_TOL = 1e-9  # s
 # The work of one call of advance_to is bounded: at most _BASE_STEPS + _STEPS_PER_SECOND * (t_end - t)
 # steps (a smooth ride takes one to a few per 10 ms); beyond, the problem is singular or far too stiff.
+# And never more than _MAX_STEPS, whatever the interval (0.2 s of work in the kernel; about 100 s of a
+# smooth ride): a longer interval must be integrated in several calls.
 _BASE_STEPS = 500.0
 _STEPS_PER_SECOND = 20000.0
+_MAX_STEPS = 20000.0
 
 
 def step_budget(interval: float) -> float:
     """The most steps one ``advance_to`` over ``interval`` seconds may take."""
-    return _BASE_STEPS + _STEPS_PER_SECOND * interval
+    return min(_BASE_STEPS + _STEPS_PER_SECOND * interval, _MAX_STEPS)
+
+
+def budget_message(limit: float, t_start: float, t_end: float, t_failed: float) -> str:
+    """Why an ``advance_to`` from ``t_start`` to ``t_end`` stopped at ``t_failed`` after ``limit`` steps."""
+    if limit >= _MAX_STEPS:
+        return (f"more than {limit:.0f} steps between t = {t_start!r} and {t_failed!r}, which is as many as "
+                f"one call may take: the interval to t = {t_end!r} is too long for one step (a smooth ride "
+                "takes about 200 steps a second; take shorter steps)")
+    return (f"more than {limit:.0f} steps between t = {t_start!r} and {t_failed!r}: "
+            "the equations are singular or far too stiff here")
 
 
 def _check_tolerances(rtol: float, atol: float) -> None:
@@ -229,9 +242,7 @@ class DormandPrince:
         while self.t < t_end:
             taken += 1
             if taken > limit:
-                msg = (f"more than {limit:.0f} steps between t = {t_start!r} and {self.t!r}: "
-                       "the equations are singular or far too stiff here")
-                raise IntegrationError(msg)
+                raise IntegrationError(budget_message(limit, t_start, t_end, self.t))
             saved = self.get_state()
             self.step(t_end)
             if event is None:
@@ -337,9 +348,7 @@ class NativeDormandPrince:
             raise ZeroDivisionError(msg)
         if status == native.TOO_MANY:
             limit = step_budget(self._t_end - t)
-            msg = (f"more than {limit:.0f} steps between t = {t!r} and {self.s.fail_t!r}: "
-                   "the equations are singular or far too stiff here")
-            raise IntegrationError(msg)
+            raise IntegrationError(budget_message(limit, t, self._t_end, self.s.fail_t))
         if status == native.STEP:
             msg = f"step size too small at t = {self.s.fail_t!r}"
             raise IntegrationError(msg)

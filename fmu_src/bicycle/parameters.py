@@ -31,6 +31,7 @@ __all__ = [
     "INPUT_BOUNDS",
     "INPUT_TABLE",
     "OUTPUT_TABLE",
+    "PARAMETER_CONDITIONS",
     "PARAMETER_TABLE",
     "STATE_TABLE",
     "TRIANGLE_TOLERANCE",
@@ -68,6 +69,20 @@ PARAMETER_TABLE: tuple[tuple[str, str, str], ...] = (
     ("IFxx", "kg.m2", "Front wheel moment of inertia about a diameter"),
     ("IFyy", "kg.m2", "Front wheel moment of inertia about the axle"),
 )
+
+# What else must hold for a parameter, beyond its own bounds (what BenchmarkParameters checks across
+# parameters); the FMUs' descriptions say it.
+_TENSOR = ("with the other three: a positive definite inertia tensor whose principal moments meet the "
+           "triangle inequality (within 10 %)")
+_WHEEL = ("with the other: a wheel's principal moments meet the triangle inequality, the moment about the "
+          "axle at most twice that about a diameter (within 10 %)")
+PARAMETER_CONDITIONS: dict[str, str] = {
+    "w": "longer than the trail |c|",
+    "c": "|c| shorter than the front wheel radius rF and the wheelbase w (the trail)",
+    "rF": "longer than the trail |c|",
+    **dict.fromkeys(("IRxx", "IRyy", "IFxx", "IFyy"), _WHEEL),
+    **dict.fromkeys(("IBxx", "IByy", "IBzz", "IBxz", "IHxx", "IHyy", "IHzz", "IHxz"), _TENSOR),
+}
 
 STATE_TABLE: tuple[tuple[str, str, str], ...] = (
     ("x", "m", "Rear contact point, inertial X (forward at zero yaw)"),
@@ -196,7 +211,7 @@ def _check_inertia(body: str, names: tuple[str, str, str, str],
             msg = (f"{name} = {value!r}: the {body} inertia tensor is not positive definite "
                    "(diagonal entries must be positive)")
             raise ValueError(msg)
-    if not ixx * izz - ixz * ixz > 0.0:
+    if nxz and not ixx * izz - ixz * ixz > 0.0:  # a wheel (no xz component): its diagonal suffices
         msg = (f"{nxz} = {ixz!r}: the {body} inertia tensor is not positive definite "
                f"({nxx}*{nzz} - {nxz}**2 = {ixx * izz - ixz * ixz!r} <= 0)")
         raise ValueError(msg)

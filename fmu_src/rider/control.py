@@ -38,12 +38,19 @@ from __future__ import annotations
 import dataclasses
 import math
 import numbers
+import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
 from .manoeuvres import Path, make_path, wrap
-from .schedule import checked_canonical
+from .schedule import (
+    NoStabilizingGainError,
+    NoSteadyTurnError,
+    ScheduleError,
+    checked_canonical,
+    no_turn_speed,
+)
 
 __all__ = ["SETTINGS_TABLE", "Commands", "Measurements", "Rider", "RiderSettings"]
 
@@ -130,7 +137,7 @@ class RiderSettings:
                         "1/scale^2 must stay a well-conditioned number)")
         self._check("turn_radius", abs(self.turn_radius) >= 1.0,
                     "|turn_radius| must be at least 1 m (positive: left turn)")
-        self._check("max_roll_reference", 0.0 < self.max_roll_reference < 1.2, "must lie in (0, 1.2) rad")
+        self._check("max_roll_reference", 0.0 < self.max_roll_reference <= 1.2, "must lie in (0, 1.2] rad")
         self._check("gain_speed_max", self.gain_speed_max > self.gain_speed_min,
                     f"must exceed gain_speed_min = {self.gain_speed_min!r}")
         n = (self.gain_speed_max - self.gain_speed_min) / self.gain_speed_step
@@ -156,7 +163,9 @@ class RiderSettings:
         return grid
 
 
-_POS = {"min": "0"}
+# FMI's min and max are inclusive: a setting that must be positive has the smallest positive double as its min
+_POS = {"min": repr(sys.float_info.min)}
+_NON_NEGATIVE = {"min": "0"}
 # Bryson scales of the LQR weights: beyond these the Riccati equation is ill-conditioned.
 LQR_SCALE_RANGE = (1e-6, 1e6)
 _LQR = {"min": f"{LQR_SCALE_RANGE[0]:g}", "max": f"{LQR_SCALE_RANGE[1]:g}"}
@@ -171,9 +180,9 @@ SETTINGS_TABLE: tuple[tuple[str, str, str, dict[str, str] | None], ...] = (
     ("lane_offset", "m", "Lateral displacement of the lane change, positive to the left", None),
     ("maneuver_start", "s", "The manoeuvre begins where the bicycle would be at this time riding "
      "straight at target speed from its start pose (target_speed * maneuver_start along the start "
-     "heading)", _POS),
+     "heading)", _NON_NEGATIVE),
     ("turn_radius", "m", "Radius of the steady turn, positive turning left (|radius| >= 1 m)", None),
-    ("slalom_amplitude", "m", "Peak lateral displacement of the slalom", _POS),
+    ("slalom_amplitude", "m", "Peak lateral displacement of the slalom", _NON_NEGATIVE),
     ("slalom_wavelength", "m", "Length of one slalom period along the start heading (> 0)", _POS),
     ("max_steer_torque", "N.m", "Saturation of the steer torque (> 0)", _POS),
     ("max_drive_torque", "N.m", "Saturation of the drive torque (> 0)", _POS),
@@ -185,9 +194,9 @@ SETTINGS_TABLE: tuple[tuple[str, str, str, dict[str, str] | None], ...] = (
     ("heading_time", "s", "Heading time constant: the yaw rate asked for is the heading error "
      "divided by it, plus the path's (> 0)", _POS),
     ("curvature_preview_time", "s", "The curvature feedforward is the mean path curvature over the "
-     "next speed * curvature_preview_time metres (0: at the closest point)", _POS),
-    ("max_roll_reference", "rad", "Limit of the magnitude of the roll reference (0 to 1.2)",
-     {"min": "0", "max": "1.2"}),
+     "next speed * curvature_preview_time metres (0: at the closest point)", _NON_NEGATIVE),
+    ("max_roll_reference", "rad", "Limit of the magnitude of the roll reference (above 0, at most 1.2)",
+     {**_POS, "max": "1.2"}),
     ("lqr_roll_scale", "rad", "LQR weight (Bryson): roll error that costs one unit, "
      "Q_roll = 1/scale^2 (> 0)", _LQR),
     ("lqr_steer_scale", "rad", "LQR weight (Bryson): steer error that costs one unit (> 0)", _LQR),
@@ -198,14 +207,16 @@ SETTINGS_TABLE: tuple[tuple[str, str, str, dict[str, str] | None], ...] = (
      "R = 1/scale^2 (> 0)", _LQR),
     ("gain_speed_min", "m/s", "Lowest speed of the gain table (gains held below it); must exceed "
      "the speed where the linear model has no steady turn (about 0.58 m/s for the benchmark)", _POS),
-    ("gain_speed_max", "m/s", "Highest speed of the gain table (gains held above it)", _POS),
-    ("gain_speed_step", "m/s", "Speed step of the gain table (> 0)", _POS),
-    ("hand_roll_gain", "N.m/rad", "Hand-tuned law: steer torque per roll error", _POS),
-    ("hand_roll_rate_gain", "N.m.s/rad", "Hand-tuned law: steer torque per roll rate", _POS),
-    ("hand_steer_gain", "N.m/rad", "Hand-tuned law: restoring steer torque per steer error", _POS),
-    ("hand_steer_rate_gain", "N.m.s/rad", "Hand-tuned law: steer damping", _POS),
-    ("speed_kp", "N.m.s/m", "Speed loop: drive torque per speed error", _POS),
-    ("speed_ki", "N.m/m", "Speed loop: drive torque per integrated speed error", _POS),
+    ("gain_speed_max", "m/s", "Highest speed of the gain table (gains held above it); must exceed "
+     "gain_speed_min", _POS),
+    ("gain_speed_step", "m/s", "Speed step of the gain table (> 0), giving at most 10000 grid speeds "
+     "from gain_speed_min to gain_speed_max", _POS),
+    ("hand_roll_gain", "N.m/rad", "Hand-tuned law: steer torque per roll error", _NON_NEGATIVE),
+    ("hand_roll_rate_gain", "N.m.s/rad", "Hand-tuned law: steer torque per roll rate", _NON_NEGATIVE),
+    ("hand_steer_gain", "N.m/rad", "Hand-tuned law: restoring steer torque per steer error", _NON_NEGATIVE),
+    ("hand_steer_rate_gain", "N.m.s/rad", "Hand-tuned law: steer damping", _NON_NEGATIVE),
+    ("speed_kp", "N.m.s/m", "Speed loop: drive torque per speed error", _NON_NEGATIVE),
+    ("speed_ki", "N.m/m", "Speed loop: drive torque per integrated speed error", _NON_NEGATIVE),
     ("speed_tracking_time", "s", "Speed loop: anti-windup (back-calculation) time constant (> 0)",
      _POS),
 )
@@ -303,10 +314,23 @@ def checked_state(d: Any) -> float:
     return float(value)
 
 
-def schedule_problem(settings: RiderSettings, reason: str) -> str:
-    """The message for a gain table that cannot be built for these settings."""
-    return (f"gain_speed_min = {settings.gain_speed_min!r}, gain_speed_max = {settings.gain_speed_max!r}: "
-            f"no gain table over this speed range ({reason})")
+def schedule_problem(settings: RiderSettings, err: ValueError, canonical: Sequence[Any], g: float) -> str:
+    """The message for a gain table that cannot be made: what is wrong, and what can be changed."""
+    s = settings
+    speeds = (f"the gain table's speeds gain_speed_min = {s.gain_speed_min!r} to gain_speed_max = "
+              f"{s.gain_speed_max!r} m/s")
+    if isinstance(err, NoSteadyTurnError):
+        v0 = no_turn_speed(canonical, g)
+        at = f"about {v0:.4g} m/s" if math.isfinite(v0) else "a speed"
+        return (f"the bicycle's parameters give a linearized bicycle with no steady turn at {at} (steer does "
+                f"not hold a lean there), within {speeds}: raise gain_speed_min above it, or change the "
+                f"bicycle's parameters (the benchmark bicycle has none above 0.58 m/s) [{err}]")
+    if isinstance(err, NoStabilizingGainError):
+        names = ("lqr_roll_scale", "lqr_steer_scale", "lqr_roll_rate_scale", "lqr_steer_rate_scale",
+                 "lqr_torque_scale")
+        weights = ", ".join(f"{name} = {getattr(s, name)!r}" for name in names)
+        return f"the LQR weights {weights} give this bicycle no stabilizing gain within {speeds} [{err}]"
+    return f"no gain table over {speeds} [{err}]"
 
 
 class Rider:
@@ -354,8 +378,8 @@ class Rider:
                 hand = np.array([-s.hand_roll_gain, s.hand_steer_gain,
                                  -s.hand_roll_rate_gain, s.hand_steer_rate_gain])
                 self.schedule = GainSchedule(mats, self.g, grid, gains=lambda _v: hand)
-        except ValueError as err:
-            raise ValueError(schedule_problem(s, str(err))) from err
+        except ScheduleError as err:
+            raise ValueError(schedule_problem(s, err, mats, self.g)) from err
         self.path: Path = make_path(
             s.maneuver, s.target_speed * s.maneuver_start, lane_offset=s.lane_offset,
             lane_change_length=s.lane_change_length, turn_radius=s.turn_radius,

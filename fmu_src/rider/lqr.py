@@ -26,7 +26,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .schedule import coupling_problem, grid_problem
+from .schedule import NoStabilizingGainError, NoSteadyTurnError, coupling_problem, grid_problem
 
 __all__ = [
     "GainSchedule",
@@ -183,15 +183,22 @@ class GainSchedule:
         self.speeds = np.array([float(v) for v in speeds])
         problem = coupling_problem(canonical, g, [float(v) for v in self.speeds])
         if problem:
-            raise ValueError(problem)
+            raise NoSteadyTurnError(problem)
         q = np.diag([float(x) for x in weights])
         rr = np.array([[float(r)]])
         k_rows, ff_rows = [], []
         for v in self.speeds:
             a, b = state_space(canonical, g, float(v))
-            k = np.asarray(gains(float(v)), dtype=float).reshape(4) if gains is not None \
-                else lqr(a, b, q, rr).reshape(4)
-            steer_per_roll, torque_per_roll = steady_turn(canonical, g, float(v))
+            try:
+                k = np.asarray(gains(float(v)), dtype=float).reshape(4) if gains is not None \
+                    else lqr(a, b, q, rr).reshape(4)
+            except ValueError as err:
+                msg = f"v = {float(v)!r}: {err}"
+                raise NoStabilizingGainError(msg) from err
+            try:
+                steer_per_roll, torque_per_roll = steady_turn(canonical, g, float(v))
+            except ValueError as err:
+                raise NoSteadyTurnError(str(err)) from err
             k_rows.append(k)
             ff_rows.append((steer_per_roll, torque_per_roll))
         self.gains = np.array(k_rows)

@@ -10,7 +10,20 @@ import math
 from collections.abc import Sequence
 from typing import Any
 
-__all__ = ["Matrices", "checked_canonical", "coupling_problem", "grid_problem"]
+__all__ = ["Matrices", "NoStabilizingGainError", "NoSteadyTurnError", "ScheduleError", "checked_canonical",
+           "coupling_problem", "grid_problem", "no_turn_speed"]
+
+
+class ScheduleError(ValueError):
+    """No gain table can be made; the message says why."""
+
+
+class NoSteadyTurnError(ScheduleError):
+    """The linearized bicycle has no steady turn at a grid speed (steer does not hold a lean there)."""
+
+
+class NoStabilizingGainError(ScheduleError):
+    """The Riccati equation has no stabilizing solution at a grid speed."""
 
 # M, C1, K0, K2: each a 2 x 2 tuple of rows of floats
 Matrices = tuple[tuple[tuple[float, float], tuple[float, float]], ...]
@@ -56,7 +69,14 @@ def coupling_problem(canonical: Sequence[Any], g: float, speeds: Sequence[float]
     coupling = [g * k0 + v * v * k2 for v in speeds]
     if all(c > 0.0 for c in coupling) or all(c < 0.0 for c in coupling):
         return ""
-    ratio = -g * k0 / k2 if k2 != 0.0 else math.inf
-    where = f"about {math.sqrt(ratio):.4g} m/s" if 0.0 < ratio < math.inf else "some speed"
+    v0 = no_turn_speed(canonical, g)
+    where = f"about {v0:.4g} m/s" if math.isfinite(v0) else "some speed"
     return (f"the linear model has no steady turn at {where}, within the speed grid "
             f"[{float(speeds[0])!r}, {float(speeds[-1])!r}] m/s (steer does not hold a lean there)")
+
+
+def no_turn_speed(canonical: Sequence[Any], g: float) -> float:
+    """The speed at which the linearized bicycle has no steady turn (nan where there is none)."""
+    k0, k2 = float(canonical[2][0][1]), float(canonical[3][0][1])
+    ratio = -g * k0 / k2 if k2 != 0.0 else math.inf
+    return math.sqrt(ratio) if 0.0 < ratio < math.inf else math.nan

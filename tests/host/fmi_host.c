@@ -3,12 +3,12 @@
  *
  *   fmi_host DIR MODEL_IDENTIFIER GUID STOP STEP OUT_VRS [START_VALUES]
  *
- * DIR is the extracted FMU, OUT_VRS a comma-separated list of Real value references
- * to print, START_VALUES "vr=value,..." Reals set in Initialization Mode.  It loads
- * the binary, instantiates, initializes, steps to STOP printing one CSV row per
- * communication point (time first, %.17g), frees, instantiates and initializes
- * again, frees, unloads the binary and exits 0.  Messages the FMU logs go to
- * stderr (all of them, loggingOn true, where FMI_HOST_LOGGING is set).  Exit status: 2 usage, 3 loading, 4 an FMI call failed.
+ * DIR is the extracted FMU (its resources are passed as a percent-encoded file: URI), OUT_VRS a
+ * comma-separated list of Real value references to print, START_VALUES "vr=value,..." Reals set in
+ * Initialization Mode.  It loads the binary, instantiates, initializes, steps to STOP printing one
+ * CSV row per communication point (time first, %.17g), frees, instantiates and initializes again,
+ * frees, unloads the binary and exits 0.  Messages the FMU logs go to stderr (all of them, loggingOn
+ * true, where FMI_HOST_LOGGING is set).  Exit status: 2 usage, 3 loading, 4 an FMI call failed.
  */
 #include <dlfcn.h>
 #include <stdarg.h>
@@ -28,6 +28,24 @@ static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status sta
     vsnprintf(text, sizeof text, message, args);
     va_end(args);
     fprintf(stderr, "[%s] %d %s: %s\n", name ? name : "", (int)status, category ? category : "", text);
+}
+
+/* file:// URI of `path` (RFC 8089/3986): every byte but unreserved ones and '/' percent-encoded */
+static void file_uri(const char *path, char *uri, size_t size)
+{
+    static const char hex[] = "0123456789ABCDEF";
+    size_t j = (size_t)snprintf(uri, size, "file://");
+    for (const unsigned char *p = (const unsigned char *)path; *p && j + 4 < size; p++) {
+        if ((*p >= 'a' && *p <= 'z') || (*p >= 'A' && *p <= 'Z') || (*p >= '0' && *p <= '9') ||
+            strchr("-._~/", *p)) {
+            uri[j++] = (char)*p;
+        } else {
+            uri[j++] = '%';
+            uri[j++] = hex[*p >> 4];
+            uri[j++] = hex[*p & 15];
+        }
+    }
+    uri[j] = '\0';
 }
 
 #define LOAD(F) F##TYPE *F = (F##TYPE *)dlsym(lib, #F); if (!F) { fprintf(stderr, "no %s\n", #F); return 3; }
@@ -66,9 +84,10 @@ int main(int argc, char **argv)
         }
         free(copy);
     }
-    char path[4096], uri[4200];
+    char path[4096], uri[13000], resources[4200];
     snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", dir, id);
-    snprintf(uri, sizeof uri, "file://%s/resources", dir);
+    snprintf(resources, sizeof resources, "%s/resources", dir);
+    file_uri(resources, uri, sizeof uri);
     void *lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
     if (!lib) {
         fprintf(stderr, "cannot load %s: %s\n", path, dlerror());

@@ -21,6 +21,7 @@
 #define EVENT_TOL 1e-9
 #define BASE_STEPS 500.0         /* integrator._BASE_STEPS */
 #define STEPS_PER_SECOND 20000.0 /* integrator._STEPS_PER_SECOND */
+#define MAX_STEPS 20000.0        /* integrator._MAX_STEPS */
 #define SINGULARITY_LIMIT 0.02   /* simulator.SINGULARITY_LIMIT */
 
 int bk_version(void) { return 5; }
@@ -28,7 +29,7 @@ int bk_version(void) { return 5; }
 size_t bk_sizeof_solver(void) { return sizeof(bk_solver); }
 
 /* integrator.step_budget */
-double bk_step_budget(double interval) { return BASE_STEPS + STEPS_PER_SECOND * interval; }
+double bk_step_budget(double interval) { return fmin(BASE_STEPS + STEPS_PER_SECOND * interval, MAX_STEPS); }
 
 static double constraint_det(bk_model *m, double roll, double pitch, double steer);
 

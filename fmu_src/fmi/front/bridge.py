@@ -27,8 +27,10 @@ from typing import Any
 OK, WARNING, DISCARD, ERROR, FATAL = range(5)
 NONE = None  # what the front passes for an undefined stop time or tolerance
 
-# the first instantiations of threads that start at once wait here: imports run once, one at a time
-_lock = threading.RLock()
+# The first instantiations of threads that start at once wait here: imports run once, one at a time.
+# One lock for the whole process, shared by every FMU's front (each runs its own copy of this module; two
+# copies of one FMU import the same modules): kept on the sys module, where setdefault is atomic.
+_lock = sys.__dict__.setdefault("_bicycle_fmu_front_lock", threading.RLock())
 
 Log = list  # of (status, category or None, message)
 
@@ -165,8 +167,25 @@ def _checked_resources(resources: str, module_name: str) -> None:
         raise RefusalError(problem)
 
 
+def _forget_orphans(module_name: str) -> None:
+    """Forget this FMU's modules where the folder they were imported from is gone.
+
+    A host may extract an FMU, run it, remove the folder and extract it again elsewhere (a run per
+    folder): modules kept from the first folder would then look for their files (a native kernel, a
+    module imported lazily) where nothing is.  Instances made before keep the modules they have.
+    """
+    loaded = sys.modules.get(module_name)
+    origin = getattr(loaded, "__file__", None)
+    if loaded is None or (origin and Path(origin).is_file()):
+        return
+    prefixes = (module_name + "_", module_name + ".")
+    for name in [n for n in sys.modules if n == module_name or n.startswith(prefixes)]:
+        del sys.modules[name]
+
+
 def _new_slave(resources: str, name: str, visible: bool, module_name: str, model: str) -> Any:
     _checked_resources(resources, module_name)
+    _forget_orphans(module_name)
     if resources not in sys.path:
         sys.path.insert(0, resources)
     _lean_pythonfmu(resources)

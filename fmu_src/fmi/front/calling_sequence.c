@@ -76,6 +76,32 @@ const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 
 const char *fmi2GetVersion(void) { return fmi2Version; }
 
+/* The environment variables the FMUs read, with their values; NULL if all are unset or valid, else
+   the message for the first that is not. */
+static const char *environment_problem(char *out, size_t size)
+{
+    static const struct {
+        const char *name, *values[3], *meaning;
+    } variables[] = {
+        {"BICYCLE_BACKEND", {"native", "python", NULL}, "where the physics runs"},
+        {"BICYCLE_FMU_NATIVE_STEP", {"on", "off", NULL}, "whether fmi2DoStep may skip Python"},
+        {"BICYCLE_FMU_MIRROR", {"on", "off", NULL}, "whether the front keeps inputs and outputs"},
+    };
+    for (size_t i = 0; i < sizeof variables / sizeof variables[0]; i++) {
+        const char *value = getenv(variables[i].name);
+        if (!value || !*value) continue;
+        int known = 0;
+        for (size_t j = 0; variables[i].values[j]; j++) known |= strcmp(value, variables[i].values[j]) == 0;
+        if (!known) {
+            snprintf(out, size, "the environment variable %s = \"%.200s\" is not one of %s, %s (or unset): "
+                     "it says %s", variables[i].name, value, variables[i].values[0], variables[i].values[1],
+                     variables[i].meaning);
+            return out;
+        }
+    }
+    return NULL;
+}
+
 static int hex_digit(char ch)
 {
     if (ch >= '0' && ch <= '9') return ch - '0';
@@ -144,6 +170,8 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     } else if (snprintf(marker, sizeof marker, "%s/slavemodule.txt", path), !is_dir(path) || !is_file(marker)) {
         snprintf(reason, sizeof reason, "fmuResourceLocation = \"%.1000s\": %.1000s is not this FMU's "
                  "resources folder (no slavemodule.txt)", fmuResourceLocation, path);
+    } else if (environment_problem(reason, sizeof reason)) {
+        /* reason set */
     } else if (!ensure_python()) {
         host_log(functions, name, fmi2Error, "logStatusError", python_problem); /* long: never cut */
         return NULL;

@@ -38,15 +38,17 @@ from typing import Any
 from pythonfmu.enums import Fmi2Status
 
 from ..slave import (
-        HALF_PI,
-        FmiSlave,
-        NativeStep,
-        benchmark_parameters,
-        camel,
-        fmi_message,
-        load_package,
-        parameter_name,
-    )
+    BELOW_HALF_PI,
+    HALF_PI,
+    SMALLEST_POSITIVE,
+    FmiSlave,
+    NativeStep,
+    benchmark_parameters,
+    camel,
+    fmi_message,
+    load_package,
+    parameter_name,
+)
 
 __all__ = ["Bicycle"]
 
@@ -55,27 +57,32 @@ PHYSICS = "bicycle_fmu__bicycle"
 # References to the globals of every execution of bicycle_fmu.py (see there).
 SCRIPT_GLOBALS: list[dict[str, Any]] = []
 
-# Ranges where physics bounds a parameter (the validation of BenchmarkParameters).
+# Ranges where physics bounds a parameter (the validation of BenchmarkParameters: bicycle.parameters.BOUNDS
+# where it has them); FMI's min is inclusive, so that of a quantity that must be positive is the
+# smallest positive double.
 PARAMETER_RANGES: dict[str, dict[str, str]] = {
-    **{n: {"min": "0"} for n in ("w", "rR", "rF", "mR", "mB", "mH", "mF", "g",
-                                 "IRxx", "IRyy", "IBxx", "IByy", "IBzz",
-                                 "IHxx", "IHyy", "IHzz", "IFxx", "IFyy")},
-    "lambda": {"min": f"-{HALF_PI}", "max": HALF_PI},
+    "g": {"min": "0"},
+    "lambda": {"min": f"-{BELOW_HALF_PI}", "max": BELOW_HALF_PI},
 }
+POSITIVE = ("w", "rR", "rF", "mR", "mB", "mH", "mF", "IRxx", "IRyy", "IBxx", "IByy", "IBzz", "IHxx", "IHyy",
+            "IHzz", "IFxx", "IFyy")
+_START_POSE = ("; with the other start values, a configuration the wheels can have: the front wheel on the "
+               "ground, the rolling constraints not singular (docs/falls.md)")
 
 START_VALUES: tuple[tuple[str, str, str, float, dict[str, str]], ...] = (
     ("x_start", "m", "Initial rear contact X", 0.0, {}),
     ("y_start", "m", "Initial rear contact Y", 0.0, {}),
     ("yaw_start", "rad", "Initial yaw angle", 0.0, {}),
-    ("roll_start", "rad", "Initial roll angle, positive leaning left (pitch follows from the constraint)",
-     0.0, {"min": f"-{HALF_PI}", "max": HALF_PI}),
-    ("steer_start", "rad", "Initial steer angle, positive turning left", 0.0,
-     {"min": f"-{HALF_PI}", "max": HALF_PI}),
-    ("rollRate_start", "rad/s", "Initial roll rate", 0.0, {}),
-    ("steerRate_start", "rad/s", "Initial steer rate", 0.0, {}),
-    ("speed_start", "m/s", "Initial forward speed of the rear contact (rear wheel rate follows)", 5.0, {}),
+    ("roll_start", "rad", "Initial roll angle, positive leaning left (pitch follows from the constraint)"
+     + _START_POSE, 0.0, {"min": f"-{BELOW_HALF_PI}", "max": BELOW_HALF_PI}),
+    ("steer_start", "rad", "Initial steer angle, positive turning left" + _START_POSE, 0.0,
+     {"min": f"-{BELOW_HALF_PI}", "max": BELOW_HALF_PI}),
+    ("rollRate_start", "rad/s", "Initial roll rate", 0.0, {"min": "-1000.0", "max": "1000.0"}),
+    ("steerRate_start", "rad/s", "Initial steer rate", 0.0, {"min": "-1000.0", "max": "1000.0"}),
+    ("speed_start", "m/s", "Initial forward speed of the rear contact (rear wheel rate follows)", 5.0,
+     {"min": "-1000.0", "max": "1000.0"}),
     ("rollLimit", "rad", "Roll magnitude at which the bicycle has fallen and the simulation ends", 1.2,
-     {"min": "0", "max": HALF_PI}),
+     {"min": SMALLEST_POSITIVE, "max": HALF_PI}),
     ("tolerance", "1", "Accuracy of the internal integrator (relative, and absolute per SI unit); "
      "a tolerance given to fmi2SetupExperiment takes precedence", 1e-8, {"min": "1e-14", "max": "0.01"}),
 )
@@ -113,7 +120,11 @@ class Bicycle(FmiSlave):
             if name in tables.BOUNDS:  # the physical bounds (bicycle.parameters.BOUNDS)
                 low, high = tables.BOUNDS[name]
                 ranges["min"], ranges["max"] = repr(low), repr(high)
-            self.parameter(fmi_name, unit, f"{text} (Meijaard 2007)", getattr(benchmark, name), ranges)
+            if name in POSITIVE and float(ranges.get("min", "0")) <= 0.0:
+                ranges["min"] = SMALLEST_POSITIVE
+            condition = tables.PARAMETER_CONDITIONS.get(name)
+            described = f"{text} (Meijaard 2007)" + (f"; {condition}" if condition else "")
+            self.parameter(fmi_name, unit, described, getattr(benchmark, name), ranges)
         for fmi_name, unit, text, start, ranges in START_VALUES:
             self.parameter(fmi_name, unit, text, start, ranges)
         for name, unit, text in tables.INPUT_TABLE:

@@ -32,7 +32,9 @@ from pythonfmu.fmi2slave import Fmi2Slave
 from .calls import Calls
 from .mirror import FRONT_CHANNEL, Mirror, NativeStep
 from .names import (
+    BELOW_HALF_PI,
     HALF_PI,
+    SMALLEST_POSITIVE,
     benchmark_parameters,
     camel,
     dedupe_sys_path,
@@ -43,8 +45,8 @@ from .names import (
 from .states import States
 from .variables import UNITS, Variables
 
-__all__ = ["FRONT_CHANNEL", "HALF_PI", "UNITS", "FmiSlave", "NativeStep", "benchmark_parameters", "camel",
-           "fmi_message", "load_package", "parameter_name"]
+__all__ = ["BELOW_HALF_PI", "FRONT_CHANNEL", "HALF_PI", "SMALLEST_POSITIVE", "UNITS", "FmiSlave",
+           "NativeStep", "benchmark_parameters", "camel", "fmi_message", "load_package", "parameter_name"]
 
 VERSION = "0.1.0"
 

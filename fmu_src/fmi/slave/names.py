@@ -4,16 +4,22 @@ from __future__ import annotations
 
 import importlib.util
 import math
+import re
 import sys
 from collections.abc import Iterable
 from pathlib import Path
 from types import ModuleType
 from typing import Any
 
-__all__ = ["HALF_PI", "benchmark_parameters", "camel", "dedupe_sys_path", "fmi_message", "load_package",
-           "parameter_name"]
+__all__ = ["BELOW_HALF_PI", "HALF_PI", "SMALLEST_POSITIVE", "benchmark_parameters", "camel",
+           "dedupe_sys_path", "fmi_message", "load_package", "parameter_name"]
 
-HALF_PI = f"{math.pi / 2:.16g}"
+# FMI's min and max are inclusive: the text of pi/2 itself (for a range that contains it), of the largest
+# double below it (for one that does not), and of the smallest positive normal double (for a quantity
+# that must be positive)
+HALF_PI = repr(math.pi / 2)
+BELOW_HALF_PI = repr(math.nextafter(math.pi / 2, 0.0))
+SMALLEST_POSITIVE = repr(sys.float_info.min)
 
 
 def camel(name: str) -> str:
@@ -37,19 +43,19 @@ def benchmark_parameters(cls: type, values: dict[str, Any]) -> Any:
 
 
 def fmi_message(message: str, names: Iterable[str] = ()) -> str:
-    """A physics error message with the variable it starts with given its FMI name.
+    """A physics error message with every variable it names given its FMI name.
 
-    ``names`` are the snake_case settings that have camelCase FMI names; the
-    Meijaard parameters are mapped by :func:`parameter_name`.
+    ``names`` are the snake_case settings that have camelCase FMI names (each
+    word of the message that is one is renamed); the Meijaard parameters are
+    mapped by :func:`parameter_name` where the message names one first.
     """
     head, sep, rest = message.partition(" =")
-    if not sep:
+    if sep and head in _FMI_PARAMETER:
+        message = _FMI_PARAMETER[head] + sep + rest
+    known = set(names)
+    if not known:
         return message
-    if head in _FMI_PARAMETER:
-        return _FMI_PARAMETER[head] + sep + rest
-    if head in set(names):
-        return camel(head) + sep + rest
-    return message
+    return re.sub(r"\b[a-z][a-z0-9_]*\b", lambda m: camel(m[0]) if m[0] in known else m[0], message)
 
 
 def load_package(resources: str | None, package: str, alias: str, fallback: Path,

@@ -31,7 +31,15 @@ from typing import Any
 
 from .. import control  # noqa: TID252 - relative: the package works under any name
 from ..manoeuvres import make_path  # noqa: TID252
-from ..schedule import Matrices, checked_canonical, coupling_problem, grid_problem  # noqa: TID252
+from ..schedule import (  # noqa: TID252
+    Matrices,
+    NoStabilizingGainError,
+    NoSteadyTurnError,
+    ScheduleError,
+    checked_canonical,
+    coupling_problem,
+    grid_problem,
+)
 
 __all__ = ["KernelError", "NativeRider", "RiderStruct", "Schedule", "build", "gain_schedule", "library",
            "unavailable_reason"]
@@ -217,9 +225,12 @@ def gain_schedule(canonical: Sequence[Any], g: float, speeds: Sequence[float], *
     cached = _SCHEDULES.get(key)
     if cached is not None:
         return cached
-    problem = grid_problem(grid) or coupling_problem(mats, g, grid)
+    problem = grid_problem(grid)
     if problem:
-        raise ValueError(problem)
+        raise ScheduleError(problem)
+    problem = coupling_problem(mats, g, grid)
+    if problem:
+        raise NoSteadyTurnError(problem)
     lib = library()
     if lib is None:
         raise KernelError(unavailable_reason())
@@ -233,11 +244,12 @@ def gain_schedule(canonical: Sequence[Any], g: float, speeds: Sequence[float], *
         v = grid[at.value] if 0 <= at.value < n else math.nan
         if status == NO_TURN:
             msg = f"v = {v!r}: the linear model has no steady turn at this speed"
-        elif status == NO_LQR:
+            raise NoSteadyTurnError(msg)
+        if status == NO_LQR:
             msg = f"v = {v!r}: the Riccati equation has no stabilizing solution at this speed"
-        else:
-            msg = "the speed grid must hold at least two increasing speeds"
-        raise ValueError(msg)
+            raise NoStabilizingGainError(msg)
+        msg = "the speed grid must hold at least two increasing speeds"
+        raise ScheduleError(msg)
     table = Schedule(grid, [gains[4 * i:4 * i + 4] for i in range(n)],
                      [feedforward[2 * i:2 * i + 2] for i in range(n)])
     if len(_SCHEDULES) >= _SCHEDULES_KEPT:
@@ -297,8 +309,8 @@ class NativeRider:
                     hand = (-s.hand_roll_gain, s.hand_steer_gain, -s.hand_roll_rate_gain,
                             s.hand_steer_rate_gain)
                     schedule = gain_schedule(mats, float(g), s.speed_grid(), hand=hand)
-            except ValueError as err:
-                raise ValueError(control.schedule_problem(s, str(err))) from err
+            except ScheduleError as err:
+                raise ValueError(control.schedule_problem(s, err, mats, float(g))) from err
         self._lib = lib
         self.settings = s
         self.canonical = mats
