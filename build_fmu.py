@@ -54,6 +54,7 @@ FmuSpec = _builder.FmuSpec
 FMUS = _builder.FMUS
 SENSED = _builder.SENSED
 DRIVEN = _builder.DRIVEN
+SYSTEMS = _builder.SYSTEMS
 build = _builder.build
 write_system = _builder.write_system
 build_all = _builder.build_all

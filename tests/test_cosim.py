@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -256,3 +257,37 @@ def test_communication_points_are_the_decimal_start_plus_k_steps_rounded_once():
         got = [t_next for _, _, t_next in _steps(start, start + n * h, h, n, None)]
         d_start, d_h = Decimal(repr(start)), Decimal(repr(h))
         assert got == [float(d_start + k * d_h) for k in range(1, n + 1)], (start, h)
+
+
+# -- the shipped system packages carry their scenarios ---------------------------------------------
+def test_the_shipped_packages_bind_the_values_their_scenarios_set(fmus, tmp_path):
+    import build_fmu
+    for name, (scenario, stop_time, _) in build_fmu.SYSTEMS.items():
+        ssp = build_fmu.write_system(tmp_path, fmus["Bicycle"], fmus["Rider"], name)
+        system = read_ssp(ssp, tmp_path / f"{name}-read")
+        sc = load_scenario(scenario)
+        assert system.stop_time == sc.stop_time == stop_time, name
+        for component, values in sc.parameters.items():
+            for parameter, value in values.items():
+                assert system.parameters[component][parameter] == value, (name, component, parameter)
+
+
+@pytest.mark.slow
+def test_libcosim_rides_the_shipped_package_unchanged_as_the_master_does(loaded, system):
+    """No initial values given to libcosim: what it rides is what the package binds (the lane change)."""
+    pytest.importorskip("libcosimpy")
+    from cosim.libcosim_run import run_with_libcosim
+    ours = ride(loaded, "lane-change", algorithm="jacobi", step=0.01)
+    outputs = {c: sorted({v for (a, v, _, _) in loaded.connections if a == c}) for c in ("bicycle", "rider")}
+    times, theirs = run_with_libcosim(system, 10.0, 0.01, outputs)
+    assert len(times) == len(ours.times)
+    for column, values in theirs.items():
+        np.testing.assert_allclose(values, ours.series(column), rtol=0, atol=1e-9, err_msg=column)
+    assert abs(theirs["bicycle.y"][-1] - 3.5) < 0.03  # the lane change, not straight ahead
+
+
+def test_fmpy_ssp_which_applies_no_bindings_rides_the_lane_change_by_the_fmus_defaults(system, monkeypatch):
+    monkeypatch.setattr(sys, "argv", ["simulate", str(system)])  # fmpy.ssp.simulate parses them on import
+    from fmpy.ssp.simulate import simulate_ssp
+    result = simulate_ssp(str(system), stop_time=10.0, step_size=0.01)
+    assert abs(result["bicycle.y"][-1] - 3.5) < 0.03

@@ -198,3 +198,42 @@ def test_the_named_python_that_is_no_python(host, bicycle, value, reason):
     (message,) = [line for line in logged(done) if "no usable Python" in line]
     assert message.startswith(f"{PREAMBLE}BICYCLE_FMU_PYTHON={value} ({reason}")
     assert message.endswith("or set BICYCLE_FMU_PYTHON to another Python (or unset it)")
+
+
+HOST_WITHOUT_NUMPY = r"""
+import ctypes, sys
+lib = ctypes.CDLL(sys.argv[1])
+LOGGER = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_char_p)
+class Callbacks(ctypes.Structure):
+    _fields_ = [("logger", LOGGER), ("allocate", ctypes.c_void_p), ("free", ctypes.c_void_p),
+                ("step_finished", ctypes.c_void_p), ("environment", ctypes.c_void_p)]
+logged = []
+logger = LOGGER(lambda env, name, status, category, message: logged.append((status, message.decode())))
+libc = ctypes.CDLL(None)
+callbacks = Callbacks(logger, ctypes.cast(libc.calloc, ctypes.c_void_p), ctypes.cast(libc.free, ctypes.c_void_p), None, None)
+lib.fmi2Instantiate.restype = ctypes.c_void_p
+lib.fmi2Instantiate.argtypes = [ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_char_p,
+                                ctypes.POINTER(Callbacks), ctypes.c_int, ctypes.c_int]
+c = lib.fmi2Instantiate(b"host", 1, sys.argv[2].encode(), sys.argv[3].encode(), ctypes.byref(callbacks), 0, 0)
+print(c is None)
+for status, message in logged:
+    print(status, message)
+"""
+
+
+def test_a_python_host_without_numpy_is_told_so_in_one_line(bicycle, tmp_path):
+    """A Python host whose interpreter has no numpy (libcosimpy's, say): NULL and what to install."""
+    venv = tmp_path / "bare"
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True)
+    python = venv / "bin" / "python"
+    fmu, folder = bicycle
+    from fmpy import read_model_description
+    guid = read_model_description(str(fmu)).guid
+    done = subprocess.run([str(python), "-c", HOST_WITHOUT_NUMPY, str(folder / "binaries" / "linux64" / "Bicycle.so"),
+                           guid, (folder / "resources").as_uri()], capture_output=True, text=True, timeout=120,
+                          env=clean_env(), check=False)
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.splitlines()
+    assert lines[0] == "True"
+    assert lines[1] == (f"3 numpy is missing in the running interpreter ({python}, Python {FULL_VERSION}): "
+                        f"{python} -m pip install numpy")
