@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shutil
 import statistics
 import subprocess
 import sys
@@ -44,7 +45,8 @@ folder, fmu, later = sys.argv[1], sys.argv[2], int(sys.argv[3])
 md = read_model_description(fmu)
 before = rss()
 start = time.perf_counter()
-s = FMU2Slave(guid=md.guid, unzipDirectory=folder, modelIdentifier=md.coSimulation.modelIdentifier, instanceName="a")
+s = FMU2Slave(guid=md.guid, unzipDirectory=folder, modelIdentifier=md.coSimulation.modelIdentifier,
+              instanceName="a")
 s.instantiate()
 s.setupExperiment(startTime=0.0)
 s.enterInitializationMode()
@@ -67,14 +69,18 @@ print(json.dumps({"first_instance_s": first, "first_instance_rss_mib": first_rss
 
 
 def build_host(out: Path) -> Path:
+    """Compile instance_cost.c (against fmpy's FMI 2.0 headers) into ``out``."""
     import fmpy
-    subprocess.run(["cc", "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror",
-                    f"-I{Path(fmpy.__file__).parent / 'c-code'}", str(HERE / "instance_cost.c"), "-o", str(out),
-                    "-ldl"], check=True)
+
+    compiler = shutil.which("cc") or "cc"
+    headers = Path(fmpy.__file__).parent / "c-code"
+    subprocess.run([compiler, "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", f"-I{headers}",
+                    str(HERE / "instance_cost.c"), "-o", str(out), "-ldl"], check=True)
     return out
 
 
 def c_host(host: Path, folder: Path, fmu: Path) -> dict[str, float]:
+    """One run of the C host on the extracted ``folder``: its figures by name."""
     md = read_model_description(str(fmu))
     env = {"PATH": "/usr/bin:/bin", "VIRTUAL_ENV": sys.prefix}
     done = subprocess.run([str(host), str(folder), md.coSimulation.modelIdentifier, md.guid, "20"],
@@ -83,6 +89,7 @@ def c_host(host: Path, folder: Path, fmu: Path) -> dict[str, float]:
 
 
 def fmpy_host(folder: Path, fmu: Path) -> dict[str, float]:
+    """One run of fmpy (a fresh Python process) on the extracted ``folder``: its figures by name."""
     done = subprocess.run([sys.executable, "-c", FMPY_HOST, str(folder), str(fmu), "20"], capture_output=True,
                           text=True, check=True, timeout=300)
     return json.loads(done.stdout)

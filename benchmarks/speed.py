@@ -369,7 +369,7 @@ def main() -> None:
         print("\n5. memory (Bicycle.fmu, in a fresh process)")
         per_cycle = cycles / 200 * 1024
         print(f"   RSS growth over 200 instantiate/free cycles  {cycles:6.2f} MiB  ({per_cycle:.2f} kB per "
-              "cycle; pythonfmu's binary leaks about 1 kB per instantiation, docs/fmi-boundary.md)")
+              "cycle; pythonfmu 0.7.0's binary, which the front's bridge replaced, leaked about 1 kB)")
         print(f"   each further live instance                   {per:6.3f} MiB  (goal <= 0.2)")
         gc.collect()
 

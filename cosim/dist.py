@@ -73,7 +73,7 @@ def build_dist(folder: str | Path = DIST) -> dict[str, Path]:
     """Build both FMUs and the system package into ``folder``; returns name -> path.
 
     What ``bicycle-cosim build`` runs (the same code as ``python build_fmu.py``).
-    A build that fails (no C compiler, no Python headers, ...) raises
+    A build that fails (no C compiler, an unwritable folder, ...) raises
     :class:`CosimError` with the builder's message.
     """
     builder = _builder()

@@ -95,7 +95,7 @@ def test_documentation_renders_offline_and_says_what_it_must(fmus, name):
     table.feed(page)
     assert all(not re.match(r"[a-z]+://", link) for link in table.links), table.links
     assert "url(http" not in page and "@import" not in page
-    for needed in ("Meijaard", "Basu-Mandal", "Moore", "Frosali", "Linux x86-64", "pythonfmu 0.7.0",
+    for needed in ("Meijaard", "Basu-Mandal", "Moore", "Frosali", "Linux x86-64", "CPython 3.9&ndash;3.13", "numpy",
                    "python -m pytest", "fmi2Error", "Conventions"):
         assert needed in page, needed
     if name == "Bicycle":

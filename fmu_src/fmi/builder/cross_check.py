@@ -116,8 +116,8 @@ def _readme(name: str, experiment: Experiment, version: str, fmpy_version: str, 
 
 The FMU was built by the project bicycle-fmu (`python build_fmu.py`, pythonfmu 0.7.0 with the project's
 FMI front in C); its own documentation is `documentation/index.html` inside the FMU.  It starts a Python
-of its own: CPython 3.11 with numpy and pythonfmu 0.7.0 must be installed (see the documentation,
-"Run-time needs").
+of its own: a CPython 3.9-3.13 with its shared libpython and numpy must be installed (see the
+documentation, "Run-time needs").
 
 ## Experiment
 

@@ -167,15 +167,19 @@ bicycle</em>, Proc. R. Soc. A 463 (2007) 1983&ndash;2003.</li>
 </ol>"""
 
 _RUNTIME = """<p>Platform: <b>Linux x86-64</b> (<code>binaries/linux64</code>). The binary is the project's
-FMI front (C), which checks every call against the FMI 2.0 calling sequence and forwards it to pythonfmu's
-binary; <b>the FMU starts its own Python</b>: the interpreter already running in the process (a Python
+FMI front (C), which checks every call against the FMI 2.0 calling sequence and calls the Python slave
+itself; <b>the FMU starts its own Python</b>: the interpreter already running in the process (a Python
 host), else the first usable of <code>$BICYCLE_FMU_PYTHON</code> (when set, the only one tried),
-<code>$VIRTUAL_ENV/bin/python</code>, the Python that built the FMU, <code>python3.11</code> and
-<code>python3</code> on <code>PATH</code>. That Python must be CPython 3.11 with its shared libpython,
-numpy and pythonfmu 0.7.0 (<code>pip install numpy pythonfmu==0.7.0</code>); the physics package is bundled
-in the FMU's resources. If none is found, <code>fmi2Instantiate</code> returns NULL after one logged line
-saying where it looked. No <code>LD_PRELOAD</code> or <code>PYTHONPATH</code> is needed. The win64 binary
-is pythonfmu's own, unchanged (a Python on <code>PATH</code>, none of the front's checks).</p>"""
+<code>$VIRTUAL_ENV/bin/python</code>, <code>$CONDA_PREFIX/bin/python</code>, then in every
+<code>PATH</code> folder <code>python3</code> and <code>python3.13</code> &hellip; <code>python3.9</code>
+(a pyenv shim stands for its root's versions), and the Python that built the FMU last. That Python must
+be <b>CPython 3.9&ndash;3.13</b> with its shared libpython, and have <b>numpy</b>
+(<code>python3 -m pip install numpy</code>); nothing else: pythonfmu need not be installed, the physics
+package is bundled in the FMU's resources. If none is usable, <code>fmi2Instantiate</code> returns NULL
+after one logged message listing every candidate with its reason and the fix for the nearest miss. No
+<code>LD_PRELOAD</code> or <code>PYTHONPATH</code> is needed. The win64 binary is pythonfmu's own,
+unchanged (a Python with numpy and pythonfmu on <code>PATH</code>, none of the front's checks, untested);
+there is no macOS binary.</p>"""
 
 _BAD_INPUT = """<p><b>Bad input never crashes and never passes silently.</b> Invalid parameters or start
 values, or values outside their declared min/max: <code>fmi2ExitInitializationMode</code> returns
