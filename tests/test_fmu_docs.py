@@ -14,6 +14,7 @@ What is checked:
 
 from __future__ import annotations
 
+import math
 import os
 import re
 import shutil
@@ -56,6 +57,8 @@ class _Table(HTMLParser):
         elif tag == "td" and self._row is not None:
             self._cell = attrs.get("class", "name")
             self.rows[self._row][self._cell] = ""
+            if "data-value" in attrs:
+                self.rows[self._row][self._cell + "-exact"] = attrs["data-value"]
 
     def handle_endtag(self, tag):
         if tag == "td":
@@ -84,8 +87,54 @@ def test_documentation_table_is_the_model_description(fmus, name):
         row = table.rows[v.name]
         assert row["causality"] == v.causality, v.name
         assert row["unit"] == (v.unit or (v.declaredType.unit if v.declaredType else None) or ""), v.name
-        assert row["start"] == (v.start or ""), v.name
+        for field in ("min", "max", "start"):
+            declared = getattr(v, field)
+            if v.type == "Boolean" or declared is None:
+                assert row[field] == (declared or ""), (v.name, field)
+                continue
+            assert row[f"{field}-exact"] == declared, (v.name, field)
+            assert _shown_value(row[field], float(declared)), (v.name, field, row[field], declared)
         assert row["description"] == (v.description or ""), v.name
+
+
+def _shown_value(text: str, exact: float) -> bool:
+    """Whether a readable cell stands for ``exact``: 6 significant digits, k pi/n, '> 0', '< pi/2'."""
+    text = text.strip()
+    if text == "> 0":
+        return exact == sys.float_info.min
+    if text == "< 0":
+        return exact == -sys.float_info.min
+    open_bound = text[:2] in ("< ", "> ")
+    body = text[2:] if open_bound else text
+    match = re.fullmatch(r"(-?)(\d*)\u03c0(?:/(\d+))?", body)
+    if match:
+        value = (-1 if match[1] else 1) * int(match[2] or 1) * math.pi / int(match[3] or 1)
+        if not open_bound:
+            return exact == value
+        toward_zero = math.nextafter(value, 0.0)
+        return exact == toward_zero and (text[0] == "<") == (value > 0)
+    if open_bound or not re.fullmatch(r"-?[\d.]+(e[-+]\d+)?", body):
+        return False
+    shown = float(body)
+    if re.fullmatch(r"-?\d+", body):  # an integer, shown whole
+        return shown == exact
+    if exact == 0.0:
+        return shown == 0.0
+    return abs(shown - exact) <= 5e-6 * abs(exact) and len(re.sub(r"\D", "", body.split("e")[0]).lstrip("0")) <= 6
+
+
+def test_readable_numbers_stand_for_the_values_the_model_description_declares():
+    """The formatter against values whose readable form is known by hand."""
+    from bicycle_fmi.builder.documentation import readable
+
+    cases = {"2.2250738585072014e-308": "> 0", repr(math.pi / 2): "\u03c0/2",
+             repr(math.nextafter(math.pi / 2, 0.0)): "< \u03c0/2",
+             repr(-math.nextafter(math.pi / 2, 0.0)): "> -\u03c0/2", repr(math.pi / 10): "\u03c0/10",
+             "9.81": "9.81", "1000.0": "1000", "-1000.0": "-1000", "3.4567891234": "3.45679",
+             "1e-06": "1e-06", "0.0": "0", "8": "8"}
+    for exact, shown in cases.items():
+        assert readable(exact) == shown, exact
+        assert _shown_value(shown, float(exact)), exact
 
 
 @pytest.mark.parametrize("name", ["Bicycle", "Rider"])

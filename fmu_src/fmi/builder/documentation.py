@@ -13,6 +13,7 @@ from __future__ import annotations
 import html
 import io
 import math
+import sys
 from pathlib import Path
 
 __all__ = ["TEXT", "bicycle_svg", "icon_png", "index_html"]
@@ -274,6 +275,58 @@ def _cell(value: object, css: str) -> str:
     return f'<td class="{css}">{html.escape(text)}</td>'
 
 
+# pi/n for the denominators a bound or default is spelled with, and the multiples k * pi / n tried
+_PI_DENOMINATORS = (1, 2, 3, 4, 5, 6, 8, 10, 12, 18, 20, 36, 180)
+
+
+def _pi_fraction(x: float) -> str | None:
+    """``x`` as ``kπ/n`` when it is that double exactly (k up to 2n), else None."""
+    for n in _PI_DENOMINATORS:
+        for k in range(1, 2 * n + 1):
+            if math.gcd(k, n) == 1 and abs(x) == k * math.pi / n:
+                sign = "-" if x < 0 else ""
+                return f"{sign}{'' if k == 1 else k}\u03c0{'' if n == 1 else f'/{n}'}"
+    return None
+
+
+def readable(text: str | None) -> str:
+    """A declared min, max or start as a reader takes it in.
+
+    Integers as they are; the smallest positive double (the bound of a
+    quantity that must be above 0) as ``> 0``; multiples of pi (and the
+    doubles just inside them, an open bound) as ``π/2``, ``< π/2``;
+    anything else to 6 significant digits.  The exact text stays in the
+    cell's ``data-value``.
+    """
+    if text is None:
+        return ""
+    try:
+        x = float(text)
+    except ValueError:
+        return text
+    if not math.isfinite(x) or x == 0.0:
+        return "0" if x == 0.0 else text
+    if abs(x) == sys.float_info.min:
+        return "> 0" if x > 0 else "< 0"
+    fraction = _pi_fraction(x)
+    if fraction:
+        return fraction
+    inside = _pi_fraction(math.nextafter(x, math.copysign(math.inf, x)))
+    if inside:
+        return ("< " if x > 0 else "> ") + inside
+    if x == int(x) and abs(x) < 1e15:
+        return str(int(x))
+    return f"{x:.6g}"
+
+
+def _number_cell(value: str | None, css: str) -> str:
+    """A min, max or start cell: readable text, the exact text as ``data-value`` and tooltip."""
+    if value is None:
+        return f'<td class="{css}"></td>'
+    exact = html.escape(str(value), quote=True)
+    return f'<td class="{css}" data-value="{exact}" title="{exact}">{html.escape(readable(str(value)))}</td>'
+
+
 def index_html(name: str, fmu: Path) -> str:
     """The page ``documentation/index.html`` of the FMU ``fmu`` (its model description read from it)."""
     from fmpy import read_model_description
@@ -286,7 +339,8 @@ def index_html(name: str, fmu: Path) -> str:
         rows.append(f'<tr id="var-{html.escape(v.name)}">' + "".join((
             f'<td class="name"><code>{html.escape(v.name)}</code></td>', _cell(v.causality, "causality"),
             _cell(v.variability, "variability"), _cell(v.type, "type"), _cell(unit, "unit"),
-            _cell(v.min, "min"), _cell(v.max, "max"), _cell(v.start, "start"),
+            _number_cell(v.min, "min"), _number_cell(v.max, "max"),
+            _number_cell(v.start, "start") if v.type != "Boolean" else _cell(v.start, "start"),
             _cell(v.description, "description"))) + "</tr>")
     experiment = md.defaultExperiment
     meta = [("FMI version", md.fmiVersion), ("model", md.modelName), ("GUID", md.guid),
@@ -308,7 +362,9 @@ def index_html(name: str, fmu: Path) -> str:
         "<h2>Interface</h2>",
         "<p>Generated from this FMU's modelDescription.xml. Units are SI; ranges are the declared min and "
         "max, enforced when the instance leaves Initialization Mode (parameters) or at the step (inputs); "
-        "<i>start</i> is the default.</p>",
+        "<i>start</i> is the default.  Numbers are shown to 6 significant digits, multiples of &pi; as "
+        "such; &gt; 0 is the smallest positive double (the quantity must be positive), &lt; &pi;/2 the "
+        "double just below &pi;/2 (an open interval); hover over a number for its exact value.</p>",
         '<table id="interface"><thead><tr><th>name</th><th>causality</th><th>variability</th><th>type</th>'
         "<th>unit</th><th>min</th><th>max</th><th>start</th><th>meaning</th></tr></thead><tbody>",
         *rows, "</tbody></table>",
