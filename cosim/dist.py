@@ -109,7 +109,8 @@ def find_system(dist: str | Path | None, name: str) -> Path:
         An explicit folder of built FMUs, which must hold ``name``; None
         looks in ``./dist``, then in the cache, and builds into the cache.
     name : str
-        The package's file name.
+        The package's file name; an absolute path is that file, wherever
+        ``dist`` points.
 
     Returns
     -------
@@ -122,6 +123,12 @@ def find_system(dist: str | Path | None, name: str) -> Path:
         ``name`` is not in the explicit folder, or the build failed, or the
         build did not write ``name`` (a scenario naming another system).
     """
+    if Path(name).is_absolute():  # a scenario's own file (cosim.scenario resolved it)
+        path = Path(name)
+        if not path.is_file():
+            msg = f"system {path} not found"
+            raise CosimError(msg)
+        return path
     if dist is not None:
         path = Path(dist) / name
         if not path.is_file():

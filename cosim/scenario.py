@@ -21,6 +21,14 @@ disturbances on unconnected inputs::
     times = [1.0, 1.1]                  # s, increasing
     values = [50.0, 0.0]                # held from each time to the next
 
+``system`` is where the system package comes from: a file name alone
+(``"BicycleRider.ssp"``, ``"MyBike.ssp"``) is looked for next to the
+scenario's file first, then among the built packages (``dist/``, the
+cache: :func:`cosim.dist.find_system`); a path with a folder in it
+(``"systems/MyBike.ssp"``) or an absolute one names a file, relative to the
+scenario's file, which must exist.  :attr:`Scenario.system` then holds the
+absolute path of a file found that way, else the name.
+
 Problems are collected in one pass and reported together
 (:class:`~cosim.errors.ScenarioError`, one per line, each naming the file
 and the entry).  Checks against the FMUs (do the components and variables
@@ -99,6 +107,10 @@ def parse_scenario(data: dict[str, Any], name: str, where: str, path: Path | Non
     system = data.get("system", "BicycleRider.ssp")
     if not isinstance(system, str) or not system:
         problems.append(f"{where}: system = {shown(system)}: must be the name of an .ssp file")
+    else:
+        system, problem = _system_file(system, path)
+        if problem:
+            problems.append(f"{where}: {problem}")
     values = {}
     for key, default in (("stop_time", None), ("step", None), ("start_time", 0.0)):
         value = data.get(key, default)
@@ -165,6 +177,22 @@ def parse_scenario(data: dict[str, Any], name: str, where: str, path: Path | Non
                     algorithm=algorithm, start_time=values["start_time"], without=tuple(without),
                     parameters={c: dict(t) for c, t in parameters.items()},
                     disturbances=tuple(disturbances), label=where)
+
+
+def _system_file(system: str, path: Path | None) -> tuple[str, str | None]:
+    """(the system as a Scenario holds it, the problem with it or None); see the module docstring."""
+    given = Path(system).expanduser()
+    has_folder = given.is_absolute() or len(given.parts) > 1
+    base = path.parent if path is not None else Path.cwd()
+    candidate = given if given.is_absolute() else base / given
+    if has_folder:
+        if not candidate.is_file():
+            relative = "" if given.is_absolute() else " (relative to the scenario's file)"
+            return system, f"system = {system!r}: no such file {candidate.resolve()}{relative}"
+        return str(candidate.resolve()), None
+    if path is not None and path.parent.resolve() != SCENARIO_DIR.resolve() and candidate.is_file():
+        return str(candidate.resolve()), None
+    return system, None
 
 
 def _find(name_or_path: str) -> Path:

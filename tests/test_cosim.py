@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import sys
 from pathlib import Path
 
@@ -231,6 +232,35 @@ def test_cli_missing_fmu_in_ssp(workdir, system):
                 dst.writestr(item, src.read(item.filename))
     done = cli("run", "lane-change", "--ssp", str(broken), cwd=workdir)
     assert done.returncode != 0 and "Rider.fmu" in done.stderr and "Traceback" not in done.stderr
+
+
+def test_a_scenarios_system_is_found_next_to_its_file(tmp_path, system):
+    """``system = "MyBike.ssp"`` and ``"systems/Other.ssp"`` are relative to the TOML, not to the cwd.
+
+    The run starts in an empty folder with an empty cache: neither package is
+    anywhere else, so a run that looked only among the built packages fails.
+    """
+    project, elsewhere, cache = tmp_path / "project", tmp_path / "elsewhere", tmp_path / "cache"
+    (project / "systems").mkdir(parents=True)
+    elsewhere.mkdir()
+    (project / "MyBike.ssp").write_bytes(Path(system).read_bytes())
+    (project / "systems" / "Other.ssp").write_bytes(Path(system).read_bytes())
+    lane_change = (ROOT / "cosim" / "scenarios" / "lane-change.toml").read_text()
+    env = {**os.environ, "XDG_CACHE_HOME": str(cache)}
+    for name, system_line in (("mine", "MyBike.ssp"), ("other", "systems/Other.ssp")):
+        toml = project / f"{name}.toml"
+        toml.write_text(lane_change.replace('system = "BicycleRider.ssp"', f'system = "{system_line}"')
+                        .replace("stop_time = 10.0", "stop_time = 0.5"))
+        done = cli("run", str(toml), "--out", str(elsewhere / name), cwd=elsewhere, env=env)
+        assert done.returncode == 0, done.stderr
+        assert (elsewhere / name / f"{name}.csv").is_file()
+    assert not (cache / "bicycle-fmu").exists(), "nothing was built into the cache"
+    missing = project / "missing.toml"
+    missing.write_text(lane_change.replace('system = "BicycleRider.ssp"', 'system = "systems/Nope.ssp"'))
+    done = cli("run", str(missing), cwd=elsewhere, env=env)
+    assert done.returncode == 2 and "Traceback" not in done.stderr
+    assert (f"missing.toml: system = 'systems/Nope.ssp': no such file {project / 'systems' / 'Nope.ssp'} "
+            "(relative to the scenario's file)") in done.stderr
 
 
 def test_scenario_disturbance_on_connected_input_rejected(loaded):
