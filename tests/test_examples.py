@@ -33,8 +33,50 @@ def is_png(path: Path) -> bool:
 
 
 def test_every_example_is_tested():
-    tested = {"simulate_bicycle.py", "cosim_by_hand.py", "run_system.py", "eigenvalues.py"}
-    assert {p.name for p in EXAMPLES.glob("*.py")} == tested
+    tested = {"simulate_bicycle.py", "cosim_by_hand.py", "run_system.py", "eigenvalues.py",
+              "fmpy_loop_with_fall.py", "own_controller/make_system.py",
+              "own_controller/steer_into_the_fall.py"}
+    assert {str(p.relative_to(EXAMPLES)) for p in EXAMPLES.rglob("*.py")} == tested
+
+
+def _table(path: Path) -> tuple[list[str], np.ndarray]:
+    with path.open() as f:
+        rows = list(csv.reader(f))
+    return rows[0], np.array(rows[1:], dtype=float)
+
+
+def test_fmpy_loop_keeps_its_rows_when_the_bicycle_falls(fmus, tmp_path):
+    out = run("fmpy_loop_with_fall.py", fmus["Bicycle"], "--let-go", "2.0", "--csv", tmp_path / "ride.csv",
+              cwd=tmp_path)
+    fell = float(re.search(r"the bicycle fell at t = ([\d.]+) s", out).group(1))
+    header, rows = _table(tmp_path / "ride.csv")
+    t, roll, torque = rows[:, 0], rows[:, header.index("roll")], rows[:, header.index("steerTorque")]
+    assert 2.0 < fell < 20.0 and t[-1] == pytest.approx(fell, abs=1e-6)
+    assert np.all(np.diff(t) > 0) and len(t) == int(np.ceil(fell / 0.01)) + 1, "a row per step, and the fall"
+    held = t < 2.0
+    assert np.abs(roll[held]).max() < 0.05 and np.any(torque[held] != 0.0), "balanced while controlled"
+    assert np.all(torque[~held] == 0.0) and abs(roll[-1]) > 0.3, "let go, it fell"
+
+
+def test_a_controller_of_ones_own_rides_the_bicycle_in_a_system_of_ones_own(fmus, tmp_path):
+    """make_system.py builds the pythonfmu controller and the SSP; the master rides it as 'controller'."""
+    subprocess.run([sys.executable, str(EXAMPLES / "own_controller" / "make_system.py"), "--bicycle",
+                    str(fmus["Bicycle"]), "--out", str(tmp_path / "mine")], cwd=tmp_path, check=True,
+                   capture_output=True, timeout=300)
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    done = subprocess.run([sys.executable, "-m", "cosim", "run", str(tmp_path / "mine" / "my-ride.toml"),
+                           "--out", str(elsewhere / "results")], cwd=elsewhere, capture_output=True,
+                          text=True, timeout=300, check=False)
+    assert done.returncode == 0, done.stderr
+    header, rows = _table(elsewhere / "results" / "my-ride.csv")
+    column = {name: rows[:, i] for i, name in enumerate(header)}
+    law = (60.0 * column["bicycle.roll"] + 20.0 * column["bicycle.rollRate"] - 10.0 * column["bicycle.steer"]
+           - 1.0 * column["bicycle.steerRate"])
+    # Gauss-Seidel: the controller steps after the bicycle, on its outputs at the same time
+    np.testing.assert_allclose(column["controller.steerTorque"][1:], law[1:], rtol=0, atol=1e-12)
+    assert column["bicycle.rollRate"][0] == 0.2 and column["bicycle.speed"][0] == 3.0, "the scenario's start"
+    assert np.abs(column["bicycle.roll"][column["time"] > 8.0]).max() < 1e-3, "balanced at 3 m/s"
 
 
 def test_simulate_bicycle(fmus, tmp_path):

@@ -17,12 +17,14 @@ from interface_table import markdown_table  # noqa: E402
 
 @pytest.mark.integration
 def test_interface_tables_match_the_fmus(fmus):
+    interface = (ROOT / "docs" / "interface.md").read_text(encoding="utf-8")
     for name, fmu in fmus.items():
-        block = re.search(rf"<!-- interface:{name} -->\n(.*?)<!-- /interface:{name} -->", README, re.S)
-        assert block, f"README has no interface table for {name}"
+        block = re.search(rf"<!-- interface:{name} -->\n(.*?)<!-- /interface:{name} -->", interface, re.S)
+        assert block, f"docs/interface.md has no interface table for {name}"
         assert block.group(1) == markdown_table(fmu), (
-            f"README's {name} table is stale: python docs/scripts/interface_table.py "
-            f"dist/{name}.fmu --update README.md")
+            f"docs/interface.md's {name} table is stale: python docs/scripts/interface_table.py "
+            f"dist/{name}.fmu --update docs/interface.md")
+        assert "docs/interface.md" in README
 
 
 def test_setup_commands():

@@ -1,13 +1,13 @@
-"""The FMUs' interface as Markdown tables, for the README.
+"""The FMUs' interface as Markdown tables, for docs/interface.md.
 
 Usage::
 
-    python docs/scripts/interface_table.py dist/Bicycle.fmu [dist/Rider.fmu ...] [--update README.md]
+    python docs/scripts/interface_table.py dist/Bicycle.fmu [dist/Rider.fmu ...] [--update docs/interface.md]
 
 prints one table per FMU (name, causality, unit, meaning, default), or with
-``--update`` rewrites the README's blocks between ``<!-- interface:NAME -->``
-and ``<!-- /interface:NAME -->``.  ``tests/test_readme.py`` checks that the
-README holds exactly what this writes for freshly built FMUs.
+``--update`` rewrites the file's blocks between ``<!-- interface:NAME -->``
+and ``<!-- /interface:NAME -->``.  ``tests/test_readme.py`` checks that
+docs/interface.md holds exactly what this writes for freshly built FMUs.
 """
 
 from __future__ import annotations
@@ -39,7 +39,7 @@ def markdown_table(fmu: Path) -> str:
 
 
 def update(readme: Path, fmus: list[Path]) -> None:
-    """Rewrite the marked blocks of ``readme``."""
+    """Rewrite the marked blocks of the Markdown file ``readme``."""
     text = readme.read_text(encoding="utf-8")
     for fmu in fmus:
         name = read_model_description(str(fmu)).modelName
@@ -56,7 +56,7 @@ def main(argv: list[str] | None = None) -> int:
     """Print or update."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("fmus", nargs="+", type=Path)
-    parser.add_argument("--update", type=Path, help="README to rewrite")
+    parser.add_argument("--update", type=Path, help="the Markdown file to rewrite (docs/interface.md)")
     args = parser.parse_args(argv)
     if args.update:
         update(args.update, args.fmus)
