@@ -620,3 +620,44 @@ def test_sin_cos_theta_tilde():
         printed = sin_theta_t_printed(t, a, s, e, corrected=False)
         worst_printed = max(worst_printed, abs(printed - math.sin(tt)))
     assert worst_printed > 1e-3
+
+
+# ===========================================================================
+# (h) the Whipple model's points (body_points: what the run's page draws)
+@pytest.mark.parametrize("name", ["benchmark", "Browser"])
+def test_body_points_are_the_models_points(name):
+    """body_points equals the generated mass centres and front contact, and Meijaard's nominal points."""
+    from bicycle.eom import Whipple
+
+    bp = BenchmarkParameters.benchmark() if name == "benchmark" else BenchmarkParameters.from_bicycleparameters(name)
+    model = Whipple(bp, backend="python")
+    rng = np.random.default_rng(RNG_SEED)
+    x, y, yaw = rng.uniform(-5, 5, 40), rng.uniform(-5, 5, 40), rng.uniform(-math.pi, math.pi, 40)
+    roll, steer = rng.uniform(-1.0, 1.0, 40), rng.uniform(-1.3, 1.3, 40)
+    pitch = np.array([model.pitch(float(a), float(s)) for a, s in zip(roll, steer)])
+    b = kin.body_points(bp, x, y, yaw, roll, pitch, steer)
+    for k in range(40):
+        q = (float(yaw[k]), float(roll[k]), float(pitch[k]), float(steer[k]))
+        centres = np.array(model.mass_centres(*q)).reshape(4, 3) + [x[k], y[k], 0.0]
+        drawn = [b.rear_hub[k], b.rear_frame_centre[k], b.front_frame_centre[k], b.front_hub[k]]
+        assert np.allclose(drawn, centres, rtol=0, atol=1e-14)
+        assert np.allclose(b.front_contact[k, :2], np.array(model.front_contact(*q)) + [x[k], y[k]],
+                           rtol=0, atol=1e-14)
+        assert abs(b.front_contact[k, 2]) < 1e-13, "the front contact is on the ground"
+        one = kin.body_points(bp, x[k], y[k], *q)  # scalars give the same points
+        assert np.array_equal(one.front_hub, b.front_hub[k])
+    # the steer axis passes through its base, at the fork offset from the front hub, in the wheel's plane
+    offset = bp.rF * math.sin(bp.lam) - bp.c * math.cos(bp.lam)  # trail c = (rF sin lam - offset) / cos lam
+    rel = b.front_hub - b.steer_axis_base
+    along = np.sum(rel * b.steer_axis, axis=-1)
+    assert np.allclose(np.linalg.norm(rel - along[:, None] * b.steer_axis, axis=-1), abs(offset), atol=1e-14)
+    assert np.allclose(np.linalg.norm(b.rear_hub - b.rear_contact, axis=-1), bp.rR, atol=1e-15)
+    # nominal: Meijaard's Table 1 points, X forward, Z up
+    n = kin.body_points(bp, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    assert np.allclose(n.rear_hub, [0, 0, bp.rR], atol=1e-15)
+    assert np.allclose(n.front_hub, [bp.w, 0, bp.rF], atol=1e-15)
+    assert np.allclose(n.front_contact, [bp.w, 0, 0], atol=1e-15)
+    assert np.allclose(n.steer_axis_base, [bp.w + bp.c, 0, 0], atol=1e-15)
+    assert np.allclose(n.steer_axis, [-math.sin(bp.lam), 0, math.cos(bp.lam)], atol=1e-15)
+    assert np.allclose(n.rear_frame_centre, [bp.xB, 0, -bp.zB], atol=1e-15)
+    assert np.allclose(n.front_frame_centre, [bp.xH, 0, -bp.zH], atol=1e-15)

@@ -18,7 +18,9 @@ Two kinds of functions live here:
   true lowest point of the leaned, steered wheel;
 * the exact holonomic constraint of the Whipple model (:mod:`bicycle.eom`):
   :func:`pitch`, :func:`pitch_exact_paper`, :func:`front_contact`,
-  :func:`front_contact_height`.
+  :func:`front_contact_height`; and the Whipple model's points and axes in a
+  configuration (:func:`body_points`: wheel centres, contact points, mass
+  centres, the steer axis), to draw the bicycle to scale.
 
 Pitch is measured in two ways (``docs/conventions.md``): the paper's ``mu``
 from the horizontal (the direction of the rear-frame axis BC), and this
@@ -33,6 +35,7 @@ scalar input.  Only numpy and the standard library are used.
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -41,9 +44,11 @@ from .eom import Whipple
 from .parameters import BenchmarkParameters, FrosaliRicciParameters
 
 __all__ = [
+    "BodyPoints",
     "angular_velocity_eq10",
     "auxiliary_angles",
     "auxiliary_rotation",
+    "body_points",
     "front_contact",
     "front_contact_eq8_9",
     "front_contact_height",
@@ -459,3 +464,92 @@ def front_contact_height(params: BenchmarkParameters, roll: ArrayLike, pitch: Ar
     """
     model = Whipple(params)
     return _map(model.holonomic, roll, pitch, steer)
+
+
+# -- the Whipple model's points ----------------------------------------------------
+@dataclass(frozen=True)
+class BodyPoints:
+    """The Whipple model's points and axes in one or many configurations (:func:`body_points`).
+
+    Every point is an array of shape ``(..., 3)``: inertial X, Y, Z [m]; every
+    axis a unit vector of the same shape.  The points are those of
+    ``derivation/whipple.py`` (the same construction; ``tests/test_kinematics.py``
+    checks them against the generated mass centres and front contact).
+    """
+
+    rear_contact: NDArray[np.float64]
+    rear_hub: NDArray[np.float64]  # the rear wheel's centre
+    rear_frame_centre: NDArray[np.float64]  # B, the rear frame's (with rider) mass centre
+    steer_axis_base: NDArray[np.float64]  # the steer axis' point on the ground in the nominal configuration
+    front_hub: NDArray[np.float64]  # the front wheel's centre
+    front_frame_centre: NDArray[np.float64]  # H, the front frame's mass centre
+    front_contact: NDArray[np.float64]  # the lowest point of the front wheel
+    rear_frame: NDArray[np.float64]  # (..., 3, 3) rows: the rear frame's forward, left and up axes
+    front_frame: NDArray[np.float64]  # (..., 3, 3) rows: the front frame's forward, axle, steer axis (up)
+
+    @property
+    def steer_axis(self) -> NDArray[np.float64]:
+        """The steer axis' direction, pointing up (the third row of ``front_frame``)."""
+        return self.front_frame[..., 2, :]
+
+
+def body_points(params: BenchmarkParameters, x: ArrayLike, y: ArrayLike, yaw: ArrayLike,
+                roll: ArrayLike, pitch: ArrayLike, steer: ArrayLike) -> BodyPoints:
+    """The points of the bicycle in the configurations given (the Whipple model's construction).
+
+    Rear hub = P + rR L_z (L: yawed and rolled, not pitched; P = (x, y, 0) the
+    rear contact); steer axis base S = rear hub + (w + c) B_x - rR B_z (B: the
+    rear frame, pitched); front hub = S + (-c cos lam + rF sin lam) H_x +
+    (c sin lam + rF cos lam) H_z (H: the front frame); mass centres at (xB, -zB)
+    from P in the rear frame and (xH, -zH) in the front frame, both given in the
+    nominal configuration; front contact = front hub - rF d/|d|, d the upward
+    vertical's part in the front wheel's plane.  In the nominal configuration
+    (upright, straight, pitch 0) these are Meijaard's points: hubs (0, rR) and
+    (w, rF), the axis through (w + c, 0) tilted back by lam.
+
+    Parameters
+    ----------
+    params : BenchmarkParameters
+        The bicycle.
+    x, y : float or array_like
+        Rear contact point [m].
+    yaw, roll, pitch, steer : float or array_like
+        The coordinates [rad] (pitch from the nominal configuration, e.g. :func:`pitch`).
+
+    Returns
+    -------
+    BodyPoints
+        Arrays broadcast over the arguments.
+    """
+    p = params
+    shape = np.broadcast_shapes(*(np.shape(v) for v in (x, y, yaw, roll, pitch, steer)))
+    x, y, yaw, roll, pitch, steer = (np.broadcast_to(_as_float(v), shape) for v in (x, y, yaw, roll, pitch,
+                                                                                      steer))
+    lean = rear_wheel_rotation(yaw, roll)
+    rear = rear_frame_rotation(yaw, roll, pitch)
+    front = front_frame_rotation(yaw, roll, steer, p.lam, pitch)
+    bx, bz = rear[..., 0, :], rear[..., 2, :]
+    hx, hy, hz = front[..., 0, :], front[..., 1, :], front[..., 2, :]
+    cl, sl = np.cos(p.lam), np.sin(p.lam)
+
+    def in_steer_frame(dx: float, dz: float) -> NDArray[np.float64]:
+        """A vector given in the nominal configuration (dx forward, dz up), turned with the front frame."""
+        return (dx * cl + dz * sl) * hx + (-dx * sl + dz * cl) * hz
+
+    contact = np.stack([x, y, np.zeros(shape)], axis=-1)
+    rear_hub = contact + p.rR * lean[..., 2, :]
+    base = rear_hub + (p.w + p.c) * bx - p.rR * bz
+    front_hub = base + in_steer_frame(-p.c, p.rF)
+    up = np.array([0.0, 0.0, 1.0])
+    down = up - np.sum(up * hy, axis=-1)[..., None] * hy
+    return BodyPoints(
+        rear_contact=contact,
+        rear_hub=rear_hub,
+        rear_frame_centre=rear_hub + p.xB * bx + (-p.zB - p.rR) * bz,
+        steer_axis_base=base,
+        front_hub=front_hub,
+        front_frame_centre=base + in_steer_frame(p.xH - p.w - p.c, -p.zH),
+        front_contact=front_hub - p.rF * down / np.linalg.norm(down, axis=-1)[..., None],
+        rear_frame=rear,
+        front_frame=front,
+    )
