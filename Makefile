@@ -6,7 +6,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test quick-test fmus clean cross-check examples images
+.PHONY: demo test quick-test fmus clean cross-check examples images browser
 
 KERNEL := fmu_src/bicycle/native/_kernel.so
 RIDER_KERNEL := fmu_src/rider/native/_rider_kernel.so
@@ -26,10 +26,17 @@ $(RIDER_KERNEL): $(STAMP) $(wildcard fmu_src/rider/native/*.c fmu_src/rider/nati
 demo: $(STAMP) $(KERNEL) $(RIDER_KERNEL)
 	$(PY) build_fmu.py
 	$(PY) docs/scripts/stability_plot.py --out results/stability.png
-	$(PY) -m cosim run lane-change --out results --animate
+	$(PY) -m cosim run lane-change --out results --animate --html
+
+# the pages' browser tests need a headless Chromium: Debian's, installed here when this runs as root and it
+# is missing (quietly; where it cannot be, those tests skip and say why)
+browser:
+	@command -v chromium >/dev/null 2>&1 || [ "$$(id -u)" != 0 ] || ! command -v apt-get >/dev/null 2>&1 || \
+	  { (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium) \
+	    >/dev/null 2>&1 || echo "(chromium could not be installed: the browser tests will skip)"; }
 
 # each test file on one of 2 processes (pytest-xdist): module fixtures are made once
-test: $(STAMP) $(KERNEL) $(RIDER_KERNEL)
+test: $(STAMP) $(KERNEL) $(RIDER_KERNEL) browser
 	$(PY) -m pytest -q -n 2 --dist loadfile
 
 # a quicker local run without the slow tests (CI runs everything)

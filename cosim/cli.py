@@ -85,6 +85,9 @@ def create_command_parser(parser: argparse.ArgumentParser) -> None:
                      help="override a parameter (repeatable)")
     run.add_argument("--out", dest="out", default="results", help="results folder (default: results)")
     run.add_argument("--animate", dest="animate", action="store_true", help="also write an animated GIF")
+    run.add_argument("--html", dest="html", action="store_true",
+                     help="also write <scenario>.html: the bicycle in 3D with a time slider, its path and "
+                          "its time histories (one page that opens offline)")
     run.add_argument("--algorithm", dest="algorithm", choices=("gauss-seidel", "jacobi"),
                      help="communication ordering (default: the scenario's)")
     run.add_argument("--ssp", dest="ssp", help="system package (default: the scenario's, in --dist)")
@@ -247,6 +250,8 @@ def _run(args: dict[str, Any]) -> int:
     for picture in (files.time_histories, files.top_view, files.animation):
         if picture is not None:
             _say(f"plot: {picture}")
+    if files.page is not None:
+        _say(f"page: {files.page}")
     return 0 if result.status == "completed" or result.fell else 1
 
 

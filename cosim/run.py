@@ -31,6 +31,7 @@ class Outputs:
     time_histories: Path | None
     top_view: Path | None
     animation: Path | None
+    page: Path | None = None  # the run's page (--html)
 
 
 def _value(text: str) -> Any:
@@ -122,7 +123,7 @@ def run_scenario(scenario: str, *, stop_time: float | None = None, step: float |
                  set: Sequence[str] | None = None, out: str | Path = "results",  # noqa: A002
                  animate: bool = False, algorithm: str | None = None, ssp: str | Path | None = None,
                  without: Sequence[str] | None = None, dist: str | Path | None = None,
-                 parameters: Sequence[str] | None = None, plot: bool = True,
+                 parameters: Sequence[str] | None = None, plot: bool = True, html: bool = False,
                  progress: Callable[[float], None] | None = None,
                  stop: Callable[[], str | None] | None = None,
                  ) -> tuple[RunResult, Outputs]:
@@ -156,6 +157,9 @@ def run_scenario(scenario: str, *, stop_time: float | None = None, step: float |
         before ``set``.
     plot : bool
         Write the PNG plots.
+    html : bool
+        Also write the run's page, ``<scenario>.html`` (:mod:`cosim.ride_page`): the bicycle in
+        3D with a time slider, its path and its time histories; one self-contained file.
     progress : callable, optional
         Called with the fraction done after each step.
     stop : callable, optional
@@ -185,7 +189,7 @@ def run_scenario(scenario: str, *, stop_time: float | None = None, step: float |
     """
     folder = results.check_folder(out)
     sc = load_scenario(scenario)
-    _check_names(folder, sc.name, [".csv", ".json", "_time.png", "_path.png", ".gif"])
+    _check_names(folder, sc.name, [".csv", ".json", "_time.png", "_path.png", ".gif", ".html"])
     files_given = parse_parameters(parameters)
     overrides = parse_set(set)
     summary_path = folder / f"{sc.name}.json"
@@ -195,6 +199,7 @@ def run_scenario(scenario: str, *, stop_time: float | None = None, step: float |
             plan = prepare(sc, system.fmus, [Connection(*c) for c in system.connections],
                            system.parameters, stop_time=stop_time, step=step, algorithm=algorithm,
                            overrides=overrides, without=tuple(without or ()), parameter_files=files_given)
+            page = _page_setup(sc, plan, files_given, overrides, without) if html else None
             held.enter_context(results.hold(folder))
             stream = results.CsvStream(folder / f"{sc.name}.csv")
             try:
@@ -207,7 +212,7 @@ def run_scenario(scenario: str, *, stop_time: float | None = None, step: float |
             finally:
                 stream.close()
         summary = results.write_summary(result, summary_path, sc.description)
-        pictures = _pictures(result, folder, sc, plot=plot, animate=animate, stop=stop)
+        pictures = _pictures(result, folder, sc, plot=plot, animate=animate, page=page, stop=stop)
     return result, Outputs(csv=stream.path, summary=summary, **pictures)
 
 
@@ -231,8 +236,11 @@ def _summary_after(err: CosimError, partial: RunResult, path: Path, description:
 
 
 def _pictures(result: RunResult, folder: Path, sc: Any, *, plot: bool, animate: bool,
-              stop: Callable[[], str | None] | None) -> dict[str, Path | None]:
-    """The pictures of a run that recorded something, each whole; those not drawn (a stop, no rows) None."""
+              page: tuple[Any, Any] | None, stop: Callable[[], str | None] | None) -> dict[str, Path | None]:
+    """The pictures of a run that recorded something, each whole; those not drawn (a stop, no rows) None.
+
+    ``page``: the bicycle's parameters and the page's header (:func:`_page_setup`), or None for no page.
+    """
     name, title = sc.name, sc.description
     wanted: list[tuple[str, Path, Callable[[Path], Path]]] = []
     if plot:
@@ -240,10 +248,15 @@ def _pictures(result: RunResult, folder: Path, sc: Any, *, plot: bool, animate: 
                     lambda path: plots.plot_time_histories(result, path, title)),
                    ("top_view", folder / f"{name}_path.png",
                     lambda path: plots.plot_path(result, path, title))]
+    if page is not None:
+        from . import ride_page
+
+        wanted.append(("page", folder / f"{name}.html",
+                       lambda path: ride_page.write_page(result, path, page[0], page[1])))
     if animate:
         wanted.append(("animation", folder / f"{name}.gif",
                        lambda path: plots.animate(result, path, stop=stop)))
-    drawn: dict[str, Path | None] = dict.fromkeys(("time_histories", "top_view", "animation"))
+    drawn: dict[str, Path | None] = dict.fromkeys(("time_histories", "top_view", "animation", "page"))
     for key, path, draw in wanted if result.rows else ():
         if stop is not None and stop():
             break
@@ -252,6 +265,59 @@ def _pictures(result: RunResult, folder: Path, sc: Any, *, plot: bool, animate: 
         except plots.Stopped:
             break
     return drawn
+
+
+def _shown_value(value: Any) -> str:
+    return ("true" if value else "false") if isinstance(value, bool) else repr(value) if isinstance(
+        value, float) else str(value)
+
+
+def _page_setup(sc: Any, plan: Any, files_given: list[tuple[str, dict[str, dict[str, Any]]]],
+                overrides: dict[str, dict[str, Any]], without: Sequence[str] | None) -> tuple[Any, Any]:
+    """The run page's bicycle (its parameters as the run sets them; None without a bicycle) and header.
+
+    Read while the run's FMUs are extracted (the FMU's own start values are the parameters no binding
+    or override sets).
+    """
+    from . import ride_page
+
+    params, label = None, "no bicycle in this run"
+    if "bicycle" in plan.fmus:
+        values = ride_page.parameter_values(plan.fmus["bicycle"], plan.parameters.get("bicycle", {}))
+        try:
+            params = ride_page.bicycle_parameters(values)
+        except (KeyError, TypeError, ValueError) as err:
+            label = f"the bicycle's parameters cannot be read ({err}): the bicycle is not drawn"
+        else:
+            label = _parameter_set_label(values, [name for name, _ in files_given])
+    listed = [f"{component}.{name} = {_shown_value(value)} (scenario {sc.where})"
+              for component, table in sc.parameters.items() for name, value in table.items()]
+    listed += [f"--parameters {name} ({', '.join(sorted(table))})" for name, table in files_given]
+    listed += [f"{component}.{name} = {_shown_value(value)} (--set)"
+               for component, table in overrides.items() for name, value in table.items()]
+    options = [f"from t = {plan.start_time:g} to {plan.stop_time:g} s"]
+    options += [f"without {name}" for name in sorted(set(sc.without) | set(without or ()))]
+    header = ride_page.PageHeader(scenario=sc.name, description=sc.description, parameter_set=label,
+                                  overrides=listed, options=options)
+    return params, header
+
+
+def _parameter_set_label(values: dict[str, Any], files: list[str]) -> str:
+    """How the page names the bicycle's parameters: the files given, and the known set they equal, if any."""
+    from bicycle import BenchmarkParameters
+
+    from .ride_page import bicycle_parameter_names
+    from .ssp import read_ssv
+
+    names = bicycle_parameter_names()
+    known = [("the benchmark bicycle of Meijaard et al. (2007), Table 1",
+              dict(zip(names, BenchmarkParameters.benchmark().as_tuple())))]
+    known += [(f"the bundled set {name} (Moore 2012)", read_ssv(BUNDLED_PARAMETERS / f"{name}.ssv"))
+              for name in bundled_parameter_sets()]
+    same = [label for label, table in known
+            if all(n in table and float(table[n]) == float(values[n]) for n in names)]
+    given = f"--parameters {', '.join(files)}" if files else "the system's bindings"
+    return f"{given}: {' = '.join(same) if same else 'none of the known sets'}"
 
 
 def _sweep_after(err: ResultsError, sw: Any, rows: list[dict[str, Any]], table: Path, summary: Path,
