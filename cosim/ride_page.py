@@ -17,7 +17,8 @@ header (scenario, parameter set, every override, status, wall time), then one pl
   roll, steer, speed and torques with their units.
 
 The page is plotly's (``plotly.io.to_html``, plotly.js inline: it opens offline, from the file); the
-only JavaScript is plotly's.  Arrays go into the page as plotly's typed arrays (``{"dtype": "f8",
+only JavaScript besides plotly.js is the few lines of :data:`BUTTONS` (play and pause through
+``Plotly.animate``).  Arrays go into the page as plotly's typed arrays (``{"dtype": "f8",
 "bdata": ...}``, every bit of each double), so that what is drawn is the model's numbers.
 
 The frames are the recorded points, decimated to at most :data:`MAX_FRAMES` (at least
@@ -51,6 +52,13 @@ MAX_POINTS = 5_000  # points of each time history, at most (a panel is about a t
 RIM_POINTS = 40  # segments of a wheel's circle
 TRACE_POINTS = 100  # points of a contact's trace so far, at most (then the current point)
 DIV_ID = "ride"
+# The only JavaScript of the page besides plotly.js: play and pause call Plotly.animate (plotly's API);
+# an animation interrupted (by pause, the slider, another play) rejects its promise, which is caught here.
+BUTTONS = """var gd = document.getElementById('{plot_id}');
+gd.on('plotly_buttonclicked', function (event) {
+  var args = event.button.args;
+  Plotly.animate(gd, args[0], args[1]).catch(function () {});
+});"""
 
 _COLOURS = {"rear": "#1f5fa6", "front": "#d9730d", "wheel": "#333333", "axis": "#6a7fa8",
             "contact": "#c0392b", "centre": "#111111", "reference": "#999999", "fall": "#c0392b"}
@@ -431,15 +439,26 @@ class _Figure:
         xa, ya, legend = names
         t, rows_2d = self.t, self.rows_2d
         last = i == len(_PANELS) - 1
-        self.layout[f"xaxis{xa[1:]}"] = {"domain": [0.58, 1.0], "anchor": ya, "matches": "x2",
-                                         "showgrid": True, "gridcolor": "#eee",
-                                         "ticksuffix": "" if last else " s",
+        self.layout[f"xaxis{xa[1:]}"] = {"domain": [0.58, 1.0], "anchor": ya, "showgrid": True,
+                                         "gridcolor": "#eee", "ticksuffix": "" if last else " s",
                                          "title": {"text": "time [s]" if last else ""}}
+        if i:  # zoom one, zoom all
+            self.layout[f"xaxis{xa[1:]}"]["matches"] = "x2"
         self.layout[f"yaxis{ya[1:]}"] = {"domain": list(domain), "anchor": xa, "showgrid": True,
                                          "gridcolor": "#eee", "zerolinecolor": "#ccc",
                                          "title": {"text": title, "font": {"size": 11}}}
         self.layout[legend] = {"x": 1.0, "xanchor": "right", "y": domain[1], "yanchor": "top",
                                "font": {"size": 10}, "bgcolor": "rgba(255,255,255,0.7)", "orientation": "h"}
+        if self.fell:
+            fall = self.result.fall_time
+            self.layout["shapes"].append({"type": "line", "xref": xa, "yref": f"{ya} domain", "x0": fall,
+                                          "x1": fall, "y0": 0, "y1": 1,
+                                          "line": {"color": _COLOURS["fall"], "dash": "dot", "width": 2}})
+            if i == 0:
+                self.layout["annotations"].append({
+                    "text": f"fell at t = {fall:.3f} s", "xref": xa, "yref": f"{ya} domain", "x": fall,
+                    "y": 0.0, "xanchor": "right", "yanchor": "bottom", "showarrow": False,
+                    "font": {"color": _COLOURS["fall"]}})
         unit = title[title.index("[") + 1:-1]
         values = []
         for column, name, colour in curves:
@@ -469,16 +488,6 @@ class _Figure:
                   "y": _typed([lo - pad, hi + pad]),
                   "line": {"color": "#888", "width": 1}},
                  [{"x": _typed([t[row]] * 2)} for row in self.rows])
-        if self.fell:
-            fall = self.result.fall_time
-            self.layout["shapes"].append({"type": "line", "xref": xa, "yref": f"{ya} domain", "x0": fall,
-                                          "x1": fall, "y0": 0, "y1": 1,
-                                          "line": {"color": _COLOURS["fall"], "dash": "dot", "width": 2}})
-            if i == 0:
-                self.layout["annotations"].append({
-                    "text": f"fell at t = {fall:.3f} s", "xref": xa, "yref": f"{ya} domain", "x": fall,
-                    "y": 0.0, "xanchor": "right", "yanchor": "bottom", "showarrow": False,
-                    "font": {"color": _COLOURS["fall"]}})
 
     # the slider, play and pause
     def controls(self, has_3d: bool) -> None:
@@ -501,8 +510,10 @@ class _Figure:
         self.layout["updatemenus"] = [{
             "type": "buttons", "direction": "left", "x": 0.5, "xanchor": "right",
             "y": 0.405 if has_3d else 0.02, "yanchor": "bottom", "showactive": False, "pad": {"r": 0, "t": 0},
-            "buttons": [{"label": "\u25b6 play", "method": "animate", "args": [None, play]},
-                        {"label": "\u275a\u275a pause", "method": "animate", "args": [[None], pause]}],
+            # "skip": the page's glue (BUTTONS) makes the animate call, and catches what plotly's own
+            # call leaves uncaught: the promise of an animation that pause interrupts
+            "buttons": [{"label": "\u25b6 play", "method": "skip", "args": [None, play]},
+                        {"label": "\u275a\u275a pause", "method": "skip", "args": [[None], pause]}],
         }]
         shown = (f" of the {len(t)} recorded points (decimated: one every {spacing:.3g} s)"
                  if len(rows) < len(t) else " (every recorded point)")
@@ -589,7 +600,7 @@ def page_html(result: RunResult, params: Any, header: PageHeader, *, max_frames:
     fig, notes = figure(result, params, max_frames=max_frames)
     include: str | bool = plotlyjs if plotlyjs is True else "directory"
     div = pio.to_html(fig, include_plotlyjs=include, full_html=False, auto_play=False, validate=False,
-                      div_id=DIV_ID, default_height=f"{fig['layout']['height']}px",
+                      div_id=DIV_ID, post_script=BUTTONS, default_height=f"{fig['layout']['height']}px",
                       config={"displaylogo": False, "responsive": True})
     if isinstance(plotlyjs, str) and plotlyjs != "plotly.min.js":
         div = div.replace('src="plotly.min.js"', f'src="{html.escape(plotlyjs)}"')
