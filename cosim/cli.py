@@ -111,6 +111,9 @@ def create_command_parser(parser: argparse.ArgumentParser) -> None:
                        help="workers of the local cluster (default: one per core)")
     sweep.add_argument("--keep-series", dest="keep_series", action="store_true",
                        help="also write each case's time series, <out>/<sweep>/case-<n>.csv")
+    sweep.add_argument("--html", dest="html", action="store_true",
+                       help="also write <sweep>.html: the map, each case's command and key metrics (with "
+                            "--keep-series, each case's own page)")
     sweep.add_argument("--ssp", dest="ssp", help="system package (default: the scenario's, found as for run)")
     sweep.add_argument("--dist", dest="dist", help="folder of the built FMUs (as for run)")
     build = sub.add_parser("build", help="build the FMUs and the system package "
@@ -171,6 +174,8 @@ def _sweep(args: dict[str, Any]) -> int:
     _say(f"results: {files.table}  {files.summary}")
     if files.picture is not None:
         _say(f"plot: {files.picture}")
+    if files.page is not None:
+        _say(f"page: {files.page}")
     return 0
 
 

@@ -345,11 +345,13 @@ class SweepOutputs:
     summary: Path
     picture: Path | None
     series: list[Path]
+    page: Path | None = None  # the sweep's page (--html)
 
 
 def run_sweep(sweep: str, *, out: str | Path = "results", scheduler: str | None = None,
               workers: int | None = None, keep_series: bool = False, ssp: str | Path | None = None,
-              dist: str | Path | None = None, progress: Callable[[int, int], None] | None = None,
+              dist: str | Path | None = None, html: bool = False,
+              progress: Callable[[int, int], None] | None = None,
               stop: Callable[[], str | None] | None = None) -> tuple[list[dict[str, Any]], SweepOutputs]:
     """Run a sweep (:mod:`cosim.sweep`) on Dask and write its table, summary and picture.
 
@@ -368,6 +370,9 @@ def run_sweep(sweep: str, *, out: str | Path = "results", scheduler: str | None 
         Also write each case's time series.
     ssp, dist : path, optional
         The system package, as for :func:`run_scenario`.
+    html : bool
+        Also write ``<sweep>.html`` (:mod:`cosim.sweep_page`): the map, and each case's command and
+        key metrics; with ``keep_series`` each case's own page too, ``<sweep>/case-<n>.html``.
     progress : callable, optional
         Called with (cases done, cases).
     stop : callable, optional
@@ -390,7 +395,8 @@ def run_sweep(sweep: str, *, out: str | Path = "results", scheduler: str | None 
 
     folder = results.check_folder(out)
     sw = load_sweep(sweep)
-    _check_names(folder, sw.name, [".csv", ".json", ".png", f"/case-{max(sw.count() - 1, 0)}.csv"])
+    _check_names(folder, sw.name, [".csv", ".json", ".png", ".html", f"/case-{max(sw.count() - 1, 0)}.csv",
+                                   f"/case-{max(sw.count() - 1, 0)}.html"])
     if workers is not None and workers < 1:
         msg = f"--workers {workers}: must be at least 1"
         raise CosimError(msg)
@@ -398,10 +404,14 @@ def run_sweep(sweep: str, *, out: str | Path = "results", scheduler: str | None 
     n_cases = sw.count()
     series: list[Path] = []
     written: list[dict[str, Any]] = []  # the rows in the table
+    case_page = _case_pages(sw, path, folder / sw.name) if html and keep_series else None
+    case_pages: dict[int, str] = {}
 
     def finished(row: dict[str, Any]) -> None:  # each row at once, and its series, kept out of memory
         if keep_series and (case_series := sweep_report.write_series(row, folder / sw.name)) is not None:
             series.append(case_series)
+            if case_page is not None:
+                case_pages[row["case"]] = case_page(row)
             del row["series"]
         table.row(row)
         written.append(row)
@@ -424,14 +434,15 @@ def run_sweep(sweep: str, *, out: str | Path = "results", scheduler: str | None 
         for row in rows:
             statuses[row["status"]] = statuses.get(row["status"], 0) + 1
         status = "error" if failure else "interrupted" if len(rows) < n_cases else "completed"
-        text = json.dumps({
+        facts = {
             "sweep": sw.name, "description": sw.description, "scenario": sw.scenario_ref,
             "status": status, "message": str(failure) if failure else "",
             "cases": n_cases, "finished": len(rows), "statuses": statuses,
             "fell": sum(bool(r.get("fell")) for r in rows), "wall_time": wall,
             "cases_per_second": len(rows) / wall if wall > 0 else None,
             "scheduler": scheduler or f"local cluster, {workers or os.cpu_count()} workers",
-        }, indent=2) + "\n"
+        }
+        text = json.dumps(facts, indent=2) + "\n"
         summary = folder / f"{sw.name}.json"
         if failure is not None:
             _sweep_after(failure, sw, rows, table.path, summary, text)
@@ -439,4 +450,47 @@ def run_sweep(sweep: str, *, out: str | Path = "results", scheduler: str | None 
         sweep_report.write_table(sw, rows, table.path)  # in case order
         results.write_text_whole(summary, text)
         picture = sweep_report.plot_sweep(sw, rows, folder / f"{sw.name}.png")
-    return rows, SweepOutputs(table=table.path, summary=summary, picture=picture, series=series)
+        page = None
+        if html:
+            from . import sweep_page
+
+            page = sweep_page.write_page(sw, rows, folder / f"{sw.name}.html", facts, pages=case_pages,
+                                         series={int(p.stem[5:]): f"{sw.name}/{p.name}" for p in series})
+    return rows, SweepOutputs(table=table.path, summary=summary, picture=picture, series=series, page=page)
+
+
+def _case_pages(sw: Any, ssp: Path, folder: Path) -> Callable[[dict[str, Any]], str]:
+    """What writes a sweep case's own page from its row and series (``<folder>/case-<n>.html``).
+
+    The bicycle's parameters are the system's and the scenario's, read once here, with the case's
+    values over them; the pages share one ``plotly.min.js`` in ``folder``.
+    """
+    from plotly.offline import get_plotlyjs
+
+    from . import ride_page, sweep_page
+    from .ssp import read_ssp
+
+    with run_folder() as work:
+        system = read_ssp(ssp, work / "system")
+        plan = prepare(sw.scenario, system.fmus, [Connection(*c) for c in system.connections],
+                       system.parameters, stop_time=sw.stop_time, step=sw.step, without=sw.without)
+        base = (ride_page.parameter_values(plan.fmus["bicycle"], plan.parameters.get("bicycle", {}))
+                if "bicycle" in plan.fmus else None)
+    folder.mkdir(parents=True, exist_ok=True)
+    results.write_text_whole(folder / "plotly.min.js", get_plotlyjs())
+
+    def write(row: dict[str, Any]) -> str:
+        case = row["case"]
+        values = {k.split(".", 1)[1]: v for k, v in row.items()
+                  if isinstance(k, str) and k.startswith("bicycle.")}
+        params = ride_page.bicycle_parameters(base | values) if base is not None else None
+        result = sweep_page.series_result(row, row["series"], f"{sw.name} case {case}", plan.step)
+        overrides = [f"{k} = {_shown_value(row[k])} (the case)" for k in [*sw.axes, *sw.ties] if k in row]
+        header = ride_page.PageHeader(scenario=f"{sw.name}, case {case}", description=sw.description,
+                                      parameter_set="the system's bindings, the scenario's and the case's "
+                                      "values", overrides=overrides, options=[row.get("command", "")])
+        ride_page.write_page(result, folder / f"case-{case}.html", params, header,
+                             max_frames=sweep_page.CASE_FRAMES, plotlyjs="plotly.min.js")
+        return f"{folder.name}/case-{case}.html"
+
+    return write

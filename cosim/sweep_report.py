@@ -31,7 +31,7 @@ from .plots import _title, pyplot, save
 from .results import CsvLines, LineFile, write_text_whole
 from .sweep import METRICS, Sweep
 
-__all__ = ["TableStream", "columns", "plot_sweep", "write_series", "write_table"]
+__all__ = ["TableStream", "columns", "plot_sweep", "speed_lines", "write_series", "write_table"]
 
 
 def columns(sweep: Sweep) -> list[str]:
@@ -102,14 +102,18 @@ def _numbers(rows: list[dict[str, Any]], key: str) -> np.ndarray:
     return np.array([number(r.get(key)) for r in rows], dtype=float)
 
 
-def _speed_lines(ax: Any, vertical: bool) -> None:
-    """The linear weave and capsize speeds of the benchmark bicycle."""
+def speed_lines() -> list[tuple[str, float]]:
+    """The linear weave and capsize speeds of the benchmark bicycle: ``[(label, speed), ...]``."""
     from bicycle import BenchmarkParameters, linear
 
     p = BenchmarkParameters.benchmark()
-    for label, speed, style in (("weave", linear.weave_speed(p), "--"),
-                                ("capsize", linear.capsize_speed(p), ":")):
-        text = f"{label} speed {speed:.2f} m/s (linear)"
+    return [(f"{label} speed {speed:.2f} m/s (linear)", speed)
+            for label, speed in (("weave", linear.weave_speed(p)), ("capsize", linear.capsize_speed(p)))]
+
+
+def _speed_lines(ax: Any, vertical: bool) -> None:
+    """The linear weave and capsize speeds of the benchmark bicycle."""
+    for (text, speed), style in zip(speed_lines(), ("--", ":")):
         if vertical:
             ax.axvline(speed, color="black", linestyle=style, label=text)
         else:

@@ -70,8 +70,11 @@ class Visit:
 
 
 @contextlib.contextmanager
-def open_page(path: Path, width: int = 1500, height: int = 1250) -> Iterator[Visit]:
-    """Open the page ``path`` in headless Chromium, offline, with a fresh profile; wait for the figure."""
+def open_page(path: Path, width: int = 1500, height: int = 1250, div: str = "ride") -> Iterator[Visit]:
+    """Open the page ``path`` in headless Chromium, offline, with a fresh profile; wait for its figure.
+
+    ``div``: the figure's element (``ride`` on a run's page, ``sweep`` on a sweep's).
+    """
     from playwright.sync_api import sync_playwright
 
     with tempfile.TemporaryDirectory(prefix="ride-page-") as profile, sync_playwright() as driver:
@@ -88,9 +91,9 @@ def open_page(path: Path, width: int = 1500, height: int = 1250) -> Iterator[Vis
             context.route("**/*", lambda route: route.continue_() if route.request.url.startswith(LOCAL)
                           else route.abort())
             page.goto(Path(path).resolve().as_uri())
-            page.wait_for_function("() => { const g = document.getElementById('ride');"
+            page.wait_for_function("d => { const g = document.getElementById(d);"
                                    " return g && g._fullLayout && g._fullData && g._fullData.length > 0; }",
-                                   timeout=60_000)
+                                   arg=div, timeout=60_000)
             _rendered(page)
             yield visit
         finally:
