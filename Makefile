@@ -60,7 +60,9 @@ examples: $(STAMP) $(KERNEL) $(RIDER_KERNEL)
 clean:
 	rm -rf $(VENV) dist results .pytest_cache $(KERNEL) $(RIDER_KERNEL)
 
-# the README's pictures (docs/images/), drawn as make demo draws them
-images: $(STAMP) $(KERNEL) $(RIDER_KERNEL)
+# the README's pictures (docs/images/), drawn as make demo draws them; the run page's screenshots need
+# Debian's chromium (make browser)
+images: $(STAMP) $(KERNEL) $(RIDER_KERNEL) browser
 	$(PY) build_fmu.py
 	$(PY) docs/scripts/readme_images.py --out docs/images
+	$(PY) docs/scripts/ride_page_screenshots.py --out docs/images

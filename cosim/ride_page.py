@@ -376,8 +376,8 @@ class _Figure:
             "zaxis": {"title": {"text": "Z [m]"}, "autorange": False, "range": [0.0, top]},
             "camera": {"eye": {"x": -0.7, "y": -1.1, "z": 0.4}, "up": {"x": 0, "y": 0, "z": 1}},
         }
-        self.layout["legend"] = {"x": 0.0, "y": 0.98, "yanchor": "top", "bgcolor": "rgba(255,255,255,0.7)",
-                                 "font": {"size": 10}}
+        self.layout["legend"] = {"x": 0.5, "xanchor": "right", "y": 1.0, "yanchor": "top",
+                                 "bgcolor": "rgba(255,255,255,0.7)", "font": {"size": 10}}
         self.notes.append(
             f"drawn to scale from the model's geometry: rear wheel radius rR = {params.rR:g} m, front wheel "
             f"radius rF = {params.rF:g} m, wheelbase w = {params.w:g} m, trail c = {params.c:g} m, "
@@ -497,7 +497,7 @@ class _Figure:
         duration_ms = round(1000 * min(max(spacing, FRAME_INTERVAL), 0.1))
         still = {"mode": "immediate", "frame": {"duration": 0, "redraw": True}, "transition": {"duration": 0}}
         self.layout["sliders"] = [{
-            "active": 0, "x": 0.0, "len": 0.5, "y": 0.37 if has_3d else -0.02, "yanchor": "top",
+            "active": 0, "x": 0.12, "len": 0.38, "y": 0.385 if has_3d else -0.02, "yanchor": "top",
             "pad": {"t": 0, "b": 0}, "ticklen": 0, "minorticklen": 0, "font": {"color": "rgba(0,0,0,0)"},
             "currentvalue": {"prefix": "t = ", "suffix": " s", "font": {"size": 12, "color": "#222"}},
             "steps": [{"method": "animate", "label": f"{t[row]:.3f}", "args": [[str(k)], still]}
@@ -508,8 +508,8 @@ class _Figure:
         pause = {"mode": "immediate", "frame": {"duration": 0, "redraw": False},
                  "transition": {"duration": 0}}
         self.layout["updatemenus"] = [{
-            "type": "buttons", "direction": "left", "x": 0.5, "xanchor": "right",
-            "y": 0.405 if has_3d else 0.02, "yanchor": "bottom", "showactive": False, "pad": {"r": 0, "t": 0},
+            "type": "buttons", "direction": "down", "x": 0.0, "xanchor": "left",
+            "y": 0.395 if has_3d else -0.01, "yanchor": "top", "showactive": False, "pad": {"r": 0, "t": 0},
             # "skip": the page's glue (BUTTONS) makes the animate call, and catches what plotly's own
             # call leaves uncaught: the promise of an animation that pause interrupts
             "buttons": [{"label": "\u25b6 play", "method": "skip", "args": [None, play]},
