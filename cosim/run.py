@@ -484,11 +484,13 @@ def _case_pages(sw: Any, ssp: Path, folder: Path) -> Callable[[dict[str, Any]], 
         values = {k.split(".", 1)[1]: v for k, v in row.items()
                   if isinstance(k, str) and k.startswith("bicycle.")}
         params = ride_page.bicycle_parameters(base | values) if base is not None else None
-        result = sweep_page.series_result(row, row["series"], f"{sw.name} case {case}", plan.step)
+        result = sweep_page.series_result(row, row["series"], f"{sw.name} case {case}", plan.step,
+                                          plan.algorithm)
         overrides = [f"{k} = {_shown_value(row[k])} (the case)" for k in [*sw.axes, *sw.ties] if k in row]
         header = ride_page.PageHeader(scenario=f"{sw.name}, case {case}", description=sw.description,
                                       parameter_set="the system's bindings, the scenario's and the case's "
-                                      "values", overrides=overrides, options=[row.get("command", "")])
+                                      "values", overrides=overrides,
+                                      options=[f"alone: {row.get('command', '')}"])
         ride_page.write_page(result, folder / f"case-{case}.html", params, header,
                              max_frames=sweep_page.CASE_FRAMES, plotlyjs="plotly.min.js")
         return f"{folder.name}/case-{case}.html"

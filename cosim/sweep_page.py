@@ -49,14 +49,14 @@ table.cases tr:target{background:#fff3b0}
 .fell{color:#c0392b}"""
 
 
-def series_result(row: dict[str, Any], text: str, name: str, step: float) -> RunResult:
+def series_result(row: dict[str, Any], text: str, name: str, step: float, algorithm: str) -> RunResult:
     """A case's time series (its CSV text, as ``run`` writes it) and how it ended, as a RunResult."""
     lines = list(csv.reader(io.StringIO(text)))
     columns = lines[0][1:]
     times = [float(line[0]) for line in lines[1:]]
     rows = [[float(v) for v in line[1:]] for line in lines[1:]]
     status = str(row.get("status") or "completed")
-    return RunResult(name=name, algorithm="", step=step, times=times, rows=rows, columns=columns,
+    return RunResult(name=name, algorithm=algorithm, step=step, times=times, rows=rows, columns=columns,
                      status=status, message=str(row.get("message") or ""), fell=bool(row.get("fell")),
                      fall_time=row.get("fall_time"), wall_time=float(row.get("wall_time") or 0.0))
 
