@@ -31,6 +31,7 @@ class Outputs:
     time_histories: Path | None
     top_view: Path | None
     animation: Path | None
+    page: Path | None = None  # the run's page (--html)
 
 
 def _value(text: str) -> Any:
@@ -122,7 +123,7 @@ def run_scenario(scenario: str, *, stop_time: float | None = None, step: float |
                  set: Sequence[str] | None = None, out: str | Path = "results",  # noqa: A002
                  animate: bool = False, algorithm: str | None = None, ssp: str | Path | None = None,
                  without: Sequence[str] | None = None, dist: str | Path | None = None,
-                 parameters: Sequence[str] | None = None, plot: bool = True,
+                 parameters: Sequence[str] | None = None, plot: bool = True, html: bool = False,
                  progress: Callable[[float], None] | None = None,
                  stop: Callable[[], str | None] | None = None,
                  ) -> tuple[RunResult, Outputs]:
@@ -156,6 +157,9 @@ def run_scenario(scenario: str, *, stop_time: float | None = None, step: float |
         before ``set``.
     plot : bool
         Write the PNG plots.
+    html : bool
+        Also write the run's page, ``<scenario>.html`` (:mod:`cosim.ride_page`): the bicycle in
+        3D with a time slider, its path and its time histories; one self-contained file.
     progress : callable, optional
         Called with the fraction done after each step.
     stop : callable, optional
@@ -185,7 +189,7 @@ def run_scenario(scenario: str, *, stop_time: float | None = None, step: float |
     """
     folder = results.check_folder(out)
     sc = load_scenario(scenario)
-    _check_names(folder, sc.name, [".csv", ".json", "_time.png", "_path.png", ".gif"])
+    _check_names(folder, sc.name, [".csv", ".json", "_time.png", "_path.png", ".gif", ".html"])
     files_given = parse_parameters(parameters)
     overrides = parse_set(set)
     summary_path = folder / f"{sc.name}.json"
@@ -195,6 +199,7 @@ def run_scenario(scenario: str, *, stop_time: float | None = None, step: float |
             plan = prepare(sc, system.fmus, [Connection(*c) for c in system.connections],
                            system.parameters, stop_time=stop_time, step=step, algorithm=algorithm,
                            overrides=overrides, without=tuple(without or ()), parameter_files=files_given)
+            page = _page_setup(sc, plan, files_given, overrides, without) if html else None
             held.enter_context(results.hold(folder))
             stream = results.CsvStream(folder / f"{sc.name}.csv")
             try:
@@ -207,7 +212,7 @@ def run_scenario(scenario: str, *, stop_time: float | None = None, step: float |
             finally:
                 stream.close()
         summary = results.write_summary(result, summary_path, sc.description)
-        pictures = _pictures(result, folder, sc, plot=plot, animate=animate, stop=stop)
+        pictures = _pictures(result, folder, sc, plot=plot, animate=animate, page=page, stop=stop)
     return result, Outputs(csv=stream.path, summary=summary, **pictures)
 
 
@@ -231,8 +236,11 @@ def _summary_after(err: CosimError, partial: RunResult, path: Path, description:
 
 
 def _pictures(result: RunResult, folder: Path, sc: Any, *, plot: bool, animate: bool,
-              stop: Callable[[], str | None] | None) -> dict[str, Path | None]:
-    """The pictures of a run that recorded something, each whole; those not drawn (a stop, no rows) None."""
+              page: tuple[Any, Any] | None, stop: Callable[[], str | None] | None) -> dict[str, Path | None]:
+    """The pictures of a run that recorded something, each whole; those not drawn (a stop, no rows) None.
+
+    ``page``: the bicycle's parameters and the page's header (:func:`_page_setup`), or None for no page.
+    """
     name, title = sc.name, sc.description
     wanted: list[tuple[str, Path, Callable[[Path], Path]]] = []
     if plot:
@@ -240,10 +248,15 @@ def _pictures(result: RunResult, folder: Path, sc: Any, *, plot: bool, animate: 
                     lambda path: plots.plot_time_histories(result, path, title)),
                    ("top_view", folder / f"{name}_path.png",
                     lambda path: plots.plot_path(result, path, title))]
+    if page is not None:
+        from . import ride_page
+
+        wanted.append(("page", folder / f"{name}.html",
+                       lambda path: ride_page.write_page(result, path, page[0], page[1])))
     if animate:
         wanted.append(("animation", folder / f"{name}.gif",
                        lambda path: plots.animate(result, path, stop=stop)))
-    drawn: dict[str, Path | None] = dict.fromkeys(("time_histories", "top_view", "animation"))
+    drawn: dict[str, Path | None] = dict.fromkeys(("time_histories", "top_view", "animation", "page"))
     for key, path, draw in wanted if result.rows else ():
         if stop is not None and stop():
             break
@@ -252,6 +265,59 @@ def _pictures(result: RunResult, folder: Path, sc: Any, *, plot: bool, animate: 
         except plots.Stopped:
             break
     return drawn
+
+
+def _shown_value(value: Any) -> str:
+    return ("true" if value else "false") if isinstance(value, bool) else repr(value) if isinstance(
+        value, float) else str(value)
+
+
+def _page_setup(sc: Any, plan: Any, files_given: list[tuple[str, dict[str, dict[str, Any]]]],
+                overrides: dict[str, dict[str, Any]], without: Sequence[str] | None) -> tuple[Any, Any]:
+    """The run page's bicycle (its parameters as the run sets them; None without a bicycle) and header.
+
+    Read while the run's FMUs are extracted (the FMU's own start values are the parameters no binding
+    or override sets).
+    """
+    from . import ride_page
+
+    params, label = None, "no bicycle in this run"
+    if "bicycle" in plan.fmus:
+        values = ride_page.parameter_values(plan.fmus["bicycle"], plan.parameters.get("bicycle", {}))
+        try:
+            params = ride_page.bicycle_parameters(values)
+        except (KeyError, TypeError, ValueError) as err:
+            label = f"the bicycle's parameters cannot be read ({err}): the bicycle is not drawn"
+        else:
+            label = _parameter_set_label(values, [name for name, _ in files_given])
+    listed = [f"{component}.{name} = {_shown_value(value)} (scenario {sc.where})"
+              for component, table in sc.parameters.items() for name, value in table.items()]
+    listed += [f"--parameters {name} ({', '.join(sorted(table))})" for name, table in files_given]
+    listed += [f"{component}.{name} = {_shown_value(value)} (--set)"
+               for component, table in overrides.items() for name, value in table.items()]
+    options = [f"from t = {plan.start_time:g} to {plan.stop_time:g} s"]
+    options += [f"without {name}" for name in sorted(set(sc.without) | set(without or ()))]
+    header = ride_page.PageHeader(scenario=sc.name, description=sc.description, parameter_set=label,
+                                  overrides=listed, options=options)
+    return params, header
+
+
+def _parameter_set_label(values: dict[str, Any], files: list[str]) -> str:
+    """How the page names the bicycle's parameters: the files given, and the known set they equal, if any."""
+    from bicycle import BenchmarkParameters
+
+    from .ride_page import bicycle_parameter_names
+    from .ssp import read_ssv
+
+    names = bicycle_parameter_names()
+    known = [("the benchmark bicycle of Meijaard et al. (2007), Table 1",
+              dict(zip(names, BenchmarkParameters.benchmark().as_tuple())))]
+    known += [(f"the bundled set {name} (Moore 2012)", read_ssv(BUNDLED_PARAMETERS / f"{name}.ssv"))
+              for name in bundled_parameter_sets()]
+    same = [label for label, table in known
+            if all(n in table and float(table[n]) == float(values[n]) for n in names)]
+    given = f"--parameters {', '.join(files)}" if files else "the system's bindings"
+    return f"{given}: {' = '.join(same) if same else 'none of the known sets'}"
 
 
 def _sweep_after(err: ResultsError, sw: Any, rows: list[dict[str, Any]], table: Path, summary: Path,
@@ -279,11 +345,13 @@ class SweepOutputs:
     summary: Path
     picture: Path | None
     series: list[Path]
+    page: Path | None = None  # the sweep's page (--html)
 
 
 def run_sweep(sweep: str, *, out: str | Path = "results", scheduler: str | None = None,
               workers: int | None = None, keep_series: bool = False, ssp: str | Path | None = None,
-              dist: str | Path | None = None, progress: Callable[[int, int], None] | None = None,
+              dist: str | Path | None = None, html: bool = False,
+              progress: Callable[[int, int], None] | None = None,
               stop: Callable[[], str | None] | None = None) -> tuple[list[dict[str, Any]], SweepOutputs]:
     """Run a sweep (:mod:`cosim.sweep`) on Dask and write its table, summary and picture.
 
@@ -302,6 +370,9 @@ def run_sweep(sweep: str, *, out: str | Path = "results", scheduler: str | None 
         Also write each case's time series.
     ssp, dist : path, optional
         The system package, as for :func:`run_scenario`.
+    html : bool
+        Also write ``<sweep>.html`` (:mod:`cosim.sweep_page`): the map, and each case's command and
+        key metrics; with ``keep_series`` each case's own page too, ``<sweep>/case-<n>.html``.
     progress : callable, optional
         Called with (cases done, cases).
     stop : callable, optional
@@ -324,7 +395,8 @@ def run_sweep(sweep: str, *, out: str | Path = "results", scheduler: str | None 
 
     folder = results.check_folder(out)
     sw = load_sweep(sweep)
-    _check_names(folder, sw.name, [".csv", ".json", ".png", f"/case-{max(sw.count() - 1, 0)}.csv"])
+    _check_names(folder, sw.name, [".csv", ".json", ".png", ".html", f"/case-{max(sw.count() - 1, 0)}.csv",
+                                   f"/case-{max(sw.count() - 1, 0)}.html"])
     if workers is not None and workers < 1:
         msg = f"--workers {workers}: must be at least 1"
         raise CosimError(msg)
@@ -332,10 +404,14 @@ def run_sweep(sweep: str, *, out: str | Path = "results", scheduler: str | None 
     n_cases = sw.count()
     series: list[Path] = []
     written: list[dict[str, Any]] = []  # the rows in the table
+    case_page = _case_pages(sw, path, folder / sw.name) if html and keep_series else None
+    case_pages: dict[int, str] = {}
 
     def finished(row: dict[str, Any]) -> None:  # each row at once, and its series, kept out of memory
         if keep_series and (case_series := sweep_report.write_series(row, folder / sw.name)) is not None:
             series.append(case_series)
+            if case_page is not None:
+                case_pages[row["case"]] = case_page(row)
             del row["series"]
         table.row(row)
         written.append(row)
@@ -358,14 +434,15 @@ def run_sweep(sweep: str, *, out: str | Path = "results", scheduler: str | None 
         for row in rows:
             statuses[row["status"]] = statuses.get(row["status"], 0) + 1
         status = "error" if failure else "interrupted" if len(rows) < n_cases else "completed"
-        text = json.dumps({
+        facts = {
             "sweep": sw.name, "description": sw.description, "scenario": sw.scenario_ref,
             "status": status, "message": str(failure) if failure else "",
             "cases": n_cases, "finished": len(rows), "statuses": statuses,
             "fell": sum(bool(r.get("fell")) for r in rows), "wall_time": wall,
             "cases_per_second": len(rows) / wall if wall > 0 else None,
             "scheduler": scheduler or f"local cluster, {workers or os.cpu_count()} workers",
-        }, indent=2) + "\n"
+        }
+        text = json.dumps(facts, indent=2) + "\n"
         summary = folder / f"{sw.name}.json"
         if failure is not None:
             _sweep_after(failure, sw, rows, table.path, summary, text)
@@ -373,4 +450,49 @@ def run_sweep(sweep: str, *, out: str | Path = "results", scheduler: str | None 
         sweep_report.write_table(sw, rows, table.path)  # in case order
         results.write_text_whole(summary, text)
         picture = sweep_report.plot_sweep(sw, rows, folder / f"{sw.name}.png")
-    return rows, SweepOutputs(table=table.path, summary=summary, picture=picture, series=series)
+        page = None
+        if html:
+            from . import sweep_page
+
+            page = sweep_page.write_page(sw, rows, folder / f"{sw.name}.html", facts, pages=case_pages,
+                                         series={int(p.stem[5:]): f"{sw.name}/{p.name}" for p in series})
+    return rows, SweepOutputs(table=table.path, summary=summary, picture=picture, series=series, page=page)
+
+
+def _case_pages(sw: Any, ssp: Path, folder: Path) -> Callable[[dict[str, Any]], str]:
+    """What writes a sweep case's own page from its row and series (``<folder>/case-<n>.html``).
+
+    The bicycle's parameters are the system's and the scenario's, read once here, with the case's
+    values over them; the pages share one ``plotly.min.js`` in ``folder``.
+    """
+    from plotly.offline import get_plotlyjs
+
+    from . import ride_page, sweep_page
+    from .ssp import read_ssp
+
+    with run_folder() as work:
+        system = read_ssp(ssp, work / "system")
+        plan = prepare(sw.scenario, system.fmus, [Connection(*c) for c in system.connections],
+                       system.parameters, stop_time=sw.stop_time, step=sw.step, without=sw.without)
+        base = (ride_page.parameter_values(plan.fmus["bicycle"], plan.parameters.get("bicycle", {}))
+                if "bicycle" in plan.fmus else None)
+    folder.mkdir(parents=True, exist_ok=True)
+    results.write_text_whole(folder / "plotly.min.js", get_plotlyjs())
+
+    def write(row: dict[str, Any]) -> str:
+        case = row["case"]
+        values = {k.split(".", 1)[1]: v for k, v in row.items()
+                  if isinstance(k, str) and k.startswith("bicycle.")}
+        params = ride_page.bicycle_parameters(base | values) if base is not None else None
+        result = sweep_page.series_result(row, row["series"], f"{sw.name} case {case}", plan.step,
+                                          plan.algorithm)
+        overrides = [f"{k} = {_shown_value(row[k])} (the case)" for k in [*sw.axes, *sw.ties] if k in row]
+        header = ride_page.PageHeader(scenario=f"{sw.name}, case {case}", description=sw.description,
+                                      parameter_set="the system's bindings, the scenario's and the case's "
+                                      "values", overrides=overrides,
+                                      options=[f"alone: {row.get('command', '')}"])
+        ride_page.write_page(result, folder / f"case-{case}.html", params, header,
+                             max_frames=sweep_page.CASE_FRAMES, plotlyjs="plotly.min.js")
+        return f"{folder.name}/case-{case}.html"
+
+    return write
