@@ -35,7 +35,7 @@ from fmpy.model_description import ModelDescription, ScalarVariable
 from .archive import check_fmu_binaries, extract
 from .errors import CosimError, FmuCallError
 
-__all__ = ["Exchange", "LogMessage", "Slave", "StepOutcome"]
+__all__ = ["Exchange", "LogMessage", "Slave", "StepOutcome", "Unpacked", "read_model", "unpack"]
 
 _STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
 
@@ -59,6 +59,51 @@ class StepOutcome:
     time: float | None = None  # after a discard: fmi2LastSuccessfulTime, the time the outputs hold
 
 
+def read_model(path: Path, instance_name: str) -> ModelDescription:
+    """The model description of the FMU file ``path``, checked to be a co-simulation FMU (one-line errors)."""
+    if not path.is_file():
+        msg = f"{instance_name}: FMU file {path} not found"
+        raise CosimError(msg)
+    try:
+        model = read_model_description(str(path))
+    except Exception as err:
+        msg = f"{instance_name}: cannot read {path}: {err}"
+        raise CosimError(msg) from err
+    if model.coSimulation is None:
+        msg = f"{instance_name}: {path} is not a co-simulation FMU"
+        raise CosimError(msg)
+    return model
+
+
+@dataclass(frozen=True)
+class Unpacked:
+    """An FMU extracted once, its model description read and its binaries checked (see :func:`unpack`)."""
+
+    path: Path  # the .fmu file
+    digest: str  # SHA-256 of its bytes
+    folder: Path  # the extracted copy
+    model: ModelDescription
+
+
+def unpack(path: Path, folder: Path, instance_name: str, digest: str) -> Unpacked:
+    """Extract the FMU ``path`` into ``folder`` (within :func:`cosim.archive.extract`'s limits) and check it.
+
+    Raises
+    ------
+    CosimError
+        As :class:`Slave` raises it for the same file; ``folder`` is then removed.
+    """
+    model = read_model(path, instance_name)
+    where = f"{instance_name}: {path.name}"
+    try:
+        extract(path, folder, where)
+        check_fmu_binaries(folder, model.coSimulation.modelIdentifier, where)
+    except CosimError:
+        shutil.rmtree(folder, ignore_errors=True)
+        raise
+    return Unpacked(path, digest, folder, model)
+
+
 class Slave:
     """An instantiated co-simulation FMU.
 
@@ -73,6 +118,11 @@ class Slave:
     work_dir : Path, optional
         Where to extract the FMU (None: the system's temporary folder); the
         copy is removed by :meth:`free`.
+    unpacked : Unpacked, optional
+        The FMU extracted, read and checked already (:func:`unpack`): only
+        the instance is made (``path`` and ``unzip_dir`` are then not read).
+    model : ModelDescription, optional
+        ``path``'s model description, read already (:func:`read_model`).
 
     The FMU is extracted within the limits of :func:`cosim.archive.extract`,
     and its binaries are checked before they are loaded
@@ -81,39 +131,36 @@ class Slave:
     """
 
     def __init__(self, path: str | Path, instance_name: str, unzip_dir: Path | None = None, *,
-                 work_dir: Path | None = None) -> None:
+                 work_dir: Path | None = None, unpacked: Unpacked | None = None,
+                 model: ModelDescription | None = None) -> None:
         self.path = Path(path)
         self.name = instance_name
-        if not self.path.is_file():
-            msg = f"{instance_name}: FMU file {self.path} not found"
-            raise CosimError(msg)
-        try:
-            self.model: ModelDescription = read_model_description(str(self.path))
-        except Exception as err:
-            msg = f"{instance_name}: cannot read {self.path}: {err}"
-            raise CosimError(msg) from err
-        if self.model.coSimulation is None:
-            msg = f"{instance_name}: {self.path} is not a co-simulation FMU"
-            raise CosimError(msg)
-        self._own_dir = unzip_dir is None
         where = f"{instance_name}: {self.path.name}"
-        if unzip_dir is None:
-            unzip_dir = Path(tempfile.mkdtemp(prefix=f"{instance_name}_", dir=work_dir))
+        if unpacked is not None:  # extracted, read and checked once already (cosim.pool)
+            self.model: ModelDescription = unpacked.model
+            self._own_dir = False
+            self.unzip_dir = unpacked.folder
+        else:
+            self.model = model if model is not None else read_model(self.path, instance_name)
+            self._own_dir = unzip_dir is None
+            if unzip_dir is None:
+                unzip_dir = Path(tempfile.mkdtemp(prefix=f"{instance_name}_", dir=work_dir))
+                try:
+                    extract(self.path, unzip_dir, where)
+                except CosimError:
+                    shutil.rmtree(unzip_dir, ignore_errors=True)
+                    raise
+            self.unzip_dir = Path(unzip_dir)
             try:
-                extract(self.path, unzip_dir, where)
+                check_fmu_binaries(self.unzip_dir, self.model.coSimulation.modelIdentifier, where)
             except CosimError:
-                shutil.rmtree(unzip_dir, ignore_errors=True)
+                if self._own_dir:
+                    shutil.rmtree(self.unzip_dir, ignore_errors=True)
                 raise
-        self.unzip_dir = Path(unzip_dir)
-        try:
-            check_fmu_binaries(self.unzip_dir, self.model.coSimulation.modelIdentifier, where)
-        except CosimError:
-            if self._own_dir:
-                shutil.rmtree(self.unzip_dir, ignore_errors=True)
-            raise
         self.variables: dict[str, ScalarVariable] = {v.name: v for v in self.model.modelVariables}
         self.messages: list[LogMessage] = []
         self.time: float | None = None
+        self._exchanges: dict[tuple[tuple[str, ...], tuple[str, ...]], Exchange] = {}
         self._callbacks = fmi2CallbackFunctions()
         self._callbacks.logger = fmi2CallbackLoggerTYPE(self._log)
         self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
@@ -274,6 +321,20 @@ class Slave:
     def terminate(self) -> None:
         """``fmi2Terminate``."""
         self._call("fmi2Terminate", self._fmu.terminate)
+
+    def reset(self) -> None:
+        """``fmi2Reset``: the instance as just instantiated, for another run; its messages forgotten."""
+        self._call("fmi2Reset", self._fmu.reset)
+        self.messages.clear()
+        self.time = None
+
+    def exchange(self, outputs: list[str], inputs: list[str]) -> Exchange:
+        """The :class:`Exchange` of these outputs and inputs, made once per instance (fmi2Reset keeps it)."""
+        key = (tuple(outputs), tuple(inputs))
+        found = self._exchanges.get(key)
+        if found is None:
+            found = self._exchanges[key] = Exchange(self, outputs, inputs)
+        return found
 
     def free(self) -> None:
         """``fmi2FreeInstance``, and remove the extracted copy if this object made it.

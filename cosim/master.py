@@ -46,6 +46,7 @@ import numpy as np
 
 from .errors import CosimError, FmuCallError, ScenarioError, shown
 from .fmu import Exchange, Slave
+from .pool import Pool
 from .scenario import Disturbance, Scenario
 
 __all__ = ["Connection", "Plan", "RunResult", "prepare", "simulate"]
@@ -75,6 +76,7 @@ class Plan:
     stop_time: float
     step: float
     algorithm: str
+    models: dict[str, Any] = field(default_factory=dict)  # component -> its model description, read once
 
 
 @dataclass
@@ -116,7 +118,8 @@ def prepare(scenario: Scenario, fmus: dict[str, Path], connections: list[Connect
             step: float | None = None, algorithm: str | None = None,
             overrides: dict[str, dict[str, Any]] | None = None,
             without: tuple[str, ...] = (),
-            parameter_files: Sequence[tuple[str, dict[str, dict[str, Any]]]] = ()) -> Plan:
+            parameter_files: Sequence[tuple[str, dict[str, dict[str, Any]]]] = (),
+            models: dict[str, Any] | None = None) -> Plan:
     """Check a scenario against the system's FMUs; list every problem at once.
 
     Parameters
@@ -141,8 +144,12 @@ def prepare(scenario: Scenario, fmus: dict[str, Path], connections: list[Connect
     without : tuple of str
         Components to leave out (their connections go too), besides the
         scenario's own ``without``.
+    models : dict, optional
+        Component -> model description, read already (e.g. by a
+        :class:`cosim.pool.Pool`); the others are read from their files.
+        The plan keeps them, so that the run does not read them again.
     """
-    from fmpy import read_model_description
+    from .fmu import read_model
 
     where = scenario.where
     problems: list[str] = []
@@ -151,8 +158,11 @@ def prepare(scenario: Scenario, fmus: dict[str, Path], connections: list[Connect
                     f"(components: {', '.join(sorted(fmus))})" for name in sorted(dropped - set(fmus)))
     kept = {n: p for n, p in fmus.items() if n not in dropped}
     variables = {}
+    read = dict(models or {})
     for name, path in kept.items():
-        variables[name] = {v.name: v for v in read_model_description(str(path)).modelVariables}
+        if name not in read:
+            read[name] = read_model(Path(path), name)
+        variables[name] = {v.name: v for v in read[name].modelVariables}
     kept_connections = [c for c in connections if c.source in kept and c.target in kept]
     connected = {(c.target, c.input) for c in kept_connections}
 
@@ -222,7 +232,7 @@ def prepare(scenario: Scenario, fmus: dict[str, Path], connections: list[Connect
         raise ScenarioError("\n".join(problems))
     return Plan(name=scenario.name, fmus=kept, parameters=parameters, connections=kept_connections,
                 disturbances=disturbances, start_time=scenario.start_time, stop_time=stop, step=h,
-                algorithm=algo)
+                algorithm=algo, models={n: read[n] for n in kept})
 
 
 MAX_STEPS = 100_000_000  # communication steps of one run
@@ -349,10 +359,11 @@ class _Run:
     """State of one run: the slaves, what each exchanges every step, their latest outputs."""
 
     def __init__(self, plan: Plan, work_dir: Path | None = None,
-                 stop: Callable[[], str | None] | None = None) -> None:
+                 stop: Callable[[], str | None] | None = None, pool: Pool | None = None) -> None:
         self.plan = plan
         self.work_dir = work_dir
         self.stop = stop
+        self.pool = pool
         self.slaves: dict[str, Slave] = {}
         self.outputs: dict[str, list[str]] = {}
         self.exchanges: dict[str, Exchange] = {}
@@ -373,7 +384,10 @@ class _Run:
     def open(self) -> None:
         for name, path in self.plan.fmus.items():
             self.checkpoint("instantiating the FMUs")
-            slave = Slave(path, name, work_dir=self.work_dir)
+            if self.pool is not None:
+                slave = self.pool.take(path, name)
+            else:
+                slave = Slave(path, name, work_dir=self.work_dir, model=self.plan.models.get(name))
             self.slaves[name] = slave
             self.outputs[name] = [v.name for v in slave.model.modelVariables
                                   if v.causality == "output"]
@@ -387,7 +401,7 @@ class _Run:
             self.driven[name] = [d for d in own if d.variable in real_inputs - connected]
             self.set_apart[name] = [d for d in own if d not in self.driven[name]]
             inputs = [c.input for c in incoming] + [d.variable for d in self.driven[name]]
-            self.exchanges[name] = Exchange(slave, self.outputs[name], inputs)
+            self.exchanges[name] = slave.exchange(self.outputs[name], inputs)
             self.sources[name] = [(c.source, self.outputs[c.source].index(c.output)) for c in incoming]
             self.values[name] = [0.0] * len(self.outputs[name])
 
@@ -399,7 +413,10 @@ class _Run:
             except CosimError:
                 pass
             finally:
-                slave.free()
+                if self.pool is not None:
+                    self.pool.give(slave)  # reset and kept for the next run, or freed
+                else:
+                    slave.free()
 
     def output(self, name: str, variable: str) -> Any:
         """The latest value of one output."""
@@ -428,7 +445,7 @@ class _Run:
 
 def simulate(plan: Plan, progress: Callable[[float], None] | None = None, *,
              stop: Callable[[], str | None] | None = None, sink: Any = None,
-             work_dir: Path | None = None) -> RunResult:
+             work_dir: Path | None = None, pool: Pool | None = None) -> RunResult:
     """Run the plan; see the module docstring.
 
     Parameters
@@ -446,6 +463,10 @@ def simulate(plan: Plan, progress: Callable[[float], None] | None = None, *,
         once, then ``sink.row(t, values)`` at every communication point.
     work_dir : Path, optional
         Where the FMUs are extracted (None: the system's temporary folder).
+    pool : cosim.pool.Pool, optional
+        Where the FMUs are extracted once and the instances come from and
+        go back to (reset) after the run, instead of being made and freed
+        (``work_dir`` is then not used).
 
     Raises
     ------
@@ -457,7 +478,7 @@ def simulate(plan: Plan, progress: Callable[[float], None] | None = None, *,
         on a full disk), with ``result`` attached as for an FMI failure.
     """
     result = RunResult(name=plan.name, algorithm=plan.algorithm, step=plan.step)
-    run = _Run(plan, work_dir, stop)
+    run = _Run(plan, work_dir, stop, pool)
     wall = time.perf_counter()
     start, h = plan.start_time, plan.step
     n_full, last = communication_points(start, plan.stop_time, h)

@@ -51,7 +51,7 @@ import shlex
 import shutil
 import time
 import tomllib
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Container, Iterator
 from dataclasses import dataclass, field
 from decimal import Decimal
 from pathlib import Path
@@ -61,12 +61,13 @@ import numpy as np
 
 from .errors import CosimError, ScenarioError, shown
 from .master import Connection, RunResult, prepare, simulate
+from .pool import Pool
 from .results import csv_text
 from .scenario import Scenario, load_scenario
 from .workdir import new_folder, remove_stale
 
-__all__ = ["IN_FLIGHT", "MAX_CASES", "METRICS", "SWEEP_DIR", "Case", "Sweep", "case_metrics", "connect",
-           "list_sweeps", "load_sweep", "run_case", "run_cases"]
+__all__ = ["IN_FLIGHT", "MAX_CASES", "METRICS", "SWEEP_DIR", "Case", "Sweep", "SweepStats", "case_metrics",
+           "connect", "list_sweeps", "load_sweep", "run_case", "run_cases", "run_chunk"]
 
 MAX_CASES = 100_000  # cases of one sweep
 IN_FLIGHT = 256  # cases submitted and not yet finished, at most
@@ -327,42 +328,62 @@ def case_metrics(result: RunResult) -> dict[str, Any]:
     return out
 
 
-_SYSTEMS: dict[str, tuple[Any, Path]] = {}  # per process: package digest -> (system, its run folder)
+_SYSTEMS: dict[str, Any] = {}  # per process: package digest -> the system, extracted into the run folder
+_POOL: list[Pool] = []  # per process: the FMUs extracted once and the instances kept (cosim.pool)
 
 
-def _system(ssp: bytes, digest: str) -> tuple[Any, Path]:
-    """The system package, extracted once per process into a run folder; and the folder."""
+def _system(ssp: bytes, digest: str) -> tuple[Any, Pool]:
+    """The system package, extracted once per process into its run folder; and the process's pool.
+
+    The run folder is this process's (:func:`cosim.workdir.new_folder`): the sweep removes it once its
+    process is gone (:func:`cosim.workdir.remove_stale`).
+    """
+    if not _POOL:
+        folder = new_folder("sweep")
+        (folder / "fmus").mkdir()
+        _POOL.append(Pool(folder / "fmus"))
+    pool = _POOL[0]
     if digest not in _SYSTEMS:
         from .ssp import read_ssp
 
-        folder = new_folder("sweep")
+        folder = pool.folder.parent / f"system-{digest[:16]}"
+        folder.mkdir()
         path = folder / "system.ssp"
         path.write_bytes(ssp)
-        _SYSTEMS[digest] = (read_ssp(path, folder / "system"), folder)
-    return _SYSTEMS[digest]
+        _SYSTEMS[digest] = read_ssp(path, folder / "system")
+    return _SYSTEMS[digest], pool
 
 
 def run_case(sweep: Sweep, case: Case, ssp: bytes, digest: str, keep_series: bool = False
              ) -> dict[str, Any]:
     """Run one case; its row (and, with ``keep_series``, its time series as ``series``: CSV text)."""
+    return _case(sweep, case, ssp, digest, keep_series)[0]
+
+
+def _case(sweep: Sweep, case: Case, ssp: bytes, digest: str, keep_series: bool
+          ) -> tuple[dict[str, Any], float]:
+    """:func:`run_case`'s row, and the time of the case's steps [s] (0 where it did not step)."""
     row: dict[str, Any] = {"case": case.index, **case.values, "status": "", "message": ""}
     row |= dict.fromkeys(METRICS)
     started = time.perf_counter()
+    stepping = 0.0
     try:
-        system, work = _system(ssp, digest)
+        system, pool = _system(ssp, digest)
         plan = prepare(sweep.scenario, system.fmus, [Connection(*c) for c in system.connections],
                        system.parameters, stop_time=sweep.stop_time, step=sweep.step,
-                       overrides=case.overrides(), without=sweep.without)
+                       overrides=case.overrides(), without=sweep.without, models=pool.models(system.fmus))
         try:
-            result = simulate(plan, work_dir=work)
+            result = simulate(plan, pool=pool)
         except CosimError as err:
             partial = getattr(err, "result", None)
             row["status"], row["message"] = "error", " ".join(str(err).split())
             if partial is not None:
+                stepping = partial.step_time
                 row |= case_metrics(partial)
                 if keep_series:
                     row["series"] = csv_text(partial)
         else:
+            stepping = result.step_time
             row |= case_metrics(result)
             row["status"], row["message"] = result.status, result.message
             if keep_series:
@@ -373,7 +394,97 @@ def run_case(sweep: Sweep, case: Case, ssp: bytes, digest: str, keep_series: boo
         row["status"], row["message"] = "error", f"{type(err).__name__}: {err}"
     row["wall_time"] = time.perf_counter() - started
     row["command"] = sweep.command(case)
-    return row
+    return row, stepping
+
+
+_RAN: list[int] = []  # per process: the cases run (the first one pays for starting the FMUs)
+
+
+def _resident_mib() -> float:
+    """The resident memory of this process [MiB] (/proc/self/statm; 0 where there is none)."""
+    try:
+        pages = int(Path("/proc/self/statm").read_text(encoding="ascii").split()[1])
+    except (OSError, ValueError, IndexError):
+        return 0.0
+    return pages * os.sysconf("SC_PAGE_SIZE") / 2**20
+
+
+def run_chunk(sweep: Sweep, cases: list[Case], ssp: bytes, digest: str, keep_series: bool = False
+              ) -> dict[str, Any]:
+    """Run a chunk of cases in turn (one Dask task); their rows, and what the worker measured.
+
+    Returns ``{"rows": [...], "worker": pid, "wall": s, "steps": s, "first": (wall, steps) of the
+    worker's first case if this chunk had it, else None, "rss_mib": resident memory after it}``.
+    """
+    started = time.perf_counter()
+    rows, steps, first = [], 0.0, None
+    for case in cases:
+        row, stepping = _case(sweep, case, ssp, digest, keep_series)
+        if not _RAN:
+            first = (row["wall_time"], stepping)
+        _RAN.append(case.index)
+        rows.append(row)
+        steps += stepping
+    return {"rows": rows, "worker": os.getpid(), "wall": time.perf_counter() - started, "steps": steps,
+            "first": first, "rss_mib": _resident_mib()}
+
+
+@dataclass
+class SweepStats:
+    """What a sweep measured of itself (filled by :func:`run_cases`).
+
+    ``workers``: per worker (its pid, as a string), the cases it ran, the
+    wall time of its chunks and of their cases' steps [s] without its first
+    case, its first case's wall time and steps, its resident memory after its
+    first and after its last chunk [MiB].
+    """
+
+    cluster_start: float = 0.0  # s to start the local cluster and connect (0 for --scheduler)
+    chunks: int = 0
+    retried: int = 0  # cases run again, one by one, after the worker running their chunk died
+    workers: dict[str, dict[str, Any]] = field(default_factory=dict)
+
+    def add(self, chunk: dict[str, Any]) -> None:
+        """Note one finished chunk."""
+        self.chunks += 1
+        w = self.workers.setdefault(str(chunk["worker"]), {"cases": 0, "wall": 0.0, "steps": 0.0,
+                                                           "first": None, "rss_first_mib": chunk["rss_mib"],
+                                                           "rss_last_mib": chunk["rss_mib"]})
+        w["cases"] += len(chunk["rows"])
+        wall, steps = chunk["wall"], chunk["steps"]
+        if chunk["first"] is not None:
+            w["first"] = list(chunk["first"])
+            wall, steps = wall - chunk["first"][0], steps - chunk["first"][1]
+            w["rss_first_mib"] = chunk["rss_mib"]
+        w["wall"] += wall
+        w["steps"] += steps
+        w["rss_last_mib"] = chunk["rss_mib"]
+
+    def summary(self) -> dict[str, Any]:
+        """For the sweep's JSON: the figures, and the ratio of the cases' wall time to their steps'."""
+        wall = sum(w["wall"] for w in self.workers.values())
+        steps = sum(w["steps"] for w in self.workers.values())
+        return {"cluster_start_s": self.cluster_start, "chunks": self.chunks, "retried": self.retried,
+                "case_wall_over_steps": wall / steps if steps > 0 else None, "workers": self.workers}
+
+
+CHUNK_SECONDS = 0.5  # a chunk's cases take about this long (so a task's scheduling is a small part)
+MAX_CHUNK = 64
+CHUNKS_QUEUED = 3  # chunks submitted per worker and not yet finished, at most
+
+
+def _chunk_size(stats: SweepStats, left: int, workers: int) -> int:
+    """Cases for the next chunk: about CHUNK_SECONDS of them, by the mean wall time of the cases so far.
+
+    One case per chunk until a case has finished (its cost unknown); never more than a share of what
+    is left that keeps every worker busy to the end.
+    """
+    done = sum(w["cases"] - (w["first"] is not None) for w in stats.workers.values())
+    wall = sum(w["wall"] for w in stats.workers.values())
+    if done <= 0 or wall <= 0:
+        return 1
+    size = round(CHUNK_SECONDS / (wall / done))
+    return max(1, min(MAX_CHUNK, size, left // (2 * max(1, workers)) or 1))
 
 
 def connect(scheduler: str, timeout: float = 10.0) -> Any:
@@ -440,12 +551,20 @@ def connect(scheduler: str, timeout: float = 10.0) -> Any:
 def run_cases(sweep: Sweep, ssp_path: Path, *, scheduler: str | None = None, workers: int | None = None,
               keep_series: bool = False, progress: Callable[[int, int], None] | None = None,
               stop: Callable[[], str | None] | None = None,
-              on_row: Callable[[dict[str, Any]], None] | None = None) -> list[dict[str, Any]]:
-    """Run every case on Dask; the rows in case order (finished ones only, if stopped).
+              on_row: Callable[[dict[str, Any]], None] | None = None,
+              skip: Container[int] = (), stats: SweepStats | None = None) -> list[dict[str, Any]]:
+    """Run every case on Dask, in chunks; the rows in case order (finished ones only, if stopped).
 
-    The cases are made and submitted as the sweep goes, at most
-    ``IN_FLIGHT`` at a time; the sweep itself and the system package are
-    sent to the workers once.
+    The cases are made as the sweep goes and submitted in chunks of
+    consecutive cases (one Dask task each, sized to about
+    ``CHUNK_SECONDS`` by the cases' measured cost: :func:`_chunk_size`), at
+    most ``IN_FLIGHT`` cases at a time; the sweep itself and the system
+    package are sent to the workers once.  Each worker extracts the FMUs
+    once and reuses its instances from case to case (:mod:`cosim.pool`).
+    A worker that dies (killed, out of memory) loses nothing: Dask runs its
+    chunk on another worker, and a chunk that cannot be run is run again one
+    case at a time; a case that kills every worker it runs on is a row with
+    status ``error`` saying so.  No row is given twice.
 
     Parameters
     ----------
@@ -462,13 +581,17 @@ def run_cases(sweep: Sweep, ssp_path: Path, *, scheduler: str | None = None, wor
     progress : callable, optional
         Called with (cases done, cases) after each case.
     stop : callable, optional
-        Asked after each case and while waiting for one (every 0.1 s); a
+        Asked after each chunk and while waiting for one (every 0.1 s); a
         reason ends the sweep with the finished rows (the others are
         cancelled).
     on_row : callable, optional
         Called with each row as its case finishes (in the order they
         finish), e.g. to write it at once; what it raises ends the sweep
         (the others cancelled) and goes to the caller.
+    skip : container of int
+        Cases not to run (``--resume``: those whose rows the table holds).
+    stats : SweepStats, optional
+        Filled with what the sweep measured of itself.
     """
     import hashlib
 
@@ -479,31 +602,71 @@ def run_cases(sweep: Sweep, ssp_path: Path, *, scheduler: str | None = None, wor
     ssp = ssp_path.read_bytes()
     digest = hashlib.sha256(ssp).hexdigest()
     total = sweep.count()
+    stats = stats if stats is not None else SweepStats()
     rows: dict[int, dict[str, Any]] = {}
     cluster = scratch = None
+    started = time.perf_counter()
     client = connect(scheduler) if scheduler is not None else None
+    n_workers = workers or os.cpu_count() or 1
     if client is None:
         scratch = new_folder("dask")  # the workers' scratch space
         # the workers' own logs stay quiet below CRITICAL: a case's failure is its row, and a worker still
         # sending its heartbeat while the cluster closes (after a stop or a full disk) logs an ERROR with
         # a traceback that is no failure of the sweep's
         with dask.config.set({"temporary-directory": scratch}):
-            cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
+            cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1,
                                    processes=True, dashboard_address=":0", silence_logs=logging.CRITICAL,
                                    scheduler_port=0, local_directory=scratch)
         client = Client(cluster)
-    pending: set[Any] = set()
+        stats.cluster_start = time.perf_counter() - started
+    else:
+        n_workers = max(1, len(client.scheduler_info().get("workers", {})))
+    pending: dict[Any, list[Case]] = {}  # future -> its cases
+    in_flight = 0
     try:
         shared = client.scatter(ssp, broadcast=True, hash=False)
         shared_sweep = client.scatter(sweep, broadcast=True, hash=False)
-        cases = sweep.iter_cases()
+        cases = (case for case in sweep.iter_cases() if case.index not in skip)
+        left = total - sum(1 for i in range(total) if i in skip) if skip else total
+        retry: list[Case] = []  # the cases of a chunk that failed, to run one by one
         finished = as_completed()
 
         def submit() -> None:
-            while len(pending) < IN_FLIGHT and (case := next(cases, None)) is not None:
-                future = client.submit(run_case, shared_sweep, case, shared, digest, keep_series, pure=False)
-                pending.add(future)
+            nonlocal in_flight, left
+            # a few chunks per worker queued (each starts at once), at most IN_FLIGHT cases
+            while in_flight < IN_FLIGHT and len(pending) < CHUNKS_QUEUED * n_workers:
+                if retry:
+                    chunk = [retry.pop(0)]
+                else:
+                    size = min(_chunk_size(stats, left, n_workers), IN_FLIGHT - in_flight)
+                    chunk = list(itertools.islice(cases, size))
+                    left -= len(chunk)
+                if not chunk:
+                    return
+                future = client.submit(run_chunk, shared_sweep, chunk, shared, digest, keep_series,
+                                       pure=False)
+                pending[future] = chunk
+                in_flight += len(chunk)
                 finished.add(future)
+
+        def take(future: Any) -> list[dict[str, Any]]:
+            """The rows of a finished chunk; a failed chunk's cases again, one by one (or as rows)."""
+            nonlocal in_flight
+            chunk = pending.pop(future)
+            in_flight -= len(chunk)
+            try:
+                done = future.result()
+            except Exception as err:  # noqa: BLE001 - its worker died (KilledWorker), or Dask could not run it
+                if len(chunk) > 1:
+                    stats.retried += len(chunk)
+                    retry.extend(chunk)
+                    return []
+                text = " ".join(f"{type(err).__name__}: {err}".split())[:300]
+                return [{"case": chunk[0].index, **chunk[0].values, "status": "error",
+                         "message": f"the worker running this case died ({text})", **dict.fromkeys(METRICS),
+                         "wall_time": None, "command": sweep.command(chunk[0])}]
+            stats.add(done)
+            return done["rows"]
 
         submit()
         while pending:
@@ -514,13 +677,14 @@ def run_cases(sweep: Sweep, ssp_path: Path, *, scheduler: str | None = None, wor
                 time.sleep(0.1)
                 continue
             for future in batch:
-                pending.discard(future)
-                row = future.result()
-                rows[row["case"]] = row
-                if on_row is not None:
-                    on_row(row)
-                if progress is not None:
-                    progress(len(rows), total)
+                for row in take(future):
+                    if row["case"] in rows:  # never twice (a chunk Dask ran again after a worker died)
+                        continue
+                    rows[row["case"]] = row
+                    if on_row is not None:
+                        on_row(row)
+                    if progress is not None:
+                        progress(len(rows), total - len(skip) if skip else total)
             if stop is not None and stop():
                 break
             submit()
