@@ -10,6 +10,7 @@ STAMP := $(VENV)/.installed
 
 KERNEL := fmu_src/bicycle/native/_kernel.so
 RIDER_KERNEL := fmu_src/rider/native/_rider_kernel.so
+LOOP := cosim/native/_loop.so
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -22,18 +23,21 @@ $(KERNEL): $(STAMP) $(wildcard fmu_src/bicycle/native/*.c fmu_src/bicycle/native
 	$(PY) -m bicycle.native
 $(RIDER_KERNEL): $(STAMP) $(wildcard fmu_src/rider/native/*.c fmu_src/rider/native/*.h)
 	$(PY) -m rider.native
+# the master's stepping loop (cosim.native; without it the master steps in Python, saying so once)
+$(LOOP): $(STAMP) cosim/native/loop.c
+	$(PY) -m cosim.native
 
-demo: $(STAMP) $(KERNEL) $(RIDER_KERNEL)
+demo: $(STAMP) $(KERNEL) $(RIDER_KERNEL) $(LOOP)
 	$(PY) build_fmu.py
 	$(PY) docs/scripts/stability_plot.py --out results/stability.png
 	$(PY) -m cosim run lane-change --out results --animate
 
 # each test file on one of 2 processes (pytest-xdist): module fixtures are made once
-test: $(STAMP) $(KERNEL) $(RIDER_KERNEL)
+test: $(STAMP) $(KERNEL) $(RIDER_KERNEL) $(LOOP)
 	$(PY) -m pytest -q -n 2 --dist loadfile
 
 # a quicker local run without the slow tests (CI runs everything)
-quick-test: $(STAMP) $(KERNEL) $(RIDER_KERNEL)
+quick-test: $(STAMP) $(KERNEL) $(RIDER_KERNEL) $(LOOP)
 	$(PY) -m pytest -q -m "not slow"
 
 # the FMUs as an FMI cross-check submission (modelica/fmi-cross-check layout) in cross-check/;
@@ -42,7 +46,7 @@ cross-check: $(STAMP) $(KERNEL) $(RIDER_KERNEL)
 	FMUCHECK="$(FMUCHECK)" $(PY) build_fmu.py --cross-check cross-check
 
 # the examples of examples/, on the FMUs in dist/, their plots and results in results/examples
-examples: $(STAMP) $(KERNEL) $(RIDER_KERNEL)
+examples: $(STAMP) $(KERNEL) $(RIDER_KERNEL) $(LOOP)
 	$(PY) build_fmu.py
 	mkdir -p results/examples
 	$(PY) examples/simulate_bicycle.py --out results/examples/bicycle_pulse.png
@@ -51,9 +55,9 @@ examples: $(STAMP) $(KERNEL) $(RIDER_KERNEL)
 	$(PY) examples/eigenvalues.py --out results/examples/eigenvalues.png
 
 clean:
-	rm -rf $(VENV) dist results .pytest_cache $(KERNEL) $(RIDER_KERNEL)
+	rm -rf $(VENV) dist results .pytest_cache $(KERNEL) $(RIDER_KERNEL) $(LOOP)
 
 # the README's pictures (docs/images/), drawn as make demo draws them
-images: $(STAMP) $(KERNEL) $(RIDER_KERNEL)
+images: $(STAMP) $(KERNEL) $(RIDER_KERNEL) $(LOOP)
 	$(PY) build_fmu.py
 	$(PY) docs/scripts/readme_images.py --out docs/images

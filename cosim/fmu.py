@@ -159,6 +159,7 @@ class Slave:
                 raise
         self.variables: dict[str, ScalarVariable] = {v.name: v for v in self.model.modelVariables}
         self.messages: list[LogMessage] = []
+        self.logged = ctypes.c_int64(0)  # len(messages), where C code can read it (cosim.native)
         self.time: float | None = None
         self._exchanges: dict[tuple[tuple[str, ...], tuple[str, ...]], Exchange] = {}
         self._callbacks = fmi2CallbackFunctions()
@@ -184,6 +185,7 @@ class Slave:
         self.messages.append(LogMessage(
             _STATUS[status] if 0 <= status < len(_STATUS) else str(status),
             (category or b"").decode("utf-8", "replace"), text))
+        self.logged.value = len(self.messages)
 
     def _problems(self, since: int) -> list[str]:
         """Messages above ok logged since index ``since``, worst first (fatal, error, discard, warning)."""
@@ -326,6 +328,7 @@ class Slave:
         """``fmi2Reset``: the instance as just instantiated, for another run; its messages forgotten."""
         self._call("fmi2Reset", self._fmu.reset)
         self.messages.clear()
+        self.logged.value = 0
         self.time = None
 
     def exchange(self, outputs: list[str], inputs: list[str]) -> Exchange:

@@ -36,7 +36,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from decimal import Decimal
 from pathlib import Path
@@ -275,27 +275,144 @@ def communication_points(start: float, stop: float, h: float) -> tuple[int, floa
     return n, stop - float(Decimal(repr(start)) + n * Decimal(repr(h)))
 
 
-def _steps(start: float, stop: float, h: float, n_full: int,
-           last: float | None) -> Iterator[tuple[float, float, float]]:
-    """``(t_k, step, t_k+1)`` of every communication step.
+class _Clock:
+    """The communication points by their number ``k``.
 
     ``t_k`` is the decimal ``start + k h`` of the numbers as given (their
     shortest decimal forms), rounded once to the nearest double: with a step
     of 0.1, the points are 0.1, 0.2, 0.3, ..., never 0.30000000000000004.
     """
-    # start = s / scale and h = q / scale exactly (integers, scale a power of ten), so that t_k =
-    # (s + k q) / scale: Python's integer division is correctly rounded, as float(Decimal) is
-    d_start, d_h = Decimal(repr(start)), Decimal(repr(h))
-    places = max(0, -int(d_start.as_tuple().exponent), -int(d_h.as_tuple().exponent))
-    scale = 10**places
-    s, q = int(d_start.scaleb(places)), int(d_h.scaleb(places))
-    t = start
-    for k in range(1, n_full + 1):
-        t_next = (s + k * q) / scale
-        yield t, h, t_next
-        t = t_next
-    if last is not None:
-        yield t, last, stop
+
+    def __init__(self, start: float, h: float) -> None:
+        # start = s / scale and h = q / scale exactly (integers, scale a power of ten), so that t_k =
+        # (s + k q) / scale: Python's integer division is correctly rounded, as float(Decimal) is
+        d_start, d_h = Decimal(repr(start)), Decimal(repr(h))
+        places = max(0, -int(d_start.as_tuple().exponent), -int(d_h.as_tuple().exponent))
+        self.scale = 10**places
+        self.s, self.q = int(d_start.scaleb(places)), int(d_h.scaleb(places))
+
+    def t(self, k: int) -> float:
+        """``t_k``, rounded once."""
+        return (self.s + k * self.q) / self.scale
+
+    def exact_in_doubles(self, n: int) -> bool:
+        """Whether the integers of ``t_0 .. t_n`` are doubles exactly (so C rounds ``t_k`` as Python does)."""
+        from .native import EXACT
+
+        return self.scale < EXACT and max(abs(self.s), abs(self.s + n * self.q)) < EXACT
+
+    def next_switch(self, k: int, n: int, disturbances: Sequence[Disturbance]) -> int | None:
+        """The first ``j`` in ``(k, n]`` where a disturbance takes a new time of its table, or None.
+
+        Until then every disturbance keeps its value at ``t_k`` (``Disturbance.value`` is piecewise
+        constant: a time ``ti`` counts from the first ``t_j`` with ``ti <= t_j + 1e-9``).
+        """
+        t_k = self.t(k) + 1e-9
+        first = None
+        for d in disturbances:
+            for ti in d.times:
+                if ti <= t_k:
+                    continue
+                low, high = k + 1, n + 1  # bisect: the least j with ti <= t_j + 1e-9 (n + 1: none)
+                while low < high:
+                    mid = (low + high) // 2
+                    if ti <= self.t(mid) + 1e-9:
+                        high = mid
+                    else:
+                        low = mid + 1
+                if low <= n and (first is None or low < first):
+                    first = low
+                break  # the later times of this table come later still
+        return first
+
+
+def _stepping(run: _Run, order: list[str], plan: Plan, result: RunResult, sink: Any,
+              stop: Callable[[], str | None] | None, progress: Callable[[float], None] | None) -> None:
+    """Every communication step, in C (:mod:`cosim.native`) where it can, else in Python; the same rows."""
+    start, h = plan.start_time, plan.step
+    n_full, last = communication_points(start, plan.stop_time, h)
+    n_steps = n_full + (last is not None)
+    clock = _Clock(start, h)
+    stepper = _stepper(run, order, plan, clock, n_full)
+    k = 0
+    while k <= n_full:
+        if k == n_full and last is None:
+            return
+        t = clock.t(k)
+        reason = stop() if stop is not None else None
+        if reason:
+            result.status, result.message = "interrupted", f"interrupted by {reason} at t = {t!r} s"
+            return
+        if k == n_full:  # a last, shorter step to end at the stop time
+            if not _step(run, order, plan, t, last, result, sink):
+                _record(result, run, plan, plan.stop_time, sink)
+                if progress is not None:
+                    progress(1.0)
+            return
+        if stepper is not None:
+            k, ended = _native_steps(stepper, run, plan, result, sink, clock, k, n_full)
+            if ended:
+                return
+        else:
+            if _step(run, order, plan, t, h, result, sink):
+                return
+            k += 1
+            _record(result, run, plan, clock.t(k), sink)
+        if progress is not None:
+            progress(k / n_steps)
+
+
+def _stepper(run: _Run, order: list[str], plan: Plan, clock: _Clock, n_full: int) -> Any:
+    """The C loop for this run, or None where the Python loop must step it."""
+    from . import native
+
+    if (native.library() is None or any(run.set_apart.values()) or not clock.exact_in_doubles(n_full + 1)
+            or n_full == 0):
+        return None
+    return native.Stepper(run, order, plan.disturbances, plan.algorithm == "jacobi", clock.s, clock.q,
+                          clock.scale, plan.step)
+
+
+def _native_steps(stepper: Any, run: _Run, plan: Plan, result: RunResult, sink: Any, clock: _Clock, k: int,
+                  n_full: int) -> tuple[int, bool]:
+    """Steps from ``k`` in C until a disturbance switches, a slice of time is over, a fall or a failure.
+
+    Returns the next step's number and whether the run ended (a fall; a failure raises as
+    :func:`_step` does, after the rows recorded before it).
+    """
+    from . import native
+
+    disturbances = plan.disturbances
+    t = clock.t(k)
+    now = [d.value(t, 0.0) for d in disturbances]
+    switch = clock.next_switch(k, n_full, disturbances) if disturbances else None
+    after = [d.value(clock.t(switch), 0.0) for d in disturbances] if switch is not None else now
+    count = (n_full if switch is None else switch) - k
+    outcome, times, rows = stepper.steps(k, count, now, -1 if switch is None else switch, after)
+    result.times += times
+    result.rows += rows
+    if sink is not None:
+        for t_row, row in zip(times, rows):
+            sink.row(t_row, row)
+    k += len(times)
+    for slave in run.slaves.values():  # as the Python loop leaves them: the end of the last step
+        slave.time = clock.t(k - 1) + plan.step if k > 0 else slave.time
+    if outcome in (native.DONE, native.SLICE):
+        return k, False
+    state = stepper.state
+    name = stepper.names[state.which]
+    slave, t = run.slaves[name], clock.t(k)
+    function = native.FUNCTIONS[state.function]
+    if outcome == native.DISCARD:
+        _ended(run, name, slave.discarded(), t, plan, result, sink)
+        return k, True
+    if function == "fmi2DoStep":
+        slave.time = t
+    elif function != "fmi2SetReal":
+        slave.time = t + plan.step
+    run.exchanges[name]._check(function, state.status, state.since)  # noqa: SLF001 - raises
+    msg = f"{name}: {function} returned {state.status} without an error"  # _check raises for status > 1
+    raise CosimError(msg)
 
 
 _INT32 = (-(2**31), 2**31 - 1)
@@ -480,10 +597,7 @@ def simulate(plan: Plan, progress: Callable[[float], None] | None = None, *,
     result = RunResult(name=plan.name, algorithm=plan.algorithm, step=plan.step)
     run = _Run(plan, work_dir, stop, pool)
     wall = time.perf_counter()
-    start, h = plan.start_time, plan.step
-    n_full, last = communication_points(start, plan.stop_time, h)
-    result.last_step = last
-    n_steps = n_full + (last is not None)
+    result.last_step = communication_points(plan.start_time, plan.stop_time, plan.step)[1]
     stepping = None
     try:
         run.open()
@@ -493,18 +607,9 @@ def simulate(plan: Plan, progress: Callable[[float], None] | None = None, *,
         if sink is not None:
             sink.header(result.columns)
         _initialize(run, order, plan)
-        _record(result, run, plan, start, sink)
+        _record(result, run, plan, plan.start_time, sink)
         stepping = time.perf_counter()
-        for k, (t, step, t_next) in enumerate(_steps(start, plan.stop_time, h, n_full, last)):
-            reason = stop() if stop is not None else None
-            if reason:
-                result.status, result.message = "interrupted", f"interrupted by {reason} at t = {t!r} s"
-                break
-            if _step(run, order, plan, t, step, result, sink):
-                break
-            _record(result, run, plan, t_next, sink)
-            if progress is not None:
-                progress((k + 1) / n_steps)
+        _stepping(run, order, plan, result, sink, stop, progress)
         result.step_time = time.perf_counter() - stepping
     except _Interrupted as interrupted:  # before the first step
         result.status, result.message = "interrupted", str(interrupted)
@@ -563,14 +668,7 @@ def _step(run: _Run, order: list[str], plan: Plan, t: float, h: float, result: R
                     inputs += [d.value(t, 0.0) for d in driven[name]]
         outcome, out = exchanges[name].cycle(inputs, t, h)
         if out is None:
-            run.publish(name)
-            result.status = "terminated" if outcome.terminated else "discarded"
-            result.message = f"{name}: {outcome.message}"
-            fallen = "fallen" in run.outputs[name] and run.output(name, "fallen")
-            t_end = outcome.time if outcome.time is not None else t
-            if fallen:
-                result.fell, result.fall_time = True, t_end
-            _record(result, run, plan, t_end, sink)
+            _ended(run, name, outcome, t, plan, result, sink)
             return True
         if jacobi:
             stepped[name] = out
@@ -579,6 +677,18 @@ def _step(run: _Run, order: list[str], plan: Plan, t: float, h: float, result: R
     if jacobi:
         values.update(stepped)
     return False
+
+
+def _ended(run: _Run, name: str, outcome: Any, t: float, plan: Plan, result: RunResult, sink: Any) -> None:
+    """A step of ``name`` from ``t`` was discarded: its outputs then, how the run ended, the last row."""
+    run.publish(name)
+    result.status = "terminated" if outcome.terminated else "discarded"
+    result.message = f"{name}: {outcome.message}"
+    fallen = "fallen" in run.outputs[name] and run.output(name, "fallen")
+    t_end = outcome.time if outcome.time is not None else t
+    if fallen:
+        result.fell, result.fall_time = True, t_end
+    _record(result, run, plan, t_end, sink)
 
 
 def _record(result: RunResult, run: _Run, plan: Plan, t: float, sink: Any = None) -> None:

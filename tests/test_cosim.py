@@ -246,13 +246,14 @@ def test_communication_points_are_the_decimal_start_plus_k_steps_rounded_once():
     import random
     from decimal import Decimal
 
-    from cosim.master import _steps
+    from cosim.master import _Clock
 
     rng = random.Random(8)
     cases = [(0.0, 0.01, 1000), (0.3, 0.1, 50), (-2.5, 0.003, 3000), (1e15, 1.0, 20), (12.345678, 1e-4, 500)]
     cases += [(round(rng.uniform(-50.0, 50.0), rng.randint(0, 9)), round(rng.uniform(1e-4, 1.0), rng.randint(2, 12)),
                200) for _ in range(100)]
     for start, h, n in cases:
-        got = [t_next for _, _, t_next in _steps(start, start + n * h, h, n, None)]
+        clock = _Clock(start, h)
+        got = [clock.t(k) for k in range(n + 1)]
         d_start, d_h = Decimal(repr(start)), Decimal(repr(h))
-        assert got == [float(d_start + k * d_h) for k in range(1, n + 1)], (start, h)
+        assert got == [float(d_start + k * d_h) for k in range(n + 1)], (start, h)
