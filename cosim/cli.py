@@ -85,6 +85,8 @@ def create_command_parser(parser: argparse.ArgumentParser) -> None:
                      help="override a parameter (repeatable)")
     run.add_argument("--out", dest="out", default="results", help="results folder (default: results)")
     run.add_argument("--animate", dest="animate", action="store_true", help="also write an animated GIF")
+    run.add_argument("--no-plots", dest="plot", action="store_false",
+                     help="write no PNG pictures (the CSV and the JSON only)")
     run.add_argument("--algorithm", dest="algorithm", choices=("gauss-seidel", "jacobi"),
                      help="communication ordering (default: the scenario's)")
     run.add_argument("--ssp", dest="ssp", help="system package (default: the scenario's, in --dist)")
@@ -107,7 +109,10 @@ def create_command_parser(parser: argparse.ArgumentParser) -> None:
     sweep.add_argument("--workers", dest="workers", type=int,
                        help="workers of the local cluster (default: one per core)")
     sweep.add_argument("--keep-series", dest="keep_series", action="store_true",
-                       help="also write each case's time series, <out>/<sweep>/case-<n>.csv")
+                       help="also write each case's time series, <out>/<sweep>/series-<n>.parquet")
+    sweep.add_argument("--resume", dest="resume", action="store_true",
+                       help="continue an interrupted sweep from its table in --out: run only the cases "
+                            "without a row")
     sweep.add_argument("--ssp", dest="ssp", help="system package (default: the scenario's, found as for run)")
     sweep.add_argument("--dist", dest="dist", help="folder of the built FMUs (as for run)")
     build = sub.add_parser("build", help="build the FMUs and the system package "
@@ -165,7 +170,9 @@ def _sweep(args: dict[str, Any]) -> int:
               f"in {files.table}", file=sys.stderr)
         return _SIGNAL_EXIT[interrupts.received]
     _say(f"{len(rows)} cases: {fell} fell, {failed} failed (see their status and message)")
-    _say(f"results: {files.table}  {files.summary}")
+    _say(f"results: {files.table}  {files.parquet}  {files.summary}")
+    if files.series:
+        _say(f"series: {files.series[0].parent}/series-*.parquet ({len(files.series)} files)")
     if files.picture is not None:
         _say(f"plot: {files.picture}")
     return 0

@@ -279,12 +279,47 @@ class SweepOutputs:
     summary: Path
     picture: Path | None
     series: list[Path]
+    parquet: Path | None = None
+
+
+def _units(path: Path) -> dict[str, str]:
+    """``component.variable`` -> unit of the system's variables (its FMUs' model descriptions)."""
+    from .sweep import units_of
+
+    with run_folder() as work:
+        system = _system("", path, None, work / "system")
+        from .fmu import read_model
+
+        return units_of({name: read_model(Path(fmu), name) for name, fmu in system.fmus.items()})
+
+
+def _resumed(sw: Any, table: Path, series: Path, keep_series: bool) -> dict[int, dict[str, Any]]:
+    """The rows an earlier run of the sweep left in ``table`` (``--resume``), the table cut back to them.
+
+    With ``keep_series`` a row counts only if its case's series is in a complete part (every case of
+    the part has its row); parts that are not are removed, and the cases of both run again.
+    """
+    from . import sweep_report
+
+    done = sweep_report.read_table_rows(sw, table)
+    if keep_series:
+        parts = sweep_report.SeriesParts.cases_in(series)
+        kept: set[int] = set()
+        for part, cases in parts.items():
+            if cases and cases <= set(done):
+                kept |= cases
+            else:
+                part.unlink()
+        done = {i: row for i, row in done.items() if i in kept}
+    sweep_report.write_table(sw, [done[i] for i in sorted(done)], table)  # only these rows, in case order
+    return done
 
 
 def run_sweep(sweep: str, *, out: str | Path = "results", scheduler: str | None = None,
               workers: int | None = None, keep_series: bool = False, ssp: str | Path | None = None,
               dist: str | Path | None = None, progress: Callable[[int, int], None] | None = None,
-              stop: Callable[[], str | None] | None = None) -> tuple[list[dict[str, Any]], SweepOutputs]:
+              stop: Callable[[], str | None] | None = None, resume: bool = False,
+              ) -> tuple[list[dict[str, Any]], SweepOutputs]:
     """Run a sweep (:mod:`cosim.sweep`) on Dask and write its table, summary and picture.
 
     Parameters
@@ -292,25 +327,34 @@ def run_sweep(sweep: str, *, out: str | Path = "results", scheduler: str | None 
     sweep : str
         A bundled sweep's name (``self-stability``) or a sweep file.
     out : path
-        Folder for ``<sweep>.csv``, ``<sweep>.json``, ``<sweep>.png`` (and
-        ``<sweep>/case-<n>.csv`` with ``keep_series``).
+        Folder for ``<sweep>.csv``, ``<sweep>.parquet``, ``<sweep>.json``,
+        ``<sweep>.png`` (and ``<sweep>/series-<n>.parquet`` with
+        ``keep_series``).
     scheduler : str, optional
         Address of a Dask scheduler; None: a local cluster.
     workers : int, optional
         Workers of the local cluster (None: one per core).
     keep_series : bool
-        Also write each case's time series.
+        Also write each case's time series (Parquet, in parts of 64 cases).
     ssp, dist : path, optional
         The system package, as for :func:`run_scenario`.
     progress : callable, optional
-        Called with (cases done, cases).
+        Called with (cases done, cases to run).
     stop : callable, optional
-        Asked after each case and while waiting for one; a reason ends the
-        sweep with the finished rows (exit 130/143/129 on the command line).
+        Asked after each chunk of cases and while waiting for one; a reason
+        ends the sweep with the finished rows (exit 130/143/129 on the
+        command line).
+    resume : bool
+        Continue the sweep whose table is in ``out`` (an interrupted or
+        killed run of the same sweep file): its rows are kept and only the
+        cases without one run; the table at the end is the one an
+        uninterrupted run writes (``wall_time`` aside).  A table that is not
+        this sweep's, or none, is one line (exit 2).
 
     The table is written as the cases finish (each row whole, in the order
-    they finish: a killed sweep leaves every finished case's row), and put
-    in case order when the sweep ends; the summary and the picture are
+    they finish: a killed sweep leaves every finished case's row; with
+    ``keep_series`` a row follows its series' part), and put in case order
+    when the sweep ends; the summary, the Parquet table and the picture are
     written whole.  The results folder is held as for :func:`run_scenario`.
     A row or file that cannot be written (a full disk) ends the sweep with
     :class:`~cosim.errors.ResultsError` (exit 1), saying what the table
@@ -320,57 +364,70 @@ def run_sweep(sweep: str, *, out: str | Path = "results", scheduler: str | None 
     import time
 
     from . import sweep_report
-    from .sweep import load_sweep, run_cases
+    from .sweep import SweepStats, load_sweep, run_cases
 
     folder = results.check_folder(out)
     sw = load_sweep(sweep)
-    _check_names(folder, sw.name, [".csv", ".json", ".png", f"/case-{max(sw.count() - 1, 0)}.csv"])
+    _check_names(folder, sw.name, [".csv", ".json", ".png", ".parquet",
+                                   f"/series-{max(sw.count() - 1, 0)}.parquet"])
     if workers is not None and workers < 1:
         msg = f"--workers {workers}: must be at least 1"
         raise CosimError(msg)
     path = _system_path(sw.scenario.system, ssp, dist)
     n_cases = sw.count()
-    series: list[Path] = []
-    written: list[dict[str, Any]] = []  # the rows in the table
-
-    def finished(row: dict[str, Any]) -> None:  # each row at once, and its series, kept out of memory
-        if keep_series and (case_series := sweep_report.write_series(row, folder / sw.name)) is not None:
-            series.append(case_series)
-            del row["series"]
-        table.row(row)
-        written.append(row)
-
+    table_path, series_folder = folder / f"{sw.name}.csv", folder / sw.name
+    stats = SweepStats()
     started = time.perf_counter()
     rows: list[dict[str, Any]] = []
     with results.hold(folder):
-        table = sweep_report.TableStream(sw, folder / f"{sw.name}.csv")
+        earlier = _resumed(sw, table_path, series_folder, keep_series) if resume else {}
+        units = _units(path)
+        parts = sweep_report.SeriesParts(series_folder, units) if keep_series else None
+        written: list[dict[str, Any]] = list(earlier.values())  # the rows in the table
+
+        def finished(row: dict[str, Any]) -> None:  # each row at once (with its series, after their part)
+            for ready in parts.add(row) if parts is not None else [row]:
+                table.row(ready)
+                written.append(ready)
+
+        table = sweep_report.TableStream(sw, table_path, append=resume)
         failure: ResultsError | None = None
         try:
-            rows = run_cases(sw, path, scheduler=scheduler, workers=workers, keep_series=keep_series,
-                             progress=progress, stop=stop, on_row=finished)
+            try:
+                run_cases(sw, path, scheduler=scheduler, workers=workers, keep_series=keep_series,
+                          progress=progress, stop=stop, on_row=finished, skip=earlier, stats=stats)
+            finally:
+                if parts is not None:  # the series of the cases finished: their part, then their rows
+                    for ready in parts.flush():
+                        table.row(ready)
+                        written.append(ready)
         except ResultsError as err:  # a full disk: the table holds the rows written
             failure = err
-            rows = sorted(written, key=lambda row: row["case"])
         finally:
             table.close()
+        rows = sorted(written, key=lambda row: row["case"])
         wall = time.perf_counter() - started
         statuses: dict[str, int] = {}
         for row in rows:
             statuses[row["status"]] = statuses.get(row["status"], 0) + 1
         status = "error" if failure else "interrupted" if len(rows) < n_cases else "completed"
+        ran = len(rows) - len(earlier)
         text = json.dumps({
             "sweep": sw.name, "description": sw.description, "scenario": sw.scenario_ref,
             "status": status, "message": str(failure) if failure else "",
-            "cases": n_cases, "finished": len(rows), "statuses": statuses,
+            "cases": n_cases, "finished": len(rows), "resumed": len(earlier), "statuses": statuses,
             "fell": sum(bool(r.get("fell")) for r in rows), "wall_time": wall,
-            "cases_per_second": len(rows) / wall if wall > 0 else None,
+            "cases_per_second": ran / wall if wall > 0 else None,
             "scheduler": scheduler or f"local cluster, {workers or os.cpu_count()} workers",
+            "measured": stats.summary(),
         }, indent=2) + "\n"
         summary = folder / f"{sw.name}.json"
         if failure is not None:
             _sweep_after(failure, sw, rows, table.path, summary, text)
             raise failure
         sweep_report.write_table(sw, rows, table.path)  # in case order
+        parquet = sweep_report.write_table_parquet(sw, rows, folder / f"{sw.name}.parquet", units)
         results.write_text_whole(summary, text)
         picture = sweep_report.plot_sweep(sw, rows, folder / f"{sw.name}.png")
-    return rows, SweepOutputs(table=table.path, summary=summary, picture=picture, series=series)
+    return rows, SweepOutputs(table=table.path, summary=summary, picture=picture,
+                              series=list(parts.files) if parts is not None else [], parquet=parquet)

@@ -62,7 +62,6 @@ import numpy as np
 from .errors import CosimError, ScenarioError, shown
 from .master import Connection, RunResult, prepare, simulate
 from .pool import Pool
-from .results import csv_text
 from .scenario import Scenario, load_scenario
 from .workdir import new_folder, remove_stale
 
@@ -354,9 +353,35 @@ def _system(ssp: bytes, digest: str) -> tuple[Any, Pool]:
     return _SYSTEMS[digest], pool
 
 
+def series_of(result: RunResult) -> dict[str, Any]:
+    """A run's time series as a sweep keeps them: ``{"columns", "times", "values"}`` (numpy arrays).
+
+    ``cosim.results.csv_text(series_result(series))`` is the CSV ``run`` writes of the same run.
+    """
+    return {"columns": list(result.columns), "times": np.array(result.times, dtype=float),
+            "values": np.array(result.rows, dtype=float).reshape(len(result.rows), len(result.columns))}
+
+
+def series_result(series: dict[str, Any], name: str = "") -> RunResult:
+    """The :class:`~cosim.master.RunResult` of a kept series (its times and rows; nothing else)."""
+    return RunResult(name=name, algorithm="", step=0.0, times=series["times"].tolist(),
+                     rows=series["values"].tolist(), columns=list(series["columns"]))
+
+
+def units_of(models: dict[str, Any]) -> dict[str, str]:
+    """``component.variable`` -> unit of every variable of the components (where one is declared)."""
+    out = {}
+    for component, model in models.items():
+        for v in model.modelVariables:
+            unit = v.unit or (getattr(v.declaredType, "unit", None) if v.declaredType is not None else None)
+            if unit:
+                out[f"{component}.{v.name}"] = unit
+    return out
+
+
 def run_case(sweep: Sweep, case: Case, ssp: bytes, digest: str, keep_series: bool = False
              ) -> dict[str, Any]:
-    """Run one case; its row (and, with ``keep_series``, its time series as ``series``: CSV text)."""
+    """Run one case; its row (and, with ``keep_series``, its time series as ``series``: :func:`series_of`)."""
     return _case(sweep, case, ssp, digest, keep_series)[0]
 
 
@@ -381,13 +406,13 @@ def _case(sweep: Sweep, case: Case, ssp: bytes, digest: str, keep_series: bool
                 stepping = partial.step_time
                 row |= case_metrics(partial)
                 if keep_series:
-                    row["series"] = csv_text(partial)
+                    row["series"] = series_of(partial)
         else:
             stepping = result.step_time
             row |= case_metrics(result)
             row["status"], row["message"] = result.status, result.message
             if keep_series:
-                row["series"] = csv_text(result)
+                row["series"] = series_of(result)
     except CosimError as err:
         row["status"], row["message"] = "bad input", " ".join(str(err).split())
     except Exception as err:  # noqa: BLE001 - any failure of a case is its row, never the sweep's end
@@ -414,7 +439,8 @@ def run_chunk(sweep: Sweep, cases: list[Case], ssp: bytes, digest: str, keep_ser
     """Run a chunk of cases in turn (one Dask task); their rows, and what the worker measured.
 
     Returns ``{"rows": [...], "worker": pid, "wall": s, "steps": s, "first": (wall, steps) of the
-    worker's first case if this chunk had it, else None, "rss_mib": resident memory after it}``.
+    worker's first case if this chunk had it, else None, "rss_mib": resident memory after it, "units":
+    component.variable -> unit}``.
     """
     started = time.perf_counter()
     rows, steps, first = [], 0.0, None
@@ -425,8 +451,9 @@ def run_chunk(sweep: Sweep, cases: list[Case], ssp: bytes, digest: str, keep_ser
         _RAN.append(case.index)
         rows.append(row)
         steps += stepping
+    system, pool = _system(ssp, digest)
     return {"rows": rows, "worker": os.getpid(), "wall": time.perf_counter() - started, "steps": steps,
-            "first": first, "rss_mib": _resident_mib()}
+            "first": first, "rss_mib": _resident_mib(), "units": units_of(pool.models(system.fmus))}
 
 
 @dataclass
@@ -440,6 +467,7 @@ class SweepStats:
     """
 
     cluster_start: float = 0.0  # s to start the local cluster and connect (0 for --scheduler)
+    units: dict[str, str] = field(default_factory=dict)  # component.variable -> unit (from the workers)
     chunks: int = 0
     retried: int = 0  # cases run again, one by one, after the worker running their chunk died
     workers: dict[str, dict[str, Any]] = field(default_factory=dict)
@@ -447,6 +475,7 @@ class SweepStats:
     def add(self, chunk: dict[str, Any]) -> None:
         """Note one finished chunk."""
         self.chunks += 1
+        self.units = self.units or chunk.get("units", {})
         w = self.workers.setdefault(str(chunk["worker"]), {"cases": 0, "wall": 0.0, "steps": 0.0,
                                                            "first": None, "rss_first_mib": chunk["rss_mib"],
                                                            "rss_last_mib": chunk["rss_mib"]})
@@ -598,11 +627,13 @@ def run_cases(sweep: Sweep, ssp_path: Path, *, scheduler: str | None = None, wor
     import dask
     from distributed import Client, LocalCluster, as_completed
 
+    total = sweep.count()
+    stats = stats if stats is not None else SweepStats()
+    if skip and all(i in skip for i in range(total)):
+        return []  # nothing left to run (--resume of a finished sweep)
     remove_stale()
     ssp = ssp_path.read_bytes()
     digest = hashlib.sha256(ssp).hexdigest()
-    total = sweep.count()
-    stats = stats if stats is not None else SweepStats()
     rows: dict[int, dict[str, Any]] = {}
     cluster = scratch = None
     started = time.perf_counter()

@@ -9,8 +9,15 @@
   leaves the rows of every case it finished, a table that can be
   continued; when the sweep ends (completed, interrupted or failed) it is
   put in case order.
-* ``<sweep>/case-<n>.csv`` with ``--keep-series``: the time histories, as
-  ``run`` writes them.
+* ``<sweep>.parquet``: the same table as Parquet (:func:`write_table_parquet`),
+  typed columns, each with its unit in the field's metadata (``unit``) and all
+  of them in the schema's (``units``, JSON); written with the CSV in case
+  order when the sweep ends.
+* ``<sweep>/series-<n>.parquet`` with ``--keep-series``: the time histories
+  of a batch of cases (``n`` the first of them), one row per case and
+  communication point: ``case``, ``time``, then every recorded
+  ``component.variable``, units as in the table (:class:`SeriesParts`).  Read
+  them all with ``pandas.read_parquet("<sweep>/")``.
 * ``<sweep>.png``: for two axes a heat map of the sweep's metric (grid
   axes) or a scatter coloured by it (random axes); for one axis a line plot
   of the metric and of max |roll|.  With ``lines = "weave-capsize"`` the
@@ -28,10 +35,16 @@ import numpy as np
 
 from .errors import ResultsError
 from .plots import _title, pyplot, save
-from .results import CsvLines, LineFile, write_text_whole
+from .results import CsvLines, LineFile, write_text_whole, write_whole
 from .sweep import METRICS, Sweep
 
-__all__ = ["TableStream", "columns", "plot_sweep", "write_series", "write_table"]
+__all__ = ["METRIC_UNITS", "SeriesParts", "TableStream", "columns", "plot_sweep", "read_table_rows",
+           "write_table", "write_table_parquet"]
+
+# the units of the metrics (cosim.sweep.METRICS; fell and recovered are true or false)
+METRIC_UNITS = {"fall_time": "s", "max_abs_roll": "rad", "final_abs_roll": "rad", "final_lateral_error": "m",
+                "settling_time": "s", "steer_torque_peak": "N.m", "steer_torque_rms": "N.m", "wall_time": "s"}
+_BOOLEANS = ("fell", "recovered")
 
 
 def columns(sweep: Sweep) -> list[str]:
@@ -57,12 +70,16 @@ class TableStream:
     complete row and raises :class:`~cosim.errors.ResultsError`.
     """
 
-    def __init__(self, sweep: Sweep, path: Path) -> None:
+    def __init__(self, sweep: Sweep, path: Path, *, append: bool = False) -> None:
         self.path = path
         self.names = columns(sweep)
         self._line = CsvLines(csv.QUOTE_MINIMAL)
-        self._file = LineFile(path)
-        self._file.write(self._line(self.names))
+        self._file = LineFile(path, append=append)
+        if append:  # --resume: the table read already (read_table_rows) holds the header and its rows
+            with path.open(encoding="utf-8") as lines:
+                self._file.lines = sum(1 for _ in lines)
+        else:
+            self._file.write(self._line(self.names))
 
     def row(self, row: dict[str, Any]) -> None:
         """One finished case."""
@@ -85,13 +102,188 @@ def write_table(sweep: Sweep, rows: list[dict[str, Any]], path: Path) -> Path:
     return write_text_whole(path, text)
 
 
-def write_series(row: dict[str, Any], folder: Path) -> Path | None:
-    """A case's time series (if its row carries one) as ``case-<n>.csv``, whole; the file, else None."""
-    if "series" not in row:
+def _schema(names: list[str], types: dict[str, Any], units: dict[str, str], meta: dict[str, str]) -> Any:
+    """A pyarrow schema: each field its type and, where it has one, its unit; every unit in the metadata."""
+    import json
+
+    import pyarrow as pa
+
+    fields = [pa.field(n, types[n], metadata={"unit": units[n]} if units.get(n) else None) for n in names]
+    kept = {n: units[n] for n in names if units.get(n)}
+    return pa.schema(fields, metadata={"units": json.dumps(kept), **meta})
+
+
+def _arrow_type(values: list[Any]) -> Any:
+    import pyarrow as pa
+
+    present = [v for v in values if v is not None]
+    if present and all(isinstance(v, bool) for v in present):
+        return pa.bool_()
+    if present and all(isinstance(v, int) and not isinstance(v, bool) for v in present):
+        return pa.int64()
+    if present and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in present):
+        return pa.float64()
+    return pa.string()
+
+
+def write_table_parquet(sweep: Sweep, rows: list[dict[str, Any]], path: Path, units: dict[str, str]) -> Path:
+    """The table as Parquet, whole or not at all (:func:`~cosim.results.write_whole`); returns ``path``.
+
+    ``units``: ``component.variable`` -> unit, for the columns of the values the cases set.
+    """
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    names = columns(sweep)
+    data = {n: [row.get(n) for row in rows] for n in names}
+    for n in names:  # every cell of a column of one type (a value given as text stays text)
+        if _arrow_type(data[n]) == pa.string():
+            data[n] = [None if v is None else str(v) for v in data[n]]
+        elif _arrow_type(data[n]) == pa.float64():
+            data[n] = [None if v is None else float(v) for v in data[n]]
+    types = {n: _arrow_type(data[n]) for n in names}
+    types["case"] = pa.int64()
+    for n in ("status", "message", "command"):
+        types[n] = pa.string()
+    for n in METRICS:
+        types[n] = pa.bool_() if n in _BOOLEANS else pa.float64()
+    types["wall_time"] = pa.float64()
+    schema = _schema(names, types, {**units, **METRIC_UNITS}, {"sweep": sweep.name})
+    table = pa.Table.from_pydict(data, schema=schema)
+    return write_whole(path, lambda temporary: pq.write_table(table, temporary))
+
+
+class SeriesParts:
+    """A sweep's series, written as Parquet parts of at least ``batch`` cases each, whole.
+
+    ``add(row)`` takes a finished case's row with its ``series``
+    (:func:`cosim.sweep.series_of`) and returns the rows whose series are
+    written, to be put in the table after their part is: so every row in the
+    table has its series on disk (``--resume`` checks, :meth:`cases_in`).
+    """
+
+    def __init__(self, folder: Path, units: dict[str, str], batch: int = 64) -> None:
+        self.folder = folder
+        self.units = units
+        self.batch = batch
+        self.files: list[Path] = []
+        self._rows: list[dict[str, Any]] = []
+
+    def add(self, row: dict[str, Any]) -> list[dict[str, Any]]:
+        """One finished row; the rows written with a part (empty until ``batch`` are buffered)."""
+        if "series" not in row:
+            return [row]
+        self._rows.append(row)
+        return self.flush() if len(self._rows) >= self.batch else []
+
+    def flush(self) -> list[dict[str, Any]]:
+        """Write the buffered series as one part; their rows (without the series)."""
+        import numpy as np
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        rows, self._rows = self._rows, []
+        if not rows:
+            return []
+        names = ["case", "time", *rows[0]["series"]["columns"]]
+        parts = []
+        for row in rows:
+            series = row.pop("series")
+            if series["columns"] != names[2:]:
+                msg = f"case {row['case']} recorded other columns than case {rows[0]['case']}"
+                raise ResultsError(msg)
+            n = len(series["times"])
+            parts.append(np.column_stack([np.full(n, float(row["case"])), series["times"],
+                                          series["values"].reshape(n, len(names) - 2)]))
+        data = np.concatenate(parts) if parts else np.zeros((0, len(names)))
+        types = dict.fromkeys(names, pa.float64()) | {"case": pa.int64()}
+        schema = _schema(names, types, {"time": "s", **self.units}, {})
+        arrays = [pa.array(data[:, 0].astype(np.int64))]
+        arrays += [pa.array(data[:, j]) for j in range(1, len(names))]
+        table = pa.Table.from_arrays(arrays, schema=schema)
+        self.folder.mkdir(parents=True, exist_ok=True)
+        path = self.folder / f"series-{min(r['case'] for r in rows)}.parquet"
+        write_whole(path, lambda temporary: pq.write_table(table, temporary))
+        self.files.append(path)
+        return rows
+
+    @staticmethod
+    def cases_in(folder: Path) -> dict[Path, set[int]]:
+        """The cases of each part in ``folder`` (read from their ``case`` columns)."""
+        import pyarrow.parquet as pq
+
+        out = {}
+        for path in sorted(folder.glob("series-*.parquet")) if folder.is_dir() else ():
+            try:
+                out[path] = set(pq.read_table(path, columns=["case"]).column("case").to_pylist())
+            except (OSError, ValueError):  # not a Parquet file (a part cut short): its cases again
+                out[path] = set()
+        return out
+
+
+def _typed(name: str, text: str) -> Any:
+    """A table cell read back: the value the row held (metrics and times typed, the rest text)."""
+    if text == "":
         return None
-    folder.mkdir(parents=True, exist_ok=True)
-    path = folder / f"case-{row['case']}.csv"
-    return write_text_whole(path, row["series"])
+    if name in _BOOLEANS:
+        return text == "true"
+    if name in METRICS or name == "wall_time":
+        return float(text)
+    return text
+
+
+def read_table_rows(sweep: Sweep, path: Path) -> dict[int, dict[str, Any]]:
+    """The rows of an earlier run's table of this sweep, by case (``--resume``).
+
+    The table must be this sweep's: its header, and for each row the values
+    its case sets, as the sweep makes them now.  A last line cut short (no
+    newline) is dropped from the file, so its case runs again.
+
+    Raises
+    ------
+    CosimError
+        (exit status 2) No table there, or not this sweep's (one line saying what differs).
+    """
+    from .errors import CosimError
+
+    label = f"--resume: {path}"
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        msg = f"{label}: no table to continue (run the sweep without --resume first)"
+        raise CosimError(msg) from None
+    except (OSError, UnicodeDecodeError) as err:
+        msg = f"{label}: cannot read it ({getattr(err, 'strerror', None) or err})"
+        raise CosimError(msg) from None
+    if text and not text.endswith("\n"):  # a row cut short: its case again
+        text = text[:text.rfind("\n") + 1]
+        with path.open("r+b") as f:
+            f.truncate(len(text.encode("utf-8")))
+    names = columns(sweep)
+    reader = csv.reader(text.splitlines())
+    header = next(reader, None)
+    if header != names:
+        msg = f"{label}: not this sweep's table (its columns differ from {sweep.name}'s)"
+        raise CosimError(msg)
+    cases = {}
+    wanted = {c.index: c for c in sweep.iter_cases()}  # at most MAX_CASES
+    for line, cells in enumerate(reader, start=2):
+        if len(cells) != len(names) or not cells[0].isdigit() or int(cells[0]) not in wanted:
+            msg = f"{label}, line {line}: not a row of this sweep's cases"
+            raise CosimError(msg)
+        case = wanted[int(cells[0])]
+        given = dict(zip(names, cells))
+        for key, value in case.values.items():
+            if key in given and given[key] != str(_cell(value)):
+                msg = (f"{label}, line {line}: case {case.index} has {key} = {given[key]}, but the sweep "
+                       f"gives it {_cell(value)} (the sweep file changed? give another --out)")
+                raise CosimError(msg)
+        if case.index in cases:
+            continue
+        row: dict[str, Any] = {"case": case.index, **case.values}
+        row |= {n: _typed(n, given[n]) for n in ("status", "message", *METRICS, "wall_time", "command")}
+        cases[case.index] = row
+    return cases
 
 
 def _numbers(rows: list[dict[str, Any]], key: str) -> np.ndarray:

@@ -24,7 +24,8 @@ import pytest
 from conftest import in_a_small_filesystem
 
 from cosim.errors import ScenarioError
-from cosim.sweep import METRICS, case_metrics, load_sweep, parse_sweep, run_cases
+from cosim.results import csv_text
+from cosim.sweep import METRICS, case_metrics, load_sweep, parse_sweep, run_cases, series_result
 
 pytestmark = pytest.mark.integration
 
@@ -59,7 +60,7 @@ def test_a_4x3_sweep_equals_12_single_runs_bit_for_bit(grid, local_rows, system,
         sets = [f"{k}={v!r}" for k, v in case.values.items()]
         result, files = run_scenario("lane-change", stop_time=2.0, set=sets, ssp=system,
                                      out=tmp_path / f"case-{case.index}", plot=False)
-        assert row["series"] == files.csv.read_text(), case  # every recorded value, bit for bit
+        assert csv_text(series_result(row["series"])) == files.csv.read_text(), case  # every value, bit for bit
         for metric, value in case_metrics(result).items():
             assert row[metric] == value, (case, metric)
         assert row["status"] == result.status == "completed"
@@ -74,7 +75,7 @@ def test_the_row_names_the_command_that_reruns_the_case(grid, local_rows, system
     done = subprocess.run([sys.executable, *words[1:], "--ssp", str(system), "--out", str(tmp_path)],
                           capture_output=True, text=True, timeout=600, check=False)
     assert done.returncode == 0, done.stderr
-    assert (tmp_path / "lane-change.csv").read_text() == row["series"]
+    assert (tmp_path / "lane-change.csv").read_text() == csv_text(series_result(row["series"]))
 
 
 def free_port() -> int:
@@ -113,8 +114,9 @@ def test_a_dask_scheduler_and_two_workers_give_the_same_table(grid, local_rows, 
             proc.terminate()
         for proc in (*workers, scheduler):
             proc.wait(timeout=60)
-    strip = [{k: v for k, v in r.items() if k != "wall_time"} for r in remote]
-    assert strip == [{k: v for k, v in r.items() if k != "wall_time"} for r in local_rows]
+    def strip(r):
+        return {k: csv_text(series_result(v)) if k == "series" else v for k, v in r.items() if k != "wall_time"}
+    assert [strip(r) for r in remote] == [strip(r) for r in local_rows]
 
 
 def test_a_local_sweep_leaves_no_temporary_folder(system, tmp_path, monkeypatch):
@@ -378,3 +380,154 @@ def test_an_address_where_no_dask_scheduler_answers_is_one_line(system, tmp_path
     assert done.returncode == 2, done.stderr
     assert "Traceback" not in done.stderr
     assert done.stderr.startswith(f"error: --scheduler {given!r}: {text}") and done.stderr.count("\n") == 1
+
+
+# -- Parquet, --resume, a worker killed ------------------------------------------------------------------------
+def without_wall_time(text: str) -> list[list[str]]:
+    rows = list(csv.reader(text.splitlines()))
+    at = rows[0].index("wall_time")
+    return [r[:at] + r[at + 1:] for r in rows]
+
+
+def write_sweep(folder: Path, name: str, num: int, stop_time: float = 0.5) -> Path:
+    path = folder / f"{name}.toml"
+    path.write_text(f'scenario = "lane-change"\nstop_time = {stop_time}\n[axes]\n'
+                    f'"bicycle.speed_start" = {{from = 3.0, to = 6.0, num = {num}}}\n'
+                    '"rider.maxRollReference" = [0.05, 0.1]\n', encoding="utf-8")
+    return path
+
+
+def sweep_cli(*args, timeout=600):
+    return subprocess.run([sys.executable, "-m", "cosim", "sweep", *map(str, args)], capture_output=True, text=True,
+                          timeout=timeout, check=False)
+
+
+@pytest.fixture(scope="module")
+def whole(system, tmp_path_factory):
+    """A sweep of 2 x 15 cases run through without a stop, with its series."""
+    folder = tmp_path_factory.mktemp("whole")
+    path = write_sweep(folder, "resumed", 15)
+    done = sweep_cli(path, "--ssp", system, "--workers", "2", "--keep-series", "--out", folder / "out")
+    assert done.returncode == 0, done.stderr
+    return path, folder / "out"
+
+
+def test_the_table_and_the_series_are_parquet_with_units_and_equal_the_csv(whole):
+    import pandas as pd
+    import pyarrow.parquet as pq
+
+    _, out = whole
+    table = pd.read_parquet(out / "resumed.parquet")
+    text = read_table(out / "resumed.csv")
+    assert list(table.columns) == list(text[0]) and len(table) == len(text) == 30
+    for row, cells in zip(table.to_dict("records"), text):
+        for key, cell in cells.items():
+            value = row[key]
+            shown = "" if value is None or (isinstance(value, float) and value != value) else (
+                ("true" if value else "false") if isinstance(value, bool) else repr(value) if isinstance(value, float)
+                else str(value))
+            assert shown == cell, (key, value, cell)
+    schema = pq.read_schema(out / "resumed.parquet")
+    assert schema.field("bicycle.speed_start").metadata == {b"unit": b"m/s"}
+    assert schema.field("max_abs_roll").metadata == {b"unit": b"rad"}
+    assert json.loads(schema.metadata[b"units"])["steer_torque_rms"] == "N.m"
+    assert str(table["fell"].dtype) == "bool" and str(table["case"].dtype) == "int64"
+
+    series = pd.read_parquet(out / "resumed")  # every part of the folder
+    assert sorted(series["case"].unique()) == list(range(30))
+    assert (series.groupby("case").size() == 51).all()  # 0.5 s at 10 ms, each case once
+    part = sorted((out / "resumed").glob("series-*.parquet"))[0]
+    assert pq.read_schema(part).field("bicycle.roll").metadata == {b"unit": b"rad"}
+    assert pq.read_schema(part).field("time").metadata == {b"unit": b"s"}
+    # a case's series as run writes it alone
+    peak = series.groupby("case")["bicycle.roll"].apply(lambda r: r.abs().max())
+    assert peak.tolist() == table["max_abs_roll"].tolist()
+
+
+def test_resume_runs_only_the_missing_cases_and_the_table_equals_an_uninterrupted_one(whole, system, tmp_path):
+    path, out = whole
+    complete = (out / "resumed.csv").read_text()
+    lines = complete.splitlines(keepends=True)
+    header, rows = lines[0], lines[1:]
+    kept = [rows[i] for i in (17, 3, 25, 4, 11, 0)]  # in the order cases finish, as a killed sweep leaves them
+    cut = (tmp_path / "out")
+    cut.mkdir()
+    (cut / "resumed.csv").write_text(header + "".join(kept) + rows[9][:40], encoding="utf-8")  # and half a row
+    done = sweep_cli(path, "--ssp", system, "--workers", "2", "--resume", "--out", cut)
+    assert done.returncode == 0, done.stderr
+    assert "24/24 cases" in done.stderr  # only the missing ones ran
+    summary = json.loads((cut / "resumed.json").read_text())
+    assert (summary["resumed"], summary["finished"], summary["status"]) == (6, 30, "completed")
+    assert without_wall_time((cut / "resumed.csv").read_text()) == without_wall_time(complete)
+    again = sweep_cli(path, "--ssp", system, "--workers", "2", "--resume", "--out", cut)  # nothing left to run
+    assert again.returncode == 0, again.stderr
+    assert json.loads((cut / "resumed.json").read_text())["resumed"] == 30
+    assert without_wall_time((cut / "resumed.csv").read_text()) == without_wall_time(complete)
+
+
+def test_an_interrupted_sweep_with_series_resumes_to_the_same_table_and_each_series_once(whole, system, tmp_path):
+    import pandas as pd
+
+    path, out = whole
+    long_path = write_sweep(tmp_path, "resumed", 15, stop_time=0.5)
+    assert long_path.read_text() == path.read_text()
+    proc = subprocess.Popen([sys.executable, "-m", "cosim", "sweep", str(long_path), "--ssp", str(system), "--workers",
+                             "1", "--keep-series", "--out", str(tmp_path / "out")], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    assert proc.stderr is not None
+    assert "cases" in proc.stderr.readline()  # the first case is done
+    proc.send_signal(signal.SIGINT)
+    _, rest = proc.communicate(timeout=600)
+    assert proc.returncode == 130, rest
+    before = read_table(tmp_path / "out" / "resumed.csv")
+    assert 1 <= len(before) < 30
+    done = sweep_cli(long_path, "--ssp", system, "--workers", "2", "--keep-series", "--resume",
+                     "--out", tmp_path / "out")
+    assert done.returncode == 0, done.stderr
+    assert without_wall_time((tmp_path / "out" / "resumed.csv").read_text()) == \
+        without_wall_time((out / "resumed.csv").read_text())
+    series = pd.read_parquet(tmp_path / "out" / "resumed")
+    assert (series.groupby("case").size() == 51).all() and sorted(series["case"].unique()) == list(range(30))
+    reference = pd.read_parquet(out / "resumed").sort_values(["case", "time"]).reset_index(drop=True)
+    assert series.sort_values(["case", "time"]).reset_index(drop=True).equals(reference)
+
+
+def test_resume_refuses_a_table_of_another_sweep_in_one_line(whole, system, tmp_path):
+    path, out = whole
+    other = write_sweep(tmp_path, "resumed", 16)  # other speeds: the table's values differ
+    (tmp_path / "out").mkdir()
+    (tmp_path / "out" / "resumed.csv").write_text((out / "resumed.csv").read_text(), encoding="utf-8")
+    done = sweep_cli(other, "--ssp", system, "--resume", "--out", tmp_path / "out")
+    assert done.returncode == 2 and done.stderr.count("\n") == 1 and "Traceback" not in done.stderr
+    assert "has bicycle.speed_start = 3.2142857142857144, but the sweep gives it 3.2" in done.stderr
+    missing = sweep_cli(path, "--ssp", system, "--resume", "--out", tmp_path / "none")
+    assert missing.returncode == 2 and missing.stderr.strip().endswith(
+        "resumed.csv: no table to continue (run the sweep without --resume first)")
+
+
+def test_a_worker_killed_mid_sweep_loses_no_row_and_gives_none_twice(system, tmp_path):
+    import psutil
+
+    sweep = sweep_of({"scenario": "lane-change", "stop_time": 2.0,
+                      "axes": {"bicycle.speed_start": {"from": 3.0, "to": 6.0, "num": 30},
+                               "rider.maxRollReference": [0.05, 0.1]}})
+    reference = run_cases(sweep, Path(system), workers=2)
+    killed, seen = [], []
+
+    def on_row(row):  # at the first row 59 cases are left, and each worker holds chunks of them queued
+        seen.append(row["case"])
+        if not killed:
+            workers = [p for p in psutil.Process().children(recursive=True)
+                       if "spawn_main" in " ".join(p.cmdline())]
+            assert len(workers) == 2
+            workers[0].kill()
+            killed.append(workers[0].pid)
+
+    from cosim.sweep import SweepStats
+
+    stats = SweepStats()
+    rows = run_cases(sweep, Path(system), workers=2, on_row=on_row, stats=stats)
+    assert killed and len(seen) == len(set(seen)) == 60
+    strip = [{k: v for k, v in r.items() if k != "wall_time"} for r in rows]
+    assert strip == [{k: v for k, v in r.items() if k != "wall_time"} for r in reference]
+    assert sum(w["cases"] for w in stats.workers.values()) == 60  # every chunk delivered once

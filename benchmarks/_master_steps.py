@@ -1,0 +1,35 @@
+"""The lane change through cosim.master for N steps (benchmarks/speed.py runs it under callgrind).
+
+Usage: ``python benchmarks/_master_steps.py BICYCLE.fmu RIDER.fmu N``.  Prints the stepping time.  The
+C loop's slice is made long, as it is in a native run of this length (1000 steps take about 9 ms, within
+one 50 ms slice), so that valgrind's slowness does not add returns to Python.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import cosim.native
+from cosim import master
+from cosim.scenario import load_scenario
+
+SENSED = ("x", "y", "yaw", "roll", "rollRate", "steer", "steerRate", "speed")
+DRIVEN = ("steerTorque", "driveTorque")
+
+
+def main() -> None:
+    """Run, print the stepping time."""
+    bicycle, rider, n = Path(sys.argv[1]), Path(sys.argv[2]), int(sys.argv[3])
+    cosim.native.SLICE_SECONDS = 1e9
+    connections = [master.Connection("bicycle", v, "rider", v) for v in SENSED]
+    connections += [master.Connection("rider", v, "bicycle", v) for v in DRIVEN]
+    plan = master.prepare(load_scenario("lane-change"), {"bicycle": bicycle, "rider": rider}, connections, {},
+                          stop_time=n * 0.01, step=0.01)
+    result = master.simulate(plan)
+    assert result.status == "completed", result.message
+    print(result.step_time)
+
+
+if __name__ == "__main__":
+    main()
