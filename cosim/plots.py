@@ -111,7 +111,7 @@ def plot_time_histories(result: RunResult, path: Path, title: str = "") -> Path:
             ax.legend(loc="upper right", fontsize="small")
     axes[-1].set_xlabel("time [s]")
     fig.suptitle(_title(title or result.name))
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.1, right=0.97, bottom=0.06, top=0.94, hspace=0.12)  # tight_layout's, fixed
     path.parent.mkdir(parents=True, exist_ok=True)
     save(fig, path, dpi=110)
     plt.close(fig)
@@ -136,9 +136,9 @@ def plot_path(result: RunResult, path: Path, title: str = "") -> Path:
     ax.set_xlabel("X [m]")
     ax.set_ylabel("Y [m] (left)")
     ax.grid(alpha=0.3)
-    ax.legend(loc="best", fontsize="small")
+    ax.legend(loc="upper left", fontsize="small")  # "best" searches every place: a third of the drawing
     ax.set_title(_title(title or f"{result.name}: top view"))
-    fig.tight_layout()
+    fig.tight_layout()  # (the limits of an equal aspect follow the axes' box: the README's picture)
     path.parent.mkdir(parents=True, exist_ok=True)
     save(fig, path, dpi=110)
     plt.close(fig)
@@ -164,10 +164,8 @@ def animate(result: RunResult, path: Path, fps: int = 15, max_frames: int = 240,
     frames = np.searchsorted(t, np.linspace(t[0], t[-1], n))
     frames = np.clip(frames, 0, len(t) - 1)
 
-    from matplotlib.animation import FuncAnimation, PillowWriter
-
     plt = pyplot()
-    fig, (back, top) = plt.subplots(1, 2, figsize=(9, 4.5))
+    fig, (back, top) = plt.subplots(1, 2, figsize=(9, 4.5), dpi=100)
     height = 1.1  # m, drawn height of the rider's shoulders above the contact line
     back.set_xlim(-1.2, 1.2)
     back.set_ylim(-0.05, 1.35)
@@ -204,16 +202,41 @@ def animate(result: RunResult, path: Path, fps: int = 15, max_frames: int = 240,
         trace.set_data(x[: k + 1], y[: k + 1])
         return frame_line, bar_line, label, body, trace
 
-    def frame_done(_i: int, _n: int) -> None:
-        if stop is not None and stop():
-            raise Stopped
+    # Each frame: the figure without the moving artists drawn once, restored, the five artists drawn
+    # over it (as an animation blits on screen), the pixels taken in one palette of 255 colours made from
+    # three frames, and Pillow writes the GIF. (Matplotlib's FuncAnimation redraws the whole figure for
+    # every frame it saves, and Pillow finds a palette for each frame: 27 s for the lane change.)
+    from PIL import Image
 
-    anim = FuncAnimation(fig, draw, frames=n, blit=False)
+    for artist in (frame_line, bar_line, label, body, trace):
+        artist.set_animated(True)
+    fig.canvas.draw()
+    background = fig.canvas.copy_from_bbox(fig.bbox)
+    size = fig.canvas.get_width_height()
+
+    def frame(i: int) -> Any:
+        fig.canvas.restore_region(background)
+        for artist in draw(i):
+            artist.axes.draw_artist(artist)
+        pixels = bytes(fig.canvas.buffer_rgba())
+        return Image.frombuffer("RGBA", size, pixels, "raw", "RGBA", 0, 1).convert("RGB")
+
+    samples = [frame(i) for i in sorted({0, n // 2, n - 1})]
+    mosaic = Image.new("RGB", (size[0], size[1] * len(samples)))
+    for j, sample in enumerate(samples):
+        mosaic.paste(sample, (0, j * size[1]))
+    palette = mosaic.quantize(colors=255)
+    images = []
     path.parent.mkdir(parents=True, exist_ok=True)
     try:
-        write_whole(Path(path), lambda temporary: anim.save(str(temporary), writer=PillowWriter(fps=fps),
-                                                            progress_callback=frame_done))
-        DRAWN[Path(path).name] = {**describe(fig, 100), "frames": n}
+        for i in range(n):
+            images.append(frame(i).quantize(palette=palette, dither=Image.Dither.NONE))
+            if stop is not None and stop():
+                raise Stopped
+        write_whole(Path(path), lambda temporary: images[0].save(
+            temporary, format="GIF", save_all=True, append_images=images[1:], duration=round(1000 / fps),
+            loop=0, optimize=False))
+        DRAWN[Path(path).name] = {**describe(fig, fig.dpi), "frames": n}
     finally:
         plt.close(fig)
     return path
