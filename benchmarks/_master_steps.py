@@ -1,12 +1,16 @@
-"""The lane change through cosim.master for N steps (benchmarks/speed.py runs it under callgrind).
+"""The lane change through cosim.master for N steps (benchmarks/speed.py times it, and callgrind counts it).
 
-Usage: ``python benchmarks/_master_steps.py BICYCLE.fmu RIDER.fmu N``.  Prints the stepping time.  The
-C loop's slice is made long, as it is in a native run of this length (1000 steps take about 9 ms, within
-one 50 ms slice), so that valgrind's slowness does not add returns to Python.
+Usage: ``python benchmarks/_master_steps.py BICYCLE.fmu RIDER.fmu N [--marked]``.  Prints the stepping time.
+With ``--marked`` it runs the lane change once to warm up, then for 1000 and for 500 steps, calling
+``getppid`` (which nothing else here calls) before and after each: callgrind's ``--dump-before=getppid``
+then counts each run apart, startup excluded.  The C loop's slice is made long, as it is in a native run
+of this length (1000 steps take about 9 ms, within one 50 ms slice), so that valgrind's slowness does
+not add returns to Python.
 """
 
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 
@@ -24,11 +28,22 @@ def main() -> None:
     cosim.native.SLICE_SECONDS = 1e9
     connections = [master.Connection("bicycle", v, "rider", v) for v in SENSED]
     connections += [master.Connection("rider", v, "bicycle", v) for v in DRIVEN]
-    plan = master.prepare(load_scenario("lane-change"), {"bicycle": bicycle, "rider": rider}, connections, {},
-                          stop_time=n * 0.01, step=0.01)
-    result = master.simulate(plan)
-    assert result.status == "completed", result.message
-    print(result.step_time)
+
+    def run(steps: int) -> float:
+        plan = master.prepare(load_scenario("lane-change"), {"bicycle": bicycle, "rider": rider}, connections,
+                              {}, stop_time=steps * 0.01, step=0.01)
+        result = master.simulate(plan)
+        assert result.status == "completed", result.message
+        return result.step_time
+
+    if "--marked" in sys.argv:
+        run(100)
+        for steps in (1000, 500):
+            os.getppid()
+            run(steps)
+        os.getppid()
+    else:
+        print(run(n))
 
 
 if __name__ == "__main__":

@@ -16,6 +16,8 @@
  * (the first FMU's outputs to the second's inputs, then all inputs again), makes STEPS communication
  * steps at t_k, and records every output into a buffer.  It prints the stepping time of each
  * round ("round SECONDS") and the last row ("last V V ..." at %.17g, to be compared with the master's).
+ * It calls getppid() just before and after each round's steps: callgrind's --dump-before=getppid counts
+ * the steps apart.
  * Exit status: 2 usage, 3 loading, 4 an FMI call failed.
  */
 #define _POSIX_C_SOURCE 200809L
@@ -25,6 +27,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+#include <unistd.h>
 
 #include "fmi2Functions.h"
 
@@ -207,6 +210,7 @@ int main(int argc, char **argv)
         for (int i = 0; i < 2; i++) CHECK(feed(&fmus[i], &fmus[1 - i]));
         for (int i = 0; i < 2; i++) CHECK(publish(&fmus[i]));
         double start = now();
+        (void)getppid(); /* a mark for callgrind's --dump-before=getppid: the steps counted apart */
         for (long k = 0; k < steps; k++) {
             double t = (double)(k * q) / (double)scale;
             for (int i = 0; i < 2; i++) {
@@ -219,6 +223,7 @@ int main(int argc, char **argv)
             memcpy(row, fmus[0].values, sizeof(double) * fmus[0].n_out);
             memcpy(row + fmus[0].n_out, fmus[1].values, sizeof(double) * fmus[1].n_out);
         }
+        (void)getppid();
         printf("round %.9f\n", now() - start);
     }
     printf("last");

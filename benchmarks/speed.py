@@ -15,7 +15,22 @@ of repeated runs (other load on the machine only adds time) of:
    against the floor: two trivial pythonfmu FMUs exchanging 8 values each way,
    stepped by a hand-written FMU2Slave loop (and by the project's master);
 5. memory: RSS per further Bicycle.fmu instance, and over 200
-   instantiate/free cycles.
+   instantiate/free cycles;
+6. goal 3 of issue #20: the master's lane-change stepping (the C loop of
+   ``cosim.native``, and the Python loop) against a C host stepping the same
+   two FMUs (``benchmarks/pair_host.c``, built here with the system
+   compiler; its last row must equal the master's bit for bit), in time
+   (least of interleaved rounds) and in instructions per communication step
+   (callgrind, ``PYTHONHASHSEED=0``, counted between marks: the host's 1000
+   steps over 1000; the master's run of 1000 steps less its run of 500, over
+   500, in one process after a warm-up run);
+7. goal 4: ``python -m cosim run lane-change --no-plots`` end to end against
+   libcosim end to end (``benchmarks/_libcosim_lane_change.py``: the same
+   package, values and outputs, a CSV), the two PNG pictures (the run with
+   them less the run without) and the GIF (``--animate`` less the run with
+   pictures), least of interleaved rounds.
+
+``--goals`` measures 6 and 7 only.
 
 The peer (pydy 0.9.4, cython) is installed into a virtual environment of its
 own, ``benchmarks/.peer-venv``, never into the project's; where that cannot
@@ -313,12 +328,175 @@ def memory_figures(bicycle: Path) -> tuple[float, float]:
     return cycles, per
 
 
+# -- 6: goal 3, the master's step against the C floor --------------------------------------------------
+# the issue's figures, before the C loop (2 cores; callgrind, PYTHONHASHSEED=0)
+BASELINE_3 = {"master_ms": 17.3, "host_ms": 8.4, "master_instructions": 132.8e3, "host_instructions": 66.9e3}
+
+
+def _host_spec(folder: Path, bicycle: Path, rider: Path) -> tuple[Path, list[float]]:
+    """The C host's spec for the lane change (benchmarks/pair_host.c), and the master's last row."""
+    from fmpy import extract as unzip
+
+    from cosim import master
+    from cosim.scenario import load_scenario
+
+    plan = master.prepare(load_scenario("lane-change"), {"bicycle": bicycle, "rider": rider},
+                          [master.Connection(*c) for c in PAIR_CONNECTIONS], {}, stop_time=10.0, step=0.01)
+    reference = master.simulate(plan)
+    lines, outputs = [], {}
+    for i, (name, path) in enumerate((("bicycle", bicycle), ("rider", rider))):
+        md = read_model_description(str(path))
+        where = Path(unzip(str(path), unzipdir=str(folder / name)))
+        lines.append(f"fmu {where} {md.coSimulation.modelIdentifier} {md.guid}")
+        variables = {v.name: v for v in md.modelVariables}
+        for key, value in plan.parameters.get(name, {}).items():
+            kind = "integer" if variables[key].type in ("Integer", "Enumeration") else "real"
+            lines.append(f"{kind} {i} {variables[key].valueReference} {value!r}")
+        outputs[name] = [v.name for v in md.modelVariables if v.causality == "output"]
+        lines += [f"out {i} {variables[n].valueReference} {'b' if variables[n].type == 'Boolean' else 'r'}"
+                  for n in outputs[name]]
+    for i, name in enumerate(("bicycle", "rider")):
+        md_vars = {v.name: v for v in read_model_description(str((bicycle, rider)[i])).modelVariables}
+        for c in PAIR_CONNECTIONS:
+            if c[2] == name:
+                lines.append(f"in {i} {md_vars[c[3]].valueReference} {outputs[c[0]].index(c[1])}")
+    lines.append("h 0.01 1 100")
+    spec = folder / "lane-change.spec"
+    spec.write_text("\n".join(lines) + "\n")
+    return spec, reference.rows[-1]
+
+
+def _instructions(command: list[str], env: dict[str, str], folder: Path) -> list[int] | None:
+    """Instructions callgrind counts between the marks (calls of getppid) of ``command`` (None: no valgrind).
+
+    The counts of the stretches up to each mark from the one before (``--dump-before=getppid``), in
+    order: the last ones end at the command's own marks (the FMUs' front may call getppid once before).
+    """
+    import re
+    import shutil
+
+    if shutil.which("valgrind") is None:
+        return None
+    out = folder / "callgrind.out"
+    for old in folder.glob("callgrind.out*"):
+        old.unlink()
+    subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}",  # noqa: S607
+                    "--dump-before=getppid", *command], capture_output=True, text=True, env=env, timeout=1800,
+                   check=True)
+    counts = []
+    for part in sorted(folder.glob("callgrind.out.*"), key=lambda p: int(p.suffix[1:])):
+        found = re.search(r"^(?:summary|totals): (\d+)", part.read_text(errors="replace"), re.MULTILINE)
+        counts.append(int(found.group(1)) if found else 0)
+    return counts
+
+
+def goal3(folder: Path, bicycle: Path, rider: Path, rounds: int = 7, callgrind: bool = True) -> None:
+    """Print the master's stepping against the C host's, in time and instructions."""
+    import shutil
+
+    import fmpy
+
+    cc = os.environ.get("CC", "cc")
+    if shutil.which(cc) is None:
+        print("   skipped: no C compiler for the C host")
+        return
+    host = folder / "pair_host"
+    subprocess.run([cc, "-std=c99", "-O2", "-D_POSIX_C_SOURCE=200809L", "-Wall", "-Wextra", "-Werror",
+                    f"-I{Path(fmpy.__file__).parent / 'c-code'}", str(ROOT / "benchmarks" / "pair_host.c"),
+                    "-o", str(host), "-ldl"], check=True)
+    spec, last = _host_spec(folder, bicycle, rider)
+    env = {**os.environ, "PYTHONHASHSEED": "0"}
+    python_env = {**env, "COSIM_STEPPING": "python"}
+    steps = [sys.executable, str(ROOT / "benchmarks" / "_master_steps.py"), str(bicycle), str(rider)]
+    hosts, loops, pythons = [], [], []
+    for _ in range(rounds):
+        done = subprocess.run([str(host), str(spec), "1000", "3"], capture_output=True, text=True, check=True)
+        hosts += [float(line.split()[1]) for line in done.stdout.splitlines() if line.startswith("round")]
+        host_last = [float(v) for v in done.stdout.splitlines()[-1].split()[1:]]
+        for kind, env_of in ((loops, env), (pythons, python_env)):
+            done = subprocess.run([*steps, "1000"], capture_output=True, text=True, env=env_of, check=True)
+            kind.append(float(done.stdout.split()[-1]))
+    same = host_last == last
+    print(f"   C host's last row equals the master's bit for bit: {same}")
+    host_t, loop_t, python_t = min(hosts), min(loops), min(pythons)
+    print(f"   time, 1000 steps: C host {host_t * 1e3:6.2f} ms   master (C loop) {loop_t * 1e3:6.2f} ms   "
+          f"master (Python loop) {python_t * 1e3:6.2f} ms")
+    print(f"   master / C host = {loop_t / host_t:.2f} (goal <= 1.3; before: Python loop "
+          f"{BASELINE_3['master_ms']} / {BASELINE_3['host_ms']} ms = "
+          f"{BASELINE_3['master_ms'] / BASELINE_3['host_ms']:.2f}; this run's Python loop "
+          f"{python_t / host_t:.2f})")
+    if not callgrind:
+        return
+    # each stretch between two marks: the C host's 1000 steps; the master's lane change of 1000 steps and
+    # of 500 steps (instantiation and all), whose difference is what 500 steps cost
+    host_counts = _instructions([str(host), str(spec), "1000", "1"], env, folder)
+    if host_counts is None:
+        print("   callgrind skipped: no valgrind")
+        return
+    per = {"host": host_counts[-1] / 1000}
+    for label, env_of in (("loop", env), ("python", python_env)):
+        counts = _instructions([*steps, "0", "--marked"], env_of, folder) or [0, 0]
+        per[label] = (counts[-2] - counts[-1]) / 500
+    print("   instructions per step (callgrind, PYTHONHASHSEED=0; the host's 1000 steps / 1000, the "
+          f"master's (1000-step run - 500-step run) / 500): C host "
+          f"{per['host'] / 1e3:6.1f} k   master (C loop) {per['loop'] / 1e3:6.1f} k   master (Python loop) "
+          f"{per['python'] / 1e3:6.1f} k")
+    before = BASELINE_3["master_instructions"], BASELINE_3["host_instructions"]
+    print(f"   master / C host = {per['loop'] / per['host']:.2f} (goal <= 1.3; before: "
+          f"{before[0] / 1e3:.1f} k / {before[1] / 1e3:.1f} k = {before[0] / before[1]:.2f}; this run's "
+          f"Python loop {per['python'] / per['host']:.2f})")
+
+
+# -- 7: goal 4, cosim run end to end -------------------------------------------------------------------------
+BASELINE_4 = {"run_s": 1.8, "plots_s": 1.2, "libcosim_s": 0.49, "gif_s": 30.0}
+
+
+def _wall(command: list[str], cwd: Path) -> float:
+    t0 = time.perf_counter()
+    subprocess.run(command, cwd=cwd, check=True, capture_output=True, text=True)
+    return time.perf_counter() - t0
+
+
+def goal4(folder: Path, ssp: Path, rounds: int = 5) -> None:
+    """Print ``cosim run`` end to end against libcosim's, the pictures' and the GIF's cost."""
+    run = [sys.executable, "-m", "cosim", "run", "lane-change", "--ssp", str(ssp), "--out",
+           str(folder / "out")]
+    lib = [sys.executable, str(ROOT / "benchmarks" / "_libcosim_lane_change.py"), str(ssp),
+           str(folder / "lc.csv")]
+    plain, pictures, libs = [], [], []
+    for _ in range(rounds):
+        plain.append(_wall([*run, "--no-plots"], folder))
+        pictures.append(_wall(run, folder))
+        libs.append(_wall(lib, folder))
+    gifs = [_wall([*run, "--animate"], folder) for _ in range(2)]
+    ours, theirs = min(plain), min(libs)
+    print(f"   cosim run --no-plots {ours:5.2f} s   libcosim {theirs:5.2f} s   ratio {ours / theirs:.2f} "
+          f"(goal <= 2; "
+          f"before: {BASELINE_4['run_s'] - BASELINE_4['plots_s']:.1f} s without the plots, libcosim "
+          f"{BASELINE_4['libcosim_s']} s)")
+    print(f"   the two pictures {min(pictures) - ours:5.2f} s (goal <= 0.5; before "
+          f"{BASELINE_4['plots_s']} s)   "
+          f"the GIF {min(gifs) - min(pictures):5.2f} s (goal <= 5; before about "
+          f"{BASELINE_4['gif_s']:.0f} s)")
+
+
 def main() -> None:
     """Build, measure, print."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--no-peer", action="store_true", help="skip pydy-Cython")
+    parser.add_argument("--goals", action="store_true", help="only the figures of issue #20's goals 3 and 4")
+    parser.add_argument("--no-callgrind", action="store_true", help="goal 3 in time only")
     args = parser.parse_args()
     print(f"{os.cpu_count()} cores; Python {sys.version.split()[0]}; least times of repeated runs")
+    if args.goals:
+        with tempfile.TemporaryDirectory() as tmp:
+            out = Path(tmp)
+            built = build_fmu.build_all(out)
+            print("\n6. goal 3: the master's lane change (10 s at 10 ms) against a C host of the same FMUs")
+            goal3(out, built["Bicycle"], built["Rider"], callgrind=not args.no_callgrind)
+            print("\n7. goal 4: cosim run lane-change end to end (least of rounds)")
+            goal4(out, out / "BicycleRider.ssp")
+        return
     p, y, full, ride = physics_state()
     the_peer = None if args.no_peer else peer(p, full, ride)
     rhs = rhs_figures(p, y)

@@ -1,42 +1,106 @@
-"""Wall time of 100 lane-change cases on a local Dask cluster with 1 and with 2 workers.
+"""Goals 1 and 2 of issue #20: a sweep case against its steps, and a sweep's throughput, in one run.
 
-Usage: ``python benchmarks/sweep.py [--cases 100] [--ssp dist/BicycleRider.ssp]``.  The
-cases are the bundled lane change (10 s at 10 ms) over 100 speeds from 3 to 7 m/s
-(the rider's target speed tied to it).  Prints, per worker count, the wall time
-of the whole sweep (the cluster's start included), the cases per second and the
-speed-up.  For the record; no test asserts timings.
+Usage: ``python benchmarks/sweep.py [--speeds 50] [--gains 40] [--ssp dist/BicycleRider.ssp]``.
+
+Runs ``python -m cosim sweep`` of the bundled lane change (10 s at 10 ms) over ``speeds`` speeds from 3
+to 7 m/s (the rider's target speed tied to it) times ``gains`` LQR roll weights (``rider.lqrRollScale``
+from 0.05 to 0.2 rad: a gain schedule each), 2000 cases by default, on the local default cluster (one
+worker per core) and with ``--workers 1``, and prints from what the sweeps measured of themselves
+(``<sweep>.json``, ``measured``):
+
+1. per worker, its cases' wall time (chunks included, its first case excluded) over their steps' time,
+   and the first case apart;
+2. the sweep's throughput (its whole wall time, the cluster's start included) against what its cases'
+   steps alone would allow on the same number of cores; 2 workers against 1; each worker's resident
+   memory after its first and its last chunk; the projection for 10^4 cases.
+
+For the record; no test asserts timings.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
 import time
 from pathlib import Path
 
-from cosim.sweep import parse_sweep, run_cases
-
 ROOT = Path(__file__).resolve().parents[1]
+# the issue's figures before (2 cores): a case 125 ms, of which its 1000 steps 19 ms; 3.7 cases/s with 1
+# worker, no more with 2; 10^4 lane changes in about an hour
+BEFORE = {"case_s": 0.125, "steps_s": 0.019, "cases_per_s": 3.7}
+
+
+def sweep_file(folder: Path, speeds: int, gains: int) -> Path:
+    """The sweep: lane changes over speed x the rider's roll weight."""
+    path = folder / "bench.toml"
+    path.write_text('scenario = "lane-change"\n[axes]\n'
+                    f'"bicycle.speed_start" = {{from = 3.0, to = 7.0, num = {speeds}}}\n'
+                    f'"rider.lqrRollScale" = {{from = 0.05, to = 0.2, num = {gains}}}\n'
+                    '[ties]\n"rider.targetSpeed" = "bicycle.speed_start"\n', encoding="utf-8")
+    return path
+
+
+def run(path: Path, ssp: Path, out: Path, workers: int | None) -> tuple[float, dict]:
+    """Wall time of ``python -m cosim sweep`` and its summary."""
+    command = [sys.executable, "-m", "cosim", "sweep", str(path), "--ssp", str(ssp), "--out", str(out)]
+    if workers is not None:
+        command += ["--workers", str(workers)]
+    t0 = time.perf_counter()
+    subprocess.run(command, check=True, capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    return wall, json.loads((out / f"{path.stem}.json").read_text())
+
+
+def report(label: str, wall: float, summary: dict, cores: int) -> float:
+    """Print one sweep's figures; its cases per second."""
+    measured = summary["measured"]
+    workers = measured["workers"]
+    cases = summary["finished"]
+    steps = sum(w["steps"] + (w["first"][1] if w["first"] else 0.0) for w in workers.values())
+    rate = cases / wall
+    floor = cores / (steps / cases)  # cases per second if only the steps cost, on `cores` cores
+    print(f"\n{label}: {cases} cases in {wall:.1f} s (the command, end to end), {rate:.1f} cases/s; "
+          f"statuses {summary['statuses']}")
+    print(f"   local cluster started in {measured['cluster_start_s']:.2f} s; {measured['chunks']} chunks")
+    for pid, w in sorted(workers.items()):
+        first = w["first"] or [float("nan"), float("nan")]
+        ratio = w["wall"] / w["steps"] if w["steps"] else float("nan")
+        n = w["cases"] - (w["first"] is not None)
+        print(f"   worker {pid}: {w['cases']} cases; without its first: {w['wall'] / n * 1e3:.2f} ms a case, "
+              f"its steps {w['steps'] / n * 1e3:.2f} ms: case / steps = {ratio:.2f} (goal 1: <= 1.3; before "
+              f"{BEFORE['case_s'] / BEFORE['steps_s']:.1f}); first case {first[0]:.2f} s (steps "
+              f"{first[1] * 1e3:.1f} ms); memory {w['rss_first_mib']:.1f} -> {w['rss_last_mib']:.1f} MiB "
+              f"({w['rss_last_mib'] - w['rss_first_mib']:+.1f}, goal: <= 10 MB)")
+    print(f"   throughput / steps alone on {cores} core{'s' if cores > 1 else ''} = {rate / floor:.2f} "
+          f"(goal 2: >= 0.75; steps alone {floor:.1f} cases/s)")
+    return rate
 
 
 def main() -> None:
-    """Command line."""
+    """Run both sweeps, print."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--cases", type=int, default=100)
+    parser.add_argument("--speeds", type=int, default=50)
+    parser.add_argument("--gains", type=int, default=40)
     parser.add_argument("--ssp", type=Path, default=ROOT / "dist" / "BicycleRider.ssp")
     args = parser.parse_args()
-    sweep = parse_sweep({"scenario": "lane-change",
-                         "axes": {"bicycle.speed_start": {"from": 3.0, "to": 7.0, "num": args.cases}},
-                         "ties": {"rider.targetSpeed": "bicycle.speed_start"}},
-                        "bench", "benchmarks/sweep.py")
-    times = {}
-    for workers in (1, 2):
-        start = time.perf_counter()
-        rows = run_cases(sweep, args.ssp, workers=workers)
-        times[workers] = time.perf_counter() - start
-        statuses = {r["status"] for r in rows}
-        print(f"{workers} worker{'s' if workers > 1 else ''}: {len(rows)} cases in {times[workers]:.1f} s, "
-              f"{len(rows) / times[workers]:.2f} cases/s (statuses: {', '.join(sorted(statuses))})")
-    print(f"speed-up with 2 workers: {times[1] / times[2]:.2f}x")
+    cores = os.cpu_count() or 1
+    print(f"{cores} cores; Python {sys.version.split()[0]}; {args.speeds * args.gains} lane changes of 10 s "
+          "at 10 ms")
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        path = sweep_file(folder, args.speeds, args.gains)
+        wall, summary = run(path, args.ssp, folder / "default", None)
+        rate = report(f"default local cluster ({cores} workers)", wall, summary, cores)
+        wall1, summary1 = run(path, args.ssp, folder / "one", 1)
+        rate1 = report("--workers 1", wall1, summary1, 1)
+    print(f"\n{cores} workers / 1 worker = {rate / rate1:.2f} (goal 2: >= 1.7; before: no gain from a second "
+          f"worker, {BEFORE['cases_per_s']} cases/s)")
+    print(f"projection for 10^4 lane changes at {rate:.1f} cases/s: {1e4 / rate / 60:.1f} min on {cores} "
+          f"cores (before: about {1e4 / BEFORE['cases_per_s'] / 3600:.1f} h)")
 
 
 if __name__ == "__main__":

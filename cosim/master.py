@@ -370,7 +370,7 @@ def _stepper(run: _Run, order: list[str], plan: Plan, clock: _Clock, n_full: int
             or n_full == 0):
         return None
     return native.Stepper(run, order, plan.disturbances, plan.algorithm == "jacobi", clock.s, clock.q,
-                          clock.scale, plan.step)
+                          clock.scale, plan.step, n_full)
 
 
 def _native_steps(stepper: Any, run: _Run, plan: Plan, result: RunResult, sink: Any, clock: _Clock, k: int,

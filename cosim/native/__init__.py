@@ -26,6 +26,8 @@ import os
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 __all__ = ["LIBRARY", "Stepper", "build", "library", "main", "unavailable_reason"]
 
 HERE = Path(__file__).resolve().parent
@@ -165,10 +167,12 @@ class Stepper:
         The times: ``t_k = (s + k q) / scale``.
     h : float
         The communication step.
+    steps : int
+        The run's steps (the buffers hold at most ``CHUNK_ROWS`` rows).
     """
 
     def __init__(self, run: Any, order: list[str], disturbances: Any, jacobi: bool, s: int, q: int,
-                 scale: int, h: float) -> None:
+                 scale: int, h: float, steps: int = CHUNK_ROWS) -> None:
         self.lib = library()
         self.run = run
         self.names = list(run.slaves)
@@ -181,8 +185,9 @@ class Stepper:
             self._component(components[m], name)
         self._keep.append(components)
         self.width = sum(len(run.outputs[n]) for n in self.names) + len(self.disturbances)
-        self.rows = (_D * (CHUNK_ROWS * self.width))()
-        self.times = (_D * CHUNK_ROWS)()
+        self.capacity = max(1, min(CHUNK_ROWS, steps))
+        self.rows = (_D * (self.capacity * self.width))()
+        self.times = (_D * self.capacity)()
         self.dist_now = (_D * max(1, len(self.disturbances)))()
         self.dist_next = (_D * max(1, len(self.disturbances)))()
         order_array = _array(_I32, [self.names.index(n) for n in order])
@@ -192,7 +197,7 @@ class Stepper:
                          n_dist=len(self.disturbances), dist_now=ctypes.addressof(self.dist_now),
                          dist_next=ctypes.addressof(self.dist_next), switch_at=-1, width=self.width,
                          rows=ctypes.addressof(self.rows), times=ctypes.addressof(self.times))
-        self._rows_view = memoryview(self.rows).cast("B").cast("d")
+        self._rows_array = np.frombuffer(self.rows, dtype=float).reshape(self.capacity, self.width)
         self._times_view = memoryview(self.times).cast("B").cast("d")
 
     def _component(self, c: Component, name: str) -> None:
@@ -225,7 +230,7 @@ class Stepper:
 
     def steps(self, k0: int, count: int, now: list[float], switch_at: int, after: list[float]
               ) -> tuple[int, list[float], list[list[float]]]:
-        """Steps ``k0, k0 + 1, ...`` (at most ``count`` and ``CHUNK_ROWS``) from the run's latest outputs.
+        """Steps ``k0, k0 + 1, ...`` (at most ``count`` and the buffers' rows) from the run's latest outputs.
 
         ``now`` are the disturbances' values from step ``k0`` on, ``after`` their values in the row
         recorded at step ``switch_at`` (-1: none).  Returns the outcome (DONE, SLICE, DISCARD, FAILED;
@@ -239,10 +244,9 @@ class Stepper:
         for i, (a, b) in enumerate(zip(now, after)):
             self.dist_now[i], self.dist_next[i] = a, b
         state.switch_at = switch_at
-        outcome = self.lib.cl_steps(ctypes.byref(state), k0, min(count, CHUNK_ROWS), SLICE_SECONDS)
-        done, width = state.done, self.width
-        flat = self._rows_view[:done * width].tolist()
-        rows = [flat[i:i + width] for i in range(0, done * width, width)]
+        outcome = self.lib.cl_steps(ctypes.byref(state), k0, min(count, self.capacity), SLICE_SECONDS)
+        done = state.done
+        rows = self._rows_array[:done].tolist()
         for values, name in zip(self.values, self.names):
             run.values[name] = values[:len(run.values[name])]
         return outcome, self._times_view[:done].tolist(), rows
