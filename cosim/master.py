@@ -97,6 +97,20 @@ class RunResult:
     wall_time: float = 0.0
     step_time: float = 0.0  # of wall_time, the stepping (after initialization)
     log: list[tuple[str, str, str]] = field(default_factory=list)  # (component, status, text)
+    # simulate(..., as_array=True): the rows as numpy arrays of rows, in order, instead of in `rows`
+    blocks: list[np.ndarray] = field(default_factory=list, repr=False, compare=False)
+
+    @property
+    def n_rows(self) -> int:
+        """How many rows were recorded (in ``rows`` or in ``blocks``)."""
+        return len(self.rows) + sum(len(b) for b in self.blocks)
+
+    @property
+    def values(self) -> np.ndarray:
+        """Every recorded row, as one array (rows x columns)."""
+        if self.blocks:
+            return np.concatenate(self.blocks) if len(self.blocks) > 1 else self.blocks[0]
+        return np.array(self.rows, dtype=float).reshape(len(self.rows), len(self.columns))
 
     def series(self, column: str) -> np.ndarray:
         """One recorded variable over time."""
@@ -105,6 +119,8 @@ class RunResult:
         except ValueError:
             msg = f"no recorded variable {column!r}"
             raise CosimError(msg) from None
+        if self.blocks:
+            return np.array(self.values[:, j], dtype=float)
         return np.array([row[j] for row in self.rows], dtype=float)
 
     @property
@@ -388,9 +404,13 @@ def _native_steps(stepper: Any, run: _Run, plan: Plan, result: RunResult, sink: 
     switch = clock.next_switch(k, n_full, disturbances) if disturbances else None
     after = [d.value(clock.t(switch), 0.0) for d in disturbances] if switch is not None else now
     count = (n_full if switch is None else switch) - k
-    outcome, times, rows = stepper.steps(k, count, now, -1 if switch is None else switch, after)
+    as_array = getattr(result, "as_array", False)
+    outcome, times, rows = stepper.steps(k, count, now, -1 if switch is None else switch, after, as_array)
     result.times += times
-    result.rows += rows
+    if as_array:
+        result.blocks.append(rows)
+    else:
+        result.rows += rows
     if sink is not None:
         for t_row, row in zip(times, rows):
             sink.row(t_row, row)
@@ -562,7 +582,7 @@ class _Run:
 
 def simulate(plan: Plan, progress: Callable[[float], None] | None = None, *,
              stop: Callable[[], str | None] | None = None, sink: Any = None,
-             work_dir: Path | None = None, pool: Pool | None = None) -> RunResult:
+             work_dir: Path | None = None, pool: Pool | None = None, as_array: bool = False) -> RunResult:
     """Run the plan; see the module docstring.
 
     Parameters
@@ -584,6 +604,10 @@ def simulate(plan: Plan, progress: Callable[[float], None] | None = None, *,
         Where the FMUs are extracted once and the instances come from and
         go back to (reset) after the run, instead of being made and freed
         (``work_dir`` is then not used).
+    as_array : bool
+        Record the rows as numpy arrays (``RunResult.blocks``; read them with
+        ``values`` and ``series``) instead of lists of floats in ``rows``:
+        the same numbers, without a Python float for each (a sweep's cases).
 
     Raises
     ------
@@ -595,6 +619,7 @@ def simulate(plan: Plan, progress: Callable[[float], None] | None = None, *,
         on a full disk), with ``result`` attached as for an FMI failure.
     """
     result = RunResult(name=plan.name, algorithm=plan.algorithm, step=plan.step)
+    result.as_array = as_array  # type: ignore[attr-defined]
     run = _Run(plan, work_dir, stop, pool)
     wall = time.perf_counter()
     result.last_step = communication_points(plan.start_time, plan.stop_time, plan.step)[1]
@@ -698,6 +723,9 @@ def _record(result: RunResult, run: _Run, plan: Plan, t: float, sink: Any = None
     if plan.disturbances:
         row += [d.value(t, 0.0) for d in plan.disturbances]
     result.times.append(t)
-    result.rows.append(row)
+    if getattr(result, "as_array", False):
+        result.blocks.append(np.array([row], dtype=float).reshape(1, len(row)))
+    else:
+        result.rows.append(row)
     if sink is not None:
         sink.row(t, row)

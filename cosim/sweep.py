@@ -301,7 +301,7 @@ def list_sweeps() -> list[str]:
 
 # -- one case -------------------------------------------------------------------------------------------
 def _column(result: RunResult, name: str) -> np.ndarray | None:
-    return result.series(name) if name in result.columns and result.rows else None
+    return result.series(name) if name in result.columns and result.n_rows else None
 
 
 def case_metrics(result: RunResult) -> dict[str, Any]:
@@ -359,7 +359,7 @@ def series_of(result: RunResult) -> dict[str, Any]:
     ``cosim.results.csv_text(series_result(series))`` is the CSV ``run`` writes of the same run.
     """
     return {"columns": list(result.columns), "times": np.array(result.times, dtype=float),
-            "values": np.array(result.rows, dtype=float).reshape(len(result.rows), len(result.columns))}
+            "values": result.values}
 
 
 def series_result(series: dict[str, Any], name: str = "") -> RunResult:
@@ -398,7 +398,7 @@ def _case(sweep: Sweep, case: Case, ssp: bytes, digest: str, keep_series: bool
                        system.parameters, stop_time=sweep.stop_time, step=sweep.step,
                        overrides=case.overrides(), without=sweep.without, models=pool.models(system.fmus))
         try:
-            result = simulate(plan, pool=pool)
+            result = simulate(plan, pool=pool, as_array=True)
         except CosimError as err:
             partial = getattr(err, "result", None)
             row["status"], row["message"] = "error", " ".join(str(err).split())

@@ -228,14 +228,15 @@ class Stepper:
         self.values.append(values)
         self._keep += [in_source, in_index, in_values, real_at, bool_at, real_values, bool_values, stepped]
 
-    def steps(self, k0: int, count: int, now: list[float], switch_at: int, after: list[float]
-              ) -> tuple[int, list[float], list[list[float]]]:
+    def steps(self, k0: int, count: int, now: list[float], switch_at: int, after: list[float],
+              as_array: bool = False) -> tuple[int, list[float], Any]:
         """Steps ``k0, k0 + 1, ...`` (at most ``count`` and the buffers' rows) from the run's latest outputs.
 
         ``now`` are the disturbances' values from step ``k0`` on, ``after`` their values in the row
         recorded at step ``switch_at`` (-1: none).  Returns the outcome (DONE, SLICE, DISCARD, FAILED;
-        the component, call and status of the last two in :attr:`state`), the recorded times and rows;
-        the run's latest outputs are brought up to date.
+        the component, call and status of the last two in :attr:`state`), the recorded times and rows
+        (lists of floats, or with ``as_array`` an array of them); the run's latest outputs are brought
+        up to date.
         """
         run, state = self.run, self.state
         for values, name in zip(self.values, self.names):
@@ -246,7 +247,7 @@ class Stepper:
         state.switch_at = switch_at
         outcome = self.lib.cl_steps(ctypes.byref(state), k0, min(count, self.capacity), SLICE_SECONDS)
         done = state.done
-        rows = self._rows_array[:done].tolist()
+        rows = self._rows_array[:done].copy() if as_array else self._rows_array[:done].tolist()
         for values, name in zip(self.values, self.names):
             run.values[name] = values[:len(run.values[name])]
         return outcome, self._times_view[:done].tolist(), rows

@@ -177,10 +177,19 @@ def _new_slave(resources: str, name: str, visible: bool, module_name: str, model
         raise RefusalError(msg) from None
     cls = _slave_class(module, model)
     try:
-        return cls(instance_name=name, resources=resources, visible=bool(visible))
+        slave = cls(instance_name=name, resources=resources, visible=bool(visible))
+        _keep_pristine(slave)
     except Exception as exc:  # noqa: BLE001
         msg = f"the slave {model} could not be created: {describe(exc)}"
         raise RefusalError(msg) from None
+    return slave
+
+
+def _keep_pristine(slave: Any) -> None:
+    """Let a slave that can (``keep_pristine``, ``restart``) be reset without being made again."""
+    keep = getattr(slave, "keep_pristine", None)
+    if keep is not None:
+        keep()
 
 
 def start(resources: str, name: str, visible: bool, module_name: str, model: str) -> tuple[Any, Log]:
@@ -201,11 +210,20 @@ def start(resources: str, name: str, visible: bool, module_name: str, model: str
 
 
 def reset(slave: Any) -> tuple[Any, Log]:
-    """(a new slave of the same class and arguments, log), as fmi2Reset asks; (None, log) if it fails."""
+    """(the slave as it was made, log), as fmi2Reset asks; (None, log) if that fails.
+
+    A slave that kept itself as it was made (``keep_pristine``) goes back to that (``restart``);
+    another is made again, of the same class and arguments.
+    """
     log: Log = []
     try:
-        fresh = type(slave)(instance_name=slave.instance_name, resources=slave.resources,
-                            visible=slave.visible)
+        if "_pristine" in getattr(slave, "__dict__", {}) and hasattr(slave, "restart"):
+            slave.restart()
+            fresh = slave
+        else:
+            fresh = type(slave)(instance_name=slave.instance_name, resources=slave.resources,
+                                visible=slave.visible)
+            _keep_pristine(fresh)
     except Exception as exc:  # noqa: BLE001
         log.append((FATAL, "logStatusFatal",
                     f"fmi2Reset: the slave could not be created again: {describe(exc)}"))

@@ -49,6 +49,12 @@ __all__ = ["FRONT_CHANNEL", "HALF_PI", "UNITS", "FmiSlave", "NativeStep", "bench
 VERSION = "0.1.0"
 
 
+def _copied(attributes: dict[str, Any]) -> dict[str, Any]:
+    """The attributes, each dict and list one level deep a new one (the values a run sets or appends to)."""
+    return {k: v.copy() if isinstance(v, (dict, list)) else v for k, v in attributes.items()
+            if k != "_pristine"}
+
+
 class FmiSlave(Calls, States, Mirror, Variables, Fmi2Slave):
     """pythonfmu slave with units, ranges and a complete model structure.
 
@@ -74,3 +80,21 @@ class FmiSlave(Calls, States, Mirror, Variables, Fmi2Slave):
         self._offered: tuple[NativeStep, tuple] | None = None  # the native step offered, its C arrays
         self._publishing = False
         self._publish_refused = False
+
+    # -- fmi2Reset: back to the slave as it was made ---------------------------------------------------
+    def keep_pristine(self) -> None:
+        """Note this slave as just made (the bridge calls it once the constructor is done).
+
+        :meth:`restart` goes back to it: what fmi2Reset asks, without making
+        the slave again (its variables, their closures and the model's tables
+        are the same for every instance of a class; making them anew was
+        most of the cost of a reset, a millisecond for each FMU).
+        """
+        self._pristine = _copied(self.__dict__)
+
+    def restart(self) -> None:
+        """Every attribute as :meth:`keep_pristine` found it (mutable containers copied, not shared)."""
+        pristine = self.__dict__["_pristine"]
+        self.__dict__.clear()
+        self.__dict__.update(_copied(pristine))
+        self._pristine = pristine
