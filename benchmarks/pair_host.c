@@ -30,6 +30,7 @@
 #include <unistd.h>
 
 #include "fmi2Functions.h"
+#include "host.h"
 
 #define MAX 128
 
@@ -56,26 +57,6 @@ typedef struct {
     double values[MAX], reals[MAX], inputs[MAX];
     int bools[MAX];
 } fmu;
-
-static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status, fmi2String category,
-                   fmi2String message, ...)
-{
-    (void)env;
-    if (status == fmi2OK) return;
-    char text[4096];
-    va_list args;
-    va_start(args, message);
-    vsnprintf(text, sizeof text, message, args);
-    va_end(args);
-    fprintf(stderr, "[%s] %d %s: %s\n", name ? name : "", (int)status, category ? category : "", text);
-}
-
-static double now(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
 
 #define LOAD(f, name) do { *(void **)&(f) = dlsym(m->lib, name); if (!(f)) { fprintf(stderr, "no %s\n", name); \
     return 3; } } while (0)

@@ -14,6 +14,10 @@ worker per core) and with ``--workers 1``, and prints from what the sweeps measu
    steps alone would allow on the same number of cores; 2 workers against 1; each worker's resident
    memory after its first and its last chunk; the projection for 10^4 cases.
 
+``--parquet N`` (default 10^4) also writes a table of N rows and the series of N lane changes as the
+sweep writes them (``cosim.sweep_report``: N copies of one case's 1001 rows, each with its case number)
+and times ``pandas.read_parquet`` of both.
+
 For the record; no test asserts timings.
 """
 
@@ -80,12 +84,51 @@ def report(label: str, wall: float, summary: dict, cores: int) -> float:
     return rate
 
 
+def parquet_figures(folder: Path, ssp: Path, n: int) -> None:
+    """Write a table and the series of ``n`` cases as a sweep does, and time reading them with pandas."""
+    import numpy as np
+
+    from cosim.results import csv_text
+    from cosim.sweep import Case, _case, parse_sweep, series_result
+    from cosim.sweep_report import SeriesParts, write_table_parquet
+
+    axis = {"from": 3.0, "to": 7.0, "num": n}
+    sweep = parse_sweep({"scenario": "lane-change", "axes": {"bicycle.speed_start": axis}}, "big", "big")
+    first = Case(0, {"bicycle.speed_start": 3.0})
+    row, _ = _case(sweep, first, ssp.read_bytes(), "parquet", keep_series=True)
+    series = row.pop("series")
+    assert csv_text(series_result(series))  # the real case's series
+    rows = [{**row, "case": i, "bicycle.speed_start": float(3.0 + 4.0 * i / max(1, n - 1))} for i in range(n)]
+    t0 = time.perf_counter()
+    write_table_parquet(sweep, rows, folder / "big.parquet", {"bicycle.speed_start": "m/s"})
+    parts = SeriesParts(folder / "big", {})
+    for r in rows:
+        parts.add({**r, "series": {**series, "values": np.array(series["values"])}})
+    parts.flush()
+    written = time.perf_counter() - t0
+    size = sum(p.stat().st_size for p in (folder / "big").iterdir()) / 2**20
+    try:
+        import pandas as pd
+    except ImportError:
+        print("\nParquet: pandas is not installed (pip install pandas)")
+        return
+    t0 = time.perf_counter()
+    table = pd.read_parquet(folder / "big.parquet")
+    t1 = time.perf_counter()
+    frame = pd.read_parquet(folder / "big")
+    t2 = time.perf_counter()
+    print(f"\nParquet, {n} cases: written in {written:.1f} s ({len(parts.files)} series parts, "
+          f"{size:.0f} MiB); pandas reads the table ({len(table)} rows) in {t1 - t0:.2f} s and the series "
+          f"({len(frame)} rows x {frame.shape[1]} columns) in {t2 - t1:.1f} s")
+
+
 def main() -> None:
     """Run both sweeps, print."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--speeds", type=int, default=50)
     parser.add_argument("--gains", type=int, default=40)
     parser.add_argument("--ssp", type=Path, default=ROOT / "dist" / "BicycleRider.ssp")
+    parser.add_argument("--parquet", type=int, default=10_000, help="cases of the Parquet figures (0: none)")
     args = parser.parse_args()
     cores = os.cpu_count() or 1
     print(f"{cores} cores; Python {sys.version.split()[0]}; {args.speeds * args.gains} lane changes of 10 s "
@@ -101,6 +144,9 @@ def main() -> None:
           f"worker, {BEFORE['cases_per_s']} cases/s)")
     print(f"projection for 10^4 lane changes at {rate:.1f} cases/s: {1e4 / rate / 60:.1f} min on {cores} "
           f"cores (before: about {1e4 / BEFORE['cases_per_s'] / 3600:.1f} h)")
+    if args.parquet:
+        with tempfile.TemporaryDirectory() as tmp:
+            parquet_figures(Path(tmp), args.ssp, args.parquet)
 
 
 if __name__ == "__main__":

@@ -24,12 +24,16 @@ import signal
 import sys
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any, Self
 
 from .dist import build_dist
 from .errors import CosimError, shown
-from .run import bundled_parameter_sets, run_scenario
 from .scenario import list_scenarios, load_scenario
+
+# cosim.run (the master, fmpy, numpy) is imported when a command needs it: `run` first starts the
+# process that draws its pictures, so that it imports matplotlib while this one loads and steps
+_PARAMETERS = Path(__file__).parent / "parameters"  # cosim.run.BUNDLED_PARAMETERS
 
 __all__ = ["main"]
 
@@ -92,7 +96,7 @@ def create_command_parser(parser: argparse.ArgumentParser) -> None:
     run.add_argument("--ssp", dest="ssp", help="system package (default: the scenario's, in --dist)")
     run.add_argument("--without", dest="without", action="append", metavar="COMPONENT",
                      help="leave a component out, e.g. --without rider (repeatable)")
-    bundled = ", ".join(bundled_parameter_sets())
+    bundled = ", ".join(sorted(p.stem for p in _PARAMETERS.glob("*.ssv")))
     run.add_argument("--parameters", dest="parameters", action="append", metavar="[COMPONENT=]FILE",
                      help="a parameter file (.ssv) for a component (default: every component that "
                           f"has its parameters), or a bundled set by name: {bundled} "
@@ -237,8 +241,18 @@ def _error(err: CosimError) -> int:
 
 
 def _run(args: dict[str, Any]) -> int:
-    with _Interrupts() as interrupts:
-        result, files = run_scenario(**args, progress=_progress(), stop=interrupts.reason)
+    from .painter import Painter
+
+    painter = Painter() if args.get("plot", True) else None  # before the imports below: it imports matplotlib
+    try:
+        from .run import run_scenario
+
+        with _Interrupts() as interrupts:
+            result, files = run_scenario(**args, progress=_progress(), stop=interrupts.reason,
+                                         painter=painter)
+    finally:
+        if painter is not None:
+            painter.close()
     if interrupts.received is not None:
         what = (result.message if result.status == "interrupted" else
                 f"{result.status}, then interrupted by {interrupts.received.name} while drawing the pictures "

@@ -20,13 +20,20 @@ It talks to the FMUs only through FMI (:mod:`cosim.fmu`).  One run:
      point, then all components step;
 
    time-table disturbances set their (unconnected) inputs at each ``t_k``;
+   the steps are made by the C loop of :mod:`cosim.native` where it is
+   built (the same calls in the same order: the same rows, bit for bit),
+   which returns to Python before a disturbance switches, after each 50 ms
+   slice, at a Discard and at a failed call; else, and for disturbances on
+   inputs that are not Reals, by the Python loop (:func:`_step`), the
+   reference;
 4. a step that returns Discard with terminated = true (the bicycle fell)
    ends the run cleanly: the outputs at that moment are recorded and the
    fall time is read from the FMU's message; any other failed FMI call
    raises :class:`~cosim.errors.FmuCallError` with the results so far
    attached;
 5. a ``stop`` request (an interrupt) ends the run at the next
-   communication point, or before it between the FMI calls that
+   communication point the loop asks at (each return of the C loop), or
+   before it between the FMI calls that
    instantiate and initialize the FMUs, with status ``interrupted`` (an FMI
    call in progress is never interrupted: an FMU's own Python code may be
    running in it); the FMUs are terminated and freed in every case.

@@ -15,11 +15,12 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .master import RunResult
 from .results import write_whole
 
 if TYPE_CHECKING:
     import matplotlib.pyplot as plt
+
+    from .master import RunResult
 
 __all__ = ["Stopped", "animate", "plot_path", "plot_time_histories"]
 
@@ -240,3 +241,68 @@ def animate(result: RunResult, path: Path, fps: int = 15, max_frames: int = 240,
     finally:
         plt.close(fig)
     return path
+
+
+# -- the pictures drawn by a process of their own --------------------------------------------------------
+_DRAW = {"time_histories": plot_time_histories, "top_view": plot_path}
+
+
+class _Recorded:
+    """What the pictures read of a :class:`~cosim.master.RunResult` (the painter imports no master)."""
+
+    def __init__(self, name: str, times: list[float], columns: list[str], values: np.ndarray, fell: bool,
+                 fall_time: float | None) -> None:
+        self.name, self.times, self.columns, self.values = name, times, columns, values
+        self.fell, self.fall_time = fell, fall_time
+
+    @property
+    def t(self) -> np.ndarray:
+        return np.array(self.times, dtype=float)
+
+    def series(self, column: str) -> np.ndarray:
+        return np.array(self.values[:, self.columns.index(column)], dtype=float)
+
+
+def _paint(conn: Any) -> None:
+    """The painter's process: import matplotlib, then draw what comes (all but the last picture in forks).
+
+    Signals are the run's to answer (the run kills this process's group to stop the drawing).  Each
+    picture is written whole (``write_whole``) and reported as ``("done", key, path, described)``, a
+    failure as ``("failed", key, kind, text)``; ``("end",)`` when every picture is done.
+    """
+    import signal
+
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):  # the run's to answer: it kills this group
+        signal.signal(sig, signal.SIG_IGN)
+    plt = pyplot()
+    warm, ax = plt.subplots(figsize=(2, 2))  # the fonts and the first drawing's costs, while the run steps
+    ax.plot([0.0, 1.0], [0.0, 1.0], label="warm")
+    ax.legend()
+    warm.canvas.draw()
+    plt.close(warm)
+    try:
+        times, values, columns, name, fell, fall_time, jobs = conn.recv()
+    except (EOFError, OSError):
+        os._exit(0)
+    result = _Recorded(name, times, columns, values, fell, fall_time)
+    children = []
+
+    def one(key: str, path: Path, title: str) -> None:
+        try:
+            _DRAW[key](result, path, title)
+            conn.send(("done", key, str(path), DRAWN[path.name]))
+        except Exception as err:  # noqa: BLE001 - told to the run, which raises it there
+            conn.send(("failed", key, type(err).__name__, str(err)))
+
+    for i, (key, path, title) in enumerate(jobs):
+        if i < len(jobs) - 1 and (pid := os.fork()) == 0:  # a child draws this one beside the others
+            one(key, path, title)
+            os._exit(0)
+        elif i < len(jobs) - 1:
+            children.append(pid)
+        else:
+            one(key, path, title)
+    for pid in children:
+        os.waitpid(pid, 0)
+    conn.send(("end",))
+    os._exit(0)

@@ -25,10 +25,12 @@ import os
 import tempfile
 from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import Any, TextIO
+from typing import TYPE_CHECKING, Any, TextIO
 
 from .errors import CosimError, ResultsError
-from .master import RunResult
+
+if TYPE_CHECKING:
+    from .master import RunResult
 
 __all__ = ["CsvLines", "CsvStream", "LineFile", "check_folder", "csv_text", "file_name_problem", "hold",
            "summary", "write_csv", "write_summary", "write_text_whole", "write_whole"]

@@ -124,7 +124,7 @@ def run_scenario(scenario: str, *, stop_time: float | None = None, step: float |
                  without: Sequence[str] | None = None, dist: str | Path | None = None,
                  parameters: Sequence[str] | None = None, plot: bool = True,
                  progress: Callable[[float], None] | None = None,
-                 stop: Callable[[], str | None] | None = None,
+                 stop: Callable[[], str | None] | None = None, painter: Any = None,
                  ) -> tuple[RunResult, Outputs]:
     """Run one scenario and write its results.
 
@@ -190,6 +190,13 @@ def run_scenario(scenario: str, *, stop_time: float | None = None, step: float |
     overrides = parse_set(set)
     summary_path = folder / f"{sc.name}.json"
     with contextlib.ExitStack() as held:
+        # matplotlib imported beside the run, in the process that will draw (ended however the run ends)
+        if plot and painter is None:
+            from .painter import Painter
+
+            painter = Painter()
+        if painter is not None:
+            held.enter_context(contextlib.closing(painter))
         with run_folder() as work:
             system = _system(sc.system, ssp, dist, work / "system")
             plan = prepare(sc, system.fmus, [Connection(*c) for c in system.connections],
@@ -207,7 +214,7 @@ def run_scenario(scenario: str, *, stop_time: float | None = None, step: float |
             finally:
                 stream.close()
         summary = results.write_summary(result, summary_path, sc.description)
-        pictures = _pictures(result, folder, sc, plot=plot, animate=animate, stop=stop)
+        pictures = _pictures(result, folder, sc, plot=plot, animate=animate, stop=stop, painter=painter)
     return result, Outputs(csv=stream.path, summary=summary, **pictures)
 
 
@@ -231,26 +238,32 @@ def _summary_after(err: CosimError, partial: RunResult, path: Path, description:
 
 
 def _pictures(result: RunResult, folder: Path, sc: Any, *, plot: bool, animate: bool,
-              stop: Callable[[], str | None] | None) -> dict[str, Path | None]:
-    """The pictures of a run that recorded something, each whole; those not drawn (a stop, no rows) None."""
+              stop: Callable[[], str | None] | None, painter: Any = None) -> dict[str, Path | None]:
+    """The pictures of a run that recorded something, each whole; those not drawn (a stop, no rows) None.
+
+    The two PNGs are drawn by ``painter`` (:class:`cosim.plots.Painter`) where there is one, side by
+    side; the GIF here, after them.
+    """
     name, title = sc.name, sc.description
-    wanted: list[tuple[str, Path, Callable[[Path], Path]]] = []
-    if plot:
-        wanted += [("time_histories", folder / f"{name}_time.png",
-                    lambda path: plots.plot_time_histories(result, path, title)),
-                   ("top_view", folder / f"{name}_path.png",
-                    lambda path: plots.plot_path(result, path, title))]
-    if animate:
-        wanted.append(("animation", folder / f"{name}.gif",
-                       lambda path: plots.animate(result, path, stop=stop)))
     drawn: dict[str, Path | None] = dict.fromkeys(("time_histories", "top_view", "animation"))
-    for key, path, draw in wanted if result.rows else ():
-        if stop is not None and stop():
-            break
-        try:
-            drawn[key] = draw(path)
-        except plots.Stopped:
-            break
+    if not result.rows or (stop is not None and stop()):
+        return drawn
+    try:
+        if plot:
+            jobs = [("time_histories", folder / f"{name}_time.png", title),
+                    ("top_view", folder / f"{name}_path.png", title)]
+            if painter is not None:
+                drawn.update(painter.draw(result, jobs, stop))
+            else:
+                for key, path, text in jobs:
+                    if stop is not None and stop():
+                        return drawn
+                    drawn[key] = plots.plot_time_histories(result, path, text) if key == "time_histories" \
+                        else plots.plot_path(result, path, text)
+        if animate and not (stop is not None and stop()):
+            drawn["animation"] = plots.animate(result, folder / f"{name}.gif", stop=stop)
+    except plots.Stopped:
+        pass
     return drawn
 
 

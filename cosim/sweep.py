@@ -36,7 +36,11 @@ at most ``IN_FLIGHT`` = 256 at a time.
 Each case is one co-simulation through the same master as ``run``
 (:func:`cosim.master.prepare` and :func:`cosim.master.simulate`): its row
 is the same whether it runs alone, in a local cluster or on any Dask
-cluster, bit for bit on one machine.  A case that fails (a bad value,
+cluster, bit for bit on one machine.  The cases go to the workers in
+chunks of consecutive cases (:func:`run_chunk`, one Dask task each, sized to
+about ``CHUNK_SECONDS`` by the cases' measured cost); in a worker they share
+its :class:`cosim.pool.Pool` (the FMUs extracted and read once, the
+instances reset and reused), and a case costs little more than its steps.  A case that fails (a bad value,
 fmi2Error, fmi2Fatal) is a row with its status and message.  Each row
 carries the command that runs the case alone (``command``).
 """

@@ -58,7 +58,8 @@ def one_line_error(done: subprocess.CompletedProcess, status: int, text: str) ->
 
 # -- 1. interrupts, and a killed run ---------------------------------------------------------------
 def start_long_run(workdir: Path, tmp: Path, out: str) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "cosim", "run", "lane-change", "--stop-time", "600",
+    # 6000 s: 600 000 steps, tens of seconds even for the master's C loop (600 s took 3.6 s)
+    return subprocess.Popen([sys.executable, "-m", "cosim", "run", "lane-change", "--stop-time", "6000",
                              "--out", out], cwd=workdir, env=env_with(tmp), stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
 

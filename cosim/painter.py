@@ -1,0 +1,121 @@
+"""The process that draws a run's two pictures while the run steps (:class:`Painter`).
+
+``python -m cosim.painter FD`` is that process: it imports matplotlib (and
+nothing of the master) at once, draws a figure to load the fonts, then
+draws what the run sends over the socket ``FD`` (:func:`cosim.plots._paint`).
+This module imports only the standard library, so that the command line can
+start the painter before it imports anything else.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+__all__ = ["Painter"]
+
+
+class Painter:
+    """A process that imports matplotlib while the run steps, then draws the run's PNG pictures at once.
+
+    Importing matplotlib and drawing the two pictures were 1.2 s after the
+    last step; started before the FMUs, the import is done beside the run,
+    and the two pictures are drawn side by side (two processes).  ``stop``
+    is asked while waiting (every 50 ms): a reason kills the drawing, and
+    the pictures not finished are not written (their partial files are
+    removed).  Where the process cannot be started or dies, the pictures are
+    drawn in this process.
+    """
+
+    def __init__(self) -> None:
+        import socket
+        import subprocess
+        from multiprocessing.connection import Connection
+
+        ours, theirs = socket.socketpair()
+        try:  # a session of its own: the run ends it (a Ctrl-C of the terminal reaches the run only)
+            self._process: Any = subprocess.Popen(  # noqa: S603 - this interpreter, this package
+                [sys.executable, "-m", "cosim.painter", str(theirs.fileno())], pass_fds=[theirs.fileno()],
+                stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                start_new_session=True)
+        except OSError:
+            self._process = None
+        theirs.close()
+        self._conn = Connection(ours.detach())
+
+    def draw(self, result: Any, jobs: list[tuple[str, Path, str]],
+             stop: Callable[[], Any] | None = None) -> dict[str, Path]:
+        """The pictures ``(key, path, title)`` of ``result``, those drawn by key (at a stop: ``Stopped``)."""
+        from . import plots
+
+        drawn: dict[str, Path] = {}
+        failure: tuple[str, str] | None = None
+        alive = self._process is not None
+        try:
+            if alive:
+                self._conn.send((result.times, result.values, result.columns, result.name, result.fell,
+                                 result.fall_time, jobs))
+            while alive:
+                if stop is not None and stop():
+                    self._kill(jobs, drawn)
+                    raise plots.Stopped
+                if not self._conn.poll(0.05):
+                    continue
+                message = self._conn.recv()
+                if message[0] == "end":
+                    break
+                if message[0] == "done":
+                    drawn[message[1]] = Path(message[2])
+                    plots.DRAWN[Path(message[2]).name] = message[3]
+                else:
+                    failure = (message[2], message[3])
+        except (EOFError, OSError, BrokenPipeError):  # the painter is gone: what is left, drawn here
+            self._kill(jobs, drawn)
+        finally:
+            self.close()
+        if failure is not None:
+            from .errors import ResultsError
+
+            raise ResultsError(failure[1]) if failure[0] == "ResultsError" else RuntimeError(failure[1])
+        for key, path, title in jobs:
+            if key not in drawn:
+                if stop is not None and stop():
+                    raise plots.Stopped
+                drawn[key] = plots._DRAW[key](result, path, title)  # noqa: SLF001 - the same pictures
+        return drawn
+
+    def _kill(self, jobs: list[tuple[str, Path, str]], drawn: dict[str, Path]) -> None:
+        """End the painter's group; remove the partial files of the pictures it had not finished."""
+        import signal
+
+        if self._process is not None:
+            with contextlib.suppress(ProcessLookupError, PermissionError):
+                os.killpg(self._process.pid, signal.SIGKILL)
+            self._process.wait(timeout=10)
+        for key, path, _ in jobs:
+            if key not in drawn:
+                for partial in path.parent.glob(f".{path.stem[:200]}.*.partial{path.suffix}"):
+                    partial.unlink(missing_ok=True)
+
+    def close(self) -> None:
+        """End the process if it still runs (idempotent)."""
+        if self._process is not None:
+            if self._process.poll() is None:
+                try:
+                    self._process.wait(timeout=10)  # its last message sent, it is leaving
+                except Exception:  # noqa: BLE001 - stuck: ended
+                    self._kill([], {})
+            self._process = None
+        self._conn.close()
+
+
+if __name__ == "__main__":
+    from multiprocessing.connection import Connection
+
+    from .plots import _paint
+
+    _paint(Connection(int(sys.argv[1])))
