@@ -46,6 +46,7 @@ class Painter:
             self._process = None
         theirs.close()
         self._conn = Connection(ours.detach())
+        self._ended = False  # it said it has drawn everything, and leaves
 
     def draw(self, result: Any, jobs: list[tuple[str, Path, str]],
              stop: Callable[[], Any] | None = None) -> dict[str, Path]:
@@ -67,6 +68,7 @@ class Painter:
                     continue
                 message = self._conn.recv()
                 if message[0] == "end":
+                    self._ended = True
                     break
                 if message[0] == "done":
                     drawn[message[1]] = Path(message[2])
@@ -102,12 +104,14 @@ class Painter:
                     partial.unlink(missing_ok=True)
 
     def close(self) -> None:
-        """End the process if it still runs (idempotent)."""
+        """End the process if it still runs (idempotent): at once, unless it has drawn and is leaving."""
         if self._process is not None:
             if self._process.poll() is None:
                 try:
-                    self._process.wait(timeout=10)  # its last message sent, it is leaving
-                except Exception:  # noqa: BLE001 - stuck: ended
+                    if not self._ended:  # a run that ended before its pictures (bad input, an error)
+                        raise TimeoutError  # noqa: TRY301 - ended below
+                    self._process.wait(timeout=5)
+                except Exception:  # noqa: BLE001 - not leaving: ended
                     self._kill([], {})
             self._process = None
         self._conn.close()

@@ -53,7 +53,7 @@ def test_a_co_simulation_is_the_same_bit_for_bit_with_and_without_the_mirror(fmu
 def _python_slave(kind: str) -> object:
     found = [o for o in gc.get_objects() if type(o).__name__ == kind and hasattr(type(o), "do_step")]
     assert found, f"no {kind} slave in this process"
-    return found[-1]
+    return max(found, key=lambda o: o.guid.time)  # the newest: pythonfmu gives each slave a uuid1
 
 
 class _Counter:

@@ -42,7 +42,7 @@ def _steps_into_python(slave_class: str) -> list[int]:
     """A counter of the do_step calls that reach the newest Python slave of this class."""
     gc.collect()  # a slave replaced (fmi2Reset) is unreachable, but lives in a reference cycle until now
     found = [o for o in gc.get_objects() if type(o).__name__ == slave_class and hasattr(type(o), "do_step")]
-    slave, count = found[-1], [0]
+    slave, count = max(found, key=lambda o: o.guid.time), [0]  # the newest: pythonfmu gives each a uuid1
     method = slave.do_step
 
     def counted(*args):
