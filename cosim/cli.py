@@ -24,12 +24,16 @@ import signal
 import sys
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any, Self
 
 from .dist import build_dist
 from .errors import CosimError, shown
-from .run import bundled_parameter_sets, run_scenario
 from .scenario import list_scenarios, load_scenario
+
+# cosim.run (the master, fmpy, numpy) is imported when a command needs it: `run` first starts the
+# process that draws its pictures, so that it imports matplotlib while this one loads and steps
+_PARAMETERS = Path(__file__).parent / "parameters"  # cosim.run.BUNDLED_PARAMETERS
 
 __all__ = ["main"]
 
@@ -88,12 +92,14 @@ def create_command_parser(parser: argparse.ArgumentParser) -> None:
     run.add_argument("--html", dest="html", action="store_true",
                      help="also write <scenario>.html: the bicycle in 3D with a time slider, its path and "
                           "its time histories (one page that opens offline)")
+    run.add_argument("--no-plots", dest="plot", action="store_false",
+                     help="write no PNG pictures (the CSV and the JSON only)")
     run.add_argument("--algorithm", dest="algorithm", choices=("gauss-seidel", "jacobi"),
                      help="communication ordering (default: the scenario's)")
     run.add_argument("--ssp", dest="ssp", help="system package (default: the scenario's, in --dist)")
     run.add_argument("--without", dest="without", action="append", metavar="COMPONENT",
                      help="leave a component out, e.g. --without rider (repeatable)")
-    bundled = ", ".join(bundled_parameter_sets())
+    bundled = ", ".join(sorted(p.stem for p in _PARAMETERS.glob("*.ssv")))
     run.add_argument("--parameters", dest="parameters", action="append", metavar="[COMPONENT=]FILE",
                      help="a parameter file (.ssv) for a component (default: every component that "
                           f"has its parameters), or a bundled set by name: {bundled} "
@@ -110,10 +116,13 @@ def create_command_parser(parser: argparse.ArgumentParser) -> None:
     sweep.add_argument("--workers", dest="workers", type=int,
                        help="workers of the local cluster (default: one per core)")
     sweep.add_argument("--keep-series", dest="keep_series", action="store_true",
-                       help="also write each case's time series, <out>/<sweep>/case-<n>.csv")
+                       help="also write each case's time series, <out>/<sweep>/series-<n>.parquet")
     sweep.add_argument("--html", dest="html", action="store_true",
                        help="also write <sweep>.html: the map, each case's command and key metrics (with "
                             "--keep-series, each case's own page)")
+    sweep.add_argument("--resume", dest="resume", action="store_true",
+                       help="continue an interrupted sweep from its table in --out: run only the cases "
+                            "without a row")
     sweep.add_argument("--ssp", dest="ssp", help="system package (default: the scenario's, found as for run)")
     sweep.add_argument("--dist", dest="dist", help="folder of the built FMUs (as for run)")
     build = sub.add_parser("build", help="build the FMUs and the system package "
@@ -171,7 +180,9 @@ def _sweep(args: dict[str, Any]) -> int:
               f"in {files.table}", file=sys.stderr)
         return _SIGNAL_EXIT[interrupts.received]
     _say(f"{len(rows)} cases: {fell} fell, {failed} failed (see their status and message)")
-    _say(f"results: {files.table}  {files.summary}")
+    _say(f"results: {files.table}  {files.parquet}  {files.summary}")
+    if files.series:
+        _say(f"series: {files.series[0].parent}/series-*.parquet ({len(files.series)} files)")
     if files.picture is not None:
         _say(f"plot: {files.picture}")
     if files.page is not None:
@@ -238,8 +249,18 @@ def _error(err: CosimError) -> int:
 
 
 def _run(args: dict[str, Any]) -> int:
-    with _Interrupts() as interrupts:
-        result, files = run_scenario(**args, progress=_progress(), stop=interrupts.reason)
+    from .painter import Painter
+
+    painter = Painter() if args.get("plot", True) else None  # before the imports below: it imports matplotlib
+    try:
+        from .run import run_scenario
+
+        with _Interrupts() as interrupts:
+            result, files = run_scenario(**args, progress=_progress(), stop=interrupts.reason,
+                                         painter=painter)
+    finally:
+        if painter is not None:
+            painter.close()
     if interrupts.received is not None:
         what = (result.message if result.status == "interrupted" else
                 f"{result.status}, then interrupted by {interrupts.received.name} while drawing the pictures "

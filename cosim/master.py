@@ -20,13 +20,20 @@ It talks to the FMUs only through FMI (:mod:`cosim.fmu`).  One run:
      point, then all components step;
 
    time-table disturbances set their (unconnected) inputs at each ``t_k``;
+   the steps are made by the C loop of :mod:`cosim.native` where it is
+   built (the same calls in the same order: the same rows, bit for bit),
+   which returns to Python before a disturbance switches, after each 50 ms
+   slice, at a Discard and at a failed call; else, and for disturbances on
+   inputs that are not Reals, by the Python loop (:func:`_step`), the
+   reference;
 4. a step that returns Discard with terminated = true (the bicycle fell)
    ends the run cleanly: the outputs at that moment are recorded and the
    fall time is read from the FMU's message; any other failed FMI call
    raises :class:`~cosim.errors.FmuCallError` with the results so far
    attached;
 5. a ``stop`` request (an interrupt) ends the run at the next
-   communication point, or before it between the FMI calls that
+   communication point the loop asks at (each return of the C loop), or
+   before it between the FMI calls that
    instantiate and initialize the FMUs, with status ``interrupted`` (an FMI
    call in progress is never interrupted: an FMU's own Python code may be
    running in it); the FMUs are terminated and freed in every case.
@@ -36,7 +43,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from decimal import Decimal
 from pathlib import Path
@@ -46,6 +53,7 @@ import numpy as np
 
 from .errors import CosimError, FmuCallError, ScenarioError, shown
 from .fmu import Exchange, Slave
+from .pool import Pool
 from .scenario import Disturbance, Scenario
 
 __all__ = ["Connection", "Plan", "RunResult", "prepare", "simulate"]
@@ -75,6 +83,7 @@ class Plan:
     stop_time: float
     step: float
     algorithm: str
+    models: dict[str, Any] = field(default_factory=dict)  # component -> its model description, read once
 
 
 @dataclass
@@ -95,6 +104,20 @@ class RunResult:
     wall_time: float = 0.0
     step_time: float = 0.0  # of wall_time, the stepping (after initialization)
     log: list[tuple[str, str, str]] = field(default_factory=list)  # (component, status, text)
+    # simulate(..., as_array=True): the rows as numpy arrays of rows, in order, instead of in `rows`
+    blocks: list[np.ndarray] = field(default_factory=list, repr=False, compare=False)
+
+    @property
+    def n_rows(self) -> int:
+        """How many rows were recorded (in ``rows`` or in ``blocks``)."""
+        return len(self.rows) + sum(len(b) for b in self.blocks)
+
+    @property
+    def values(self) -> np.ndarray:
+        """Every recorded row, as one array (rows x columns)."""
+        if self.blocks:
+            return np.concatenate(self.blocks) if len(self.blocks) > 1 else self.blocks[0]
+        return np.array(self.rows, dtype=float).reshape(len(self.rows), len(self.columns))
 
     def series(self, column: str) -> np.ndarray:
         """One recorded variable over time."""
@@ -103,6 +126,8 @@ class RunResult:
         except ValueError:
             msg = f"no recorded variable {column!r}"
             raise CosimError(msg) from None
+        if self.blocks:
+            return np.array(self.values[:, j], dtype=float)
         return np.array([row[j] for row in self.rows], dtype=float)
 
     @property
@@ -116,7 +141,8 @@ def prepare(scenario: Scenario, fmus: dict[str, Path], connections: list[Connect
             step: float | None = None, algorithm: str | None = None,
             overrides: dict[str, dict[str, Any]] | None = None,
             without: tuple[str, ...] = (),
-            parameter_files: Sequence[tuple[str, dict[str, dict[str, Any]]]] = ()) -> Plan:
+            parameter_files: Sequence[tuple[str, dict[str, dict[str, Any]]]] = (),
+            models: dict[str, Any] | None = None) -> Plan:
     """Check a scenario against the system's FMUs; list every problem at once.
 
     Parameters
@@ -141,8 +167,12 @@ def prepare(scenario: Scenario, fmus: dict[str, Path], connections: list[Connect
     without : tuple of str
         Components to leave out (their connections go too), besides the
         scenario's own ``without``.
+    models : dict, optional
+        Component -> model description, read already (e.g. by a
+        :class:`cosim.pool.Pool`); the others are read from their files.
+        The plan keeps them, so that the run does not read them again.
     """
-    from fmpy import read_model_description
+    from .fmu import read_model
 
     where = scenario.where
     problems: list[str] = []
@@ -151,8 +181,11 @@ def prepare(scenario: Scenario, fmus: dict[str, Path], connections: list[Connect
                     f"(components: {', '.join(sorted(fmus))})" for name in sorted(dropped - set(fmus)))
     kept = {n: p for n, p in fmus.items() if n not in dropped}
     variables = {}
+    read = dict(models or {})
     for name, path in kept.items():
-        variables[name] = {v.name: v for v in read_model_description(str(path)).modelVariables}
+        if name not in read:
+            read[name] = read_model(Path(path), name)
+        variables[name] = {v.name: v for v in read[name].modelVariables}
     kept_connections = [c for c in connections if c.source in kept and c.target in kept]
     connected = {(c.target, c.input) for c in kept_connections}
 
@@ -222,7 +255,7 @@ def prepare(scenario: Scenario, fmus: dict[str, Path], connections: list[Connect
         raise ScenarioError("\n".join(problems))
     return Plan(name=scenario.name, fmus=kept, parameters=parameters, connections=kept_connections,
                 disturbances=disturbances, start_time=scenario.start_time, stop_time=stop, step=h,
-                algorithm=algo)
+                algorithm=algo, models={n: read[n] for n in kept})
 
 
 MAX_STEPS = 100_000_000  # communication steps of one run
@@ -265,27 +298,148 @@ def communication_points(start: float, stop: float, h: float) -> tuple[int, floa
     return n, stop - float(Decimal(repr(start)) + n * Decimal(repr(h)))
 
 
-def _steps(start: float, stop: float, h: float, n_full: int,
-           last: float | None) -> Iterator[tuple[float, float, float]]:
-    """``(t_k, step, t_k+1)`` of every communication step.
+class _Clock:
+    """The communication points by their number ``k``.
 
     ``t_k`` is the decimal ``start + k h`` of the numbers as given (their
     shortest decimal forms), rounded once to the nearest double: with a step
     of 0.1, the points are 0.1, 0.2, 0.3, ..., never 0.30000000000000004.
     """
-    # start = s / scale and h = q / scale exactly (integers, scale a power of ten), so that t_k =
-    # (s + k q) / scale: Python's integer division is correctly rounded, as float(Decimal) is
-    d_start, d_h = Decimal(repr(start)), Decimal(repr(h))
-    places = max(0, -int(d_start.as_tuple().exponent), -int(d_h.as_tuple().exponent))
-    scale = 10**places
-    s, q = int(d_start.scaleb(places)), int(d_h.scaleb(places))
-    t = start
-    for k in range(1, n_full + 1):
-        t_next = (s + k * q) / scale
-        yield t, h, t_next
-        t = t_next
-    if last is not None:
-        yield t, last, stop
+
+    def __init__(self, start: float, h: float) -> None:
+        # start = s / scale and h = q / scale exactly (integers, scale a power of ten), so that t_k =
+        # (s + k q) / scale: Python's integer division is correctly rounded, as float(Decimal) is
+        d_start, d_h = Decimal(repr(start)), Decimal(repr(h))
+        places = max(0, -int(d_start.as_tuple().exponent), -int(d_h.as_tuple().exponent))
+        self.scale = 10**places
+        self.s, self.q = int(d_start.scaleb(places)), int(d_h.scaleb(places))
+
+    def t(self, k: int) -> float:
+        """``t_k``, rounded once."""
+        return (self.s + k * self.q) / self.scale
+
+    def exact_in_doubles(self, n: int) -> bool:
+        """Whether the integers of ``t_0 .. t_n`` are doubles exactly (so C rounds ``t_k`` as Python does)."""
+        from .native import EXACT
+
+        return self.scale < EXACT and max(abs(self.s), abs(self.s + n * self.q)) < EXACT
+
+    def next_switch(self, k: int, n: int, disturbances: Sequence[Disturbance]) -> int | None:
+        """The first ``j`` in ``(k, n]`` where a disturbance takes a new time of its table, or None.
+
+        Until then every disturbance keeps its value at ``t_k`` (``Disturbance.value`` is piecewise
+        constant: a time ``ti`` counts from the first ``t_j`` with ``ti <= t_j + 1e-9``).
+        """
+        t_k = self.t(k) + 1e-9
+        first = None
+        for d in disturbances:
+            for ti in d.times:
+                if ti <= t_k:
+                    continue
+                low, high = k + 1, n + 1  # bisect: the least j with ti <= t_j + 1e-9 (n + 1: none)
+                while low < high:
+                    mid = (low + high) // 2
+                    if ti <= self.t(mid) + 1e-9:
+                        high = mid
+                    else:
+                        low = mid + 1
+                if low <= n and (first is None or low < first):
+                    first = low
+                break  # the later times of this table come later still
+        return first
+
+
+def _stepping(run: _Run, order: list[str], plan: Plan, result: RunResult, sink: Any,
+              stop: Callable[[], str | None] | None, progress: Callable[[float], None] | None) -> None:
+    """Every communication step, in C (:mod:`cosim.native`) where it can, else in Python; the same rows."""
+    start, h = plan.start_time, plan.step
+    n_full, last = communication_points(start, plan.stop_time, h)
+    n_steps = n_full + (last is not None)
+    clock = _Clock(start, h)
+    stepper = _stepper(run, order, plan, clock, n_full)
+    k = 0
+    while k <= n_full:
+        if k == n_full and last is None:
+            return
+        t = clock.t(k)
+        reason = stop() if stop is not None else None
+        if reason:
+            result.status, result.message = "interrupted", f"interrupted by {reason} at t = {t!r} s"
+            return
+        if k == n_full:  # a last, shorter step to end at the stop time
+            if not _step(run, order, plan, t, last, result, sink):
+                _record(result, run, plan, plan.stop_time, sink)
+                if progress is not None:
+                    progress(1.0)
+            return
+        if stepper is not None:
+            k, ended = _native_steps(stepper, run, plan, result, sink, clock, k, n_full)
+            if ended:
+                return
+        else:
+            if _step(run, order, plan, t, h, result, sink):
+                return
+            k += 1
+            _record(result, run, plan, clock.t(k), sink)
+        if progress is not None:
+            progress(k / n_steps)
+
+
+def _stepper(run: _Run, order: list[str], plan: Plan, clock: _Clock, n_full: int) -> Any:
+    """The C loop for this run, or None where the Python loop must step it."""
+    from . import native
+
+    if (native.library() is None or any(run.set_apart.values()) or not clock.exact_in_doubles(n_full + 1)
+            or n_full == 0):
+        return None
+    return native.Stepper(run, order, plan.disturbances, plan.algorithm == "jacobi", clock.s, clock.q,
+                          clock.scale, plan.step, n_full)
+
+
+def _native_steps(stepper: Any, run: _Run, plan: Plan, result: RunResult, sink: Any, clock: _Clock, k: int,
+                  n_full: int) -> tuple[int, bool]:
+    """Steps from ``k`` in C until a disturbance switches, a slice of time is over, a fall or a failure.
+
+    Returns the next step's number and whether the run ended (a fall; a failure raises as
+    :func:`_step` does, after the rows recorded before it).
+    """
+    from . import native
+
+    disturbances = plan.disturbances
+    t = clock.t(k)
+    now = [d.value(t, 0.0) for d in disturbances]
+    switch = clock.next_switch(k, n_full, disturbances) if disturbances else None
+    after = [d.value(clock.t(switch), 0.0) for d in disturbances] if switch is not None else now
+    count = (n_full if switch is None else switch) - k
+    as_array = getattr(result, "as_array", False)
+    outcome, times, rows = stepper.steps(k, count, now, -1 if switch is None else switch, after, as_array)
+    result.times += times
+    if as_array:
+        result.blocks.append(rows)
+    else:
+        result.rows += rows
+    if sink is not None:
+        for t_row, row in zip(times, rows):
+            sink.row(t_row, row)
+    k += len(times)
+    for slave in run.slaves.values():  # as the Python loop leaves them: the end of the last step
+        slave.time = clock.t(k - 1) + plan.step if k > 0 else slave.time
+    if outcome in (native.DONE, native.SLICE):
+        return k, False
+    state = stepper.state
+    name = stepper.names[state.which]
+    slave, t = run.slaves[name], clock.t(k)
+    function = native.FUNCTIONS[state.function]
+    if outcome == native.DISCARD:
+        _ended(run, name, slave.discarded(), t, plan, result, sink)
+        return k, True
+    if function == "fmi2DoStep":
+        slave.time = t
+    elif function != "fmi2SetReal":
+        slave.time = t + plan.step
+    run.exchanges[name]._check(function, state.status, state.since)  # noqa: SLF001 - raises
+    msg = f"{name}: {function} returned {state.status} without an error"  # _check raises for status > 1
+    raise CosimError(msg)
 
 
 _INT32 = (-(2**31), 2**31 - 1)
@@ -349,10 +503,11 @@ class _Run:
     """State of one run: the slaves, what each exchanges every step, their latest outputs."""
 
     def __init__(self, plan: Plan, work_dir: Path | None = None,
-                 stop: Callable[[], str | None] | None = None) -> None:
+                 stop: Callable[[], str | None] | None = None, pool: Pool | None = None) -> None:
         self.plan = plan
         self.work_dir = work_dir
         self.stop = stop
+        self.pool = pool
         self.slaves: dict[str, Slave] = {}
         self.outputs: dict[str, list[str]] = {}
         self.exchanges: dict[str, Exchange] = {}
@@ -373,7 +528,10 @@ class _Run:
     def open(self) -> None:
         for name, path in self.plan.fmus.items():
             self.checkpoint("instantiating the FMUs")
-            slave = Slave(path, name, work_dir=self.work_dir)
+            if self.pool is not None:
+                slave = self.pool.take(path, name)
+            else:
+                slave = Slave(path, name, work_dir=self.work_dir, model=self.plan.models.get(name))
             self.slaves[name] = slave
             self.outputs[name] = [v.name for v in slave.model.modelVariables
                                   if v.causality == "output"]
@@ -387,7 +545,7 @@ class _Run:
             self.driven[name] = [d for d in own if d.variable in real_inputs - connected]
             self.set_apart[name] = [d for d in own if d not in self.driven[name]]
             inputs = [c.input for c in incoming] + [d.variable for d in self.driven[name]]
-            self.exchanges[name] = Exchange(slave, self.outputs[name], inputs)
+            self.exchanges[name] = slave.exchange(self.outputs[name], inputs)
             self.sources[name] = [(c.source, self.outputs[c.source].index(c.output)) for c in incoming]
             self.values[name] = [0.0] * len(self.outputs[name])
 
@@ -399,7 +557,10 @@ class _Run:
             except CosimError:
                 pass
             finally:
-                slave.free()
+                if self.pool is not None:
+                    self.pool.give(slave)  # reset and kept for the next run, or freed
+                else:
+                    slave.free()
 
     def output(self, name: str, variable: str) -> Any:
         """The latest value of one output."""
@@ -428,7 +589,7 @@ class _Run:
 
 def simulate(plan: Plan, progress: Callable[[float], None] | None = None, *,
              stop: Callable[[], str | None] | None = None, sink: Any = None,
-             work_dir: Path | None = None) -> RunResult:
+             work_dir: Path | None = None, pool: Pool | None = None, as_array: bool = False) -> RunResult:
     """Run the plan; see the module docstring.
 
     Parameters
@@ -446,6 +607,14 @@ def simulate(plan: Plan, progress: Callable[[float], None] | None = None, *,
         once, then ``sink.row(t, values)`` at every communication point.
     work_dir : Path, optional
         Where the FMUs are extracted (None: the system's temporary folder).
+    pool : cosim.pool.Pool, optional
+        Where the FMUs are extracted once and the instances come from and
+        go back to (reset) after the run, instead of being made and freed
+        (``work_dir`` is then not used).
+    as_array : bool
+        Record the rows as numpy arrays (``RunResult.blocks``; read them with
+        ``values`` and ``series``) instead of lists of floats in ``rows``:
+        the same numbers, without a Python float for each (a sweep's cases).
 
     Raises
     ------
@@ -457,12 +626,10 @@ def simulate(plan: Plan, progress: Callable[[float], None] | None = None, *,
         on a full disk), with ``result`` attached as for an FMI failure.
     """
     result = RunResult(name=plan.name, algorithm=plan.algorithm, step=plan.step)
-    run = _Run(plan, work_dir, stop)
+    result.as_array = as_array  # type: ignore[attr-defined]
+    run = _Run(plan, work_dir, stop, pool)
     wall = time.perf_counter()
-    start, h = plan.start_time, plan.step
-    n_full, last = communication_points(start, plan.stop_time, h)
-    result.last_step = last
-    n_steps = n_full + (last is not None)
+    result.last_step = communication_points(plan.start_time, plan.stop_time, plan.step)[1]
     stepping = None
     try:
         run.open()
@@ -472,18 +639,9 @@ def simulate(plan: Plan, progress: Callable[[float], None] | None = None, *,
         if sink is not None:
             sink.header(result.columns)
         _initialize(run, order, plan)
-        _record(result, run, plan, start, sink)
+        _record(result, run, plan, plan.start_time, sink)
         stepping = time.perf_counter()
-        for k, (t, step, t_next) in enumerate(_steps(start, plan.stop_time, h, n_full, last)):
-            reason = stop() if stop is not None else None
-            if reason:
-                result.status, result.message = "interrupted", f"interrupted by {reason} at t = {t!r} s"
-                break
-            if _step(run, order, plan, t, step, result, sink):
-                break
-            _record(result, run, plan, t_next, sink)
-            if progress is not None:
-                progress((k + 1) / n_steps)
+        _stepping(run, order, plan, result, sink, stop, progress)
         result.step_time = time.perf_counter() - stepping
     except _Interrupted as interrupted:  # before the first step
         result.status, result.message = "interrupted", str(interrupted)
@@ -542,14 +700,7 @@ def _step(run: _Run, order: list[str], plan: Plan, t: float, h: float, result: R
                     inputs += [d.value(t, 0.0) for d in driven[name]]
         outcome, out = exchanges[name].cycle(inputs, t, h)
         if out is None:
-            run.publish(name)
-            result.status = "terminated" if outcome.terminated else "discarded"
-            result.message = f"{name}: {outcome.message}"
-            fallen = "fallen" in run.outputs[name] and run.output(name, "fallen")
-            t_end = outcome.time if outcome.time is not None else t
-            if fallen:
-                result.fell, result.fall_time = True, t_end
-            _record(result, run, plan, t_end, sink)
+            _ended(run, name, outcome, t, plan, result, sink)
             return True
         if jacobi:
             stepped[name] = out
@@ -560,6 +711,18 @@ def _step(run: _Run, order: list[str], plan: Plan, t: float, h: float, result: R
     return False
 
 
+def _ended(run: _Run, name: str, outcome: Any, t: float, plan: Plan, result: RunResult, sink: Any) -> None:
+    """A step of ``name`` from ``t`` was discarded: its outputs then, how the run ended, the last row."""
+    run.publish(name)
+    result.status = "terminated" if outcome.terminated else "discarded"
+    result.message = f"{name}: {outcome.message}"
+    fallen = "fallen" in run.outputs[name] and run.output(name, "fallen")
+    t_end = outcome.time if outcome.time is not None else t
+    if fallen:
+        result.fell, result.fall_time = True, t_end
+    _record(result, run, plan, t_end, sink)
+
+
 def _record(result: RunResult, run: _Run, plan: Plan, t: float, sink: Any = None) -> None:
     row: list[float] = []
     for values in run.values.values():  # floats already (cosim.fmu.Exchange.read), in the slaves' order
@@ -567,6 +730,9 @@ def _record(result: RunResult, run: _Run, plan: Plan, t: float, sink: Any = None
     if plan.disturbances:
         row += [d.value(t, 0.0) for d in plan.disturbances]
     result.times.append(t)
-    result.rows.append(row)
+    if getattr(result, "as_array", False):
+        result.blocks.append(np.array([row], dtype=float).reshape(1, len(row)))
+    else:
+        result.rows.append(row)
     if sink is not None:
         sink.row(t, row)

@@ -15,11 +15,12 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .master import RunResult
 from .results import write_whole
 
 if TYPE_CHECKING:
     import matplotlib.pyplot as plt
+
+    from .master import RunResult
 
 __all__ = ["Stopped", "animate", "plot_path", "plot_time_histories"]
 
@@ -111,7 +112,7 @@ def plot_time_histories(result: RunResult, path: Path, title: str = "") -> Path:
             ax.legend(loc="upper right", fontsize="small")
     axes[-1].set_xlabel("time [s]")
     fig.suptitle(_title(title or result.name))
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.1, right=0.97, bottom=0.06, top=0.94, hspace=0.12)  # tight_layout's, fixed
     path.parent.mkdir(parents=True, exist_ok=True)
     save(fig, path, dpi=110)
     plt.close(fig)
@@ -136,9 +137,9 @@ def plot_path(result: RunResult, path: Path, title: str = "") -> Path:
     ax.set_xlabel("X [m]")
     ax.set_ylabel("Y [m] (left)")
     ax.grid(alpha=0.3)
-    ax.legend(loc="best", fontsize="small")
+    ax.legend(loc="upper left", fontsize="small")  # "best" searches every place: a third of the drawing
     ax.set_title(_title(title or f"{result.name}: top view"))
-    fig.tight_layout()
+    fig.tight_layout()  # (the limits of an equal aspect follow the axes' box: the README's picture)
     path.parent.mkdir(parents=True, exist_ok=True)
     save(fig, path, dpi=110)
     plt.close(fig)
@@ -164,10 +165,8 @@ def animate(result: RunResult, path: Path, fps: int = 15, max_frames: int = 240,
     frames = np.searchsorted(t, np.linspace(t[0], t[-1], n))
     frames = np.clip(frames, 0, len(t) - 1)
 
-    from matplotlib.animation import FuncAnimation, PillowWriter
-
     plt = pyplot()
-    fig, (back, top) = plt.subplots(1, 2, figsize=(9, 4.5))
+    fig, (back, top) = plt.subplots(1, 2, figsize=(9, 4.5), dpi=100)
     height = 1.1  # m, drawn height of the rider's shoulders above the contact line
     back.set_xlim(-1.2, 1.2)
     back.set_ylim(-0.05, 1.35)
@@ -204,16 +203,106 @@ def animate(result: RunResult, path: Path, fps: int = 15, max_frames: int = 240,
         trace.set_data(x[: k + 1], y[: k + 1])
         return frame_line, bar_line, label, body, trace
 
-    def frame_done(_i: int, _n: int) -> None:
-        if stop is not None and stop():
-            raise Stopped
+    # Each frame: the figure without the moving artists drawn once, restored, the five artists drawn
+    # over it (as an animation blits on screen), the pixels taken in one palette of 255 colours made from
+    # three frames, and Pillow writes the GIF. (Matplotlib's FuncAnimation redraws the whole figure for
+    # every frame it saves, and Pillow finds a palette for each frame: 27 s for the lane change.)
+    from PIL import Image
 
-    anim = FuncAnimation(fig, draw, frames=n, blit=False)
+    for artist in (frame_line, bar_line, label, body, trace):
+        artist.set_animated(True)
+    fig.canvas.draw()
+    background = fig.canvas.copy_from_bbox(fig.bbox)
+    size = fig.canvas.get_width_height()
+
+    def frame(i: int) -> Any:
+        fig.canvas.restore_region(background)
+        for artist in draw(i):
+            artist.axes.draw_artist(artist)
+        pixels = bytes(fig.canvas.buffer_rgba())
+        return Image.frombuffer("RGBA", size, pixels, "raw", "RGBA", 0, 1).convert("RGB")
+
+    samples = [frame(i) for i in sorted({0, n // 2, n - 1})]
+    mosaic = Image.new("RGB", (size[0], size[1] * len(samples)))
+    for j, sample in enumerate(samples):
+        mosaic.paste(sample, (0, j * size[1]))
+    palette = mosaic.quantize(colors=255)
+    images = []
     path.parent.mkdir(parents=True, exist_ok=True)
     try:
-        write_whole(Path(path), lambda temporary: anim.save(str(temporary), writer=PillowWriter(fps=fps),
-                                                            progress_callback=frame_done))
-        DRAWN[Path(path).name] = {**describe(fig, 100), "frames": n}
+        for i in range(n):
+            images.append(frame(i).quantize(palette=palette, dither=Image.Dither.NONE))
+            if stop is not None and stop():
+                raise Stopped
+        write_whole(Path(path), lambda temporary: images[0].save(
+            temporary, format="GIF", save_all=True, append_images=images[1:], duration=round(1000 / fps),
+            loop=0, optimize=False))
+        DRAWN[Path(path).name] = {**describe(fig, fig.dpi), "frames": n}
     finally:
         plt.close(fig)
     return path
+
+
+# -- the pictures drawn by a process of their own --------------------------------------------------------
+_DRAW = {"time_histories": plot_time_histories, "top_view": plot_path}
+
+
+class _Recorded:
+    """What the pictures read of a :class:`~cosim.master.RunResult` (the painter imports no master)."""
+
+    def __init__(self, name: str, times: list[float], columns: list[str], values: np.ndarray, fell: bool,
+                 fall_time: float | None) -> None:
+        self.name, self.times, self.columns, self.values = name, times, columns, values
+        self.fell, self.fall_time = fell, fall_time
+
+    @property
+    def t(self) -> np.ndarray:
+        return np.array(self.times, dtype=float)
+
+    def series(self, column: str) -> np.ndarray:
+        return np.array(self.values[:, self.columns.index(column)], dtype=float)
+
+
+def _paint(conn: Any) -> None:
+    """The painter's process: import matplotlib, then draw what comes (all but the last picture in forks).
+
+    Signals are the run's to answer (the run kills this process's group to stop the drawing).  Each
+    picture is written whole (``write_whole``) and reported as ``("done", key, path, described)``, a
+    failure as ``("failed", key, kind, text)``; ``("end",)`` when every picture is done.
+    """
+    import signal
+
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):  # the run's to answer: it kills this group
+        signal.signal(sig, signal.SIG_IGN)
+    plt = pyplot()
+    warm, ax = plt.subplots(figsize=(2, 2))  # the fonts and the first drawing's costs, while the run steps
+    ax.plot([0.0, 1.0], [0.0, 1.0], label="warm")
+    ax.legend()
+    warm.canvas.draw()
+    plt.close(warm)
+    try:
+        times, values, columns, name, fell, fall_time, jobs = conn.recv()
+    except (EOFError, OSError):
+        os._exit(0)
+    result = _Recorded(name, times, columns, values, fell, fall_time)
+    children = []
+
+    def one(key: str, path: Path, title: str) -> None:
+        try:
+            _DRAW[key](result, path, title)
+            conn.send(("done", key, str(path), DRAWN[path.name]))
+        except Exception as err:  # noqa: BLE001 - told to the run, which raises it there
+            conn.send(("failed", key, type(err).__name__, str(err)))
+
+    for i, (key, path, title) in enumerate(jobs):
+        if i < len(jobs) - 1 and (pid := os.fork()) == 0:  # a child draws this one beside the others
+            one(key, path, title)
+            os._exit(0)
+        elif i < len(jobs) - 1:
+            children.append(pid)
+        else:
+            one(key, path, title)
+    for pid in children:
+        os.waitpid(pid, 0)
+    conn.send(("end",))
+    os._exit(0)

@@ -5,16 +5,15 @@ scenario, the cases and how they ended, wall time), the map as the PNG draws it 
 grid axes, a scatter for random ones, a line for one axis; the linear weave and capsize speeds where
 the sweep asks for them), interactive: hovering a case shows its values and metric, clicking it goes
 to its row in the list below.  The list gives each case's values, status, key metrics and the command
-that runs it alone; with ``--keep-series`` a link to the case's series, and to its own page
+that runs it alone; with ``--keep-series`` a link to the Parquet part holding the case's series
+(``<sweep>/series-<n>.parquet``), and to its own page
 (``<sweep>/case-<n>.html``, :func:`cosim.ride_page.write_page`: the bicycle in 3D, the path and the
 time histories; the case pages share one ``plotly.min.js`` in that folder).
 """
 
 from __future__ import annotations
 
-import csv
 import html
-import io
 import math
 from pathlib import Path
 from typing import Any
@@ -49,12 +48,12 @@ table.cases tr:target{background:#fff3b0}
 .fell{color:#c0392b}"""
 
 
-def series_result(row: dict[str, Any], text: str, name: str, step: float, algorithm: str) -> RunResult:
-    """A case's time series (its CSV text, as ``run`` writes it) and how it ended, as a RunResult."""
-    lines = list(csv.reader(io.StringIO(text)))
-    columns = lines[0][1:]
-    times = [float(line[0]) for line in lines[1:]]
-    rows = [[float(v) for v in line[1:]] for line in lines[1:]]
+def series_result(row: dict[str, Any], series: dict[str, Any], name: str, step: float,
+                  algorithm: str) -> RunResult:
+    """A case's time series (as the sweep keeps them, :func:`cosim.sweep.series_of`) and how it ended."""
+    columns = list(series["columns"])
+    times = [float(t) for t in series["times"]]
+    rows = series["values"].reshape(len(times), len(columns)).tolist()
     status = str(row.get("status") or "completed")
     return RunResult(name=name, algorithm=algorithm, step=step, times=times, rows=rows, columns=columns,
                      status=status, message=str(row.get("message") or ""), fell=bool(row.get("fell")),
@@ -152,7 +151,7 @@ def _list(sweep: Sweep, rows: list[dict[str, Any]], pages: dict[int, str], serie
             if case in pages:
                 links.append(f'<a href="{html.escape(pages[case])}">page</a>')
             if case in series:
-                links.append(f'<a href="{html.escape(series[case])}">csv</a>')
+                links.append(f'<a href="{html.escape(series[case])}">parquet</a>')
             tds += f"<td>{' '.join(links)}</td>"
         css = ' class="fell"' if row.get("fell") else ""
         body.append(f'<tr id="case-{case}"{css}>{tds}</tr>')
@@ -176,7 +175,7 @@ def write_page(sweep: Sweep, rows: list[dict[str, Any]], path: Path, summary: di
     summary : dict
         The sweep's summary (what ``<sweep>.json`` holds): statuses, wall time, scheduler.
     pages, series : dict, optional
-        Case -> the case's own page and its series CSV, relative to ``path``'s folder.
+        Case -> the case's own page and the Parquet part holding its series, relative to ``path``'s folder.
     """
     import plotly.io as pio
 

@@ -58,7 +58,8 @@ def one_line_error(done: subprocess.CompletedProcess, status: int, text: str) ->
 
 # -- 1. interrupts, and a killed run ---------------------------------------------------------------
 def start_long_run(workdir: Path, tmp: Path, out: str) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "cosim", "run", "lane-change", "--stop-time", "600",
+    # 6000 s: 600 000 steps, tens of seconds even for the master's C loop (600 s took 3.6 s)
+    return subprocess.Popen([sys.executable, "-m", "cosim", "run", "lane-change", "--stop-time", "6000",
                              "--out", out], cwd=workdir, env=env_with(tmp), stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
 
@@ -604,7 +605,8 @@ def test_a_second_run_into_a_folder_another_run_writes_is_refused(workdir, tmpdi
     header, rows = read_csv(workdir / "shared" / "lane-change.csv")  # the first run's, whole
     summary = json.loads((workdir / "shared" / "lane-change.json").read_text())
     assert summary["status"] == "interrupted" and summary["end_time"] == rows[-1][0]
-    assert_prefix_of_a_complete_run(workdir, tmpdir_env, header, rows)
+    assert all(len(r) == len(header) for r in rows)
+    assert_prefix_of_a_complete_run(workdir, tmpdir_env, header, rows[:200])  # the C loop ran far meanwhile
     again = cli("run", "lane-change", "--stop-time", "0.1", "--out", "shared", cwd=workdir, tmp=tmpdir_env)
     assert again.returncode == 0, again.stderr  # the folder is free once the first run has ended
 

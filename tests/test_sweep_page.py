@@ -17,6 +17,7 @@ from html.parser import HTMLParser
 from pathlib import Path
 
 import numpy as np
+import pyarrow.parquet as pq
 import pytest
 from conftest import run_cli as cli
 from ride_page_data import drawn_roll, figure, frame_traces
@@ -87,8 +88,9 @@ def test_the_map_and_every_case(swept):
         listed = parsed.rows[case]
         assert row["command"] in listed["text"]
         assert row["status"] in listed["text"]
-        assert listed["links"] == [f"four/case-{case}.html", f"four/case-{case}.csv"]
-        assert (folder / "four" / f"case-{case}.html").is_file()
+        page_link, series_link = listed["links"]
+        assert page_link == f"four/case-{case}.html" and (folder / page_link).is_file()
+        assert case in set(pq.read_table(folder / series_link, columns=["case"]).column("case").to_pylist())
     start = page.index("Plotly.newPlot(")
     decoder = json.JSONDecoder()
     data, _ = decoder.raw_decode(page, page.index("[", start))
@@ -110,10 +112,11 @@ def test_a_cases_page_draws_its_series(swept):
     assert 'src="plotly.min.js"' in page and (folder / "four" / "plotly.min.js").is_file()
     assert f"four, case {case}" in page and "fell at t = " in page
     fig = figure(page)
-    with (folder / "four" / f"case-{case}.csv").open() as f:
-        rows = list(csv.reader(f))
-    roll = np.array([float(r[rows[0].index("bicycle.roll")]) for r in rows[1:]])
-    times = np.array([float(r[0]) for r in rows[1:]])
+    parts = [pq.read_table(part).to_pydict() for part in sorted((folder / "four").glob("series-*.parquet"))]
+    mine = [(t, r) for part in parts for c, t, r in zip(part["case"], part["time"], part["bicycle.roll"])
+            if c == case]
+    times, roll = np.array([t for t, _ in mine]), np.array([r for _, r in mine])
+    assert len(times) > 10
     for k, step in enumerate(fig["layout"]["sliders"][0]["steps"]):
         row = int(np.argmin(np.abs(times - float(step["label"]))))
         assert abs(drawn_roll(frame_traces(fig, k)) - roll[row]) < 1e-9
