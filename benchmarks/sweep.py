@@ -79,8 +79,10 @@ def report(label: str, wall: float, summary: dict, cores: int) -> float:
               f"{BEFORE['case_s'] / BEFORE['steps_s']:.1f}); first case {first[0]:.2f} s (steps "
               f"{first[1] * 1e3:.1f} ms); memory {w['rss_first_mib']:.1f} -> {w['rss_last_mib']:.1f} MiB "
               f"({w['rss_last_mib'] - w['rss_first_mib']:+.1f}, goal: <= 10 MB)")
+    inner = cases / summary["wall_time"]
     print(f"   throughput / steps alone on {cores} core{'s' if cores > 1 else ''} = {rate / floor:.2f} "
-          f"(goal 2: >= 0.75; steps alone {floor:.1f} cases/s)")
+          f"(goal 2: >= 0.75; steps alone {floor:.1f} cases/s); counting the sweep's own wall time "
+          f"({summary['wall_time']:.1f} s: no interpreter start or imports) {inner / floor:.2f}")
     return rate
 
 
