@@ -90,6 +90,8 @@ class FmiSlave(Calls, States, Mirror, Variables, Fmi2Slave):
         are the same for every instance of a class; making them anew was
         most of the cost of a reset, a millisecond for each FMU).
         """
+        self._reals()  # the tables made from the variables, made once for every restart
+        self._bounds()
         self._pristine = _copied(self.__dict__)
 
     def restart(self) -> None:

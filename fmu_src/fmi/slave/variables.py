@@ -146,16 +146,28 @@ class Variables:
         return root
 
 
+    def _bounds(self) -> list[tuple[str, str | None, float, str | None, float]]:
+        """(name, min as written, min, max as written, max) of every ranged variable (made once)."""
+        if getattr(self, "_bounds_table", None) is None:
+            table = []
+            for name, attributes in self.xml_attributes.items():
+                low, high = attributes.get("min"), attributes.get("max")
+                if low is not None or high is not None:
+                    table.append((name, low, -math.inf if low is None else float(low), high,
+                                  math.inf if high is None else float(high)))
+            self._bounds_table = table
+        return self._bounds_table
+
     def range_problems(self) -> list[str]:
         """The values outside the min/max their variables declare, one message each."""
         problems = []
-        for name, attributes in self.xml_attributes.items():
-            value = self.values.get(name)
+        values = self.values
+        for name, low_text, low, high_text, high in self._bounds():
+            value = values.get(name)
             if value is None:
                 continue
-            low, high = attributes.get("min"), attributes.get("max")
-            if low is not None and not value >= float(low):
-                problems.append(f"{name} = {value!r} is below its minimum {low}")
-            elif high is not None and not value <= float(high):
-                problems.append(f"{name} = {value!r} is above its maximum {high}")
+            if low_text is not None and not value >= low:
+                problems.append(f"{name} = {value!r} is below its minimum {low_text}")
+            elif high_text is not None and not value <= high:
+                problems.append(f"{name} = {value!r} is above its maximum {high_text}")
         return problems
