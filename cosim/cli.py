@@ -94,6 +94,18 @@ def create_command_parser(parser: argparse.ArgumentParser) -> None:
                           "its time histories (one page that opens offline)")
     run.add_argument("--no-plots", dest="plot", action="store_false",
                      help="write no PNG pictures (the CSV and the JSON only)")
+    run.add_argument("--format", dest="format", action="append", metavar="csv|parquet|mat",
+                     help="the time histories' files, <scenario>.<format>, each column's unit with it: csv "
+                          "(default; units in the JSON summary), parquet (units in the schema), mat "
+                          "(Dymola/OpenModelica result format); comma-separated or repeated")
+    run.add_argument("--outputs", dest="outputs", action="append", metavar="NAMES",
+                     help="the columns of those files, e.g. bicycle.roll,bicycle.steer (default: every "
+                          "recorded variable); comma-separated or repeated")
+    run.add_argument("--input-file", dest="input_file", metavar="CSV",
+                     help="input values over time: time, then component.variable columns of inputs no "
+                          "connection drives (linear between rows, as FMPy's --input-file)")
+    run.add_argument("--fmi-logging", dest="fmi_logging", action="store_true",
+                     help="write every FMI call and every message of the FMUs to stderr (steps in Python)")
     run.add_argument("--algorithm", dest="algorithm", choices=("gauss-seidel", "jacobi"),
                      help="communication ordering (default: the scenario's)")
     run.add_argument("--ssp", dest="ssp", help="system package (default: the scenario's, in --dist)")
@@ -123,6 +135,8 @@ def create_command_parser(parser: argparse.ArgumentParser) -> None:
     sweep.add_argument("--resume", dest="resume", action="store_true",
                        help="continue an interrupted sweep from its table in --out: run only the cases "
                             "without a row")
+    sweep.add_argument("--set", dest="set", action="append", metavar="COMPONENT.PARAM=VALUE",
+                       help="a value for every case, over the sweep file's [set] (repeatable; not an axis)")
     sweep.add_argument("--ssp", dest="ssp", help="system package (default: the scenario's, found as for run)")
     sweep.add_argument("--dist", dest="dist", help="folder of the built FMUs (as for run)")
     build = sub.add_parser("build", help="build the FMUs and the system package "
@@ -265,14 +279,15 @@ def _run(args: dict[str, Any]) -> int:
         what = (result.message if result.status == "interrupted" else
                 f"{result.status}, then interrupted by {interrupts.received.name} while drawing the pictures "
                 "(those not finished are not written)")
-        print(f"{result.name}: {what}; the results so far: {files.csv}", file=sys.stderr)
+        print(f"{result.name}: {what}; the results so far: {'  '.join(map(str, files.files))}",
+              file=sys.stderr)
         return _SIGNAL_EXIT[interrupts.received]
     _say(f"{result.name}: {result.status}" + (f" ({result.message})" if result.message else ""))
     if result.fell:
         _say(f"the bicycle fell at t = {result.fall_time:.6f} s")
     if result.last_step is not None:
         _say(f"the last step was {result.last_step:.6g} s, to end at the stop time")
-    _say(f"results: {files.csv}  {files.summary}")
+    _say(f"results: {'  '.join(map(str, files.files))}  {files.summary}")
     for picture in (files.time_histories, files.top_view, files.animation):
         if picture is not None:
             _say(f"plot: {picture}")

@@ -14,6 +14,7 @@ import ctypes
 import shutil
 import struct
 import tempfile
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Self
@@ -123,6 +124,10 @@ class Slave:
         the instance is made (``path`` and ``unzip_dir`` are then not read).
     model : ModelDescription, optional
         ``path``'s model description, read already (:func:`read_model`).
+    call_log : callable, optional
+        Receives one line for every FMI call (fmpy's call logger, and the
+        :class:`Exchange`'s own calls) and every message the FMU logs, whose
+        every log category is then switched on (``fmi2SetDebugLogging``).
 
     The FMU is extracted within the limits of :func:`cosim.archive.extract`,
     and its binaries are checked before they are loaded
@@ -132,8 +137,10 @@ class Slave:
 
     def __init__(self, path: str | Path, instance_name: str, unzip_dir: Path | None = None, *,
                  work_dir: Path | None = None, unpacked: Unpacked | None = None,
-                 model: ModelDescription | None = None) -> None:
+                 model: ModelDescription | None = None, call_log: Callable[[str], None] | None = None,
+                 ) -> None:
         self.path = Path(path)
+        self.call_log = call_log  # --fmi-logging: every FMI call and every message, one line each
         self.name = instance_name
         where = f"{instance_name}: {self.path.name}"
         if unpacked is not None:  # extracted, read and checked once already (cosim.pool)
@@ -166,13 +173,18 @@ class Slave:
         self._callbacks.logger = fmi2CallbackLoggerTYPE(self._log)
         self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        logger = None if call_log is None else (lambda line: call_log(f"{instance_name}: {line}"))
         self._fmu = FMU2Slave(guid=self.model.guid, unzipDirectory=str(self.unzip_dir),
                               modelIdentifier=self.model.coSimulation.modelIdentifier,
-                              instanceName=instance_name)
+                              instanceName=instance_name, fmiCallLogger=logger)
         self._alive = True
         self.fatal = False  # after fmi2Fatal no function of the FMU may be called (FMI 2.0, 2.1.3)
         try:
             self._call("fmi2Instantiate", self._fmu.instantiate, callbacks=self._callbacks, loggingOn=True)
+            if call_log is not None:
+                categories = [c.name for c in getattr(self.model, "logCategories", None) or ()]
+                self._call("fmi2SetDebugLogging", self._fmu.setDebugLogging, True,  # noqa: FBT003
+                           categories)
         except BaseException:  # no instance to free: the copy this object made goes now
             if self._own_dir:
                 shutil.rmtree(self.unzip_dir, ignore_errors=True)
@@ -186,6 +198,9 @@ class Slave:
             _STATUS[status] if 0 <= status < len(_STATUS) else str(status),
             (category or b"").decode("utf-8", "replace"), text))
         self.logged.value = len(self.messages)
+        if self.call_log is not None:
+            m = self.messages[-1]
+            self.call_log(f"{self.name}: [{m.status}] {m.category}: {m.text}")
 
     def _problems(self, since: int) -> list[str]:
         """Messages above ok logged since index ``since``, worst first (fatal, error, discard, warning)."""
@@ -418,6 +433,11 @@ class Exchange:
         # the quickest ways from and to the C arrays: a memoryview's tolist, struct's pack_into
         self._out_view = memoryview(self._out).cast("B").cast("d")
         self._pack_inputs = struct.Struct(f"={len(inputs)}d").pack_into
+        if slave.call_log is not None:  # --fmi-logging: these direct calls are logged too
+            self._get_real = _logged(slave, "fmi2GetReal", self._get_real)
+            self._get_boolean = _logged(slave, "fmi2GetBoolean", self._get_boolean)
+            self._set_real = _logged(slave, "fmi2SetReal", self._set_real)
+            self._do_step = _logged(slave, "fmi2DoStep", self._do_step)
 
     def _check(self, function: str, status: int, since: int) -> None:
         if status > 1:
@@ -506,3 +526,37 @@ class Exchange:
 
 
 _OK = StepOutcome("ok")
+
+
+_ARGUMENTS = {  # the argument names of the calls an Exchange makes itself, as FMI names them
+    "fmi2GetReal": ("c", "vr", "nvr", "value"), "fmi2GetBoolean": ("c", "vr", "nvr", "value"),
+    "fmi2SetReal": ("c", "vr", "nvr", "value"),
+    "fmi2DoStep": ("c", "currentCommunicationPoint", "communicationStepSize",
+                   "noSetFMUStatePriorToCurrentPoint"),
+}
+_STATUS_SHOWN = ("OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING")  # as fmpy's call logger shows them
+
+
+def _shown_argument(value: Any) -> str:
+    if isinstance(value, ctypes.Array):
+        return "[" + ", ".join(str(v) for v in value) + "]"
+    if isinstance(value, ctypes.c_void_p):
+        return hex(value.value or 0)
+    return str(getattr(value, "value", value))
+
+
+def _logged(slave: Slave, function: str, call: Any) -> Any:
+    """``call`` (an FMI function) writing one line to ``slave.call_log`` per call, as fmpy's call logger does."""
+    log = slave.call_log
+    if log is None:
+        return call
+    names = _ARGUMENTS[function]
+
+    def logged(*args: Any) -> int:
+        status = call(*args)
+        shown = ", ".join(f"{n}={_shown_argument(a)}" for n, a in zip(names, args))
+        text = _STATUS_SHOWN[status] if 0 <= status < len(_STATUS_SHOWN) else str(status)
+        log(f"{slave.name}: {function}({shown}) -> {text}")
+        return status
+
+    return logged

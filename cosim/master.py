@@ -41,20 +41,25 @@ It talks to the FMUs only through FMI (:mod:`cosim.fmu`).  One run:
 
 from __future__ import annotations
 
+import bisect
 import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from decimal import Decimal
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .columns import ColumnInfo, column_info
 from .errors import CosimError, FmuCallError, ScenarioError, shown
 from .fmu import Exchange, Slave
 from .pool import Pool
 from .scenario import Disturbance, Scenario
+
+if TYPE_CHECKING:
+    from .input_file import InputTable
 
 __all__ = ["Connection", "Plan", "RunResult", "prepare", "simulate"]
 
@@ -104,6 +109,8 @@ class RunResult:
     wall_time: float = 0.0
     step_time: float = 0.0  # of wall_time, the stepping (after initialization)
     log: list[tuple[str, str, str]] = field(default_factory=list)  # (component, status, text)
+    # time, then each column: its type, unit, display unit, description (cosim.columns)
+    info: list[ColumnInfo] = field(default_factory=list, repr=False, compare=False)
     # simulate(..., as_array=True): the rows as numpy arrays of rows, in order, instead of in `rows`
     blocks: list[np.ndarray] = field(default_factory=list, repr=False, compare=False)
 
@@ -142,7 +149,7 @@ def prepare(scenario: Scenario, fmus: dict[str, Path], connections: list[Connect
             overrides: dict[str, dict[str, Any]] | None = None,
             without: tuple[str, ...] = (),
             parameter_files: Sequence[tuple[str, dict[str, dict[str, Any]]]] = (),
-            models: dict[str, Any] | None = None) -> Plan:
+            models: dict[str, Any] | None = None, input_table: InputTable | None = None) -> Plan:
     """Check a scenario against the system's FMUs; list every problem at once.
 
     Parameters
@@ -171,6 +178,9 @@ def prepare(scenario: Scenario, fmus: dict[str, Path], connections: list[Connect
         Component -> model description, read already (e.g. by a
         :class:`cosim.pool.Pool`); the others are read from their files.
         The plan keeps them, so that the run does not read them again.
+    input_table : cosim.input_file.InputTable, optional
+        An input file (``--input-file``): each of its columns, a Real input no connection drives,
+        becomes a disturbance of its values at the communication points.
     """
     from .fmu import read_model
 
@@ -248,6 +258,30 @@ def prepare(scenario: Scenario, fmus: dict[str, Path], connections: list[Connect
     stop = scenario.stop_time if stop_time is None else stop_time
     h = scenario.step if step is None else step
     problems += time_problems(scenario.start_time, stop, h)
+    if input_table is not None and not problems:
+        taken = {(d.component, d.variable) for d in disturbances}
+        for column in input_table.columns:
+            component, _, variable = column.partition(".")
+            label = f"{input_table.label}: column {column}"
+            var = variables.get(component, {}).get(variable)
+            if component in dropped:
+                problems.append(f"{label}: {component!r} is left out of this run")
+            elif component not in kept:
+                problems.append(f"{label}: no component {component!r} (components: "
+                                f"{', '.join(sorted(kept))})")
+            elif var is None:
+                problems.append(f"{label}: no input {variable!r} on {component!r}")
+            elif var.causality != "input" or var.type != "Real":
+                problems.append(f"{label}: {variable!r} on {component!r} is not a Real input "
+                                f"(it is {var.causality}, {var.type})")
+            elif (component, variable) in connected:
+                driver = next(c for c in kept_connections if (c.target, c.input) == (component, variable))
+                problems.append(f"{label}: {column} is driven by {driver.source}.{driver.output} "
+                                f"(leave {driver.source} out: --without {driver.source})")
+            elif (component, variable) in taken:
+                problems.append(f"{label}: {column} is set by the scenario's disturbances too")
+        if not problems:
+            disturbances += _input_disturbances(input_table, scenario.start_time, stop, h, problems)
     algo = algorithm or scenario.algorithm
     if algo not in ("gauss-seidel", "jacobi"):
         problems.append(f"algorithm = {algo!r}: must be gauss-seidel or jacobi")
@@ -259,6 +293,33 @@ def prepare(scenario: Scenario, fmus: dict[str, Path], connections: list[Connect
 
 
 MAX_STEPS = 100_000_000  # communication steps of one run
+MAX_INPUT_POINTS = 10_000_000  # communication points an input file's rows may span
+
+
+def _input_disturbances(table: InputTable, start: float, stop: float, h: float,
+                        problems: list[str]) -> list[Disturbance]:
+    """The input file's columns as disturbances: their values at the communication points (where changed)."""
+    from .input_file import sampled
+
+    n_full, last = communication_points(start, stop, h)
+    clock = _Clock(start, h)
+    first = max(0, math.floor((float(table.times[0]) - start) / h) - 1)
+    end = min(n_full, math.ceil((float(table.times[-1]) - start) / h) + 1)
+    if end - first > MAX_INPUT_POINTS:
+        problems.append(f"{table.label}: its rows span {end - first} communication points, more than the "
+                        f"{MAX_INPUT_POINTS} an input file may (a longer step, or a shorter file)")
+        return []
+    ks = np.arange(first, end + 1, dtype=np.int64)
+    points = np.array([clock.t(0)] + [clock.t(int(k)) for k in ks[ks > 0]])
+    if last is not None and end == n_full:
+        points = np.append(points, stop)
+    out = []
+    for column, values in table.columns.items():
+        component, _, variable = column.partition(".")
+        at = sampled(table.times, values, points)
+        keep = np.concatenate([[True], at[1:] != at[:-1]])  # where the value changes
+        out.append(Disturbance(component, variable, tuple(points[keep].tolist()), tuple(at[keep].tolist())))
+    return out
 
 
 def time_problems(start: float, stop: float, h: float) -> list[str]:
@@ -333,9 +394,8 @@ class _Clock:
         t_k = self.t(k) + 1e-9
         first = None
         for d in disturbances:
-            for ti in d.times:
-                if ti <= t_k:
-                    continue
+            later = bisect.bisect_right(d.times, t_k)  # the first time of the table after t_k
+            for ti in d.times[later:later + 1]:
                 low, high = k + 1, n + 1  # bisect: the least j with ti <= t_j + 1e-9 (n + 1: none)
                 while low < high:
                     mid = (low + high) // 2
@@ -389,8 +449,8 @@ def _stepper(run: _Run, order: list[str], plan: Plan, clock: _Clock, n_full: int
     """The C loop for this run, or None where the Python loop must step it."""
     from . import native
 
-    if (native.library() is None or any(run.set_apart.values()) or not clock.exact_in_doubles(n_full + 1)
-            or n_full == 0):
+    if (run.fmi_log is not None or native.library() is None or any(run.set_apart.values())
+            or not clock.exact_in_doubles(n_full + 1) or n_full == 0):
         return None
     return native.Stepper(run, order, plan.disturbances, plan.algorithm == "jacobi", clock.s, clock.q,
                           clock.scale, plan.step, n_full)
@@ -503,8 +563,10 @@ class _Run:
     """State of one run: the slaves, what each exchanges every step, their latest outputs."""
 
     def __init__(self, plan: Plan, work_dir: Path | None = None,
-                 stop: Callable[[], str | None] | None = None, pool: Pool | None = None) -> None:
+                 stop: Callable[[], str | None] | None = None, pool: Pool | None = None,
+                 fmi_log: Callable[[str], None] | None = None) -> None:
         self.plan = plan
+        self.fmi_log = fmi_log
         self.work_dir = work_dir
         self.stop = stop
         self.pool = pool
@@ -531,7 +593,8 @@ class _Run:
             if self.pool is not None:
                 slave = self.pool.take(path, name)
             else:
-                slave = Slave(path, name, work_dir=self.work_dir, model=self.plan.models.get(name))
+                slave = Slave(path, name, work_dir=self.work_dir, model=self.plan.models.get(name),
+                              call_log=self.fmi_log)
             self.slaves[name] = slave
             self.outputs[name] = [v.name for v in slave.model.modelVariables
                                   if v.causality == "output"]
@@ -589,7 +652,8 @@ class _Run:
 
 def simulate(plan: Plan, progress: Callable[[float], None] | None = None, *,
              stop: Callable[[], str | None] | None = None, sink: Any = None,
-             work_dir: Path | None = None, pool: Pool | None = None, as_array: bool = False) -> RunResult:
+             work_dir: Path | None = None, pool: Pool | None = None, as_array: bool = False,
+             fmi_log: Callable[[str], None] | None = None) -> RunResult:
     """Run the plan; see the module docstring.
 
     Parameters
@@ -615,6 +679,10 @@ def simulate(plan: Plan, progress: Callable[[float], None] | None = None, *,
         Record the rows as numpy arrays (``RunResult.blocks``; read them with
         ``values`` and ``series``) instead of lists of floats in ``rows``:
         the same numbers, without a Python float for each (a sweep's cases).
+    fmi_log : callable, optional
+        Receives a line for every FMI call and every message of an FMU (``--fmi-logging``, see
+        :class:`cosim.fmu.Slave`); the steps are then taken in Python (the C loop logs nothing).
+        Not with ``pool``.
 
     Raises
     ------
@@ -627,7 +695,7 @@ def simulate(plan: Plan, progress: Callable[[float], None] | None = None, *,
     """
     result = RunResult(name=plan.name, algorithm=plan.algorithm, step=plan.step)
     result.as_array = as_array  # type: ignore[attr-defined]
-    run = _Run(plan, work_dir, stop, pool)
+    run = _Run(plan, work_dir, stop, pool, fmi_log)
     wall = time.perf_counter()
     result.last_step = communication_points(plan.start_time, plan.stop_time, plan.step)[1]
     stepping = None
@@ -636,8 +704,9 @@ def simulate(plan: Plan, progress: Callable[[float], None] | None = None, *,
         order = _feedthrough_order(run.slaves)
         result.columns = [f"{n}.{v}" for n in run.slaves for v in run.outputs[n]]
         result.columns += [f"{d.component}.{d.variable}" for d in plan.disturbances]
+        result.info = column_info(plan.models or {n: s.model for n, s in run.slaves.items()}, result.columns)
         if sink is not None:
-            sink.header(result.columns)
+            sink.header(result.columns, [c.type for c in result.info[1:]])
         _initialize(run, order, plan)
         _record(result, run, plan, plan.start_time, sink)
         stepping = time.perf_counter()

@@ -221,13 +221,16 @@ class CsvStream:
     ``close`` ends the file.
     """
 
-    def __init__(self, path: Path, file: TextIO | None = None) -> None:
+    def __init__(self, path: Path, file: TextIO | None = None, columns: list[str] | None = None) -> None:
         self.path = path
         self._text = file  # a text stream instead of the file (csv_text)
+        self._wanted = columns  # the columns written, in this order (None: every column; --outputs)
+        self._pick: list[int] | None = None  # their places in a row
         self._file: LineFile | None = None
         self._line = CsvLines()
         self.rows = 0
         self.last_time: float | None = None
+        self._whole: list[int] = []  # the fields written as whole numbers (Integer, Boolean)
 
     def _write(self, line: str, t: float | None = None) -> None:
         if self._text is not None:
@@ -244,20 +247,35 @@ class CsvStream:
             msg = f"{self.path}: cannot write the row{at} ({self._file.failure}); {held}"
             raise ResultsError(msg) from None
 
-    def header(self, columns: list[str]) -> None:
-        """The header row: ``"time"``, then the columns."""
+    def header(self, columns: list[str], types: list[str] | None = None) -> None:
+        """The header row: ``"time"``, then the columns; ``types``: each column's FMI type.
+
+        Integer and Boolean columns are written as whole numbers (a Boolean 0 or 1), Reals in
+        full double precision; no value is written ``-0.0`` (it is 0.0).
+        """
+        if self._wanted is not None:
+            self._pick = [columns.index(c) for c in self._wanted]
+            types = [types[j] for j in self._pick] if types else None
+            columns = self._wanted
+        self._whole = [j + 1 for j, kind in enumerate(types or ()) if kind in ("Integer", "Boolean")]
         self._write(self._line(["time", *columns]))
 
     def row(self, t: float, values: list[float]) -> None:
         """One communication point."""
-        self._write(self._line([float(t), *(float(v) for v in values)]), t)
+        if self._pick is not None:
+            values = [values[j] for j in self._pick]
+        fields = [float(t) + 0.0, *(float(v) + 0.0 for v in values)]  # + 0.0: -0.0 becomes 0.0
+        for j in self._whole:
+            if math.isfinite(fields[j]):
+                fields[j] = int(fields[j])
+        self._write(self._line(fields), t)
         self.rows += 1
         self.last_time = float(t)
 
     def write(self, result: RunResult) -> None:
         """A whole run's header and rows."""
-        self.header(result.columns)
-        for t, values in zip(result.times, result.rows):
+        self.header(result.columns, [c.type for c in result.info[1:]] if result.info else None)
+        for t, values in zip(result.times, result.values.tolist() if result.blocks else result.rows):
             self.row(t, values)
 
     def close(self) -> Path:
@@ -311,7 +329,10 @@ def summary(result: RunResult, description: str = "") -> dict[str, Any]:
         "warnings": list(dict.fromkeys(f"{c}: {text}" for c, status, text in result.log
                                        if status != "ok")),  # each once, in order
     }
-    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in data.items()}
+    data = {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in data.items()}
+    # every column of the time histories: FMI type, unit, display unit, description (cosim.columns)
+    data["columns"] = [c.as_dict() for c in result.info]
+    return data
 
 
 def write_summary(result: RunResult, path: Path, description: str = "") -> Path:

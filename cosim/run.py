@@ -26,12 +26,13 @@ BUNDLED_PARAMETERS = Path(__file__).parent / "parameters"  # the measured bicycl
 class Outputs:
     """Files a run wrote."""
 
-    csv: Path
+    csv: Path | None  # None: --format without csv
     summary: Path
     time_histories: Path | None
     top_view: Path | None
     animation: Path | None
     page: Path | None = None  # the run's page (--html)
+    files: tuple[Path, ...] = ()  # the time histories in every --format asked for (the CSV first)
 
 
 def _value(text: str) -> Any:
@@ -124,6 +125,9 @@ def run_scenario(scenario: str, *, stop_time: float | None = None, step: float |
                  animate: bool = False, algorithm: str | None = None, ssp: str | Path | None = None,
                  without: Sequence[str] | None = None, dist: str | Path | None = None,
                  parameters: Sequence[str] | None = None, plot: bool = True, html: bool = False,
+                 format: Sequence[str] | None = None,  # noqa: A002 - the option's name
+                 outputs: Sequence[str] | None = None, input_file: str | Path | None = None,
+                 fmi_logging: bool = False,
                  progress: Callable[[float], None] | None = None,
                  stop: Callable[[], str | None] | None = None, painter: Any = None,
                  ) -> tuple[RunResult, Outputs]:
@@ -160,6 +164,21 @@ def run_scenario(scenario: str, *, stop_time: float | None = None, step: float |
     html : bool
         Also write the run's page, ``<scenario>.html`` (:mod:`cosim.ride_page`): the bicycle in
         3D with a time slider, its path and its time histories; one self-contained file.
+    format : list of str, optional
+        The time histories' files, ``csv``, ``parquet``, ``mat`` (items may be comma-separated;
+        default ``csv``): ``<scenario>.<format>`` (:mod:`cosim.formats`).  The CSV is written as
+        the run goes; the others whole at its end (after a failure, of the rows so far).
+    outputs : list of str, optional
+        The columns those files hold (``component.variable``, items may be comma-separated; default:
+        every recorded column: each component's outputs and the inputs the scenario or
+        ``input_file`` sets).  The plots and the summary see every column.
+    input_file : path, optional
+        A CSV of input values (:mod:`cosim.input_file`): ``time`` first, then columns named
+        ``component.variable`` of Real inputs no connection drives; linear between its rows, as
+        FMPy's ``--input-file``.
+    fmi_logging : bool
+        Write every FMI call and every message the FMUs log (all their categories) to stderr, as
+        FMPy's ``--fmi-logging``; the run then steps in Python.
     progress : callable, optional
         Called with the fraction done after each step.
     stop : callable, optional
@@ -187,11 +206,20 @@ def run_scenario(scenario: str, *, stop_time: float | None = None, step: float |
         is written first, if it can be, then the error is raised, saying
         whether the summary was written.
     """
+    from .formats import parse_formats
+
+    formats = parse_formats(format)
     folder = results.check_folder(out)
     sc = load_scenario(scenario)
-    _check_names(folder, sc.name, [".csv", ".json", "_time.png", "_path.png", ".gif", ".html"])
+    _check_names(folder, sc.name, [".csv", ".json", "_time.png", "_path.png", ".gif", ".html", ".parquet",
+                                   ".mat"])
     files_given = parse_parameters(parameters)
     overrides = parse_set(set)
+    table = None
+    if input_file is not None:
+        from .input_file import read_input_file
+
+        table = read_input_file(Path(input_file))
     summary_path = folder / f"{sc.name}.json"
     with contextlib.ExitStack() as held:
         # matplotlib imported beside the run, in the process that will draw (ended however the run ends)
@@ -205,23 +233,82 @@ def run_scenario(scenario: str, *, stop_time: float | None = None, step: float |
             system = _system(sc.system, ssp, dist, work / "system")
             plan = prepare(sc, system.fmus, [Connection(*c) for c in system.connections],
                            system.parameters, stop_time=stop_time, step=step, algorithm=algorithm,
-                           overrides=overrides, without=tuple(without or ()), parameter_files=files_given)
+                           overrides=overrides, without=tuple(without or ()), parameter_files=files_given,
+                           input_table=table)
+            chosen = _chosen_outputs(plan, outputs)
             page = _page_setup(sc, plan, files_given, overrides, without) if html else None
             held.enter_context(results.hold(folder))
-            stream = results.CsvStream(folder / f"{sc.name}.csv")
+            stream = (results.CsvStream(folder / f"{sc.name}.csv", columns=chosen) if "csv" in formats
+                      else None)
+            call_log = _fmi_log() if fmi_logging else None
             try:
-                result = simulate(plan, progress=progress, stop=stop, sink=stream, work_dir=work)
+                result = simulate(plan, progress=progress, stop=stop, sink=stream, work_dir=work,
+                                  fmi_log=call_log)
             except CosimError as err:
                 partial = getattr(err, "result", None)
-                if partial is not None and partial.rows:
+                if partial is not None and partial.n_rows:
                     _summary_after(err, partial, summary_path, sc.description)
+                    _other_formats(err, partial, folder, formats, chosen)
                 raise
             finally:
-                stream.close()
+                if stream is not None:
+                    stream.close()
         summary = results.write_summary(result, summary_path, sc.description)
+        written = [stream.path] if stream is not None else []
+        written += _other_formats(None, result, folder, formats, chosen)
         pictures = _pictures(result, folder, sc, plot=plot, animate=animate, page=page, stop=stop,
                              painter=painter)
-    return result, Outputs(csv=stream.path, summary=summary, **pictures)
+    return result, Outputs(csv=stream.path if stream is not None else None, summary=summary,
+                           files=tuple(written), **pictures)
+
+
+def _chosen_outputs(plan: Any, outputs: Sequence[str] | None) -> list[str] | None:
+    """The columns ``--outputs`` names, checked against what the run records (one line per name if not)."""
+    if not outputs:
+        return None
+    names = [n.strip() for item in outputs for n in item.split(",") if n.strip()]
+    recorded = [f"{c}.{v.name}" for c, model in plan.models.items() for v in model.modelVariables
+                if v.causality == "output"]
+    recorded += [f"{d.component}.{d.variable}" for d in plan.disturbances]
+    unknown = [n for n in names if n not in recorded]
+    if unknown or not names:
+        listed = ", ".join(recorded)
+        msg = "\n".join(f"--outputs {n!r}: not a recorded variable (recorded: {listed})" for n in unknown) \
+            or "--outputs: no variable named"
+        raise CosimError(msg)
+    return list(dict.fromkeys(names))
+
+
+def _other_formats(err: CosimError | None, result: RunResult, folder: Path, formats: Sequence[str],
+                   chosen: list[str] | None) -> list[Path]:
+    """The time histories as Parquet and MAT where asked for; after a failure ``err`` says what is written."""
+    from . import formats as fmt
+
+    writers = {"parquet": fmt.write_parquet, "mat": fmt.write_mat}
+    written = []
+    for name in formats:
+        if name in writers and result.n_rows:
+            try:
+                written.append(writers[name](result, folder / f"{result.name}.{name}", chosen))
+            except CosimError as failed:
+                if err is None:
+                    raise
+                err.also(str(failed))
+            else:
+                if err is not None:
+                    err.also(f"the rows so far are in {written[-1]}")
+    return written
+
+
+def _fmi_log() -> Callable[[str], None]:
+    """Where ``--fmi-logging`` writes: one line on stderr per FMI call and per message of an FMU."""
+    import sys
+
+    def log(line: str) -> None:
+        with contextlib.suppress(OSError, ValueError):  # stderr gone: the run goes on
+            sys.stderr.write(line + "\n")
+
+    return log
 
 
 def _check_names(folder: Path, name: str, suffixes: list[str]) -> None:
@@ -372,6 +459,26 @@ def _units(path: Path) -> dict[str, str]:
         return units_of({name: read_model(Path(fmu), name) for name, fmu in system.fmus.items()})
 
 
+def _check_fixed(sw: Any, path: Path) -> None:
+    """Refuse values set in every case (``[set]``, ``--set``) that no case could take, before any runs."""
+    from .errors import ScenarioError
+    from .sweep import Case
+
+    if not sw.fixed:
+        return
+    with run_folder() as work:
+        system = _system("", path, None, work / "system")
+        try:
+            prepare(sw.scenario, system.fmus, [Connection(*c) for c in system.connections], system.parameters,
+                    stop_time=sw.stop_time, step=sw.step, overrides=Case(0, dict(sw.fixed)).overrides(),
+                    without=sw.without)
+        except ScenarioError as err:
+            lines = [f"{sw.name}, a value for every case: {line}" for line in str(err).splitlines()
+                     if line.startswith("--set ")]
+            if lines:
+                raise ScenarioError("\n".join(lines)) from None
+
+
 def _resumed(sw: Any, table: Path, series: Path, keep_series: bool) -> dict[int, dict[str, Any]]:
     """The rows an earlier run of the sweep left in ``table`` (``--resume``), the table cut back to them.
 
@@ -394,11 +501,25 @@ def _resumed(sw: Any, table: Path, series: Path, keep_series: bool) -> dict[int,
     return done
 
 
+def _with_set(sw: Any, items: Sequence[str] | None) -> Any:
+    """The sweep with ``--set`` values in every case (its ``fixed``); one line per value it varies."""
+    import dataclasses
+
+    values = {f"{c}.{v}": value for c, table in parse_set(items).items() for v, value in table.items()}
+    varied = set(sw.axes) | set(sw.ties)
+    problems = [f"--set {key}: the sweep varies it (an axis or a tie of {sw.name}); set it there"
+                for key in values if key in varied]
+    if problems:
+        raise CosimError("\n".join(problems))
+    return dataclasses.replace(sw, fixed={**sw.fixed, **values}) if values else sw
+
+
 def run_sweep(sweep: str, *, out: str | Path = "results", scheduler: str | None = None,
               workers: int | None = None, keep_series: bool = False, ssp: str | Path | None = None,
               dist: str | Path | None = None, html: bool = False,
               progress: Callable[[int, int], None] | None = None,
               stop: Callable[[], str | None] | None = None, resume: bool = False,
+              set: Sequence[str] | None = None,  # noqa: A002 - the option's name
               ) -> tuple[list[dict[str, Any]], SweepOutputs]:
     """Run a sweep (:mod:`cosim.sweep`) on Dask and write its table, summary and picture.
 
@@ -433,6 +554,9 @@ def run_sweep(sweep: str, *, out: str | Path = "results", scheduler: str | None 
         cases without one run; the table at the end is the one an
         uninterrupted run writes (``wall_time`` aside).  A table that is not
         this sweep's, or none, is one line (exit 2).
+    set : list of str, optional
+        ``COMPONENT.VARIABLE=VALUE`` values for every case (``--set``), over the sweep file's
+        ``[set]``; a value the sweep varies (an axis or a tie) is refused.
 
     The table is written as the cases finish (each row whole, in the order
     they finish: a killed sweep leaves every finished case's row; with
@@ -450,7 +574,7 @@ def run_sweep(sweep: str, *, out: str | Path = "results", scheduler: str | None 
     from .sweep import SweepStats, load_sweep, run_cases
 
     folder = results.check_folder(out)
-    sw = load_sweep(sweep)
+    sw = _with_set(load_sweep(sweep), set)
     last = max(sw.count() - 1, 0)
     _check_names(folder, sw.name, [".csv", ".json", ".png", ".parquet", ".html", f"/series-{last}.parquet",
                                    f"/case-{last}.html"])
@@ -458,6 +582,7 @@ def run_sweep(sweep: str, *, out: str | Path = "results", scheduler: str | None 
         msg = f"--workers {workers}: must be at least 1"
         raise CosimError(msg)
     path = _system_path(sw.scenario.system, ssp, dist)
+    _check_fixed(sw, path)
     n_cases = sw.count()
     table_path, series_folder = folder / f"{sw.name}.csv", folder / sw.name
     stats = SweepStats()

@@ -37,6 +37,7 @@ exist?) happen in :func:`cosim.master.prepare`.
 
 from __future__ import annotations
 
+import bisect
 import itertools
 import math
 import tomllib
@@ -65,13 +66,8 @@ class Disturbance:
 
     def value(self, t: float, before: float) -> float:
         """The value at time ``t`` (``before`` until the first time)."""
-        out = before
-        for ti, vi in zip(self.times, self.values):
-            if ti <= t + 1e-9:
-                out = vi
-            else:
-                break
-        return out
+        i = bisect.bisect_right(self.times, t + 1e-9)  # the times at or before t: a table may be long
+        return self.values[i - 1] if i else before
 
 
 @dataclass(frozen=True)

@@ -47,6 +47,7 @@ carries the command that runs the case alone (``command``).
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import logging
 import math
@@ -363,13 +364,20 @@ def series_of(result: RunResult) -> dict[str, Any]:
     ``cosim.results.csv_text(series_result(series))`` is the CSV ``run`` writes of the same run.
     """
     return {"columns": list(result.columns), "times": np.array(result.times, dtype=float),
-            "values": result.values}
+            "values": result.values, "types": [c.type for c in result.info[1:]]}
 
 
 def series_result(series: dict[str, Any], name: str = "") -> RunResult:
     """The :class:`~cosim.master.RunResult` of a kept series (its times and rows; nothing else)."""
-    return RunResult(name=name, algorithm="", step=0.0, times=series["times"].tolist(),
-                     rows=series["values"].tolist(), columns=list(series["columns"]))
+    from .columns import column_info
+
+    result = RunResult(name=name, algorithm="", step=0.0, times=series["times"].tolist(),
+                       rows=series["values"].tolist(), columns=list(series["columns"]))
+    types = series.get("types")
+    if types:  # Integer and Boolean columns are written as whole numbers
+        result.info = [c if c.name == "time" else dataclasses.replace(c, type=kind)
+                       for c, kind in zip(column_info({}, result.columns), ["Real", *types])]
+    return result
 
 
 def units_of(models: dict[str, Any]) -> dict[str, str]:
