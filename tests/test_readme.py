@@ -33,3 +33,32 @@ def test_setup_commands():
     assert re.search(r"^make test$", ci, re.M)
     makefile = (ROOT / "Makefile").read_text()
     assert re.search(r"^demo:", makefile, re.M) and re.search(r"^test:", makefile, re.M)
+
+
+def test_the_sweep_format_reference_names_every_key_metric_and_option():
+    """docs/sweeps.md documents what the parser reads and the command takes (a new key must be added)."""
+    import argparse
+
+    from cosim import cli
+    from cosim.sweep import _KEYS, METRICS
+
+    doc = (ROOT / "docs" / "sweeps.md").read_text(encoding="utf-8")
+    for key in _KEYS:
+        assert f"`{key}`" in doc or f"`[{key}]`" in doc, key
+    for metric in METRICS:
+        assert f"| `{metric}` |" in doc, metric
+    parser = argparse.ArgumentParser()
+    cli.create_command_parser(parser)
+    sweep = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction)).choices["sweep"]
+    for action in sweep._actions:
+        for option in action.option_strings:
+            if option.startswith("--") and option != "--help":
+                assert f"`{option}" in doc, option
+    assert "docs/sweeps.md" in README
+
+
+def test_the_results_reference_names_every_run_option_about_results():
+    doc = (ROOT / "docs" / "results.md").read_text(encoding="utf-8")
+    for option in ("--format", "--outputs", "--input-file", "--fmi-logging"):
+        assert f"## `{option}" in doc or f"`{option}`" in doc, option
+    assert "docs/results.md" in README
