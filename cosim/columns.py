@@ -87,6 +87,11 @@ def column_info(models: dict[str, Any], columns: Iterable[str]) -> list[ColumnIn
     columns : iterable of str
         The recorded columns, ``component.variable``.
     """
+    columns = tuple(columns)
+    key = (tuple((name, id(model)) for name, model in models.items()), columns)
+    kept = _KNOWN.get(key)
+    if kept is not None and all(a is b for a, b in zip(kept[0], models.values())):
+        return list(kept[1])  # a sweep's cases: the same models and columns each time
     out = [TIME]
     found: dict[str, dict[str, Any]] = {}
     for column in columns:
@@ -98,4 +103,10 @@ def column_info(models: dict[str, Any], columns: Iterable[str]) -> list[ColumnIn
         table = found.setdefault(component, {v.name: v for v in model.modelVariables})
         var = table.get(variable)
         out.append(ColumnInfo(column) if var is None else _variable_info(column, model, var))
+    if len(_KNOWN) >= 16:
+        _KNOWN.clear()
+    _KNOWN[key] = (list(models.values()), tuple(out))  # the models kept alive: their ids stay theirs
     return out
+
+
+_KNOWN: dict[tuple[Any, ...], tuple[list[Any], tuple[ColumnInfo, ...]]] = {}

@@ -546,7 +546,7 @@ def _shown_argument(value: Any) -> str:
 
 
 def _logged(slave: Slave, function: str, call: Any) -> Any:
-    """``call`` (an FMI function) writing one line to ``slave.call_log`` per call, as fmpy's call logger does."""
+    """``call`` (an FMI function) writing a line to ``slave.call_log`` per call, as fmpy's logger does."""
     log = slave.call_log
     if log is None:
         return call

@@ -567,11 +567,9 @@ def run_sweep(sweep: str, *, out: str | Path = "results", scheduler: str | None 
     :class:`~cosim.errors.ResultsError` (exit 1), saying what the table
     holds and whether the summary was written.
     """
-    import json
     import time
 
-    from . import sweep_report
-    from .sweep import SweepStats, load_sweep, run_cases
+    from .sweep import load_sweep
 
     folder = results.check_folder(out)
     sw = _with_set(load_sweep(sweep), set)
@@ -583,11 +581,29 @@ def run_sweep(sweep: str, *, out: str | Path = "results", scheduler: str | None 
         raise CosimError(msg)
     path = _system_path(sw.scenario.system, ssp, dist)
     _check_fixed(sw, path)
+    started = time.perf_counter()
+    closing: list[Any] = []  # the thread closing the cluster while the results are written
+    with contextlib.ExitStack() as waits:
+        waits.callback(lambda: [thread.join() for thread in closing])
+        return _sweep_results(sw, folder, path, scheduler, workers, keep_series, progress, stop, resume,
+                              html, started, closing)
+
+
+def _sweep_results(sw: Any, folder: Path, path: Path, scheduler: str | None, workers: int | None,
+                   keep_series: bool, progress: Callable[[int, int], None] | None,
+                   stop: Callable[[], str | None] | None, resume: bool, html: bool, started: float,
+                   closing: list[Any]) -> tuple[list[dict[str, Any]], SweepOutputs]:
+    """:func:`run_sweep` from the running of its cases on (the cluster closed by a thread in ``closing``)."""
+    import json
+    import time
+
+    from . import sweep_report
+    from .sweep import SweepStats, run_cases
+
     n_cases = sw.count()
     table_path, series_folder = folder / f"{sw.name}.csv", folder / sw.name
     stats = SweepStats()
     case_page = _case_pages(sw, path, series_folder) if html and keep_series else None
-    started = time.perf_counter()
     rows: list[dict[str, Any]] = []
     with results.hold(folder):
         earlier = _resumed(sw, table_path, series_folder, keep_series) if resume else {}
@@ -607,7 +623,8 @@ def run_sweep(sweep: str, *, out: str | Path = "results", scheduler: str | None 
         try:
             try:
                 run_cases(sw, path, scheduler=scheduler, workers=workers, keep_series=keep_series,
-                          progress=progress, stop=stop, on_row=finished, skip=earlier, stats=stats)
+                          progress=progress, stop=stop, on_row=finished, skip=earlier, stats=stats,
+                          closing=closing)
             finally:
                 if parts is not None:  # the series of the cases finished: their part, then their rows
                     for ready in parts.flush():

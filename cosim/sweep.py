@@ -54,6 +54,7 @@ import math
 import os
 import shlex
 import shutil
+import threading
 import time
 import tomllib
 from collections.abc import Callable, Container, Iterator
@@ -593,7 +594,8 @@ def run_cases(sweep: Sweep, ssp_path: Path, *, scheduler: str | None = None, wor
               keep_series: bool = False, progress: Callable[[int, int], None] | None = None,
               stop: Callable[[], str | None] | None = None,
               on_row: Callable[[dict[str, Any]], None] | None = None,
-              skip: Container[int] = (), stats: SweepStats | None = None) -> list[dict[str, Any]]:
+              skip: Container[int] = (), stats: SweepStats | None = None,
+              closing: list[threading.Thread] | None = None) -> list[dict[str, Any]]:
     """Run every case on Dask, in chunks; the rows in case order (finished ones only, if stopped).
 
     The cases are made as the sweep goes and submitted in chunks of
@@ -633,6 +635,10 @@ def run_cases(sweep: Sweep, ssp_path: Path, *, scheduler: str | None = None, wor
         Cases not to run (``--resume``: those whose rows the table holds).
     stats : SweepStats, optional
         Filled with what the sweep measured of itself.
+    closing : list, optional
+        Where given, the client and the local cluster are closed by a thread appended to it (the
+        workers take a while to end; the caller writes its results meanwhile and joins the thread);
+        else before this returns.
     """
     import hashlib
 
@@ -734,9 +740,18 @@ def run_cases(sweep: Sweep, ssp_path: Path, *, scheduler: str | None = None, wor
     finally:
         if pending:
             client.cancel(list(pending))
-        client.close()
-        if cluster is not None:
-            cluster.close()
-            shutil.rmtree(scratch, ignore_errors=True)
-            remove_stale()  # the workers' folders (each worker extracts the system once)
+
+        def close() -> None:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+                shutil.rmtree(scratch, ignore_errors=True)
+                remove_stale()  # the workers' folders (each worker extracts the system once)
+
+        if closing is None:
+            close()
+        else:  # the caller writes its results while the workers end, and waits for this before it returns
+            closer = threading.Thread(target=close, name="closing the Dask cluster")
+            closer.start()
+            closing.append(closer)
     return [rows[i] for i in sorted(rows)]
