@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 import random
 import subprocess
 import sys
@@ -156,12 +157,16 @@ def test_python_path_is_chosen_with_one_line_when_the_kernel_is_missing(tmp_path
         p = BenchmarkParameters.benchmark()
         print(model.whipple(p).backend, model.whipple(p.replace(w=1.1)).backend)
     """)
+    # no compiler to compile it into the (empty) per-user cache on first use either
+    env = {**os.environ, "CC": str(tmp_path / "no-cc"), "XDG_CACHE_HOME": str(tmp_path / "cache")}
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120,
-                          check=True)
+                          check=True, env=env)
     lines = done.stdout.splitlines()
     assert lines[-1] == "python python"
     said = [line for line in lines if "native kernel is not available" in line]
     assert len(said) == 1 and "missing.so is not built" in said[0]
+    assert f"no C compiler (CC='{tmp_path / 'no-cc'}')" in said[0]
+    assert not done.stderr and not (tmp_path / "cache").exists()
 
 
 # -- Meijaard's canonical matrices in closed form (canonical.c) --------------------------------------

@@ -157,11 +157,15 @@ def test_the_python_loop_is_the_fallback_with_one_line_saying_so(loaded, monkeyp
     monkeypatch.setattr(native, "LIBRARY", tmp_path / "_loop.so")  # not built
     monkeypatch.setattr(native, "_library", [])
     monkeypatch.setattr(native, "_reason", [])
+    monkeypatch.setenv("CC", "no-such-cc")  # and not to be compiled into the (empty) cache on first use
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
     with caplog.at_level("WARNING", logger="cosim.native"):
         first = simulate(plan_of(loaded, "lane-change", stop_time=0.5))
         simulate(plan_of(loaded, "lane-change", stop_time=0.5))
     lines = [r.getMessage() for r in caplog.records if r.name == "cosim.native"]
-    assert lines == [f"the master steps in Python: {tmp_path / '_loop.so'} is not built (python -m cosim.native)"]
+    assert len(lines) == 1
+    assert lines[0].startswith(f"the master steps in Python: {tmp_path / '_loop.so'} is not built, and there is "
+                               "no C compiler (CC='no-such-cc') to compile it into ")
     assert first.status == "completed" and len(first.rows) == 51
 
 

@@ -13,9 +13,10 @@ a failed call, which Python then handles as its own loop does.
 
 The shared library ``_loop.so`` is built next to the sources with the
 system C compiler (:func:`build`, ``python -m cosim.native``; ``make``
-does it).  Where it is not built or cannot be loaded, or the environment
-says ``COSIM_STEPPING=python``, the master steps in Python (saying so once
-in the log, ``cosim.native``).
+does it, a wheel carries it), else compiled once into the per-user cache on
+first use (``bicycle.native.shared_library``, one line on stderr).  Where it
+cannot be had or loaded, or the environment says ``COSIM_STEPPING=python``,
+the master steps in Python (saying so once in the log, ``cosim.native``).
 """
 
 from __future__ import annotations
@@ -27,13 +28,18 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from bicycle.native.shared_library import CompileError, compile_library, locate
 
 __all__ = ["LIBRARY", "Stepper", "build", "library", "main", "unavailable_reason"]
 
 HERE = Path(__file__).resolve().parent
-LIBRARY = HERE / "_loop.so"
+# LIBRARY_NAME, SOURCES, CFLAGS and LIBS are literals: setup.py reads them without importing the package
+LIBRARY_NAME = "_loop.so"
+LIBRARY = HERE / LIBRARY_NAME
 SOURCES = ("loop.c",)
 CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-ffp-contract=off", "-Wall", "-Wextra", "-Werror")
+LIBS = ()
+WHAT = "the stepping loop"
 VERSION = 1
 DONE, SLICE, DISCARD, FAILED = range(4)
 FUNCTIONS = ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal", "fmi2GetBoolean")
@@ -87,23 +93,11 @@ def build(out: Path | None = None) -> Path:
     RuntimeError
         No compiler, or the compilation failed (with the compiler's messages).
     """
-    import shutil
-    import subprocess
-
-    out = LIBRARY if out is None else Path(out)
-    cc = os.environ.get("CC", "cc")
-    if shutil.which(cc) is None:
-        msg = f"no C compiler found (CC={cc!r}) to build the stepping loop"
-        raise RuntimeError(msg)
-    tmp = out.with_name(out.name + f".{os.getpid()}.tmp")
-    command = [cc, *CFLAGS, *(str(HERE / s) for s in SOURCES), "-o", str(tmp)]
-    done = subprocess.run(command, capture_output=True, text=True, check=False)  # noqa: S603
-    if done.returncode != 0:
-        tmp.unlink(missing_ok=True)
-        msg = f"compiling the stepping loop failed:\n{' '.join(command)}\n{done.stderr}"
-        raise RuntimeError(msg)
-    tmp.replace(out)
-    return out
+    try:
+        out = LIBRARY if out is None else Path(out)
+        return compile_library([HERE / s for s in SOURCES], out, CFLAGS, LIBS, WHAT)
+    except CompileError as err:
+        raise RuntimeError(str(err)) from None
 
 
 _library: list[Any] = []  # the loaded library, once per process
@@ -111,29 +105,38 @@ _reason: list[str] = []
 
 
 def library() -> Any:
-    """The loaded loop, or None (:func:`unavailable_reason` says why, and the log said it once)."""
+    """The loaded loop, or None (:func:`unavailable_reason` says why, and the log said it once).
+
+    ``LIBRARY``, else the per-user cache's copy, compiled there on first use.
+    """
     if not _library and not _reason:
         if os.environ.get("COSIM_STEPPING", "").lower() == "python":
             _reason.append("COSIM_STEPPING=python")
-        elif not LIBRARY.is_file():
-            _reason.append(f"{LIBRARY} is not built (python -m cosim.native)")
         else:
-            try:
-                lib = ctypes.PyDLL(str(LIBRARY))  # the GIL held: the FMUs' loggers call Python
-                lib.cl_version.restype = ctypes.c_int
-                lib.cl_sizeof_component.restype = lib.cl_sizeof_run.restype = ctypes.c_size_t
-                if (lib.cl_version() != VERSION or lib.cl_sizeof_component() != ctypes.sizeof(Component)
-                        or lib.cl_sizeof_run() != ctypes.sizeof(Run)):
-                    _reason.append(f"{LIBRARY} is of another version: rebuild it (python -m cosim.native)")
-                else:
-                    lib.cl_steps.argtypes = [ctypes.POINTER(Run), _I64, _I64, _D]
-                    lib.cl_steps.restype = ctypes.c_int
-                    _library.append(lib)
-            except (OSError, AttributeError) as err:
-                _reason.append(f"{LIBRARY} cannot be loaded: {err}")
+            path, why = locate(LIBRARY, [HERE / s for s in SOURCES], CFLAGS, LIBS, WHAT)
+            if path is None:
+                _reason.append(why)
+            else:
+                _load(path)
         if _reason and _reason[0] != "COSIM_STEPPING=python":
             _log.warning("the master steps in Python: %s", _reason[0])
     return _library[0] if _library else None
+
+
+def _load(path: Path) -> None:
+    try:
+        lib = ctypes.PyDLL(str(path))  # the GIL held: the FMUs' loggers call Python
+        lib.cl_version.restype = ctypes.c_int
+        lib.cl_sizeof_component.restype = lib.cl_sizeof_run.restype = ctypes.c_size_t
+        if (lib.cl_version() != VERSION or lib.cl_sizeof_component() != ctypes.sizeof(Component)
+                or lib.cl_sizeof_run() != ctypes.sizeof(Run)):
+            _reason.append(f"{path} is of another version: rebuild it (python -m cosim.native)")
+        else:
+            lib.cl_steps.argtypes = [ctypes.POINTER(Run), _I64, _I64, _D]
+            lib.cl_steps.restype = ctypes.c_int
+            _library.append(lib)
+    except (OSError, AttributeError) as err:
+        _reason.append(f"{path} cannot be loaded: {err}")
 
 
 def unavailable_reason() -> str:

@@ -5,8 +5,11 @@ fall events of ``simulator`` operation for operation; ``whipple_generated.c``
 holds the same expressions as ``_whipple_generated.py`` (both written by
 ``derivation/build_eom.py``).  The shared library ``_kernel.so`` is built
 next to the sources with the system C compiler (:func:`build`; ``make``
-and ``build_fmu.py`` call it) and loaded with ctypes, so that nothing is
-needed at run time beyond the standard library.
+and ``build_fmu.py`` call it, and a wheel carries it there) and loaded with
+ctypes, so that nothing is needed at run time beyond the standard library.
+Where it is not beside the sources (an install from an sdist without a
+compiler at the time), it is compiled once into the per-user cache on first
+use (:mod:`.shared_library`, one line on stderr saying so).
 
 Which path runs (the ``backend`` of ``model.whipple``, ``eom.Whipple``,
 ``model.reduced_rhs``, ``model.simulate`` and ``simulator.Simulator``):
@@ -25,10 +28,14 @@ __all__ = ["BACKENDS", "KernelError", "build", "canonical_matrices", "library", 
            "resolve_backend", "unavailable_reason"]
 
 HERE = Path(__file__).resolve().parent
-LIBRARY = HERE / "_kernel.so"
+# LIBRARY_NAME, SOURCES, CFLAGS and LIBS are literals: setup.py reads them without importing the package
+LIBRARY_NAME = "_kernel.so"
+LIBRARY = HERE / LIBRARY_NAME
 SOURCES = ("kernel.c", "whipple_generated.c", "canonical.c")
 CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-ffp-contract=off", "-fvisibility=default",
           "-Wall", "-Wextra", "-Werror")
+LIBS = ("-lm",)
+WHAT = "the native kernel"
 BACKENDS = ("native", "python")
 N = 10
 N_PARAMETERS = 26
@@ -67,26 +74,18 @@ class Solver(ctypes.Structure):
 
 def build(out: Path | None = None) -> Path:
     """Compile the kernel with ``$CC`` (default ``cc``) into ``out`` (default: ``_kernel.so`` here)."""
-    out = LIBRARY if out is None else Path(out)
-    import shutil  # building only: an FMU that loads the kernel never imports these
-    import subprocess
+    from .shared_library import CompileError, compile_library  # building only: not imported by an FMU
 
-    cc = os.environ.get("CC", "cc")
-    if shutil.which(cc) is None:
-        msg = f"no C compiler found (CC={cc!r}) to build the native kernel"
-        raise KernelError(msg)
-    tmp = out.with_name(out.name + f".{os.getpid()}.tmp")
-    command = [cc, *CFLAGS, *(str(HERE / s) for s in SOURCES), "-o", str(tmp), "-lm"]
-    done = subprocess.run(command, capture_output=True, text=True, check=False)  # noqa: S603
-    if done.returncode != 0:
-        msg = f"compiling the native kernel failed:\n{' '.join(command)}\n{done.stderr}"
-        raise KernelError(msg)
-    tmp.replace(out)  # atomic: a process loading the old library keeps its copy
-    return out
+    try:
+        out = LIBRARY if out is None else Path(out)
+        return compile_library([HERE / s for s in SOURCES], out, CFLAGS, LIBS, WHAT)
+    except CompileError as err:
+        raise KernelError(str(err)) from None
 
 
 _library: ctypes.CDLL | None = None
 _reason = ""
+_path: Path | None = None  # the library loaded: LIBRARY, or the per-user cache's
 
 
 def _bind(lib: ctypes.CDLL) -> ctypes.CDLL:
@@ -112,7 +111,7 @@ def _bind(lib: ctypes.CDLL) -> ctypes.CDLL:
                  "bk_outputs", "bk_step", "bk_singularity_measure"):
         getattr(lib, name).restype = ctypes.c_int
     if lib.bk_version() != VERSION or lib.bk_sizeof_solver() != ctypes.sizeof(Solver):
-        msg = f"{LIBRARY} is of another version of the kernel: rebuild it (make, or python -m bicycle.native)"
+        msg = "it is of another version of the kernel: rebuild it (make, or python -m bicycle.native)"
         raise KernelError(msg)
     return lib
 
@@ -124,21 +123,31 @@ def raw_library() -> ctypes.CDLL | None:
     """The kernel's functions without argument conversion (hot paths pass ctypes objects only)."""
     global _raw  # noqa: PLW0603 - loaded once per process
     if _raw is None and library() is not None:
-        _raw = ctypes.CDLL(str(LIBRARY))
+        _raw = ctypes.CDLL(str(_path))
     return _raw
 
 
 def library() -> ctypes.CDLL | None:
-    """The loaded kernel, or None (see :func:`unavailable_reason`)."""
-    global _library, _reason  # noqa: PLW0603 - loaded once per process
+    """The loaded kernel, or None (see :func:`unavailable_reason`).
+
+    ``LIBRARY``, else the per-user cache's copy, compiled there on first use
+    (:func:`.shared_library.locate`).
+    """
+    global _library, _reason, _path  # noqa: PLW0603 - loaded once per process
     if _library is None and not _reason:
-        if not LIBRARY.is_file():
-            _reason = f"{LIBRARY} is not built (make, or python -m bicycle.native)"
+        path, why = LIBRARY, ""
+        if not LIBRARY.is_file():  # not beside the sources (never in an FMU: its builder compiles it there)
+            from .shared_library import locate
+
+            path, why = locate(LIBRARY, [HERE / s for s in SOURCES], CFLAGS, LIBS, WHAT)
+        if path is None:
+            _reason = why
         else:
             try:
-                _library = _bind(ctypes.CDLL(str(LIBRARY)))
+                _library = _bind(ctypes.CDLL(str(path)))
+                _path = path
             except (OSError, KernelError, AttributeError) as err:
-                _reason = f"{LIBRARY} cannot be loaded: {err}"
+                _reason = f"{path} cannot be loaded: {err}"
     return _library
 
 

@@ -15,7 +15,9 @@ The Rider FMU's front calls ``rk_step`` through a function pointer
 enter Python.
 
 The shared library ``_rider_kernel.so`` is built next to the sources with
-the system C compiler (:func:`build`, or ``python -m rider.native``).  The
+the system C compiler (:func:`build`, or ``python -m rider.native``; a
+wheel carries it there), else compiled once into the per-user cache on
+first use (``bicycle.native.shared_library``, one line on stderr).  The
 package imports its parent relatively only, so that it works under another
 package name (the Rider FMU loads the rider package as ``rider_fmu__rider``).
 """
@@ -24,7 +26,6 @@ from __future__ import annotations
 
 import ctypes
 import math
-import os
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -45,10 +46,14 @@ __all__ = ["KernelError", "NativeRider", "RiderStruct", "Schedule", "build", "ga
            "unavailable_reason"]
 
 HERE = Path(__file__).resolve().parent
-LIBRARY = HERE / "_rider_kernel.so"
+# LIBRARY_NAME, SOURCES, CFLAGS and LIBS are literals: setup.py reads them without importing the package
+LIBRARY_NAME = "_rider_kernel.so"
+LIBRARY = HERE / LIBRARY_NAME
 SOURCES = ("rider_kernel.c", "gain_schedule.c")
 CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-ffp-contract=off", "-fvisibility=default",
           "-Wall", "-Wextra", "-Werror")
+LIBS = ("-lm",)
+WHAT = "the native rider kernel"
 VERSION = 2
 N_MEASUREMENTS = 8
 N_OUTPUTS = 7
@@ -108,23 +113,14 @@ def build(out: Path | None = None) -> Path:
     KernelError
         No compiler, or the compilation failed (with the compiler's messages).
     """
-    out = LIBRARY if out is None else Path(out)
-    import shutil  # building only: an FMU that loads the kernel never imports these
-    import subprocess
+    # building only (the FMU builder, make): the physics package's compiler, which an FMU never imports
+    from bicycle.native.shared_library import CompileError, compile_library
 
-    cc = os.environ.get("CC", "cc")
-    if shutil.which(cc) is None:
-        msg = f"no C compiler found (CC={cc!r}) to build the native rider kernel"
-        raise KernelError(msg)
-    tmp = out.with_name(out.name + f".{os.getpid()}.tmp")
-    command = [cc, *CFLAGS, *(str(HERE / s) for s in SOURCES), "-o", str(tmp), "-lm"]
-    done = subprocess.run(command, capture_output=True, text=True, check=False)  # noqa: S603
-    if done.returncode != 0:
-        tmp.unlink(missing_ok=True)
-        msg = f"compiling the native rider kernel failed:\n{' '.join(command)}\n{done.stderr}"
-        raise KernelError(msg)
-    tmp.replace(out)  # atomic: a process that loaded the old library keeps its copy
-    return out
+    try:
+        out = LIBRARY if out is None else Path(out)
+        return compile_library([HERE / s for s in SOURCES], out, CFLAGS, LIBS, WHAT)
+    except CompileError as err:
+        raise KernelError(str(err)) from None
 
 
 _library: ctypes.CDLL | None = None
@@ -145,7 +141,7 @@ def _bind(lib: ctypes.CDLL) -> ctypes.CDLL:
     for name in ("rk_commands", "rk_derivatives", "rk_advance", "rk_step", "rk_gain_schedule"):
         getattr(lib, name).restype = ctypes.c_int
     if lib.rk_version() != VERSION or lib.rk_sizeof_rider() != ctypes.sizeof(RiderStruct):
-        msg = f"{LIBRARY} is of another version of the kernel: rebuild it (python -m rider.native)"
+        msg = "it is of another version of the kernel: rebuild it (python -m rider.native)"
         raise KernelError(msg)
     return lib
 
@@ -154,13 +150,18 @@ def library() -> ctypes.CDLL | None:
     """The loaded kernel, or None (see :func:`unavailable_reason`)."""
     global _library, _reason  # noqa: PLW0603 - loaded once per process
     if _library is None and not _reason:
-        if not LIBRARY.is_file():
-            _reason = f"{LIBRARY} is not built (python -m rider.native)"
+        path, why = LIBRARY, ""
+        if not LIBRARY.is_file():  # never in an FMU (its builder compiles it there): an install without it
+            from bicycle.native.shared_library import locate
+
+            path, why = locate(LIBRARY, [HERE / s for s in SOURCES], CFLAGS, LIBS, WHAT)
+        if path is None:
+            _reason = why
         else:
             try:
-                _library = _bind(ctypes.CDLL(str(LIBRARY)))
+                _library = _bind(ctypes.CDLL(str(path)))
             except (OSError, KernelError, AttributeError) as err:
-                _reason = f"{LIBRARY} cannot be loaded: {err}"
+                _reason = f"{path} cannot be loaded: {err}"
     return _library
 
 
