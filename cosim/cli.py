@@ -22,18 +22,22 @@ import argparse
 import os
 import signal
 import sys
+import textwrap
 import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, Self
 
-from .dist import build_dist
+from .dist import build_dist, version
 from .errors import CosimError, shown
 from .scenario import list_scenarios, load_scenario
 
 # cosim.run (the master, fmpy, numpy) is imported when a command needs it: `run` first starts the
 # process that draws its pictures, so that it imports matplotlib while this one loads and steps
 _PARAMETERS = Path(__file__).parent / "parameters"  # cosim.run.BUNDLED_PARAMETERS
+# the command's help is plain text (the module's docstring is reST)
+DESCRIPTION = textwrap.fill("Co-simulate the bicycle and rider FMUs (FMI 2.0) on fmpy: run a scenario, sweep "
+                            "many cases on Dask, list the bundled scenarios and sweeps, build the FMUs.", 100)
 
 __all__ = ["main"]
 
@@ -77,10 +81,27 @@ EXIT_STATUSES = """exit status:
   130  interrupted by SIGINT (Ctrl-C): the results so far are written
   143  interrupted by SIGTERM: the results so far are written"""
 
+def _paragraph(text: str) -> str:
+    """Text wrapped for a terminal (the parsers keep the exit statuses' layout, so they do not wrap)."""
+    return textwrap.fill(text, 100)
+
+
+def sweep_format_page() -> str:
+    """The sweep file format's reference: the checkout's ``docs/sweeps.md``, else the installed copy of it."""
+    here = Path(__file__).resolve().parent
+    for page in (here.parent / "docs" / "sweeps.md", here / "docs" / "sweeps.md"):
+        if page.is_file():
+            return str(page)
+    return "docs/sweeps.md in the project's source"
+
+
 def create_command_parser(parser: argparse.ArgumentParser) -> None:
     """Sub-commands ``run``, ``list`` and ``build``."""
     sub = parser.add_subparsers(dest="command", required=True)
     run = sub.add_parser("run", help="run a scenario and write results and plots", epilog=EXIT_STATUSES,
+                         description=_paragraph("Run a scenario (a bundled one by name, or a .toml file) "
+                                                "through the co-simulation master and write its results and "
+                                                "plots."),
                          formatter_class=argparse.RawDescriptionHelpFormatter)
     run.add_argument("scenario", help="a bundled scenario's name or a .toml file")
     run.add_argument("--stop-time", dest="stop_time", type=float, help="stop time [s]")
@@ -106,9 +127,16 @@ def create_command_parser(parser: argparse.ArgumentParser) -> None:
                           "(repeatable; before --set)")
     run.add_argument("--dist", dest="dist", help="folder of the built FMUs, which must then hold the system "
                      "(default: ./dist if there, else a per-user cache, built into once)")
-    sub.add_parser("list", help="list the bundled scenarios and sweeps")
+    sub.add_parser("list", help="list the bundled scenarios and sweeps",
+                   description=_paragraph("List the bundled scenarios and sweeps, each with its "
+                                          "description."))
     sweep = sub.add_parser("sweep", help="run many cases of a scenario on Dask: a table, a map",
-                           epilog=EXIT_STATUSES, formatter_class=argparse.RawDescriptionHelpFormatter)
+                           description=_paragraph("Run many cases of a scenario on Dask (a grid, lists of "
+                                                  "values or random samples of its parameters) and write "
+                                                  "their table and map."),
+                           epilog=f"the sweep file's format (axes, ties, fixed values, random samples):\n  "
+                                  f"{sweep_format_page()}\n\n{EXIT_STATUSES}",
+                           formatter_class=argparse.RawDescriptionHelpFormatter)
     sweep.add_argument("sweep", help="a bundled sweep's name (self-stability, rider-envelope) or a .toml")
     sweep.add_argument("--out", dest="out", default="results", help="results folder (default: results)")
     sweep.add_argument("--scheduler", dest="scheduler", metavar="ADDRESS",
@@ -126,7 +154,10 @@ def create_command_parser(parser: argparse.ArgumentParser) -> None:
     sweep.add_argument("--ssp", dest="ssp", help="system package (default: the scenario's, found as for run)")
     sweep.add_argument("--dist", dest="dist", help="folder of the built FMUs (as for run)")
     build = sub.add_parser("build", help="build the FMUs and the system package "
-                           "(what python build_fmu.py builds in a checkout)")
+                           "(what python build_fmu.py builds in a checkout)",
+                           description=_paragraph("Build Bicycle.fmu, Rider.fmu and the system packages into "
+                                                  "a folder (what python build_fmu.py builds in a "
+                                                  "checkout)."))
     build.add_argument("--dist", dest="dist", default="dist", help="output folder (default: dist)")
 
 
@@ -299,9 +330,9 @@ def _quiet_stdout() -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``python -m cosim`` and ``bicycle-cosim``: every failure ends here, as one line."""
-    parser = argparse.ArgumentParser(prog="bicycle-cosim", description=__doc__.splitlines()[0],
-                                     epilog=EXIT_STATUSES,
+    parser = argparse.ArgumentParser(prog="bicycle-cosim", description=DESCRIPTION, epilog=EXIT_STATUSES,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--version", action="version", version=f"%(prog)s {version()}")
     create_command_parser(parser)
     args = vars(parser.parse_args(argv))
     command = args.pop("command")

@@ -1,6 +1,7 @@
 """Where a run finds the built FMUs and system package, and the per-user cache it builds them into.
 
-:func:`find_system` looks, in this order:
+:func:`find_system` (a system package) and :func:`find_fmu` (one of the
+FMUs, e.g. for a loop of one's own on fmpy) look, in this order:
 
 1. in an explicit ``dist`` folder (``--dist DIR``): the package must be
    there, else an error;
@@ -34,7 +35,7 @@ from types import ModuleType
 
 from .errors import CosimError
 
-__all__ = ["DIST", "build_dist", "cache_folder", "cache_root", "find_system"]
+__all__ = ["DIST", "build_dist", "cache_folder", "cache_root", "find_fmu", "find_system", "version"]
 
 DIST = Path("dist")  # the folder ./dist looked in second, and what build_dist writes by default
 _DISTRIBUTION = "bicycle-fmu"
@@ -51,13 +52,18 @@ def _builder() -> ModuleType:
 
 
 def cache_root() -> Path:
-    """``$XDG_CACHE_HOME/bicycle-fmu``, or ``~/.cache/bicycle-fmu`` where that is unset, empty or relative."""
+    """``$XDG_CACHE_HOME/bicycle-fmu``, or ``~/.cache/bicycle-fmu`` where that is unset, empty or relative.
+
+    The native kernels' cache is under it too (``bicycle.native.shared_library``, which this
+    module does not import: the command line imports it before anything heavy).
+    """
     base = os.environ.get("XDG_CACHE_HOME", "")
     root = Path(base) if base and Path(base).is_absolute() else Path.home() / ".cache"
     return root / _DISTRIBUTION
 
 
-def _version() -> str:
+def version() -> str:
+    """The installed distribution's version (``0+unknown`` for a checkout that is not installed)."""
     try:
         return metadata.version(_DISTRIBUTION)
     except metadata.PackageNotFoundError:  # a checkout that is not installed
@@ -66,7 +72,7 @@ def _version() -> str:
 
 def cache_folder() -> Path:
     """The cache folder for the FMUs of this version, these sources and this Python."""
-    return cache_root() / f"{_version()}-{_builder().source_digest()}"
+    return cache_root() / f"{version()}-{_builder().source_digest()}"
 
 
 def build_dist(folder: str | Path = DIST) -> dict[str, Path]:
@@ -123,16 +129,44 @@ def find_system(dist: str | Path | None, name: str) -> Path:
         ``name`` is not in the explicit folder, or the build failed, or the
         build did not write ``name`` (a scenario naming another system).
     """
+    return _find(dist, name, "system")
+
+
+def find_fmu(name: str = "Bicycle.fmu", dist: str | Path | None = None) -> Path:
+    """One of the built FMUs (``Bicycle.fmu`` or ``Rider.fmu``), looked for as :func:`find_system` looks.
+
+    Parameters
+    ----------
+    name : str
+        The FMU's file name.
+    dist : path or None
+        An explicit folder of built FMUs, which must hold it; None: ``./dist``,
+        else the per-user cache, built into once.
+
+    Returns
+    -------
+    Path
+        The FMU's path.
+
+    Raises
+    ------
+    CosimError
+        As for :func:`find_system`.
+    """
+    return _find(dist, name, "FMU")
+
+
+def _find(dist: str | Path | None, name: str, what: str) -> Path:
     if Path(name).is_absolute():  # a scenario's own file (cosim.scenario resolved it)
         path = Path(name)
         if not path.is_file():
-            msg = f"system {path} not found"
+            msg = f"{what} {path} not found"
             raise CosimError(msg)
         return path
     if dist is not None:
         path = Path(dist) / name
         if not path.is_file():
-            msg = f"system {path} not found (build it with: bicycle-cosim build --dist {dist})"
+            msg = f"{what} {path} not found (build it with: bicycle-cosim build --dist {dist})"
             raise CosimError(msg)
         return path
     local = DIST / name
@@ -145,7 +179,7 @@ def find_system(dist: str | Path | None, name: str) -> Path:
             _build_into_cache(folder)
         if not path.is_file():
             held = ", ".join(sorted(p.name for p in folder.iterdir())) or "nothing"
-            msg = (f"system {name} not found in {DIST}/ nor in {folder} (which holds {held}; "
+            msg = (f"{what} {name} not found in {DIST}/ nor in {folder} (which holds {held}; "
                    "remove it to build again)")
             raise CosimError(msg)
     return path
