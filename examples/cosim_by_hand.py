@@ -4,6 +4,9 @@ Usage::
 
     python examples/cosim_by_hand.py [BICYCLE_FMU] [RIDER_FMU] [--csv lane_change.csv]
 
+The FMUs default to those bicycle-cosim finds (``./dist``, else the user's
+cache, built there once: :func:`cosim.dist.find_fmu`).
+
 Gauss-Seidel at 10 ms: each step the bicycle advances with the rider's
 torques, then the rider with the bicycle's new outputs.  The scenario is
 ``cosim``'s ``lane-change`` (3.5 m to the left at 5 m/s from t = 1 s), so
@@ -19,6 +22,8 @@ from pathlib import Path
 
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
+
+from cosim.dist import find_fmu
 
 SENSED = ["x", "y", "yaw", "roll", "rollRate", "steer", "steerRate", "speed"]  # bicycle -> rider
 DRIVEN = ["steerTorque", "driveTorque"]                                         # rider -> bicycle
@@ -41,10 +46,12 @@ def open_fmu(path: Path, name: str, start: dict[str, float]) -> tuple[FMU2Slave,
 def main(argv: list[str] | None = None) -> int:
     """Run the lane change for 10 s and write time, x, y, roll and steer as CSV."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("bicycle", nargs="?", type=Path, default=Path("dist/Bicycle.fmu"))
-    parser.add_argument("rider", nargs="?", type=Path, default=Path("dist/Rider.fmu"))
+    parser.add_argument("bicycle", nargs="?", type=Path, help="Bicycle.fmu (default: as bicycle-cosim finds)")
+    parser.add_argument("rider", nargs="?", type=Path, help="Rider.fmu (default: as bicycle-cosim finds)")
     parser.add_argument("--csv", type=Path, default=Path("lane_change.csv"))
     args = parser.parse_args(argv)
+    args.bicycle = args.bicycle or find_fmu("Bicycle.fmu")
+    args.rider = args.rider or find_fmu("Rider.fmu")
 
     bike, b, b_dir = open_fmu(args.bicycle, "bicycle", {"speed_start": 5.0})
     rider, r, r_dir = open_fmu(args.rider, "rider", {"targetSpeed": 5.0, "laneOffset": 3.5,

@@ -22,6 +22,8 @@ from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave, fmi2LastSuccessfulTime
 
+from cosim.dist import find_fmu
+
 OUT = ["roll", "rollRate", "steer", "steerRate", "speed"]
 
 
@@ -37,7 +39,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--let-go", type=float, default=4.0, help="when the controller stops [s]")
     parser.add_argument("--csv", type=Path, default=Path("ride.csv"))
     args = parser.parse_args(argv)
-    fmu_path = args.fmu or find_fmu("Bicycle.fmu")
+    fmu_path = args.fmu or find_fmu("Bicycle.fmu")  # ./dist, else the user's cache (built there once)
 
     md = read_model_description(fmu_path)
     ref = {v.name: v.valueReference for v in md.modelVariables}
@@ -70,13 +72,6 @@ def main(argv: list[str] | None = None) -> int:
         csv.writer(f).writerows([("time", "roll", "steer", "speed", "steerTorque"), *rows])
     print(f"{len(rows)} rows in {args.csv}")
     return 0
-
-
-def find_fmu(name: str) -> Path:
-    """The FMU as bicycle-cosim finds it: ./dist, else the user's cache (built there once)."""
-    from cosim.dist import find_system
-
-    return find_system(None, name)
 
 
 if __name__ == "__main__":

@@ -4,8 +4,9 @@ Usage::
 
     python examples/run_system.py [SSP] [--out results/example] [--roll-scale 0.05]
 
-SSP defaults to ``dist/BicycleRider.ssp``.  Runs the bundled ``lane-change``
-scenario twice, as it is and with the rider's LQR roll weight changed
+SSP defaults to the scenario's system as bicycle-cosim finds it
+(``./dist/BicycleRider.ssp``, else the user's cache, built there once).
+Runs the bundled ``lane-change`` scenario twice, as it is and with the rider's LQR roll weight changed
 (``rider.lqrRollScale``), and compares how far each deviates from the lane.
 """
 
@@ -22,7 +23,7 @@ from cosim.run import run_scenario
 def main(argv: list[str] | None = None) -> int:
     """Run both lane changes and print the peak roll and the final lateral position of each."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("ssp", nargs="?", type=Path, default=Path("dist/BicycleRider.ssp"))
+    parser.add_argument("ssp", nargs="?", type=Path, help="system package (default: as bicycle-cosim finds)")
     parser.add_argument("--out", type=Path, default=Path("results/example"))
     parser.add_argument("--roll-scale", type=float, default=0.05,
                         help="the changed rider.lqrRollScale [rad] (default 0.05; the FMU's is 0.1)")

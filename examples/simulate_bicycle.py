@@ -4,7 +4,9 @@ Usage::
 
     python examples/simulate_bicycle.py [FMU] [--out bicycle_pulse.png]
 
-FMU defaults to ``dist/Bicycle.fmu`` (``python build_fmu.py`` builds it).
+FMU defaults to the Bicycle.fmu bicycle-cosim finds (``./dist``, which
+``python build_fmu.py`` or ``bicycle-cosim build`` builds, else the user's
+cache, built there once).
 The input is a structured numpy array (a time column and one column per
 input, interpolated linearly by fmpy; a repeated time is a step).  At 5 m/s
 the benchmark bicycle is self-stable: it leans, turns and comes upright again
@@ -20,13 +22,16 @@ import numpy as np
 from fmpy import simulate_fmu
 from matplotlib.figure import Figure
 
+from cosim.dist import find_fmu
+
 
 def main(argv: list[str] | None = None) -> int:
     """Simulate 10 s with a 1 N m steer torque from 0.5 to 0.7 s, plot roll, steer and path."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("fmu", nargs="?", type=Path, default=Path("dist/Bicycle.fmu"))
+    parser.add_argument("fmu", nargs="?", type=Path, help="Bicycle.fmu (default: as bicycle-cosim finds it)")
     parser.add_argument("--out", type=Path, default=Path("bicycle_pulse.png"))
     args = parser.parse_args(argv)
+    args.fmu = args.fmu or find_fmu("Bicycle.fmu")
 
     times = [0.0, 0.5, 0.5, 0.7, 0.7, 10.0]
     steer_torque = [0.0, 0.0, 1.0, 1.0, 0.0, 0.0]

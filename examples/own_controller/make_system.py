@@ -54,7 +54,7 @@ def build_controller(out: Path) -> Path:
 
 def main(argv: list[str] | None = None) -> int:
     """Build the controller, write the system package and the scenario."""
-    from cosim.dist import find_system
+    from cosim.dist import find_fmu
     from cosim.ssp import write_ssp
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -62,7 +62,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=Path())
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
-    bicycle = args.bicycle or find_system(None, "Bicycle.fmu")
+    bicycle = args.bicycle or find_fmu("Bicycle.fmu")
     controller = build_controller(args.out)
     connections = [("bicycle", name, "controller", name) for name in SENSED]
     connections.append(("controller", "steerTorque", "bicycle", "steerTorque"))
