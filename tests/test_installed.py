@@ -1,19 +1,26 @@
-"""Installed rather than cloned: the package builds its FMUs itself, into a per-user cache, once.
+"""Installed rather than cloned: the wheel carries the native kernels, and the FMUs are built into a cache, once.
 
-The slow test installs the project (``pip install <copy of the checkout>``,
-not editable) into a fresh virtual environment and runs ``bicycle-cosim``
-from an empty folder, as a user who never saw the repository would.  The
-quick ones check the lookup order of ``cosim.dist`` and that two runs
-building into the cache at once do not trip over each other.
+The slow tests build the sdist and the wheel from it as a release is built
+(``python -m build`` on a copy of the checkout: no setuptools warning in its
+log), install the wheel (not editable) into a fresh virtual environment and,
+from an empty folder with an empty per-user cache, as a user who never saw
+the repository would: import the library (the native kernels load, no make),
+run ``bicycle-cosim`` (``--version``, ``--help`` in plain text, ``run``,
+``build``) and every example of the sdist.  The quick ones check the lookup
+order of ``cosim.dist`` and that two runs building into the cache at once do
+not trip over each other.
 """
 
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import subprocess
 import sys
+import tarfile
 import threading
+import tomllib
 import zipfile
 from pathlib import Path
 
@@ -27,37 +34,53 @@ BUILT = ("Bicycle.fmu", "Rider.fmu", "BicycleRider.ssp", "BicycleRider-slalom.ss
          "BicycleRider-slow-balance.ssp")
 # never part of what pip installs from a checkout: caches, builds, environments, git
 NOT_SOURCES = {".git", ".venv", "dist", "results", "build", ".pytest_cache", ".ruff_cache", "__pycache__",
-               ".peer-venv"}
+               ".peer-venv", "cross-check"}
+VERSION = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["version"]
+# the three native kernels, where their packages load them from (tests/test_native*.py load them in a checkout)
+KERNELS = ("bicycle/native/_kernel.so", "rider/native/_rider_kernel.so", "cosim/native/_loop.so")
 
 
 def _not_sources(_folder: str, names: list[str]) -> set[str]:
-    return {n for n in names if n in NOT_SOURCES or n.endswith(".egg-info") or n.startswith("_kernel.so")}
+    return {n for n in names if n in NOT_SOURCES or n.endswith((".egg-info", ".pyc")) or ".so" in n}
 
 
 def _environment(**extra: str) -> dict[str, str]:
     """The environment of a user's shell: no checkout on the path, .pyc files written as usual."""
     env = {k: v for k, v in os.environ.items()
-           if k not in ("PYTHONPATH", "VIRTUAL_ENV", "PYTHONDONTWRITEBYTECODE")}
+           if k not in ("PYTHONPATH", "VIRTUAL_ENV", "PYTHONDONTWRITEBYTECODE", "CC")}
     env.update(extra)
     return env
 
 
 @pytest.fixture(scope="module")
-def installed(tmp_path_factory, request) -> tuple[Path, dict[str, Path]]:
-    """A fresh virtual environment with the project pip-installed into it (not editable).
+def release(tmp_path_factory) -> tuple[Path, Path, str]:
+    """The sdist and the wheel (built from the sdist) of a copy of the checkout, and the build's log."""
+    tmp = tmp_path_factory.mktemp("release")
+    # a copy, so that setuptools' build/ and egg-info stay out of the checkout
+    source = tmp / "source"
+    shutil.copytree(ROOT, source, ignore=_not_sources, symlinks=True)
+    out = tmp / "out"
+    done = subprocess.run([sys.executable, "-m", "build", "--outdir", str(out), str(source)],
+                          capture_output=True, text=True, env=_environment(), timeout=900, check=False)
+    log = done.stdout + done.stderr
+    assert done.returncode == 0, log
+    (sdist,) = out.glob("*.tar.gz")
+    (wheel,) = out.glob("*.whl")
+    return sdist, wheel, log
+
+
+@pytest.fixture(scope="module")
+def installed(tmp_path_factory, request, release) -> tuple[Path, dict[str, Path]]:
+    """A fresh virtual environment with the wheel pip-installed into it (not editable).
 
     Also the checkout's own FMUs (conftest's ``fmus``), built while pip installs.
     """
-    tmp = tmp_path_factory.mktemp("installed")
-    # a copy, so that setuptools' in-tree build/ and egg-info stay out of the checkout
-    source = tmp / "source"
-    shutil.copytree(ROOT, source, ignore=_not_sources, symlinks=True)
-    venv = tmp / "venv"
+    venv = tmp_path_factory.mktemp("installed") / "venv"
     # without pip: this environment's pip installs into it (--python), from pip's own cache
     subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True)
     pip = subprocess.Popen(
         [sys.executable, "-m", "pip", "--python", str(venv / "bin" / "python"), "install", "--quiet",
-         "--no-compile", str(source)],
+         "--no-compile", str(release[1])],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=_environment())
     try:
         fmus = request.getfixturevalue("fmus")
@@ -84,24 +107,94 @@ def _done(process: subprocess.Popen) -> tuple[int, str, str]:
     return process.returncode, out, err
 
 
-@pytest.mark.slow
-def test_installed_package_builds_its_fmus_once_and_runs(installed, tmp_path):
-    venv, checkout_fmus = installed
-    work = tmp_path / "empty"
-    work.mkdir()
-    cache = tmp_path / "cache"
+def _empty(folder: Path) -> Path:
+    folder.mkdir(parents=True)
+    return folder
 
-    first = _cosim(venv, "run", "lane-change", "--out", "results", cwd=work, cache=cache)
-    status, _, err = _done(first)
+
+@pytest.fixture(scope="module")
+def first_run(installed, tmp_path_factory) -> tuple[Path, Path, tuple[int, str, str]]:
+    """``bicycle-cosim run lane-change`` from an empty folder with an empty cache: the cache, the folder, the run."""
+    venv, _ = installed
+    tmp = tmp_path_factory.mktemp("user")
+    work, cache = _empty(tmp / "empty"), tmp / "cache"
+    return cache, work, _done(_cosim(venv, "run", "lane-change", "--out", "results", cwd=work, cache=cache))
+
+
+@pytest.mark.slow
+def test_the_build_prints_no_setuptools_warning(release):
+    _, _, log = release
+    # pip's own lines about this machine's configured indexes are not the build's
+    lines = [line for line in log.splitlines() if not re.match(r"WARNING: Location '.*' is ignored", line)]
+    warned = [line for line in lines if re.search(r"(?i)warn|deprecat|\*{20}|^\s*!!\s*$", line)]
+    assert not warned, "\n".join(warned[:40])
+
+
+@pytest.mark.slow
+def test_the_sdist_holds_the_sources_the_docs_the_examples_and_the_tests(release):
+    sdist, _, _ = release
+    with tarfile.open(sdist) as archive:
+        top = f"{sdist.name.removesuffix('.tar.gz')}/"
+        names = {n.removeprefix(top) for n in archive.getnames()}
+        meta = archive.extractfile(f"{top}PKG-INFO").read().decode()
+    required = {"LICENSE", "README.md", "pyproject.toml", "setup.py", "build_fmu.py", "Makefile"}
+    for folder in ("examples", "docs", "tests", "derivation", "fmu_src", "cosim"):  # what the checkout holds
+        required |= {p.relative_to(ROOT).as_posix() for p in (ROOT / folder).rglob("*")
+                     if p.is_file() and not _not_sources("", list(p.relative_to(ROOT).parts))}
+    assert sorted(required - names) == []
+    assert not [n for n in names if n.endswith((".pyc", ".so")) or "__pycache__" in n]
+    assert "License-Expression: BSD-3-Clause" in meta and "License-File: LICENSE" in meta, meta
+    assert "Project-URL: " in meta
+
+
+@pytest.mark.slow
+def test_the_wheel_carries_the_native_kernels_and_they_load_without_make(release, installed, tmp_path):
+    _, wheel, _ = release
+    with zipfile.ZipFile(wheel) as archive:
+        names = archive.namelist()
+    assert set(KERNELS) <= set(names)
+    assert "-py3-none-linux_" in wheel.name, "binaries inside: a platform wheel, for any Python 3"
+    venv, _ = installed
+    script = """
+import logging
+logging.basicConfig(level=logging.INFO, format="%(name)s: %(message)s")
+from bicycle import BenchmarkParameters, model, native
+from rider import native as rider_native
+from cosim import native as loop
+p = BenchmarkParameters.benchmark()
+print(model.whipple(p).backend, native.unavailable_reason() or "-", rider_native.unavailable_reason() or "-",
+      loop.unavailable_reason() or "-")
+print(native._path)
+print(rider_native.LIBRARY)
+print(loop.LIBRARY)
+"""
+    work, cache = _empty(tmp_path / "empty"), tmp_path / "cache"
+    done = subprocess.run([str(venv / "bin" / "python"), "-c", script], cwd=work, capture_output=True, text=True,
+                          env=_environment_for(venv, cache), timeout=120, check=False)
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.splitlines()
+    assert lines[0] == "native - - -"
+    assert done.stderr == "", "no 'not available' line, no 'compiling ... into the cache'"
+    site = venv / "lib" / f"python{sys.version_info.major}.{sys.version_info.minor}" / "site-packages"
+    assert [Path(line) for line in lines[1:]] == [site / k for k in KERNELS]
+    assert not cache.exists(), "nothing compiled into the user's cache"
+
+
+@pytest.mark.slow
+def test_installed_package_builds_its_fmus_once_and_runs(installed, first_run, tmp_path):
+    venv, checkout_fmus = installed
+    cache, work, (status, _, err) = first_run
     assert status == 0, err
     assert (work / "results" / "lane-change.csv").is_file()
     assert '"status": "completed"' in (work / "results" / "lane-change.json").read_text()
-    (folder,) = (cache / "bicycle-fmu").iterdir()  # one folder, no temporary one left
-    assert folder.name.startswith("0.1.0-")
+    (folder,) = (cache / "bicycle-fmu").iterdir()  # one folder, no temporary one, no kernel compiled
+    assert folder.name.startswith(f"{VERSION}-")
     assert f"building the FMUs into {folder} (once)" in err
+    assert "not available" not in err and "steps in Python" not in err
     assert sorted(p.name for p in folder.iterdir()) == sorted(BUILT)
 
     # then side by side (2 cores; the first run wrote the .pyc files they share)
+    work = _empty(tmp_path / "empty")
     again = _cosim(venv, "run", "lane-change", "--out", "results", cwd=work, cache=cache)
     build = _cosim(venv, "build", "--dist", "d", cwd=work, cache=cache)
     missing = _cosim(venv, "run", "lane-change", "--dist", "nowhere", cwd=work, cache=cache)
@@ -129,6 +222,61 @@ def test_installed_package_builds_its_fmus_once_and_runs(installed, tmp_path):
                     assert _without_build_stamp(a.read(entry)) == _without_build_stamp(b.read(entry))
                 elif not entry.endswith((".so", "modelDescription.xml")):
                     assert a.read(entry) == b.read(entry), entry
+
+
+@pytest.mark.slow
+def test_version_and_help_in_plain_text(installed, tmp_path):
+    venv, _ = installed
+    work, cache = _empty(tmp_path / "empty"), tmp_path / "cache"
+    status, out, err = _done(_cosim(venv, "--version", cwd=work, cache=cache))
+    assert (status, out, err) == (0, f"bicycle-cosim {VERSION}\n", "")
+    status, top, err = _done(_cosim(venv, "--help", cwd=work, cache=cache))
+    assert status == 0 and err == ""
+    commands = re.search(r"\{([a-z,]+)\}", top).group(1).split(",")
+    assert {"run", "sweep", "list", "build"} <= set(commands)
+    for command in commands:
+        status, text, err = _done(_cosim(venv, command, "--help", cwd=work, cache=cache))
+        assert status == 0 and err == "" and f"usage: bicycle-cosim {command}" in text
+        for page in (top, text):  # reST: ``literal``, :role:`target`, a `` :: `` block marker
+            assert not re.search(r"``|:[a-z]+:`|::\s*$", page, re.MULTILINE), page
+        if command == "sweep":  # points to the sweep format's reference, and where it is when installed
+            (where,) = re.findall(r"\S*sweeps\.md", text)
+            installed_copy = Path(where)
+            assert installed_copy.is_file() if (ROOT / "docs" / "sweeps.md").is_file() else "source" in text
+    assert not cache.exists(), "help builds nothing"
+
+
+def _examples(folder: Path) -> list[Path]:
+    """The runnable examples of a folder: the scripts with a main (an FMU's own script is not one)."""
+    return sorted(p for p in folder.rglob("*.py") if 'if __name__ == "__main__":' in p.read_text())
+
+
+@pytest.mark.slow
+def test_every_example_runs_from_an_empty_folder(release, installed, first_run, tmp_path):
+    """The sdist's examples, with the wheel installed, from an empty folder: they find the FMUs as the CLI does."""
+    sdist, _, _ = release
+    venv, _ = installed
+    cache, _, (status, _, err) = first_run  # the FMUs built into the user's cache once, by that run
+    assert status == 0, err
+    with tarfile.open(sdist) as archive:
+        archive.extractall(tmp_path / "sdist", filter="data")
+    (examples,) = (tmp_path / "sdist").glob("*/examples")
+    scripts = _examples(examples)
+    assert {p.name for p in scripts} >= {"simulate_bicycle.py", "make_system.py", "fmpy_loop_with_fall.py"}
+    for script in scripts:
+        work = _empty(tmp_path / "runs" / script.stem)
+        done = subprocess.run([str(venv / "bin" / "python"), str(script)], cwd=work, capture_output=True,
+                              text=True, env=_environment_for(venv, cache), timeout=600, check=False)
+        assert done.returncode == 0, f"{script.name}:\n{done.stderr}"
+        assert "Traceback" not in done.stderr and "not available" not in done.stderr, done.stderr
+        assert "building the FMUs" not in done.stderr, "found in the user's cache, where the CLI built them"
+        assert list(work.iterdir()), f"{script.name} wrote nothing"
+    # the system of one's own that make_system.py wrote rides from another empty folder
+    elsewhere = _empty(tmp_path / "elsewhere")
+    status, out, err = _done(_cosim(venv, "run", str(tmp_path / "runs" / "make_system" / "my-ride.toml"),
+                                    "--out", "results", cwd=elsewhere, cache=cache))
+    assert status == 0, err
+    assert (elsewhere / "results" / "my-ride.csv").is_file()
 
 
 def _without_build_stamp(page: bytes) -> list[bytes]:
