@@ -4,7 +4,10 @@
 PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
-STAMP := $(VENV)/.installed
+# what is installed, each once (again only when pyproject.toml changes): the demo needs the runtime
+# dependencies only; the tests also the dev extras (sympy, ruff, libcosimpy, playwright, ...)
+STAMP := $(VENV)/.installed-runtime
+DEV_STAMP := $(VENV)/.installed-dev
 
 .PHONY: demo test quick-test fmus clean cross-check examples images browser
 
@@ -13,10 +16,14 @@ RIDER_KERNEL := fmu_src/rider/native/_rider_kernel.so
 LOOP := cosim/native/_loop.so
 
 $(STAMP): pyproject.toml
-	$(PYTHON) -m venv $(VENV)
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e ".[dev]"
+	$(PY) -m pip install --quiet -e .
 	touch $(STAMP)
+
+$(DEV_STAMP): $(STAMP)
+	$(PY) -m pip install --quiet -e ".[dev]"
+	touch $(DEV_STAMP)
 
 # the native kernels of the physics package and of the rider's control law (the system C compiler)
 $(KERNEL): $(STAMP) $(wildcard fmu_src/bicycle/native/*.c fmu_src/bicycle/native/*.h)
@@ -40,11 +47,11 @@ browser:
 	    >/dev/null 2>&1 || echo "(chromium could not be installed: the browser tests will skip)"; }
 
 # each test file on one of 2 processes (pytest-xdist): module fixtures are made once
-test: $(STAMP) $(KERNEL) $(RIDER_KERNEL) $(LOOP) browser
+test: $(DEV_STAMP) $(KERNEL) $(RIDER_KERNEL) $(LOOP) browser
 	$(PY) -m pytest -q -n 2 --dist loadfile
 
 # a quicker local run without the slow tests (CI runs everything)
-quick-test: $(STAMP) $(KERNEL) $(RIDER_KERNEL) $(LOOP)
+quick-test: $(DEV_STAMP) $(KERNEL) $(RIDER_KERNEL) $(LOOP)
 	$(PY) -m pytest -q -m "not slow"
 
 # the FMUs as an FMI cross-check submission (modelica/fmi-cross-check layout) in cross-check/;
@@ -66,7 +73,7 @@ clean:
 
 # the README's pictures (docs/images/), drawn as make demo draws them; the run page's screenshots need
 # Debian's chromium (make browser)
-images: $(STAMP) $(KERNEL) $(RIDER_KERNEL) $(LOOP) browser
+images: $(DEV_STAMP) $(KERNEL) $(RIDER_KERNEL) $(LOOP) browser
 	$(PY) build_fmu.py
 	$(PY) docs/scripts/readme_images.py --out docs/images
 	$(PY) docs/scripts/ride_page_screenshots.py --out docs/images

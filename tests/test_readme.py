@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import re
+import shutil
+import subprocess
 import sys
 from pathlib import Path
 
@@ -33,3 +35,26 @@ def test_setup_commands():
     assert re.search(r"^make test$", ci, re.M)
     makefile = (ROOT / "Makefile").read_text()
     assert re.search(r"^demo:", makefile, re.M) and re.search(r"^test:", makefile, re.M)
+
+
+def _dry_run(folder, target):
+    done = subprocess.run(["make", "-n", target], cwd=folder, capture_output=True, text=True, timeout=60, check=True)
+    return [line for line in done.stdout.splitlines() if "pip install" in line]
+
+
+def test_make_demo_installs_the_runtime_dependencies_once_and_test_the_dev_extras(tmp_path):
+    shutil.copy(ROOT / "Makefile", tmp_path / "Makefile")
+    for name in ("pyproject.toml", "cosim/native/loop.c"):  # what the install and kernel rules depend on
+        (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / name).write_text("")
+    for folder in (".venv", "fmu_src/bicycle/native", "fmu_src/rider/native"):  # where make -t touches
+        (tmp_path / folder).mkdir(parents=True, exist_ok=True)
+    installs = _dry_run(tmp_path, "demo")
+    assert installs and not [line for line in installs if "[" in line], "no extras for the demo"
+    assert [line for line in _dry_run(tmp_path, "test") if "[dev]" in line], "the tests' dev extras"
+    # what those installs leave: the demo's install is done, the tests' not yet
+    subprocess.run(["make", "-t", "demo"], cwd=tmp_path, capture_output=True, check=True, timeout=60)
+    assert _dry_run(tmp_path, "demo") == [], "a later make demo installs nothing"
+    assert [line for line in _dry_run(tmp_path, "quick-test") if "[dev]" in line]
+    subprocess.run(["make", "-t", "quick-test"], cwd=tmp_path, capture_output=True, check=True, timeout=60)
+    assert _dry_run(tmp_path, "test") == _dry_run(tmp_path, "demo") == []
