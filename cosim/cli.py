@@ -106,6 +106,9 @@ def create_command_parser(parser: argparse.ArgumentParser) -> None:
                           "(repeatable; before --set)")
     run.add_argument("--dist", dest="dist", help="folder of the built FMUs, which must then hold the system "
                      "(default: ./dist if there, else a per-user cache, built into once)")
+    run.add_argument("--quiet", dest="quiet", action="store_true",
+                     help="print no warnings and no progress on stderr (the summary keeps the warnings; "
+                          "errors are always printed)")
     sub.add_parser("list", help="list the bundled scenarios and sweeps")
     sweep = sub.add_parser("sweep", help="run many cases of a scenario on Dask: a table, a map",
                            epilog=EXIT_STATUSES, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -125,6 +128,8 @@ def create_command_parser(parser: argparse.ArgumentParser) -> None:
                             "without a row")
     sweep.add_argument("--ssp", dest="ssp", help="system package (default: the scenario's, found as for run)")
     sweep.add_argument("--dist", dest="dist", help="folder of the built FMUs (as for run)")
+    sweep.add_argument("--quiet", dest="quiet", action="store_true",
+                       help="print no progress on stderr (errors are always printed)")
     build = sub.add_parser("build", help="build the FMUs and the system package "
                            "(what python build_fmu.py builds in a checkout)")
     build.add_argument("--dist", dest="dist", default="dist", help="output folder (default: dist)")
@@ -168,11 +173,17 @@ class _OutputError(CosimError):
         super().__init__(f"cannot write to the standard output ({err.strerror or err})")
 
 
+def _note(line: str) -> None:
+    """One line of what a run tells as it goes (a warning, a picture being drawn) on stderr."""
+    print(line, file=sys.stderr, flush=True)
+
+
 def _sweep(args: dict[str, Any]) -> int:
     from .run import run_sweep
 
+    quiet = args.pop("quiet", False)
     with _Interrupts() as interrupts:
-        rows, files = run_sweep(**args, progress=_case_progress(), stop=interrupts.reason)
+        rows, files = run_sweep(**args, progress=None if quiet else _case_progress(), stop=interrupts.reason)
     failed = sum(r["status"] not in ("completed", "terminated") for r in rows)
     fell = sum(bool(r.get("fell")) for r in rows)
     if interrupts.received is not None:
@@ -251,13 +262,15 @@ def _error(err: CosimError) -> int:
 def _run(args: dict[str, Any]) -> int:
     from .painter import Painter
 
+    quiet = args.pop("quiet", False)
     painter = Painter() if args.get("plot", True) else None  # before the imports below: it imports matplotlib
     try:
         from .run import run_scenario
 
         with _Interrupts() as interrupts:
-            result, files = run_scenario(**args, progress=_progress(), stop=interrupts.reason,
-                                         painter=painter)
+            result, files = run_scenario(**args, progress=None if quiet else _progress(),
+                                         stop=interrupts.reason, painter=painter,
+                                         notes=None if quiet else _note)
     finally:
         if painter is not None:
             painter.close()

@@ -48,9 +48,12 @@ class Painter:
         self._conn = Connection(ours.detach())
         self._ended = False  # it said it has drawn everything, and leaves
 
-    def draw(self, result: Any, jobs: list[tuple[str, Path, str]],
+    def draw(self, result: Any, jobs: list[tuple[str, Path, dict[str, Any]]],
              stop: Callable[[], Any] | None = None) -> dict[str, Path]:
-        """The pictures ``(key, path, title)`` of ``result``, those drawn by key (at a stop: ``Stopped``)."""
+        """The pictures ``(key, path, options)`` of ``result``, by key (at a stop: ``Stopped``).
+
+        ``options`` are the drawing function's keywords (``title``, ``roles``, ``units``).
+        """
         from . import plots
 
         drawn: dict[str, Path] = {}
@@ -83,14 +86,14 @@ class Painter:
             from .errors import ResultsError
 
             raise ResultsError(failure[1]) if failure[0] == "ResultsError" else RuntimeError(failure[1])
-        for key, path, title in jobs:
+        for key, path, options in jobs:
             if key not in drawn:
                 if stop is not None and stop():
                     raise plots.Stopped
-                drawn[key] = plots._DRAW[key](result, path, title)  # noqa: SLF001 - the same pictures
+                drawn[key] = plots._DRAW[key](result, path, **options)  # noqa: SLF001 - the same pictures
         return drawn
 
-    def _kill(self, jobs: list[tuple[str, Path, str]], drawn: dict[str, Path]) -> None:
+    def _kill(self, jobs: list[tuple[str, Path, dict[str, Any]]], drawn: dict[str, Path]) -> None:
         """End the painter's group; remove the partial files of the pictures it had not finished."""
         import signal
 

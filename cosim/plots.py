@@ -15,7 +15,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .caption import DESCRIPTION_LINES, Caption, wrap
 from .results import write_whole
+from .roles import roles as find_roles
 
 if TYPE_CHECKING:
     import matplotlib.pyplot as plt
@@ -67,8 +69,8 @@ def save(fig: Any, path: Path, dpi: float) -> Path:
     return path
 
 
-def _get(result: RunResult, column: str) -> np.ndarray | None:
-    return result.series(column) if column in result.columns else None
+def _get(result: RunResult, column: str | None) -> np.ndarray | None:
+    return result.series(column) if column is not None and column in result.columns else None
 
 
 def _mark_fall(ax: plt.Axes, result: RunResult) -> None:
@@ -76,27 +78,52 @@ def _mark_fall(ax: plt.Axes, result: RunResult) -> None:
         ax.axvline(result.fall_time, color="tab:red", linestyle=":", label="fall")
 
 
-TITLE_LENGTH = 100  # characters of a plot title; a scenario's description may be any length
+TITLE_SIZE = 10.0  # points, of a picture's title
 
 
-def _title(text: str) -> str:
-    """One line of at most TITLE_LENGTH characters."""
-    line = " ".join(text.split())
-    return line if len(line) <= TITLE_LENGTH else line[:TITLE_LENGTH - 1] + "\u2026"
+def _title(title: str | Caption, width_inches: float, size: float = TITLE_SIZE) -> str:
+    """A title wrapped to a picture ``width_inches`` wide at ``size`` points: every word kept.
+
+    A :class:`~cosim.caption.Caption` gives the scenario and its description, then what ran (speed,
+    parameter set, values set).  A character of DejaVu Sans is at most about 0.62 of the size wide
+    on average over a line of text; the lines are made to fit at that.
+    """
+    width = max(20, int(width_inches * 72 / (0.62 * size)))
+    return title.wrapped(width) if isinstance(title, Caption) else wrap(title, width, DESCRIPTION_LINES)
 
 
-def plot_time_histories(result: RunResult, path: Path, title: str = "") -> Path:
-    """Roll, steer, speed and torques against time; returns ``path``."""
+def _lines(text: str) -> int:
+    return text.count("\n") + 1
+
+
+def _unit(units: dict[str, str] | None, column: str | None, default: str) -> str:
+    """A column's unit as the FMU declares it (``N.m`` shown ``N m``), else ``default``."""
+    unit = (units or {}).get(column or "", default)
+    return unit.replace(".", " ")
+
+
+def plot_time_histories(result: RunResult, path: Path, title: str | Caption = "",
+                        roles: dict[str, str] | None = None, units: dict[str, str] | None = None) -> Path:
+    """Roll, steer, speed and torques against time; returns ``path``.
+
+    ``roles``: the columns of the controller's outputs (:func:`cosim.roles.roles`; None: found by
+    their names among the recorded columns); ``units``: ``component.variable`` -> unit.
+    """
     t = result.t
+    roles = roles if roles is not None else find_roles(result.columns)
+    steer, drive = roles.get("steer_torque"), roles.get("drive_torque")
     panels = [
-        ("roll [rad]", [("bicycle.roll", "roll"), ("rider.rollReference", "roll reference")]),
-        ("steer [rad]", [("bicycle.steer", "steer")]),
-        ("speed [m/s]", [("bicycle.speed", "speed")]),
-        ("torque [N m]", [("rider.steerTorque", "steer torque"), ("rider.driveTorque", "drive torque")]),
+        ("roll", _unit(units, "bicycle.roll", "rad"),
+         [("bicycle.roll", "roll"), (roles.get("roll_reference"), "roll reference")]),
+        ("steer", _unit(units, "bicycle.steer", "rad"), [("bicycle.steer", "steer")]),
+        ("speed", _unit(units, "bicycle.speed", "m/s"), [("bicycle.speed", "speed")]),
+        ("torque", _unit(units, steer or drive, "N.m"),
+         [(steer, f"steer torque ({steer})"), (drive, f"drive torque ({drive})")]),
     ]
     plt = pyplot()
-    fig, axes = plt.subplots(len(panels), 1, figsize=(8, 9), sharex=True)
-    for ax, (label, curves) in zip(axes, panels):
+    width, height = 8.0, 9.0
+    fig, axes = plt.subplots(len(panels), 1, figsize=(width, height), sharex=True)
+    for ax, (quantity, unit, curves) in zip(axes, panels):
         drawn = False
         for column, name in curves:
             y = _get(result, column)
@@ -106,52 +133,115 @@ def plot_time_histories(result: RunResult, path: Path, title: str = "") -> Path:
         if not drawn:
             ax.text(0.5, 0.5, "not in this run", transform=ax.transAxes, ha="center", color="grey")
         _mark_fall(ax, result)
-        ax.set_ylabel(label)
+        ax.set_ylabel(f"{quantity} [{unit}]")
         ax.grid(alpha=0.3)
         if drawn:
             ax.legend(loc="upper right", fontsize="small")
     axes[-1].set_xlabel("time [s]")
-    fig.suptitle(_title(title or result.name))
-    fig.subplots_adjust(left=0.1, right=0.97, bottom=0.06, top=0.94, hspace=0.12)  # tight_layout's, fixed
+    text = _title(title or result.name, width)
+    # the title's lines above the panels: fixed margins (tight_layout's), the top one made for the title
+    top = 1.0 - (0.12 + _lines(text) * TITLE_SIZE * 1.3 / 72) / height
+    fig.suptitle(text, fontsize=TITLE_SIZE, y=1.0 - 0.06 / height, va="top")
+    fig.subplots_adjust(left=0.1, right=0.97, bottom=0.06, top=top, hspace=0.12)
     path.parent.mkdir(parents=True, exist_ok=True)
     save(fig, path, dpi=110)
     plt.close(fig)
     return path
 
 
-def plot_path(result: RunResult, path: Path, title: str = "") -> Path:
-    """Top view: rear and front contact tracks and the rider's reference path."""
+def _frame(xs: list[np.ndarray], ys: list[np.ndarray], aspect: float | None = None
+           ) -> tuple[tuple[float, float], tuple[float, float]]:
+    """Limits that hold every point with a margin (and have ``aspect``, height / width, at equal scales)."""
+    x = np.concatenate([v[np.isfinite(v)] for v in xs]) if xs else np.zeros(1)
+    y = np.concatenate([v[np.isfinite(v)] for v in ys]) if ys else np.zeros(1)
+    x, y = (x, y) if len(x) and len(y) else (np.zeros(1), np.zeros(1))
+    margin = 0.05 * max(np.ptp(x), np.ptp(y)) + 0.5  # m
+    x0, x1 = x.min() - margin, x.max() + margin
+    y0, y1 = y.min() - margin, y.max() + margin
+    if aspect is None:
+        return (x0, x1), (y0, y1)
+    if (y1 - y0) < aspect * (x1 - x0):  # widen the short side about its middle
+        mid, half = (y0 + y1) / 2, aspect * (x1 - x0) / 2
+        y0, y1 = mid - half, mid + half
+    else:
+        mid, half = (x0 + x1) / 2, (y1 - y0) / aspect / 2
+        x0, x1 = mid - half, mid + half
+    return (x0, x1), (y0, y1)
+
+
+def plot_path(result: RunResult, path: Path, title: str | Caption = "",
+              roles: dict[str, str] | None = None, units: dict[str, str] | None = None) -> Path:
+    """Top view: rear and front contact tracks and the rider's reference path, at equal scales.
+
+    The picture's height follows the path: a lane change 50 m long and 3.5 m wide is a wide, low
+    picture (the plot at least 1.6 in high), a fall's curve a squarer one.
+    """
+    del units  # the top view is in metres
+    roles = roles if roles is not None else find_roles(result.columns)
+    ref_x, ref_y = _get(result, roles.get("path_x")), _get(result, roles.get("path_y"))
+    x, y = _get(result, "bicycle.x"), _get(result, "bicycle.y")
+    fx, fy = _get(result, "bicycle.frontContactX"), _get(result, "bicycle.frontContactY")
+    pairs = [(a, b) for a, b in ((ref_x, ref_y), (x, y), (fx, fy)) if a is not None and b is not None]
+    xs, ys = [a for a, _ in pairs], [b for _, b in pairs]
+    width, left, right = 8.0, 0.8, 0.2  # in
+    plot_width = width - left - right
+    probe_x, probe_y = _frame(xs, ys)  # the data's own extent with margins
+    natural = plot_width * (probe_y[1] - probe_y[0]) / (probe_x[1] - probe_x[0])
+    plot_height = min(max(natural, 1.6), 5.0)
+    xlim, ylim = _frame(xs, ys, plot_height / plot_width)
+    text = _title(title or f"{result.name}: top view", width)
+    head = 0.15 + _lines(text) * TITLE_SIZE * 1.3 / 72  # in, the title
+    foot = 0.95  # in, the x label and the legend below it
+    height = head + plot_height + foot
     plt = pyplot()
-    fig, ax = plt.subplots(figsize=(8, 6))
-    ref_x, ref_y = _get(result, "rider.pathX"), _get(result, "rider.pathY")
+    fig = plt.figure(figsize=(width, height))
+    ax = fig.add_axes((left / width, foot / height, plot_width / width, plot_height / height))
     if ref_x is not None and ref_y is not None:
         ax.plot(ref_x, ref_y, color="grey", linestyle="--", linewidth=2, label="reference path")
-    x, y = _get(result, "bicycle.x"), _get(result, "bicycle.y")
     if x is not None and y is not None:
         ax.plot(x, y, color="tab:blue", label="rear contact")
-        ax.plot(x[-1], y[-1], "o", color="tab:red" if result.fell else "tab:blue")
-    fx, fy = _get(result, "bicycle.frontContactX"), _get(result, "bicycle.frontContactY")
+        colour = "tab:red" if result.fell else "tab:blue"
+        end = (f"fell at t = {result.fall_time:.2f} s" if result.fell and result.fall_time is not None
+               else f"end, t = {result.t[-1]:.2f} s")
+        ax.plot(x[-1], y[-1], "o", color=colour, label=end)
     if fx is not None and fy is not None:
         ax.plot(fx, fy, color="tab:orange", linewidth=0.8, label="front contact")
-    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlim(*xlim)
+    ax.set_ylim(*ylim)
+    ax.set_aspect("equal", adjustable="box")
     ax.set_xlabel("X [m]")
     ax.set_ylabel("Y [m] (left)")
     ax.grid(alpha=0.3)
-    ax.legend(loc="upper left", fontsize="small")  # "best" searches every place: a third of the drawing
-    ax.set_title(_title(title or f"{result.name}: top view"))
-    fig.tight_layout()  # (the limits of an equal aspect follow the axes' box: the README's picture)
+    if pairs:  # below the plot, where it hides nothing ("best" searches every place: slow)
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.45 / plot_height), ncol=4, fontsize="small",
+                  frameon=False)
+    fig.suptitle(text, fontsize=TITLE_SIZE, y=1.0 - 0.08 / height, va="top")
     path.parent.mkdir(parents=True, exist_ok=True)
     save(fig, path, dpi=110)
     plt.close(fig)
     return path
 
 
+def frame_count(result: RunResult, fps: int = 15, max_frames: int = 240) -> int:
+    """How many frames :func:`animate` draws of ``result``."""
+    t = result.t
+    duration = max(t[-1] - t[0], 1e-9) if len(t) else 0.0
+    return int(min(max_frames, max(2, duration * fps)))
+
+
+def signed(value: float, digits: int = 1) -> str:
+    """``value`` with its sign, ``digits`` decimals, and no "-0.0" (a value that rounds to zero is +0.0)."""
+    text = f"{value:+.{digits}f}"
+    return text.replace("-", "+") if float(text) == 0.0 else text
+
+
 def animate(result: RunResult, path: Path, fps: int = 15, max_frames: int = 240,
-            stop: Callable[[], Any] | None = None) -> Path:
+            stop: Callable[[], Any] | None = None, roles: dict[str, str] | None = None) -> Path:
     """Animated GIF: the bicycle seen from behind (lean, steer) and from above.
 
     ``stop`` is asked after each frame: a true answer ends the drawing
-    (:class:`Stopped`), and no GIF is written.
+    (:class:`Stopped`), and no GIF is written.  ``roles``: where the
+    rider's reference path is (:func:`cosim.roles.roles`; None: by name).
     """
     t = result.t
     roll, steer = _get(result, "bicycle.roll"), _get(result, "bicycle.steer")
@@ -160,45 +250,66 @@ def animate(result: RunResult, path: Path, fps: int = 15, max_frames: int = 240,
     if roll is None or steer is None or x is None or y is None or fx is None or fy is None:
         msg = "the run did not record the bicycle's pose"
         raise ValueError(msg)
-    duration = max(t[-1] - t[0], 1e-9)
-    n = int(min(max_frames, max(2, duration * fps)))
+    n = frame_count(result, fps, max_frames)
     frames = np.searchsorted(t, np.linspace(t[0], t[-1], n))
     frames = np.clip(frames, 0, len(t) - 1)
 
     plt = pyplot()
-    fig, (back, top) = plt.subplots(1, 2, figsize=(9, 4.5), dpi=100)
-    height = 1.1  # m, drawn height of the rider's shoulders above the contact line
+    roles = roles if roles is not None else find_roles(result.columns)
+    ref_x, ref_y = _get(result, roles.get("path_x")), _get(result, roles.get("path_y"))
+    # the view from behind on the left (3.3 in wide), the view from above on the right, as high as its
+    # path at equal scales (at least 1.6 in, at most as high as the other), the time, roll and steer above
+    width, size = 9.0, 10
+    back_width, bottom, head = 3.3, 0.6, 0.85  # in
+    back_height = back_width * 1.4 / 2.4  # the view's limits below, at equal scales
+    height = bottom + back_height + head
+    fig = plt.figure(figsize=(width, height), dpi=100)
+    back = fig.add_axes((0.75 / width, bottom / height, back_width / width, back_height / height))
+    pairs = [(x, y)] + ([(ref_x, ref_y)] if ref_x is not None and ref_y is not None else [])
+    top_left = 0.75 + back_width + 0.85
+    top_width = width - top_left - 0.25
+    probe_x, probe_y = _frame([a for a, _ in pairs], [b for _, b in pairs])
+    natural = top_width * (probe_y[1] - probe_y[0]) / (probe_x[1] - probe_x[0])
+    top_height = min(max(natural, 1.6), back_height)
+    xlim, ylim = _frame([a for a, _ in pairs], [b for _, b in pairs], top_height / top_width)
+    top = fig.add_axes((top_left / width, (bottom + (back_height - top_height) / 2) / height,
+                        top_width / width, top_height / height))
+    mast = 1.1  # m, drawn height of the rider's shoulders above the contact line
     back.set_xlim(-1.2, 1.2)
     back.set_ylim(-0.05, 1.35)
-    back.set_aspect("equal")
+    back.set_aspect("equal", adjustable="box")
     back.axhline(0.0, color="k", linewidth=1)
-    back.set_title("from behind")
-    back.set_xticks([])
+    back.set_title("from behind: lean, and steer (the bar)", fontsize=size)
+    back.set_xlabel("\u2190 left     lateral [m]     right \u2192", fontsize=size - 1)
+    back.set_ylabel("height [m]", fontsize=size - 1)
     (frame_line,) = back.plot([], [], color="tab:blue", linewidth=4)
     (bar_line,) = back.plot([], [], color="tab:orange", linewidth=3)
-    label = back.text(-1.1, 1.25, "", fontsize=9)
+    label = fig.text(0.5, 1.0 - 0.15 / height, "", fontsize=size + 1, family="monospace", ha="center",
+                     va="top")
     top.plot(x, y, color="lightgrey")
-    ref_x, ref_y = _get(result, "rider.pathX"), _get(result, "rider.pathY")
     if ref_x is not None and ref_y is not None:
-        top.plot(ref_x, ref_y, color="grey", linestyle="--")
-    span = max(np.ptp(x), np.ptp(y), 2.0)
-    top.set_xlim(x.min() - 0.1 * span, x.min() + 1.1 * span)
-    top.set_ylim(y.min() - 0.6 * span, y.min() + 0.6 * span)
+        top.plot(ref_x, ref_y, color="grey", linestyle="--", label="reference path")
+    top.set_xlim(*xlim)
+    top.set_ylim(*ylim)
     top.set_aspect("equal", adjustable="box")
-    top.set_title("from above")
+    top.set_title("from above: rear to front contact", fontsize=size)
+    top.set_xlabel("X [m]", fontsize=size - 1)
+    top.set_ylabel("Y [m] (left)", fontsize=size - 1)
+    for ax in (back, top):
+        ax.tick_params(labelsize=size - 2)
     (body,) = top.plot([], [], color="tab:blue", linewidth=3)
     (trace,) = top.plot([], [], color="tab:blue", linewidth=1)
 
     def draw(i: int) -> tuple:
         k = frames[i]
         # from behind: the viewer looks forward, so leaning left (positive roll) goes to the left
-        top_x, top_y = -height * math.sin(roll[k]), height * math.cos(roll[k])
+        top_x, top_y = -mast * math.sin(roll[k]), mast * math.cos(roll[k])
         frame_line.set_data([0.0, top_x], [0.0, top_y])
         half = 0.3 * math.cos(steer[k])
         bar_line.set_data([top_x - half * math.cos(roll[k]), top_x + half * math.cos(roll[k])],
                           [top_y - half * math.sin(roll[k]), top_y + half * math.sin(roll[k])])
-        label.set_text(f"t = {t[k]:5.2f} s   roll {math.degrees(roll[k]):+5.1f} deg   "
-                       f"steer {math.degrees(steer[k]):+5.1f} deg")
+        label.set_text(f"t = {t[k]:5.2f} s    roll {signed(math.degrees(roll[k])):>5} deg    "
+                       f"steer {signed(math.degrees(steer[k])):>5} deg")
         body.set_data([x[k], fx[k]], [y[k], fy[k]])
         trace.set_data(x[: k + 1], y[: k + 1])
         return frame_line, bar_line, label, body, trace
@@ -218,7 +329,7 @@ def animate(result: RunResult, path: Path, fps: int = 15, max_frames: int = 240,
     def frame(i: int) -> Any:
         fig.canvas.restore_region(background)
         for artist in draw(i):
-            artist.axes.draw_artist(artist)
+            fig.draw_artist(artist)
         pixels = bytes(fig.canvas.buffer_rgba())
         return Image.frombuffer("RGBA", size, pixels, "raw", "RGBA", 0, 1).convert("RGB")
 
@@ -287,21 +398,21 @@ def _paint(conn: Any) -> None:
     result = _Recorded(name, times, columns, values, fell, fall_time)
     children = []
 
-    def one(key: str, path: Path, title: str) -> None:
+    def one(key: str, path: Path, options: dict[str, Any]) -> None:
         try:
-            _DRAW[key](result, path, title)
+            _DRAW[key](result, path, **options)
             conn.send(("done", key, str(path), DRAWN[path.name]))
         except Exception as err:  # noqa: BLE001 - told to the run, which raises it there
             conn.send(("failed", key, type(err).__name__, str(err)))
 
-    for i, (key, path, title) in enumerate(jobs):
+    for i, (key, path, options) in enumerate(jobs):
         if i < len(jobs) - 1 and (pid := os.fork()) == 0:  # a child draws this one beside the others
-            one(key, path, title)
+            one(key, path, options)
             os._exit(0)
         elif i < len(jobs) - 1:
             children.append(pid)
         else:
-            one(key, path, title)
+            one(key, path, options)
     for pid in children:
         os.waitpid(pid, 0)
     conn.send(("end",))

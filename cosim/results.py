@@ -286,13 +286,18 @@ def _last(result: RunResult, column: str) -> float | None:
     return float(result.series(column)[-1]) if column in result.columns and result.rows else None
 
 
-def summary(result: RunResult, description: str = "") -> dict[str, Any]:
-    """The run in a few numbers: did it fall, how far did it lean, where did it end."""
+def summary(result: RunResult, description: str = "", ran: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The run in a few numbers: did it fall, how far did it lean, where did it end.
+
+    ``ran``: what the run did, beside the scenario's description (:meth:`cosim.caption.Caption.as_dict`:
+    its start speed, parameter set and the values set), kept as ``ran``.
+    """
     roll = result.series("bicycle.roll") if "bicycle.roll" in result.columns else None
     max_roll = float(abs(roll).max()) if roll is not None and len(roll) else None
     data: dict[str, Any] = {
         "scenario": result.name,
         "description": description,
+        **({"ran": ran} if ran is not None else {}),
         "algorithm": result.algorithm,
         "step": result.step,
         "start_time": result.times[0] if result.times else None,
@@ -314,8 +319,9 @@ def summary(result: RunResult, description: str = "") -> dict[str, Any]:
     return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in data.items()}
 
 
-def write_summary(result: RunResult, path: Path, description: str = "") -> Path:
+def write_summary(result: RunResult, path: Path, description: str = "",
+                  ran: dict[str, Any] | None = None) -> Path:
     """Write :func:`summary` as JSON, whole or not at all (:func:`write_whole`); returns ``path``."""
-    text = json.dumps(summary(result, description), indent=2) + "\n"
+    text = json.dumps(summary(result, description, ran), indent=2) + "\n"
     path.parent.mkdir(parents=True, exist_ok=True)
     return write_text_whole(path, text)

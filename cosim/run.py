@@ -11,8 +11,10 @@ from pathlib import Path
 from typing import Any
 
 from . import plots, results
+from .caption import Caption, caption
 from .errors import CosimError, ResultsError
 from .master import Connection, RunResult, prepare, simulate
+from .roles import roles
 from .scenario import load_scenario
 from .workdir import run_folder
 
@@ -126,6 +128,7 @@ def run_scenario(scenario: str, *, stop_time: float | None = None, step: float |
                  parameters: Sequence[str] | None = None, plot: bool = True, html: bool = False,
                  progress: Callable[[float], None] | None = None,
                  stop: Callable[[], str | None] | None = None, painter: Any = None,
+                 notes: Callable[[str], None] | None = None,
                  ) -> tuple[RunResult, Outputs]:
     """Run one scenario and write its results.
 
@@ -171,6 +174,11 @@ def run_scenario(scenario: str, *, stop_time: float | None = None, step: float |
         written (the command line's ``stop`` answers each signal once, so a
         run interrupted while stepping still draws what ran, and a further
         signal stops that).
+    notes : callable, optional
+        Called with each line worth telling while the run goes: each warning
+        the FMUs logged (``warning: bicycle: ...``, once each; the summary
+        keeps them too) and that the animation is being drawn (the command
+        line prints them on stderr, unless ``--quiet``).
 
     Returns
     -------
@@ -207,20 +215,25 @@ def run_scenario(scenario: str, *, stop_time: float | None = None, step: float |
                            system.parameters, stop_time=stop_time, step=step, algorithm=algorithm,
                            overrides=overrides, without=tuple(without or ()), parameter_files=files_given)
             page = _page_setup(sc, plan, files_given, overrides, without) if html else None
+            ran = caption(sc, plan, system.parameters, files_given, overrides)
             held.enter_context(results.hold(folder))
             stream = results.CsvStream(folder / f"{sc.name}.csv")
             try:
                 result = simulate(plan, progress=progress, stop=stop, sink=stream, work_dir=work)
             except CosimError as err:
                 partial = getattr(err, "result", None)
+                if partial is not None:
+                    _tell_warnings(partial, notes)
                 if partial is not None and partial.rows:
-                    _summary_after(err, partial, summary_path, sc.description)
+                    _summary_after(err, partial, summary_path, sc.description, ran)
                 raise
             finally:
                 stream.close()
-        summary = results.write_summary(result, summary_path, sc.description)
+        _tell_warnings(result, notes)
+        summary = results.write_summary(result, summary_path, sc.description, ran=ran.as_dict())
+        looks = {"title": ran, "roles": roles(result.columns, plan.connections), "units": _plan_units(plan)}
         pictures = _pictures(result, folder, sc, plot=plot, animate=animate, page=page, stop=stop,
-                             painter=painter)
+                             painter=painter, looks=looks, notes=notes)
     return result, Outputs(csv=stream.path, summary=summary, **pictures)
 
 
@@ -232,10 +245,27 @@ def _check_names(folder: Path, name: str, suffixes: list[str]) -> None:
         raise CosimError(msg)
 
 
-def _summary_after(err: CosimError, partial: RunResult, path: Path, description: str) -> None:
+def _tell_warnings(result: RunResult, notes: Callable[[str], None] | None) -> None:
+    """Each warning the run's FMUs logged, once, as one line ``warning: component: text`` to ``notes``."""
+    if notes is None:
+        return
+    for line in dict.fromkeys(f"warning: {component}: {' '.join(text.split())}"
+                              for component, status, text in result.log if status == "warning"):
+        notes(line)
+
+
+def _plan_units(plan: Any) -> dict[str, str]:
+    """``component.variable`` -> unit of the plan's FMUs (their model descriptions, read already)."""
+    from .sweep import units_of
+
+    return units_of(plan.models)
+
+
+def _summary_after(err: CosimError, partial: RunResult, path: Path, description: str,
+                   ran: Caption | None = None) -> None:
     """The summary of a failed run's results so far, and what became of it added to ``err``'s line."""
     try:
-        results.write_summary(partial, path, description)
+        results.write_summary(partial, path, description, ran=ran.as_dict() if ran is not None else None)
     except ResultsError as failed:
         err.also(str(failed))
     else:
@@ -245,35 +275,41 @@ def _summary_after(err: CosimError, partial: RunResult, path: Path, description:
 
 def _pictures(result: RunResult, folder: Path, sc: Any, *, plot: bool, animate: bool,
               page: tuple[Any, Any] | None, stop: Callable[[], str | None] | None,
-              painter: Any = None) -> dict[str, Path | None]:
+              painter: Any = None, looks: dict[str, Any] | None = None,
+              notes: Callable[[str], None] | None = None) -> dict[str, Path | None]:
     """The pictures of a run that recorded something, each whole; those not drawn (a stop, no rows) None.
 
     The two PNGs are drawn by ``painter`` (:class:`cosim.plots.Painter`) where there is one, side by
     side; then the page (``page``: the bicycle's parameters and the page's header, :func:`_page_setup`,
-    or None for no page) and the GIF here, after them.
+    or None for no page) and the GIF here, after them.  ``looks``: the PNGs' keywords (``title``: the
+    :class:`~cosim.caption.Caption`, ``roles``, ``units``; None: the scenario's description).
     """
-    name, title = sc.name, sc.description
+    name = sc.name
+    looks = looks or {"title": sc.description}
     drawn: dict[str, Path | None] = dict.fromkeys(("time_histories", "top_view", "animation", "page"))
     if not result.rows or (stop is not None and stop()):
         return drawn
     try:
         if plot:
-            jobs = [("time_histories", folder / f"{name}_time.png", title),
-                    ("top_view", folder / f"{name}_path.png", title)]
+            jobs = [("time_histories", folder / f"{name}_time.png", looks),
+                    ("top_view", folder / f"{name}_path.png", looks)]
             if painter is not None:
                 drawn.update(painter.draw(result, jobs, stop))
             else:
-                for key, path, text in jobs:
+                for key, path, options in jobs:
                     if stop is not None and stop():
                         return drawn
-                    drawn[key] = plots.plot_time_histories(result, path, text) if key == "time_histories" \
-                        else plots.plot_path(result, path, text)
+                    drawn[key] = plots.plot_time_histories(result, path, **options) \
+                        if key == "time_histories" else plots.plot_path(result, path, **options)
         if page is not None and not (stop is not None and stop()):
             from . import ride_page
 
             drawn["page"] = ride_page.write_page(result, folder / f"{name}.html", page[0], page[1])
         if animate and not (stop is not None and stop()):
-            drawn["animation"] = plots.animate(result, folder / f"{name}.gif", stop=stop)
+            if notes is not None:
+                notes(f"drawing the animation ({plots.frame_count(result)} frames) ...")
+            drawn["animation"] = plots.animate(result, folder / f"{name}.gif", stop=stop,
+                                               roles=looks.get("roles"))
     except plots.Stopped:
         pass
     return drawn

@@ -55,7 +55,7 @@ import shlex
 import shutil
 import time
 import tomllib
-from collections.abc import Callable, Container, Iterator
+from collections.abc import Callable, Container, Iterator, Sequence
 from dataclasses import dataclass, field
 from decimal import Decimal
 from pathlib import Path
@@ -66,6 +66,7 @@ import numpy as np
 from .errors import CosimError, ScenarioError, shown
 from .master import Connection, RunResult, prepare, simulate
 from .pool import Pool
+from .roles import roles
 from .scenario import Scenario, load_scenario
 from .workdir import new_folder, remove_stale
 
@@ -308,8 +309,14 @@ def _column(result: RunResult, name: str) -> np.ndarray | None:
     return result.series(name) if name in result.columns and result.n_rows else None
 
 
-def case_metrics(result: RunResult) -> dict[str, Any]:
-    """The numbers a sweep reports of one run (None where they do not apply)."""
+def case_metrics(result: RunResult, connections: Sequence[Connection] = ()) -> dict[str, Any]:
+    """The numbers a sweep reports of one run (None where they do not apply).
+
+    The controller's steer torque and lateral error are found by what drives the bicycle
+    (:func:`cosim.roles.roles`: the output connected to its ``steerTorque``), whatever the
+    controller's component is called.
+    """
+    found = roles(result.columns, connections)
     roll = _column(result, "bicycle.roll")
     out: dict[str, Any] = dict.fromkeys(METRICS)
     out["fell"], out["fall_time"] = result.fell, result.fall_time
@@ -321,10 +328,10 @@ def case_metrics(result: RunResult) -> dict[str, Any]:
         outside = np.nonzero(magnitude > SETTLED * peak)[0]
         if not result.fell and peak > 0.0 and len(outside) and outside[-1] + 1 < len(magnitude):
             out["settling_time"] = float(result.times[outside[-1] + 1] - result.times[0])
-    lateral = _column(result, "rider.lateralError")
+    lateral = _column(result, found["lateral_error"]) if "lateral_error" in found else None
     if lateral is not None:
         out["final_lateral_error"] = float(lateral[-1])
-    torque = _column(result, "rider.steerTorque")
+    torque = _column(result, found["steer_torque"]) if "steer_torque" in found else None
     if torque is not None:
         out["steer_torque_peak"] = float(np.abs(torque).max())
         out["steer_torque_rms"] = float(np.sqrt(np.mean(torque * torque)))
@@ -408,12 +415,12 @@ def _case(sweep: Sweep, case: Case, ssp: bytes, digest: str, keep_series: bool
             row["status"], row["message"] = "error", " ".join(str(err).split())
             if partial is not None:
                 stepping = partial.step_time
-                row |= case_metrics(partial)
+                row |= case_metrics(partial, plan.connections)
                 if keep_series:
                     row["series"] = series_of(partial)
         else:
             stepping = result.step_time
-            row |= case_metrics(result)
+            row |= case_metrics(result, plan.connections)
             row["status"], row["message"] = result.status, result.message
             if keep_series:
                 row["series"] = series_of(result)

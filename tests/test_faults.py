@@ -325,8 +325,10 @@ def test_a_long_description_is_cut_in_the_plots(workdir, tmpdir_env):
                timeout=120)
     assert done.returncode == 0, done.stderr
     assert (workdir / "verbose" / "verbose_time.png").stat().st_size > 1000
-    from cosim.plots import TITLE_LENGTH, _title
-    assert len(_title("lorem ipsum " * 90_000)) == TITLE_LENGTH
+    from cosim.caption import DESCRIPTION_LINES
+    from cosim.plots import _title
+    title = _title("lorem ipsum " * 90_000, 8.0)
+    assert len(title.splitlines()) == DESCRIPTION_LINES and title.endswith("\u2026")
 
 
 def test_a_system_with_no_component_left_is_an_error(workdir, tmpdir_env):

@@ -1,0 +1,271 @@
+"""A run's pictures and summary say what ran (#21): titles, warnings, the controller by its connections.
+
+The figures are inspected as matplotlib objects (their texts, limits, artists), never as pixels: the
+drawing functions are run here with ``cosim.plots.save`` replaced by one that keeps the figure.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+import sys
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import run_cli as cli
+
+from cosim import plots
+from cosim.master import Connection, RunResult
+from cosim.roles import roles
+
+pytestmark = pytest.mark.integration
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLES = ROOT / "examples"
+
+
+@pytest.fixture
+def figures(monkeypatch):
+    """Every figure the pictures save, by file name (drawn in this process: no painter)."""
+    kept = {}
+
+    def keep(fig, path, dpi):  # noqa: ANN001, ANN202, ARG001
+        fig.canvas.draw()
+        kept[Path(path).name] = fig
+        return path
+
+    monkeypatch.setattr(plots, "save", keep)
+    monkeypatch.setattr(plots.pyplot(), "close", lambda fig: None)
+
+    class HerePainter:  # draws in this process, so that the figures can be kept
+        def draw(self, result, jobs, stop=None):  # noqa: ANN001, ANN202, ARG002
+            return {key: plots._DRAW[key](result, path, **options) for key, path, options in jobs}  # noqa: SLF001
+
+        def close(self) -> None:
+            pass
+
+    import cosim.painter
+    monkeypatch.setattr(cosim.painter, "Painter", HerePainter)
+    return kept
+
+
+def title_of(fig) -> str:  # noqa: ANN001
+    return fig.get_suptitle()
+
+
+def inside(fig, text) -> bool:  # noqa: ANN001
+    """Whether a drawn text lies wholly inside its figure."""
+    box = text.get_window_extent(fig.canvas.get_renderer())
+    whole = fig.bbox
+    return box.x0 >= whole.x0 and box.x1 <= whole.x1 and box.y0 >= whole.y0 and box.y1 <= whole.y1
+
+
+def browser_name() -> str:
+    """The Browser's name as its bundled parameter file describes it (not as the code under test says)."""
+    description = ET.parse(ROOT / "cosim" / "parameters" / "browser.ssv").getroot().get("description")
+    return description.split(":")[1].split(",")[0].strip()  # "Batavus Browser"
+
+
+def test_the_titles_and_summary_name_the_speed_the_parameter_set_and_every_override(system, tmp_path,
+                                                                                     figures):
+    from cosim.run import run_scenario
+    from cosim.scenario import load_scenario
+
+    result, files = run_scenario("lane-change", ssp=system, out=tmp_path, parameters=["browser"],
+                                 set=["bicycle.speed_start=3", "rider.targetSpeed=3"])
+    assert result.series("bicycle.speed")[0] == 3.0
+    description = load_scenario("lane-change").description
+    for name in ("lane-change_time.png", "lane-change_path.png"):
+        fig = figures[name]
+        title = title_of(fig)
+        flat = " ".join(title.split())
+        assert " ".join(description.split()) in flat, "the scenario's description kept, whole"
+        assert re.search(r"\b3(\.0*)? m/s", flat), "the speed the run started at"
+        assert browser_name() in flat
+        assert "bicycle.speed_start = 3" in flat and "rider.targetSpeed = 3" in flat
+        assert "\n" in title and inside(fig, fig._suptitle), "wrapped, inside the picture"  # noqa: SLF001
+    ran = json.loads(files.summary.read_text())["ran"]
+    assert ran["speed_start"] == 3.0
+    assert browser_name() in ran["parameter_set"]
+    assert any("bicycle.speed_start" in o for o in ran["overrides"])
+    assert any("rider.targetSpeed" in o for o in ran["overrides"])
+
+
+def test_a_run_of_the_scenario_as_it_is_names_the_benchmark_and_lists_no_override_of_its_own(system, tmp_path,
+                                                                                            figures):
+    from cosim.run import run_scenario
+
+    run_scenario("lane-change", ssp=system, out=tmp_path, plot=True)
+    title = " ".join(title_of(figures["lane-change_time.png"]).split())
+    assert "Meijaard" in title, "the system's own bicycle: the benchmark"
+    assert "--set" not in title and "Browser" not in title
+
+
+def test_a_long_description_is_wrapped_in_the_titles_never_cut(system, tmp_path, figures):
+    from cosim.run import run_scenario
+
+    words = " ".join(f"word{i}" for i in range(40))  # 40 distinct words, some 280 characters
+    scenario = tmp_path / "wordy.toml"
+    text = (ROOT / "cosim" / "scenarios" / "lane-change.toml").read_text()
+    scenario.write_text(re.sub(r'description = ".*"', f'description = "{words}"', text))
+    run_scenario(str(scenario), ssp=system, out=tmp_path / "out", stop_time=1.0)
+    for name in ("wordy_time.png", "wordy_path.png"):
+        fig = figures[name]
+        title = title_of(fig)
+        assert all(f"word{i}" in title.split() for i in range(40)), "every word there"
+        assert inside(fig, fig._suptitle), "and inside the picture"  # noqa: SLF001
+
+
+def test_a_measured_sets_warning_is_one_line_on_stderr_and_quiet_silences_it(workdir):
+    done = cli("run", "lane-change", "--parameters", "browser", "--stop-time", "2", "--no-plots", "--out", "loud",
+               cwd=workdir)
+    assert done.returncode == 0, done.stderr
+    lines = [line for line in done.stderr.splitlines() if "triangle inequality" in line]
+    assert lines, done.stderr
+    assert all(line.startswith("warning: ") for line in lines)
+    assert len(lines) == len(set(lines)), "each once"
+    summary = json.loads((workdir / "loud" / "lane-change.json").read_text())
+    assert any("triangle inequality" in w for w in summary["warnings"]), "the summary keeps them"
+
+    quiet = cli("run", "lane-change", "--parameters", "browser", "--stop-time", "2", "--no-plots", "--quiet",
+                "--out", "quiet", cwd=workdir)
+    assert quiet.returncode == 0, quiet.stderr
+    assert quiet.stderr == ""
+    summary = json.loads((workdir / "quiet" / "lane-change.json").read_text())
+    assert any("triangle inequality" in w for w in summary["warnings"])
+
+
+def test_quiet_never_silences_an_error(workdir):
+    done = cli("run", "lane-change", "--quiet", "--set", "bicycle.nothing=1", "--out", "bad", cwd=workdir)
+    assert done.returncode == 2
+    assert done.stderr.startswith("error: ") and "nothing" in done.stderr
+    done = cli("sweep", "nonesuch", "--quiet", "--out", "bad", cwd=workdir)
+    assert done.returncode == 2 and done.stderr.startswith("error: ")
+
+
+def test_the_animation_says_it_is_being_drawn_unless_quiet(workdir):
+    done = cli("run", "lane-change", "--stop-time", "1", "--animate", "--no-plots", "--out", "gif", cwd=workdir)
+    assert done.returncode == 0, done.stderr
+    frames = re.findall(r"animation \((\d+) frames\)", done.stderr)
+    assert len(frames) == 1
+    from PIL import Image
+    with Image.open(workdir / "gif" / "lane-change.gif") as gif:
+        assert gif.n_frames == int(frames[0]), "the line tells how many frames there are"
+    quiet = cli("run", "lane-change", "--stop-time", "1", "--animate", "--no-plots", "--quiet", "--out", "gif2",
+                cwd=workdir)
+    assert quiet.returncode == 0 and quiet.stderr == ""
+
+
+# -- the controller found by what it drives ------------------------------------------------------------
+def recorded(columns: dict[str, np.ndarray], t: np.ndarray) -> RunResult:
+    values = np.column_stack([columns[c] for c in columns])
+    return RunResult(name="mine", algorithm="gauss-seidel", step=float(t[1] - t[0]), times=list(t),
+                     columns=list(columns), blocks=[values])
+
+
+def one_ride(controller: str, n: int = 200) -> tuple[RunResult, list[Connection]]:
+    t = np.linspace(0.0, 2.0, n)
+    columns = {"bicycle.roll": 0.01 * np.sin(t), "bicycle.steer": 0.02 * np.sin(t),
+               "bicycle.speed": np.full(n, 4.0), "bicycle.x": 4.0 * t, "bicycle.y": 0.1 * t,
+               "bicycle.frontContactX": 4.0 * t + 1.0, "bicycle.frontContactY": 0.1 * t,
+               f"{controller}.out1": 0.5 * np.cos(t), f"{controller}.out2": np.full(n, 0.1)}
+    connections = [Connection(controller, "out1", "bicycle", "steerTorque"),
+                   Connection(controller, "out2", "bicycle", "driveTorque"),
+                   Connection("bicycle", "roll", controller, "roll")]
+    return recorded(columns, t), connections
+
+
+def test_the_controllers_torques_are_the_outputs_that_drive_the_bicycles_inputs():
+    result, connections = one_ride("controller")
+    found = roles(result.columns, connections)
+    assert found["steer_torque"] == "controller.out1"
+    assert found["drive_torque"] == "controller.out2"
+    assert roles(["bicycle.roll", "pilot.steerTorque"]) == {"steer_torque": "pilot.steerTorque"}, "by name"
+
+
+def test_the_torque_panel_draws_a_controller_of_another_name(tmp_path, figures):
+    result, connections = one_ride("controller")
+    plots.plot_time_histories(result, tmp_path / "mine_time.png", "mine",
+                              roles=roles(result.columns, connections))
+    torque = figures["mine_time.png"].axes[-1]
+    texts = [t.get_text() for t in torque.texts]
+    assert "not in this run" not in texts
+    drawn = {tuple(np.round(line.get_ydata()[:3], 12)) for line in torque.get_lines()}
+    assert tuple(np.round(result.series("controller.out1")[:3], 12)) in drawn
+    assert tuple(np.round(result.series("controller.out2")[:3], 12)) in drawn
+
+
+def test_a_controller_of_ones_own_gets_its_torque_panel_in_the_runs_picture(fmus, tmp_path, figures):
+    from cosim.run import run_scenario
+
+    subprocess.run([sys.executable, str(EXAMPLES / "own_controller" / "make_system.py"), "--bicycle",
+                    str(fmus["Bicycle"]), "--out", str(tmp_path / "mine")], cwd=tmp_path, check=True,
+                   capture_output=True, timeout=300)
+    result, _ = run_scenario(str(tmp_path / "mine" / "my-ride.toml"), out=tmp_path / "results",
+                             stop_time=2.0)
+    assert "controller.steerTorque" in result.columns and not any(c.startswith("rider.") for c in result.columns)
+    torque = figures["my-ride_time.png"].axes[-1]
+    assert "not in this run" not in [t.get_text() for t in torque.texts]
+    steer = result.series("controller.steerTorque")
+    assert any(np.array_equal(line.get_ydata(), steer) for line in torque.get_lines())
+
+
+def test_sweep_metrics_find_the_controller_by_its_connections():
+    from cosim.sweep import case_metrics
+
+    result, connections = one_ride("controller")
+    metrics = case_metrics(result, connections)
+    torque = result.series("controller.out1")
+    assert metrics["steer_torque_peak"] == pytest.approx(np.abs(torque).max(), rel=1e-12)
+    assert metrics["steer_torque_rms"] == pytest.approx(np.sqrt(np.mean(torque**2)), rel=1e-12)
+
+
+# -- the top view and the animation ---------------------------------------------------------------------
+def lane_change(n: int = 500) -> RunResult:
+    t = np.linspace(0.0, 10.0, n)
+    y = 3.5 / (1.0 + np.exp(-(t - 4.0) * 2.0))
+    columns = {"bicycle.roll": 0.05 * np.sin(t) - 1e-4, "bicycle.steer": np.full(n, -1e-4),
+               "bicycle.speed": np.full(n, 5.0), "bicycle.x": 5.0 * t, "bicycle.y": y,
+               "bicycle.frontContactX": 5.0 * t + 1.0, "bicycle.frontContactY": y,
+               "rider.pathX": 5.0 * t, "rider.pathY": y}
+    return recorded(columns, t)
+
+
+def test_the_top_view_frames_the_path_at_equal_scales_with_its_end_in_the_legend(tmp_path, figures):
+    result = lane_change()
+    plots.plot_path(result, tmp_path / "lc_path.png", "a lane change")
+    ax = figures["lc_path.png"].axes[0]
+    x, y = result.series("bicycle.x"), result.series("bicycle.y")
+    (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+    assert x0 < x.min() and x1 > x.max() and y0 < y.min() and y1 > y.max(), "every point inside"
+    assert x1 - x0 < 1.3 * np.ptp(x), "margins, not a box of another size"
+    assert y1 - y0 < 4.0 * np.ptp(y), "a 3.5 m lane change in at most some 14 m of Y"
+    assert ax.get_aspect() == 1.0
+    legend = ax.get_legend()
+    ends = [h for h in legend.legend_handles if getattr(h, "get_marker", lambda: None)() not in (None, "None")]
+    assert ends, "the end marker is in the legend"
+
+
+def test_the_animation_has_labelled_axes_with_units_and_never_shows_minus_zero(tmp_path, monkeypatch):
+    import matplotlib.text
+
+    shown = []
+    real = matplotlib.text.Text.set_text
+
+    def record(self, text):  # noqa: ANN001, ANN202
+        shown.append(str(text))
+        return real(self, text)
+
+    monkeypatch.setattr(matplotlib.text.Text, "set_text", record)
+    result = lane_change(60)  # steer -1e-4 rad throughout, roll -1e-4 rad at the start
+    plots.animate(result, tmp_path / "lc.gif", fps=5, max_frames=10)
+    drawn = plots.DRAWN["lc.gif"]
+    for ax in drawn["axes"]:
+        assert "[m]" in ax["xlabel"] and "[m]" in ax["ylabel"], ax
+    frames = [text for text in shown if "roll" in text and "steer" in text]
+    assert len(frames) >= 10
+    assert not any(re.search(r"-0\.0\b", text) for text in frames), frames[:3]
+    assert all(re.search(r"steer\s+\+?0\.0 deg", text) for text in frames), frames[:3]
