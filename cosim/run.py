@@ -552,7 +552,7 @@ def run_sweep(sweep: str, *, out: str | Path = "results", scheduler: str | None 
         sweep_report.write_table(sw, rows, table.path)  # in case order
         parquet = sweep_report.write_table_parquet(sw, rows, folder / f"{sw.name}.parquet", units)
         results.write_text_whole(summary, text)
-        picture = sweep_report.plot_sweep(sw, rows, folder / f"{sw.name}.png")
+        picture = sweep_report.plot_sweep(sw, rows, folder / f"{sw.name}.png", units)
         page = None
         if html:
             from . import sweep_page

@@ -33,12 +33,13 @@ from typing import Any
 
 import numpy as np
 
+from .caption import wrap
 from .errors import ResultsError
-from .plots import _title, pyplot, save
+from .plots import pyplot, save
 from .results import CsvLines, LineFile, write_text_whole, write_whole
 from .sweep import METRICS, Sweep
 
-__all__ = ["METRIC_UNITS", "SeriesParts", "TableStream", "columns", "plot_sweep", "read_table_rows",
+__all__ = ["METRIC_UNITS", "SIGNED", "SeriesParts", "TableStream", "columns", "plot_sweep", "read_table_rows",
            "speed_lines", "write_table", "write_table_parquet"]
 
 # the units of the metrics (cosim.sweep.METRICS; fell and recovered are true or false)
@@ -312,50 +313,95 @@ def _speed_lines(ax: Any, vertical: bool) -> None:
             ax.axhline(speed, color="black", linestyle=style, label=text)
 
 
-def plot_sweep(sweep: Sweep, rows: list[dict[str, Any]], path: Path) -> Path | None:
-    """The sweep's picture (None for more than two axes or no rows)."""
+SIGNED = ("final_lateral_error",)  # metrics with a sign: a diverging map about 0
+# the two colours and names of a Boolean metric's map, for false then true
+_TWO = {"fell": (("stayed up", "tab:green"), ("fell", "tab:red")),
+        "recovered": (("did not recover", "tab:red"), ("recovered", "tab:green"))}
+
+
+def label(key: str, units: dict[str, str] | None = None) -> str:
+    """A table column as an axis names it: with its unit (``N.m`` shown ``N m``) where it has one."""
+    unit = METRIC_UNITS.get(key) or (units or {}).get(key)
+    return f"{key} [{unit.replace('.', ' ')}]" if unit else key
+
+
+def plot_sweep(sweep: Sweep, rows: list[dict[str, Any]], path: Path,
+               units: dict[str, str] | None = None) -> Path | None:
+    """The sweep's picture (None for more than two axes or no rows).
+
+    ``units``: ``component.variable`` -> unit (the FMUs' model descriptions), for the axes; the
+    metrics' are :data:`METRIC_UNITS`.  A Boolean metric (``fell``, ``recovered``) is drawn in two
+    colours with a two-entry colour bar, a signed one (:data:`SIGNED`) in a diverging map centred on
+    0, any other in viridis; on the maps of metrics other than ``fell`` the fallen cases are marked x.
+    """
+    from matplotlib.colors import BoundaryNorm, ListedColormap, Normalize
+
     plt = pyplot()
     axes = list(sweep.axes)
     if not rows or len(axes) > 2:
         return None
     metric = sweep.metric
-    fig, ax = plt.subplots(figsize=(8, 5.5))
+    width = 8.0
+    fig, ax = plt.subplots(figsize=(width, 5.5))
     values = _numbers(rows, metric)
+    fell = _numbers(rows, "fell") == 1.0
+    marked = metric != "fell" and bool(fell.any())
     if len(axes) == 1:
         x = _numbers(rows, axes[0])
         ax.plot(x, values, "o-", label=metric)
-        ax.set_xlabel(axes[0])
-        ax.set_ylabel(metric)
+        if marked:
+            ax.plot(x[fell], values[fell], "x", color="black", markersize=9, label="fell")
+        ax.set_xlabel(label(axes[0], units))
+        ax.set_ylabel(label(metric, units))
+        if metric in _TWO:
+            ax.set_yticks([0.0, 1.0], [name for name, _ in _TWO[metric]])
         if metric != "max_abs_roll":
             twin = ax.twinx()
             twin.plot(x, _numbers(rows, "max_abs_roll"), "s--", color="tab:orange", label="max |roll|")
-            twin.set_ylabel("max |roll| [rad]")
+            twin.set_ylabel(label("max_abs_roll"))
         if sweep.lines and axes[0].endswith("speed_start"):
             _speed_lines(ax, vertical=True)
     else:
         x, y = _numbers(rows, axes[0]), _numbers(rows, axes[1])
+        if metric in _TWO:
+            colours: Any = ListedColormap([colour for _, colour in _TWO[metric]])
+            norm: Any = BoundaryNorm([-0.5, 0.5, 1.5], 2)
+        elif metric in SIGNED:
+            reach = float(np.nanmax(np.abs(values))) if np.isfinite(values).any() else 1.0
+            colours, norm = "RdBu_r", Normalize(-(reach or 1.0), reach or 1.0)
+        else:
+            colours, norm = "viridis", None
         gridded = all(v is not None for v in sweep.axes.values())
         if gridded:
             xs, ys = np.unique(x), np.unique(y)
             grid = np.full((len(ys), len(xs)), math.nan)
             for xi, yi, vi in zip(x, y, values):
                 grid[np.searchsorted(ys, yi), np.searchsorted(xs, xi)] = vi
-            colours = "RdYlGn_r" if metric == "fell" else "viridis"
-            mesh = ax.pcolormesh(xs, ys, grid, shading="nearest", cmap=colours)
+            mesh = ax.pcolormesh(xs, ys, grid, shading="nearest", cmap=colours, norm=norm)
+            if len(xs) <= 12:  # the cases' own values at the cells' middles
+                ax.set_xticks(xs, [f"{v:g}" for v in xs])
+            if len(ys) <= 12:
+                ax.set_yticks(ys, [f"{v:g}" for v in ys])
         else:
-            mesh = ax.scatter(x, y, c=values, cmap="viridis")
-        bar = fig.colorbar(mesh, ax=ax)
-        bar.set_label("fell (1) or stayed up (0)" if metric == "fell" else metric)
-        ax.set_xlabel(axes[0])
-        ax.set_ylabel(axes[1])
+            mesh = ax.scatter(x, y, c=values, cmap=colours, norm=norm)
+        if metric in _TWO:
+            bar = fig.colorbar(mesh, ax=ax, ticks=[0.0, 1.0])
+            bar.set_ticklabels([name for name, _ in _TWO[metric]])
+        else:
+            bar = fig.colorbar(mesh, ax=ax)
+        bar.set_label(label(metric, units))
+        if marked:
+            ax.scatter(x[fell], y[fell], marker="x", color="black", s=40, label="fell", zorder=3)
+        ax.set_xlabel(label(axes[0], units))
+        ax.set_ylabel(label(axes[1], units))
         if sweep.lines:
             if axes[0].endswith("speed_start"):
                 _speed_lines(ax, vertical=True)
             elif axes[1].endswith("speed_start"):
                 _speed_lines(ax, vertical=False)
-    if sweep.lines:
+    if sweep.lines or marked:
         ax.legend(loc="upper right", fontsize="small")
-    ax.set_title(_title(sweep.description or sweep.name))
+    ax.set_title(wrap(sweep.description or sweep.name, int(width * 72 / (0.62 * 11))), fontsize=11)
     fig.tight_layout()
     save(fig, path, dpi=110)
     plt.close(fig)

@@ -269,3 +269,116 @@ def test_the_animation_has_labelled_axes_with_units_and_never_shows_minus_zero(t
     assert len(frames) >= 10
     assert not any(re.search(r"-0\.0\b", text) for text in frames), frames[:3]
     assert all(re.search(r"steer\s+\+?0\.0 deg", text) for text in frames), frames[:3]
+
+
+# -- sweep maps -----------------------------------------------------------------------------------------
+@pytest.fixture
+def maps(monkeypatch):
+    """Every figure a sweep's picture saves, by file name."""
+    from cosim import sweep_report
+
+    kept = {}
+
+    def keep(fig, path, dpi):  # noqa: ANN001, ANN202, ARG001
+        fig.canvas.draw()
+        kept[Path(path).name] = fig
+        return path
+
+    monkeypatch.setattr(sweep_report, "save", keep)
+    monkeypatch.setattr(plots.pyplot(), "close", lambda fig: None)
+    return kept
+
+
+def a_sweep(metric: str, description: str = "a grid", random: bool = False):  # noqa: ANN201
+    from cosim.sweep import parse_sweep
+
+    axes = ({"bicycle.speed_start": {"low": 1.0, "high": 6.0}, "bicycle.rollRate_start": {"low": 0.0, "high": 1.0}}
+            if random else {"bicycle.speed_start": {"from": 1.0, "to": 6.0, "num": 6},
+                            "bicycle.rollRate_start": {"from": 0.0, "to": 1.0, "num": 3}})
+    data = {"description": description, "scenario": "slow-balance", "metric": metric, "axes": axes}
+    if random:
+        data["random"] = {"samples": 9, "seed": 1}
+    return parse_sweep(data, "grid", "grid.toml")
+
+
+def some_rows(sweep) -> list[dict]:  # noqa: ANN001
+    rng = np.random.default_rng(3)
+    rows = []
+    for case in sweep.iter_cases():
+        speed = case.values["bicycle.speed_start"]
+        fell = speed < 3.0
+        rows.append({"case": case.index, **case.values, "status": "terminated" if fell else "completed",
+                     "fell": fell, "recovered": not fell and speed > 4.5, "max_abs_roll": float(rng.uniform(0, 1)),
+                     "final_lateral_error": float(rng.uniform(-0.5, 0.2))})
+    return rows
+
+
+UNITS = {"bicycle.speed_start": "m/s", "bicycle.rollRate_start": "rad/s"}
+
+
+@pytest.mark.parametrize("metric", ["fell", "recovered"])
+def test_a_boolean_map_has_two_colours_and_a_two_entry_colour_bar(tmp_path, maps, metric):
+    from cosim.sweep_report import plot_sweep
+
+    sweep = a_sweep(metric)
+    plot_sweep(sweep, some_rows(sweep), tmp_path / "grid.png", UNITS)
+    fig = maps["grid.png"]
+    bar_axes = fig.axes[1]
+    mesh = fig.axes[0].collections[0]
+    assert mesh.cmap.N == 2, "two colours, not a continuous map"
+    assert len(bar_axes.get_yticks()) == 2
+    labels = [t.get_text() for t in bar_axes.get_yticklabels()]
+    assert len(set(labels)) == 2 and all(labels), labels
+    assert mesh.norm(0.0) != mesh.norm(1.0)
+
+
+def test_a_signed_metric_is_drawn_in_a_diverging_map_centred_on_zero(tmp_path, maps):
+    from cosim.sweep_report import plot_sweep
+
+    sweep = a_sweep("final_lateral_error")
+    rows = some_rows(sweep)
+    plot_sweep(sweep, rows, tmp_path / "grid.png", UNITS)
+    mesh = maps["grid.png"].axes[0].collections[0]
+    assert mesh.norm(0.0) == pytest.approx(0.5), "0 in the middle of the map"
+    low, middle, high = mesh.cmap(0.0), mesh.cmap(0.5), mesh.cmap(1.0)
+    assert sum(middle[:3]) > sum(low[:3]) and sum(middle[:3]) > sum(high[:3]), "light in the middle"
+    assert high[0] > low[0] and low[2] > high[2], "two hues at the ends (red and blue)"
+    assert "[m]" in maps["grid.png"].axes[1].get_ylabel()
+
+
+@pytest.mark.parametrize("random", [False, True])
+def test_fallen_cases_are_marked_on_the_map_of_another_metric(tmp_path, maps, random):
+    from cosim.sweep_report import plot_sweep
+
+    sweep = a_sweep("max_abs_roll", random=random)
+    rows = some_rows(sweep)
+    plot_sweep(sweep, rows, tmp_path / "grid.png", UNITS)
+    ax = maps["grid.png"].axes[0]
+    fallen = {(r["bicycle.speed_start"], r["bicycle.rollRate_start"]) for r in rows if r["fell"]}
+    marks = [c for c in ax.collections if len(c.get_offsets()) == len(fallen)
+             and {tuple(p) for p in np.asarray(c.get_offsets())} == fallen]
+    assert marks, "a mark at each fallen case, and only there"
+    assert "fell" in [t.get_text() for t in ax.get_legend().get_texts()]
+
+
+def test_a_maps_axes_and_colour_bar_have_units(tmp_path, maps):
+    from cosim.sweep_report import plot_sweep
+
+    sweep = a_sweep("max_abs_roll")
+    plot_sweep(sweep, some_rows(sweep), tmp_path / "grid.png", UNITS)
+    fig = maps["grid.png"]
+    assert "[m/s]" in fig.axes[0].get_xlabel() and "[rad/s]" in fig.axes[0].get_ylabel()
+    assert "[rad]" in fig.axes[1].get_ylabel()
+
+
+def test_a_long_sweep_title_is_wrapped_inside_the_picture(tmp_path, maps):
+    from cosim.sweep import load_sweep
+    from cosim.sweep_report import plot_sweep
+
+    envelope = load_sweep("rider-envelope")
+    sweep = a_sweep("max_abs_roll", description=envelope.description + " " + envelope.description)
+    plot_sweep(sweep, some_rows(sweep), tmp_path / "grid.png", UNITS)
+    fig = maps["grid.png"]
+    title = fig.axes[0].title
+    assert title.get_text().split() == sweep.description.split(), "every word, in order"
+    assert inside(fig, title)
