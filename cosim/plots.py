@@ -53,11 +53,11 @@ DRAWN: dict[str, dict[str, Any]] = {}
 
 
 def describe(fig: Any, dpi: float) -> dict[str, Any]:
-    """A figure's size in pixels and its axes (title, labels, limits to 2 significant digits)."""
+    """A figure's size in pixels, its title and its axes (title, labels, limits to 2 significant digits)."""
     def rounded(limits: tuple[float, float]) -> list[float]:
         return [float(f"{v:.2g}") for v in limits]
     width, height = fig.get_size_inches() * dpi
-    return {"size": [round(width), round(height)],
+    return {"size": [round(width), round(height)], "title": fig.get_suptitle(),
             "axes": [{"title": ax.get_title(), "xlabel": ax.get_xlabel(), "ylabel": ax.get_ylabel(),
                       "xlim": rounded(ax.get_xlim()), "ylim": rounded(ax.get_ylim())} for ax in fig.axes]}
 
@@ -192,7 +192,7 @@ def plot_path(result: RunResult, path: Path, title: str | Caption = "",
     text = _title(title or f"{result.name}: top view", width)
     head = 0.15 + _lines(text) * TITLE_SIZE * 1.3 / 72  # in, the title
     foot = 0.95  # in, the x label and the legend below it
-    height = head + plot_height + foot
+    height = math.ceil((head + plot_height + foot) * 110) / 110  # whole pixels (savefig cuts a part)
     plt = pyplot()
     fig = plt.figure(figsize=(width, height))
     ax = fig.add_axes((left / width, foot / height, plot_width / width, plot_height / height))
@@ -236,12 +236,15 @@ def signed(value: float, digits: int = 1) -> str:
 
 
 def animate(result: RunResult, path: Path, fps: int = 15, max_frames: int = 240,
-            stop: Callable[[], Any] | None = None, roles: dict[str, str] | None = None) -> Path:
+            stop: Callable[[], Any] | None = None, roles: dict[str, str] | None = None,
+            title: str | Caption = "") -> Path:
     """Animated GIF: the bicycle seen from behind (lean, steer) and from above.
 
     ``stop`` is asked after each frame: a true answer ends the drawing
     (:class:`Stopped`), and no GIF is written.  ``roles``: where the
     rider's reference path is (:func:`cosim.roles.roles`; None: by name).
+    ``title``: what ran (a :class:`~cosim.caption.Caption`), above the
+    time, roll and steer of each frame.
     """
     t = result.t
     roll, steer = _get(result, "bicycle.roll"), _get(result, "bicycle.steer")
@@ -260,9 +263,11 @@ def animate(result: RunResult, path: Path, fps: int = 15, max_frames: int = 240,
     # the view from behind on the left (3.3 in wide), the view from above on the right, as high as its
     # path at equal scales (at least 1.6 in, at most as high as the other), the time, roll and steer above
     width, size = 9.0, 10
-    back_width, bottom, head = 3.3, 0.6, 0.85  # in
+    text = _title(title, width, size - 1) if title else ""
+    back_width, bottom = 3.3, 0.6  # in
+    head = 0.85 + (_lines(text) * (size - 1) * 1.3 / 72 if text else 0.0)
     back_height = back_width * 1.4 / 2.4  # the view's limits below, at equal scales
-    height = bottom + back_height + head
+    height = math.ceil((bottom + back_height + head) * 100) / 100  # whole pixels
     fig = plt.figure(figsize=(width, height), dpi=100)
     back = fig.add_axes((0.75 / width, bottom / height, back_width / width, back_height / height))
     pairs = [(x, y)] + ([(ref_x, ref_y)] if ref_x is not None and ref_y is not None else [])
@@ -284,8 +289,10 @@ def animate(result: RunResult, path: Path, fps: int = 15, max_frames: int = 240,
     back.set_ylabel("height [m]", fontsize=size - 1)
     (frame_line,) = back.plot([], [], color="tab:blue", linewidth=4)
     (bar_line,) = back.plot([], [], color="tab:orange", linewidth=3)
-    label = fig.text(0.5, 1.0 - 0.15 / height, "", fontsize=size + 1, family="monospace", ha="center",
-                     va="top")
+    if text:
+        fig.text(0.5, 1.0 - 0.1 / height, text, fontsize=size - 1, ha="center", va="top")
+    label = fig.text(0.5, (bottom + back_height + 0.62) / height, "", fontsize=size + 1, family="monospace",
+                     ha="center", va="top")
     top.plot(x, y, color="lightgrey")
     if ref_x is not None and ref_y is not None:
         top.plot(ref_x, ref_y, color="grey", linestyle="--", label="reference path")
@@ -348,7 +355,7 @@ def animate(result: RunResult, path: Path, fps: int = 15, max_frames: int = 240,
         write_whole(Path(path), lambda temporary: images[0].save(
             temporary, format="GIF", save_all=True, append_images=images[1:], duration=round(1000 / fps),
             loop=0, optimize=False))
-        DRAWN[Path(path).name] = {**describe(fig, fig.dpi), "frames": n}
+        DRAWN[Path(path).name] = {**describe(fig, fig.dpi), "title": text, "frames": n}
     finally:
         plt.close(fig)
     return path

@@ -309,7 +309,7 @@ def _pictures(result: RunResult, folder: Path, sc: Any, *, plot: bool, animate: 
             if notes is not None:
                 notes(f"drawing the animation ({plots.frame_count(result)} frames) ...")
             drawn["animation"] = plots.animate(result, folder / f"{name}.gif", stop=stop,
-                                               roles=looks.get("roles"))
+                                               roles=looks.get("roles"), title=looks.get("title", ""))
     except plots.Stopped:
         pass
     return drawn

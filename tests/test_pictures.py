@@ -75,18 +75,19 @@ def test_the_titles_and_summary_name_the_speed_the_parameter_set_and_every_overr
     from cosim.scenario import load_scenario
 
     result, files = run_scenario("lane-change", ssp=system, out=tmp_path, parameters=["browser"],
-                                 set=["bicycle.speed_start=3", "rider.targetSpeed=3"])
+                                 set=["bicycle.speed_start=3", "rider.targetSpeed=3"], animate=True)
     assert result.series("bicycle.speed")[0] == 3.0
     description = load_scenario("lane-change").description
-    for name in ("lane-change_time.png", "lane-change_path.png"):
-        fig = figures[name]
-        title = title_of(fig)
+    for name in ("lane-change_time.png", "lane-change_path.png", "lane-change.gif"):
+        title = plots.DRAWN[name]["title"] if name.endswith(".gif") else title_of(figures[name])
         flat = " ".join(title.split())
         assert " ".join(description.split()) in flat, "the scenario's description kept, whole"
         assert re.search(r"\b3(\.0*)? m/s", flat), "the speed the run started at"
         assert browser_name() in flat
         assert "bicycle.speed_start = 3" in flat and "rider.targetSpeed = 3" in flat
-        assert "\n" in title and inside(fig, fig._suptitle), "wrapped, inside the picture"  # noqa: SLF001
+        assert "\n" in title
+        if name in figures:
+            assert inside(figures[name], figures[name]._suptitle), "wrapped, inside the picture"  # noqa: SLF001
     ran = json.loads(files.summary.read_text())["ran"]
     assert ran["speed_start"] == 3.0
     assert browser_name() in ran["parameter_set"]

@@ -2,13 +2,14 @@
 
 ``docs/scripts/readme_images.py`` drew them with ``readme_images.json``, their
 description.  Here the lane change and the stability plot are drawn again on
-the fresh FMUs and described the same way; the animation is drawn with three
-frames only (its figure is the same whatever the number of frames) and its
+the fresh FMUs and described the same way; the animation is drawn by the run
+with three frames only (its figure is the same whatever the number of frames) and its
 committed frame count is the run's 10 s at 15 frames per second.
 """
 
 from __future__ import annotations
 
+import functools
 import json
 import sys
 from pathlib import Path
@@ -39,8 +40,9 @@ def drawn(system, tmp_path_factory) -> dict:
         sys.path.remove(str(ROOT / "docs" / "scripts"))
     out = tmp_path_factory.mktemp("images")
     plots.DRAWN.clear()
-    result, _ = run_scenario("lane-change", out=out, ssp=system)
-    plots.animate(result, out / "lane-change.gif", max_frames=3)
+    with pytest.MonkeyPatch.context() as patch:  # the run's own animation (its title), of three frames
+        patch.setattr(plots, "animate", functools.partial(plots.animate, max_frames=3))
+        run_scenario("lane-change", out=out, ssp=system, animate=True)
     fig, _, _ = stability_plot.draw(stability_plot.BenchmarkParameters.benchmark())
     plots.save(fig, out / "stability.png", dpi=stability_plot.DPI)
     return dict(plots.DRAWN)
@@ -57,6 +59,7 @@ def test_the_animation_has_the_figure_and_frames_the_script_draws(committed, dra
     gif = committed["lane-change.gif"]
     assert drawn["lane-change.gif"]["size"] == gif["size"]
     assert drawn["lane-change.gif"]["axes"] == gif["axes"]
+    assert drawn["lane-change.gif"]["title"] == gif["title"]
     with Image.open(IMAGES / "lane-change.gif") as image:
         assert list(image.size) == gif["size"]
         assert image.n_frames == gif["frames"] == 150  # 10 s at 15 frames per second
