@@ -111,12 +111,16 @@ def test_a_long_description_is_wrapped_in_the_titles_never_cut(system, tmp_path,
     words = " ".join(f"word{i}" for i in range(40))  # 40 distinct words, some 280 characters
     scenario = tmp_path / "wordy.toml"
     text = (ROOT / "cosim" / "scenarios" / "lane-change.toml").read_text()
-    scenario.write_text(re.sub(r'description = ".*"', f'description = "{words}"', text))
+    text = re.sub(r'description = ".*"', f'description = "{words}"', text)
+    assert "laneOffset = 3.5" in text
+    scenario.write_text(text.replace("laneOffset = 3.5", "laneOffset = 2.25"))  # the system's is 3.5
     run_scenario(str(scenario), ssp=system, out=tmp_path / "out", stop_time=1.0)
     for name in ("wordy_time.png", "wordy_path.png"):
         fig = figures[name]
         title = title_of(fig)
         assert all(f"word{i}" in title.split() for i in range(40)), "every word there"
+        assert "rider.laneOffset = 2.25" in " ".join(title.split()), "the scenario's value that is not the system's"
+        assert "targetSpeed" not in title, "the scenario's values equal to the system's are not overrides"
         assert inside(fig, fig._suptitle), "and inside the picture"  # noqa: SLF001
 
 
