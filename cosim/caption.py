@@ -92,19 +92,20 @@ def known_sets() -> tuple[tuple[str, dict[str, float]], ...]:
 
     from bicycle import BenchmarkParameters
 
-    from .ssp import read_ssv
-
     names = tuple("lambda" if n == "lam" else n for n in BenchmarkParameters.names())  # the FMU's names
     out = [("the benchmark bicycle of Meijaard et al. (2007)",
             dict(zip(names, BenchmarkParameters.benchmark().as_tuple())))]
-    for path in sorted(BUNDLED_PARAMETERS.glob("*.ssv")):
-        description = ET.parse(path).getroot().get("description", "")  # noqa: S314 - our own files
-        found = re.match(r"[^:]*:\s*(.*?)\.\s+Benchmark parameters", description)
+    for path in sorted(BUNDLED_PARAMETERS.glob("*.ssv")):  # our own files, valid (tests/test_measured.py)
+        root = ET.parse(path).getroot()  # noqa: S314 - the package's own files
+        found = re.match(r"[^:]*:\s*(.*?)\.\s+Benchmark parameters", root.get("description", ""))
         label = found.group(1) if found else path.stem
         if "Meijaard" not in label:
             label += " (Moore 2012)"
-        values = {name: float(value) for name, value in read_ssv(path).items()
-                  if isinstance(value, (int, float))}
+        values = {}
+        for parameter in root.iter("{http://ssp-standard.org/SSP1/SystemStructureParameterValues}Parameter"):
+            for value in parameter:
+                if value.tag.endswith("}Real") and value.get("value") is not None:
+                    values[parameter.get("name", "")] = float(value.get("value", "nan"))
         out.append((label, values))
     return tuple(out)
 

@@ -255,10 +255,17 @@ def _tell_warnings(result: RunResult, notes: Callable[[str], None] | None) -> No
 
 
 def _plan_units(plan: Any) -> dict[str, str]:
-    """``component.variable`` -> unit of the plan's FMUs (their model descriptions, read already)."""
-    from .sweep import units_of
+    """``component.variable`` -> unit of the plan's FMUs (their model descriptions, read already).
 
-    return units_of(plan.models)
+    (:func:`cosim.sweep.units_of`'s, without importing the sweeps.)
+    """
+    out = {}
+    for component, model in plan.models.items():
+        for v in model.modelVariables:
+            unit = v.unit or (getattr(v.declaredType, "unit", None) if v.declaredType is not None else None)
+            if unit:
+                out[f"{component}.{v.name}"] = unit
+    return out
 
 
 def _summary_after(err: CosimError, partial: RunResult, path: Path, description: str,
