@@ -669,7 +669,10 @@ def run_cases(sweep: Sweep, ssp_path: Path, *, scheduler: str | None = None, wor
         # the workers' own logs stay quiet below CRITICAL: a case's failure is its row, and a worker still
         # sending its heartbeat while the cluster closes (after a stop or a full disk) logs an ERROR with
         # a traceback that is no failure of the sweep's
-        with dask.config.set({"temporary-directory": scratch}):
+        # no statistical profiler in the workers: it samples each worker's stack every 10 ms and keeps
+        # what it saw, a worker's memory growing by about 2 MB per 1000 cases (its stacks run through
+        # the FMUs' own Python in per-run folders), for a profile nobody reads here
+        with dask.config.set({"temporary-directory": scratch, "distributed.worker.profile.enabled": False}):
             cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1,
                                    processes=True, dashboard_address=":0", silence_logs=logging.CRITICAL,
                                    scheduler_port=0, local_directory=scratch)
