@@ -453,7 +453,10 @@ BASELINE_4 = {"run_s": 1.8, "plots_s": 1.2, "libcosim_s": 0.49, "gif_s": 30.0}
 
 def _wall(command: list[str], cwd: Path) -> float:
     t0 = time.perf_counter()
-    subprocess.run(command, cwd=cwd, check=True, capture_output=True, text=True)
+    done = subprocess.run(command, cwd=cwd, check=False, capture_output=True, text=True)
+    if done.returncode != 0:
+        msg = f"{' '.join(command)} failed ({done.returncode}): {done.stderr.strip()[-1000:]}"
+        raise RuntimeError(msg)
     return time.perf_counter() - t0
 
 

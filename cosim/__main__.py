@@ -1,6 +1,10 @@
 """``python -m cosim``: the command line (:mod:`cosim.cli`)."""
 
-from .cli import main
+from . import _without_current_folder
+
+_without_current_folder()  # before anything else is imported
+
+from .cli import main  # noqa: E402
 
 if __name__ == "__main__":  # not when a process of the run's (the pictures' painter) imports this module
     raise SystemExit(main())

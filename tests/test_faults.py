@@ -695,3 +695,21 @@ def test_a_slave_that_cannot_be_instantiated_leaves_no_extracted_copy(workdir, t
     with pytest.raises(FmuCallError, match="bicycle: fmi2Instantiate failed"):
         Slave(tmp_path / "Bicycle.fmu", "bicycle")  # extracts into a folder of its own
     assert list(scratch.iterdir()) == []
+
+
+def test_folders_named_like_the_packages_in_the_current_folder_do_not_shadow_them(system, tmp_path):
+    """``python -m`` puts the current folder first on sys.path: an FMU extracted into ./bicycle (and
+    ./rider, ./fmpy) must not be imported instead of the installed packages (it was: "cannot import
+    name 'BenchmarkParameters' from 'bicycle' (unknown location)")."""
+    for name in ("bicycle", "rider", "fmpy"):
+        (tmp_path / name).mkdir()
+    (tmp_path / "bicycle" / "modelDescription.xml").write_text("<fmiModelDescription/>")
+    (tmp_path / "sweep.toml").write_text('scenario = "lane-change"\nstop_time = 0.5\n[axes]\n'
+                                         '"bicycle.speed_start" = [4.0, 5.0]\n')
+    done = run_cli("run", "lane-change", "--ssp", str(system), "--stop-time", "0.5", "--html", "--out", "r",
+                   cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert (tmp_path / "r" / "lane-change_time.png").is_file() and (tmp_path / "r" / "lane-change.html").is_file()
+    done = run_cli("sweep", "sweep.toml", "--ssp", str(system), "--workers", "1", "--out", "s", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert (tmp_path / "s" / "sweep.png").is_file()
