@@ -1,8 +1,8 @@
 """``python -m cosim``: the command line (:mod:`cosim.cli`)."""
 
-from . import _without_current_folder
+from ._safe_path import without_current_folder
 
-_without_current_folder()  # before anything else is imported
+without_current_folder()  # before anything else is imported
 
 from .cli import main  # noqa: E402
 

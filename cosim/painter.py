@@ -121,9 +121,9 @@ class Painter:
 
 
 if __name__ == "__main__":
-    from . import _without_current_folder
+    from ._safe_path import without_current_folder
 
-    _without_current_folder()
+    without_current_folder()
     from multiprocessing.connection import Connection
 
     from .plots import _paint
