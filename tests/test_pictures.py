@@ -27,9 +27,8 @@ ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
 
 
-@pytest.fixture
-def figures(monkeypatch):
-    """Every figure the pictures save, by file name (drawn in this process: no painter)."""
+def _kept_figures(monkeypatch, module) -> dict:
+    """The figures ``module.save`` is given, by file name, kept open (drawn, not written)."""
     kept = {}
 
     def keep(fig, path, dpi):  # noqa: ANN001, ANN202, ARG001
@@ -37,8 +36,15 @@ def figures(monkeypatch):
         kept[Path(path).name] = fig
         return path
 
-    monkeypatch.setattr(plots, "save", keep)
+    monkeypatch.setattr(module, "save", keep)
     monkeypatch.setattr(plots.pyplot(), "close", lambda fig: None)
+    return kept
+
+
+@pytest.fixture
+def figures(monkeypatch):
+    """Every figure the pictures save, by file name (drawn in this process: no painter)."""
+    kept = _kept_figures(monkeypatch, plots)
 
     class HerePainter:  # draws in this process, so that the figures can be kept
         def draw(self, result, jobs, stop=None):  # noqa: ANN001, ANN202, ARG002
@@ -282,16 +288,7 @@ def maps(monkeypatch):
     """Every figure a sweep's picture saves, by file name."""
     from cosim import sweep_report
 
-    kept = {}
-
-    def keep(fig, path, dpi):  # noqa: ANN001, ANN202, ARG001
-        fig.canvas.draw()
-        kept[Path(path).name] = fig
-        return path
-
-    monkeypatch.setattr(sweep_report, "save", keep)
-    monkeypatch.setattr(plots.pyplot(), "close", lambda fig: None)
-    return kept
+    return _kept_figures(monkeypatch, sweep_report)
 
 
 def a_sweep(metric: str, description: str = "a grid", random: bool = False):  # noqa: ANN201
