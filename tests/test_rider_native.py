@@ -466,6 +466,33 @@ def test_gain_table_in_c_is_made_once_per_values():
     assert a is b and a is not c
 
 
+def test_a_sweep_cycling_through_200_rider_settings_makes_each_table_once():
+    """A sweep's fastest axis a rider setting of 200 values, run for every speed: the second and later
+    passes make no table (with 64 kept, first in first out, every case made its table anew)."""
+    scales = [0.05 + 0.15 * k / 199 for k in range(200)]
+
+    def tables():
+        return [native.NativeRider(RiderSettings(lqr_roll_scale=x), CANONICAL, P.g,
+                                   Measurements(speed=5.0)).schedule for x in scales]
+
+    first, second = tables(), tables()
+    assert all(a is b for a, b in zip(first, second))
+    assert len({id(t) for t in first}) == 200
+
+
+def test_the_least_recently_used_table_goes_first():
+    keep = native.NativeRider(RiderSettings(lqr_roll_scale=0.0333), CANONICAL, P.g, Measurements()).schedule
+    old = native.NativeRider(RiderSettings(lqr_roll_scale=0.0444), CANONICAL, P.g, Measurements()).schedule
+    for k in range(native._SCHEDULES_KEPT - 1):  # noqa: SLF001 - the cache's size
+        native.NativeRider(RiderSettings(lqr_roll_scale=0.3 + k * 1e-4), CANONICAL, P.g, Measurements())
+        if k % 50 == 0:  # used again: stays
+            assert native.NativeRider(RiderSettings(lqr_roll_scale=0.0333), CANONICAL, P.g,
+                                      Measurements()).schedule is keep
+    assert native.NativeRider(RiderSettings(lqr_roll_scale=0.0333), CANONICAL, P.g, Measurements()).schedule is keep
+    assert native.NativeRider(RiderSettings(lqr_roll_scale=0.0444), CANONICAL, P.g, Measurements()).schedule \
+        is not old  # the least recently used was dropped, and is made again
+
+
 def test_gain_table_refusals_as_in_python():
     settings = RiderSettings(gain_speed_min=0.5)  # below the speed of no steady turn (about 0.58 m/s)
     with pytest.raises(ValueError) as py:

@@ -188,9 +188,11 @@ class Schedule:
         self.feedforward = tuple(tuple(float(x) for x in row) for row in feedforward)
 
 
-# the tables made in this process, by what determines them (a sweep builds the same rider again and again)
+# the tables made in this process, by what determines them (a sweep builds the same rider again and
+# again), the least recently used dropped first: enough for a sweep whose fastest axis is a rider
+# setting of a few hundred values (each table about 20 kB), which a smaller cache made anew every case
 _SCHEDULES: dict[tuple, Schedule] = {}
-_SCHEDULES_KEPT = 64
+_SCHEDULES_KEPT = 256
 
 
 def gain_schedule(canonical: Sequence[Any], g: float, speeds: Sequence[float], *,
@@ -223,8 +225,9 @@ def gain_schedule(canonical: Sequence[Any], g: float, speeds: Sequence[float], *
     grid = tuple(float(v) for v in speeds)
     key = (mats, float(g), grid, tuple(float(w) for w in weights), float(r),
            None if hand is None else tuple(float(x) for x in hand))
-    cached = _SCHEDULES.get(key)
+    cached = _SCHEDULES.pop(key, None)
     if cached is not None:
+        _SCHEDULES[key] = cached  # the most recently used, last
         return cached
     problem = grid_problem(grid)
     if problem:
