@@ -637,7 +637,10 @@ def test_a_full_disk_cuts_the_csv_back_to_complete_rows_and_says_so_in_one_line(
 
 
 # -- 21. the standard output, the environment, long names, deep files ----------------------------------------
-@pytest.mark.parametrize("command", [("list",), ("run", "lane-change", "--stop-time", "0.2", "--out", "to-full")])
+# --quiet: a loaded machine's run of more than a second would add its "run took 1.1 s" line (progress, no
+# error); the error is printed under --quiet too
+@pytest.mark.parametrize("command", [("list",), ("run", "lane-change", "--stop-time", "0.2", "--out", "to-full",
+                                              "--quiet")])
 def test_a_full_standard_output_is_one_line(workdir, tmpdir_env, command):
     with open("/dev/full", "w") as full:
         done = subprocess.run([sys.executable, "-m", "cosim", *command], stdout=full, stderr=subprocess.PIPE,
