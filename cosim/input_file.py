@@ -14,10 +14,12 @@ for the master, the value at each communication point
 
 from __future__ import annotations
 
+import array
 import csv
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -49,15 +51,67 @@ def read_input_file(path: Path) -> InputTable:
     label = f"--input-file {path}"
     try:
         with path.open(newline="", encoding="utf-8") as f:
-            rows = list(csv.reader(f))
+            return _read(csv.reader(f), label)
     except (OSError, UnicodeDecodeError, csv.Error) as err:
         msg = f"{label}: cannot be read ({getattr(err, 'strerror', None) or err})"
         raise ScenarioError(msg) from None
-    rows = [r for r in rows if any(field.strip() for field in r)]
-    if not rows:
+
+
+def _read(reader: Any, label: str) -> InputTable:
+    """The table from the rows of ``reader``, each parsed as it is read (a long file is not kept as text)."""
+    header: list[str] | None = None
+    problems: list[str] = []
+    values = array.array("d")
+    lines = array.array("q")  # each row's line in the file
+    rows = 0
+    for line, row in enumerate(reader, start=1):
+        if not any(field.strip() for field in row):
+            continue
+        if header is None:
+            header = [h.strip() for h in row]
+            problems += _header_problems(header, label)
+            if problems:
+                raise ScenarioError("\n".join(problems))
+            continue
+        rows += 1
+        lines.append(line)
+        if rows > MAX_ROWS:
+            msg = f"{label}: more than the {MAX_ROWS} rows an input file may have"
+            raise ScenarioError(msg)
+        if len(row) != len(header):
+            problems.append(f"{label}, line {line}: {len(row)} fields under a header of {len(header)}")
+            values.extend([math.nan] * len(header))
+        else:
+            for j, text in enumerate(row):
+                try:
+                    value = float(text)
+                except ValueError:
+                    value = math.nan
+                if not math.isfinite(value):
+                    problems.append(f"{label}, line {line}, column {header[j]}: {text.strip()!r} is not a "
+                                    "finite number")
+                values.append(value)
+        if len(problems) >= 20:
+            break
+    if header is None:
         msg = f"{label}: empty (expected a header: time, then component.variable columns)"
         raise ScenarioError(msg)
-    header = [h.strip() for h in rows[0]]
+    if not rows:
+        problems.append(f"{label}: no rows of values after the header")
+    if problems:
+        raise ScenarioError("\n".join(problems))
+    data = np.frombuffer(values, dtype=float).reshape(rows, len(header))
+    steps = np.diff(data[:, 0])
+    if np.any(steps < 0):
+        i = int(np.argmax(steps < 0)) + 1  # the row (from 0) whose time is before the one above
+        msg = (f"{label}, line {lines[i]}: time {float(data[i, 0])!r} is before the line above's "
+               f"({float(data[i - 1, 0])!r})")
+        raise ScenarioError(msg)
+    return InputTable(label, data[:, 0].copy(), {name: data[:, j].copy() for j, name in enumerate(header)
+                                                 if j > 0})
+
+
+def _header_problems(header: list[str], label: str) -> list[str]:
     problems = []
     if header[0] != "time":
         problems.append(f"{label}: the first column must be time, not {header[0]!r}")
@@ -69,35 +123,7 @@ def read_input_file(path: Path) -> InputTable:
         problems.append(f"{label}: a column is named twice")
     if len(header) < 2:
         problems.append(f"{label}: no input column after time")
-    if len(rows) < 2:
-        problems.append(f"{label}: no rows of values after the header")
-    if len(rows) - 1 > MAX_ROWS:
-        problems.append(f"{label}: {len(rows) - 1} rows, more than the {MAX_ROWS} an input file may have")
-    if problems:
-        raise ScenarioError("\n".join(problems))
-    data = np.empty((len(rows) - 1, len(header)))
-    for i, row in enumerate(rows[1:], start=2):
-        if len(row) != len(header):
-            problems.append(f"{label}, line {i}: {len(row)} fields under a header of {len(header)}")
-            continue
-        for j, text in enumerate(row):
-            try:
-                value = float(text)
-            except ValueError:
-                value = math.nan
-            if not math.isfinite(value):
-                problems.append(f"{label}, line {i}, column {header[j]}: {text.strip()!r} is not a finite "
-                                "number")
-            data[i - 2, j] = value
-        if len(problems) >= 20:
-            break
-    if not problems and np.any(np.diff(data[:, 0]) < 0):
-        i = int(np.argmax(np.diff(data[:, 0]) < 0)) + 3
-        problems.append(f"{label}, line {i}: time {float(data[i - 2, 0])!r} is before the line above's")
-    if problems:
-        raise ScenarioError("\n".join(problems))
-    return InputTable(label, data[:, 0].copy(), {name: data[:, j].copy() for j, name in enumerate(header)
-                                                 if j > 0})
+    return problems
 
 
 def sampled(times: np.ndarray, values: np.ndarray, points: np.ndarray) -> np.ndarray:

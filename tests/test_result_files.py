@@ -233,3 +233,20 @@ def test_sweep_set_refuses_an_axis_and_a_name_no_case_could_take(system, tmp_pat
     assert done.returncode == 2 and "no variable 'pitch_start' on 'bicycle'" in done.stderr
     assert done.stderr.count("\n") == 1
     assert not (tmp_path / "results" / "s.csv").exists()  # refused before any case ran
+
+
+def test_an_input_file_is_read_row_by_row_and_bounded(tmp_path, monkeypatch):
+    from cosim import input_file
+    from cosim.errors import ScenarioError
+
+    path = tmp_path / "in.csv"
+    path.write_text("time,bicycle.steerTorque\n\n0,0\n0.5,1\n\n0.25,2\n")
+    with pytest.raises(ScenarioError, match=r"line 6: time 0\.25 is before the line above's \(0\.5\)"):
+        input_file.read_input_file(path)  # the blank lines counted: the message names the file's own line
+    path.write_text("time,bicycle.steerTorque\n" + "".join(f"{k},0\n" for k in range(11)))
+    monkeypatch.setattr(input_file, "MAX_ROWS", 10)
+    with pytest.raises(ScenarioError, match="more than the 10 rows an input file may have"):
+        input_file.read_input_file(path)
+    monkeypatch.setattr(input_file, "MAX_ROWS", 11)
+    table = input_file.read_input_file(path)
+    assert table.times.tolist() == list(map(float, range(11)))
