@@ -187,6 +187,7 @@ class SeriesParts:
         if not rows:
             return []
         names = ["case", "time", *rows[0]["series"]["columns"]]
+        declared = rows[0]["series"].get("types") or ()  # the columns' FMI types (cosim.sweep.series_of)
         parts = []
         for row in rows:
             series = row.pop("series")
@@ -197,10 +198,21 @@ class SeriesParts:
             parts.append(np.column_stack([np.full(n, float(row["case"])), series["times"],
                                           series["values"].reshape(n, len(names) - 2)]))
         data = np.concatenate(parts) if parts else np.zeros((0, len(names)))
+        # each column typed as its variable (Boolean true/false, Integer int32), as in run --format parquet
+        kinds = dict(zip(names[2:], declared))
+        arrow = {"Boolean": pa.bool_(), "Integer": pa.int32()}
         types = dict.fromkeys(names, pa.float64()) | {"case": pa.int64()}
+        types |= {n: arrow[k] for n, k in kinds.items() if k in arrow}
         schema = _schema(names, types, {"time": "s", **self.units}, {})
         arrays = [pa.array(data[:, 0].astype(np.int64))]
-        arrays += [pa.array(data[:, j]) for j in range(1, len(names))]
+        for j, name in enumerate(names[1:], start=1):
+            column = data[:, j]
+            kind = kinds.get(name)
+            if kind == "Boolean":
+                column = column != 0.0
+            elif kind == "Integer":
+                column = column.astype(np.int32)
+            arrays.append(pa.array(column, type=types[name]))
         table = pa.Table.from_arrays(arrays, schema=schema)
         self.folder.mkdir(parents=True, exist_ok=True)
         path = self.folder / f"series-{min(r['case'] for r in rows)}.parquet"

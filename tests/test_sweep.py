@@ -439,6 +439,8 @@ def test_the_table_and_the_series_are_parquet_with_units_and_equal_the_csv(whole
     part = sorted((out / "resumed").glob("series-*.parquet"))[0]
     assert pq.read_schema(part).field("bicycle.roll").metadata == {b"unit": b"rad"}
     assert pq.read_schema(part).field("time").metadata == {b"unit": b"s"}
+    assert str(pq.read_schema(part).field("bicycle.fallen").type) == "bool"  # as run --format parquet
+    assert str(series["bicycle.fallen"].dtype) == "bool" and not series["bicycle.fallen"].any()
     # a case's series as run writes it alone
     peak = series.groupby("case")["bicycle.roll"].apply(lambda r: r.abs().max())
     assert peak.tolist() == table["max_abs_roll"].tolist()
