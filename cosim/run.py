@@ -333,12 +333,21 @@ def _check_names(folder: Path, name: str, suffixes: list[str]) -> None:
 
 
 def _tell_warnings(result: RunResult, notes: Callable[[str], None] | None) -> None:
-    """Each warning the run's FMUs logged, once, as one line ``warning: component: text`` to ``notes``."""
+    """Each warning the run's FMUs logged, once, as one line ``warning: component: text`` to ``notes``.
+
+    A text more than one component logged (a measured set given to the bicycle and to the rider's
+    model of it) is one line naming them all: ``warning: bicycle, rider: text``.
+    """
     if notes is None:
         return
-    for line in dict.fromkeys(f"warning: {component}: {' '.join(text.split())}"
-                              for component, status, text in result.log if status == "warning"):
-        notes(line)
+    said: dict[str, list[str]] = {}
+    for component, status, text in result.log:
+        if status == "warning":
+            who = said.setdefault(" ".join(text.split()), [])
+            if component not in who:
+                who.append(component)
+    for text, components in said.items():
+        notes(f"warning: {', '.join(components)}: {text}")
 
 
 def _plan_units(plan: Any) -> dict[str, str]:

@@ -138,6 +138,8 @@ def test_a_measured_sets_warning_is_one_line_on_stderr_and_quiet_silences_it(wor
     assert lines, done.stderr
     assert all(line.startswith("warning: ") for line in lines)
     assert len(lines) == len(set(lines)), "each once"
+    # the set goes to the bicycle and to the rider's model of it: the same text, one line naming both
+    assert len(lines) == 1 and lines[0].startswith("warning: bicycle, rider: InertiaWarning: "), lines
     summary = json.loads((workdir / "loud" / "lane-change.json").read_text())
     assert any("triangle inequality" in w for w in summary["warnings"]), "the summary keeps them"
 
