@@ -37,6 +37,26 @@ def build_host(folder: Path) -> Path | None:
     return out
 
 
+def fmpy_rows(fmu: Path, name: str):  # noqa: ANN201 - numpy array
+    """``name``'s case (its outputs at every step, t = 0 included) through fmpy on the Python running the tests."""
+    import numpy as np
+
+    from cosim.fmu import Slave
+
+    outputs, starts = CASES[name]
+    with Slave(fmu, name.lower()) as s:
+        s.setup(0.0)
+        s.set(starts)
+        s.exit_initialization()
+        rows = [s.get(outputs)]
+        for k in range(round(STOP / STEP)):
+            if s.do_step(k * STEP, STEP).status != "ok":
+                msg = f"{name}: the step from t = {k * STEP} s did not complete"
+                raise AssertionError(msg)
+            rows.append(s.get(outputs))
+    return np.array(rows)
+
+
 def clean_env(**extra: str) -> dict[str, str]:
     """The environment of a non-Python host: nothing that points at a Python."""
     env = {k: v for k, v in os.environ.items()

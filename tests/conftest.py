@@ -115,3 +115,16 @@ def energy_drift(params, t_end: float) -> float:
     e0 = before["kinetic_energy"] + before["potential_energy"]
     e1 = after["kinetic_energy"] + after["potential_energy"]
     return abs(e1 - e0) / abs(e0)
+
+
+@pytest.fixture(scope="session")
+def host(tmp_path_factory) -> Path:
+    """The project's C host (tests/host/fmi_host.c, :func:`c_host.build_host`), built once per session."""
+    import os
+
+    from c_host import build_host
+
+    built = build_host(tmp_path_factory.mktemp("host"))
+    if built is None:
+        pytest.skip(f"no C compiler ({os.environ.get('CC', 'cc')}) to build the test host")
+    return built

@@ -9,28 +9,17 @@ from __future__ import annotations
 
 import os
 import shutil
-import subprocess
 import sys
 import zipfile
 from pathlib import Path
 
 import numpy as np
 import pytest
-from c_host import CASES, STEP, STOP, build_host, clean_env, run_host
-
-from cosim.fmu import Slave
+from c_host import CASES, clean_env, fmpy_rows, run_host
 
 pytestmark = pytest.mark.integration
 
 HERE = Path(__file__).parent
-
-
-@pytest.fixture(scope="module")
-def host(tmp_path_factory) -> Path:
-    built = build_host(tmp_path_factory.mktemp("host"))
-    if built is None:
-        pytest.skip(f"no C compiler ({os.environ.get('CC', 'cc')}) to build the test host")
-    return built
 
 
 @pytest.fixture(scope="module", params=sorted(CASES))
@@ -46,17 +35,9 @@ def test_runs_without_set_up_and_equals_fmpy(host, extracted):
     done = run_host(host, name, fmu, folder, clean_env())
     assert done.returncode == 0, done.stderr[-3000:]
     ours = np.loadtxt(done.stdout.splitlines(), delimiter=",")
-    outputs, starts = CASES[name]
-    with Slave(fmu, name.lower()) as s:
-        s.setup(0.0)
-        s.set(starts)
-        s.exit_initialization()
-        rows = [s.get(outputs)]
-        for k in range(round(STOP / STEP)):
-            assert s.do_step(k * STEP, STEP).status == "ok"
-            rows.append(s.get(outputs))
-    assert ours.shape == (len(rows), len(outputs) + 1)
-    np.testing.assert_allclose(ours[:, 1:], np.array(rows), rtol=1e-12, atol=1e-12)
+    rows = fmpy_rows(fmu, name)
+    assert ours.shape == (len(rows), len(CASES[name][0]) + 1)
+    np.testing.assert_allclose(ours[:, 1:], rows, rtol=1e-12, atol=1e-12)
 
 
 def test_runs_with_a_virtual_environment_active(host, extracted):

@@ -16,7 +16,7 @@ import zipfile
 from pathlib import Path
 
 import pytest
-from c_host import HERE, build_host, clean_env, run_host
+from c_host import HERE, clean_env, run_host
 from fmpy import read_model_description
 
 pytestmark = pytest.mark.integration
@@ -33,14 +33,6 @@ def probe(fmu: Path, scenario: str, other: Path | None = None, env: dict[str, st
                           env={**os.environ, **(env or {})})
     assert done.returncode == 0, f"the host process ended with {done.returncode}:\n{done.stderr[-3000:]}"
     return json.loads(done.stdout.splitlines()[-1])
-
-
-@pytest.fixture(scope="module")
-def host(tmp_path_factory) -> Path:
-    built = build_host(tmp_path_factory.mktemp("host"))
-    if built is None:
-        pytest.skip("no C compiler to build the test host")
-    return built
 
 
 @pytest.fixture(scope="module")

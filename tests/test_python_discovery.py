@@ -26,7 +26,7 @@ import zipfile
 from pathlib import Path
 
 import pytest
-from c_host import build_host, clean_env, run_host
+from c_host import clean_env, run_host
 
 pytestmark = pytest.mark.integration
 
@@ -37,13 +37,10 @@ PREAMBLE = "no usable Python (CPython 3.9 to 3.13 with its shared libpython and 
 
 
 @pytest.fixture(scope="module")
-def host(tmp_path_factory) -> Path:
-    built = build_host(tmp_path_factory.mktemp("host"))
-    if built is None:
-        pytest.skip("no C compiler to build the test host")
+def host(host) -> Path:  # noqa: ANN001 - conftest's host, where these cases have their usable Python
     if VENV == Path(sys.base_prefix):
         pytest.skip("the tests do not run in a virtual environment (the usable Python of these cases)")
-    return built
+    return host
 
 
 @pytest.fixture(scope="module")

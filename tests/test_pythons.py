@@ -23,9 +23,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from c_host import CASES, STEP, STOP, build_host, run_host
+from c_host import CASES, fmpy_rows, run_host
 
-from cosim.fmu import Slave
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
@@ -71,14 +70,6 @@ def venv(request, tmp_path_factory) -> tuple[Path, str]:
 
 
 @pytest.fixture(scope="module")
-def host(tmp_path_factory) -> Path:
-    built = build_host(tmp_path_factory.mktemp("host"))
-    if built is None:
-        pytest.skip("no C compiler to build the test host")
-    return built
-
-
-@pytest.fixture(scope="module")
 def extracted(fmus, tmp_path_factory) -> dict[str, Path]:
     folders = {}
     for name in CASES:
@@ -91,18 +82,7 @@ def extracted(fmus, tmp_path_factory) -> dict[str, Path]:
 @pytest.fixture(scope="module")
 def reference(fmus) -> dict[str, np.ndarray]:
     """Each FMU's case through fmpy on the Python running the tests."""
-    rows = {}
-    for name, (outputs, starts) in CASES.items():
-        with Slave(fmus[name], name.lower()) as s:
-            s.setup(0.0)
-            s.set(starts)
-            s.exit_initialization()
-            got = [s.get(outputs)]
-            for k in range(round(STOP / STEP)):
-                assert s.do_step(k * STEP, STEP).status == "ok"
-                got.append(s.get(outputs))
-        rows[name] = np.array(got)
-    return rows
+    return {name: fmpy_rows(fmus[name], name) for name in CASES}
 
 
 def test_the_c_host_runs_both_fmus_on_this_python(host, venv, fmus, extracted, reference):
