@@ -12,7 +12,7 @@ from collections.abc import Iterable
 from dataclasses import asdict, dataclass
 from typing import Any
 
-__all__ = ["ColumnInfo", "column_info"]
+__all__ = ["ColumnInfo", "column_info", "unit_of", "units_of"]
 
 
 @dataclass(frozen=True)
@@ -66,9 +66,21 @@ def _display(model: Any, unit: str, display: str | None) -> tuple[str, float, fl
     return unit, 1.0, 0.0  # a display unit the model does not define: shown in the unit itself
 
 
+def unit_of(variable: Any) -> str:
+    """A model variable's unit: its own, else its declared type's (``""``: none)."""
+    declared = variable.declaredType
+    return variable.unit or (getattr(declared, "unit", None) if declared is not None else None) or ""
+
+
+def units_of(models: dict[str, Any]) -> dict[str, str]:
+    """``component.variable`` -> unit of every variable of the components (where one is declared)."""
+    return {f"{component}.{v.name}": unit for component, model in models.items() for v in model.modelVariables
+            if (unit := unit_of(v))}
+
+
 def _variable_info(name: str, model: Any, variable: Any) -> ColumnInfo:
     declared = variable.declaredType
-    unit = variable.unit or (getattr(declared, "unit", None) if declared is not None else None) or ""
+    unit = unit_of(variable)
     display = variable.displayUnit or (getattr(declared, "displayUnit", None) if declared is not None
                                        else None)
     if not display and unit:  # FMI 2.0: the unit's first display unit is not a default; the unit is

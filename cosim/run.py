@@ -12,6 +12,7 @@ from typing import Any
 
 from . import plots, results
 from .caption import Caption, caption
+from .columns import units_of
 from .errors import CosimError, ResultsError
 from .master import Connection, RunResult, prepare, simulate
 from .roles import roles
@@ -268,7 +269,8 @@ def run_scenario(scenario: str, *, stop_time: float | None = None, step: float |
         summary = results.write_summary(result, summary_path, sc.description, ran=ran.as_dict())
         written = [stream.path] if stream is not None else []
         written += _other_formats(None, result, folder, formats, chosen)
-        looks = {"title": ran, "roles": roles(result.columns, plan.connections), "units": _plan_units(plan)}
+        looks = {"title": ran, "roles": roles(result.columns, plan.connections),
+                 "units": units_of(plan.models)}
         pictures = _pictures(result, folder, sc, plot=plot, animate=animate, page=page, stop=stop,
                              painter=painter, looks=looks, notes=notes)
     return result, Outputs(csv=stream.path if stream is not None else None, summary=summary,
@@ -348,20 +350,6 @@ def _tell_warnings(result: RunResult, notes: Callable[[str], None] | None) -> No
                 who.append(component)
     for text, components in said.items():
         notes(f"warning: {', '.join(components)}: {text}")
-
-
-def _plan_units(plan: Any) -> dict[str, str]:
-    """``component.variable`` -> unit of the plan's FMUs (their model descriptions, read already).
-
-    (:func:`cosim.sweep.units_of`'s, without importing the sweeps.)
-    """
-    out = {}
-    for component, model in plan.models.items():
-        for v in model.modelVariables:
-            unit = v.unit or (getattr(v.declaredType, "unit", None) if v.declaredType is not None else None)
-            if unit:
-                out[f"{component}.{v.name}"] = unit
-    return out
 
 
 def _summary_after(err: CosimError, partial: RunResult, path: Path, description: str,
@@ -502,8 +490,6 @@ class SweepOutputs:
 
 def _units(path: Path) -> dict[str, str]:
     """``component.variable`` -> unit of the system's variables (its FMUs' model descriptions)."""
-    from .sweep import units_of
-
     with run_folder() as work:
         system = _system("", path, None, work / "system")
         from .fmu import read_model

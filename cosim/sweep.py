@@ -65,6 +65,7 @@ from typing import Any
 
 import numpy as np
 
+from .columns import units_of
 from .errors import CosimError, ScenarioError, shown
 from .master import Connection, RunResult, prepare, simulate
 from .pool import Pool
@@ -386,17 +387,6 @@ def series_result(series: dict[str, Any], name: str = "") -> RunResult:
         result.info = [c if c.name == "time" else dataclasses.replace(c, type=kind)
                        for c, kind in zip(column_info({}, result.columns), ["Real", *types])]
     return result
-
-
-def units_of(models: dict[str, Any]) -> dict[str, str]:
-    """``component.variable`` -> unit of every variable of the components (where one is declared)."""
-    out = {}
-    for component, model in models.items():
-        for v in model.modelVariables:
-            unit = v.unit or (getattr(v.declaredType, "unit", None) if v.declaredType is not None else None)
-            if unit:
-                out[f"{component}.{v.name}"] = unit
-    return out
 
 
 def run_case(sweep: Sweep, case: Case, ssp: bytes, digest: str, keep_series: bool = False
