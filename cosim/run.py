@@ -488,33 +488,30 @@ class SweepOutputs:
     parquet: Path | None = None
 
 
-def _units(path: Path) -> dict[str, str]:
-    """``component.variable`` -> unit of the system's variables (its FMUs' model descriptions)."""
-    with run_folder() as work:
-        system = _system("", path, None, work / "system")
-        from .fmu import read_model
+def _checked_units(sw: Any, path: Path) -> dict[str, str]:
+    """The system's units (``component.variable`` -> unit, from its FMUs' model descriptions, read once).
 
-        return units_of({name: read_model(Path(fmu), name) for name, fmu in system.fmus.items()})
-
-
-def _check_fixed(sw: Any, path: Path) -> None:
-    """Refuse values set in every case (``[set]``, ``--set``) that no case could take, before any runs."""
+    Values set in every case (``[set]``, ``--set``) that no case could take are refused here, before
+    any case runs.
+    """
     from .errors import ScenarioError
+    from .fmu import read_model
     from .sweep import Case
 
-    if not sw.fixed:
-        return
     with run_folder() as work:
         system = _system("", path, None, work / "system")
-        try:
-            prepare(sw.scenario, system.fmus, [Connection(*c) for c in system.connections], system.parameters,
-                    stop_time=sw.stop_time, step=sw.step, overrides=Case(0, dict(sw.fixed)).overrides(),
-                    without=sw.without)
-        except ScenarioError as err:
-            lines = [f"{sw.name}, a value for every case: {line}" for line in str(err).splitlines()
-                     if line.startswith("--set ")]
-            if lines:
-                raise ScenarioError("\n".join(lines)) from None
+        models = {name: read_model(Path(fmu), name) for name, fmu in system.fmus.items()}
+        if sw.fixed:
+            try:
+                prepare(sw.scenario, system.fmus, [Connection(*c) for c in system.connections],
+                        system.parameters, stop_time=sw.stop_time, step=sw.step,
+                        overrides=Case(0, dict(sw.fixed)).overrides(), without=sw.without, models=models)
+            except ScenarioError as err:
+                lines = [f"{sw.name}, a value for every case: {line}" for line in str(err).splitlines()
+                         if line.startswith("--set ")]
+                if lines:
+                    raise ScenarioError("\n".join(lines)) from None
+    return units_of(models)
 
 
 def _resumed(sw: Any, table: Path, series: Path, keep_series: bool) -> dict[int, dict[str, Any]]:
@@ -618,17 +615,19 @@ def run_sweep(sweep: str, *, out: str | Path = "results", scheduler: str | None 
         msg = f"--workers {workers}: must be at least 1"
         raise CosimError(msg)
     path = _system_path(sw.scenario.system, ssp, dist)
-    _check_fixed(sw, path)
+    units = _checked_units(sw, path)
     started = time.perf_counter()
     closing: list[Any] = []  # the thread closing the cluster while the results are written
-    with contextlib.ExitStack() as waits:
-        waits.callback(lambda: [thread.join() for thread in closing])
-        return _sweep_results(sw, folder, path, scheduler, workers, keep_series, progress, stop, resume,
-                              html, started, closing)
+    try:
+        return _sweep_results(sw, folder, path, units, scheduler, workers, keep_series, progress, stop,
+                              resume, html, started, closing)
+    finally:
+        for thread in closing:
+            thread.join()
 
 
-def _sweep_results(sw: Any, folder: Path, path: Path, scheduler: str | None, workers: int | None,
-                   keep_series: bool, progress: Callable[[int, int], None] | None,
+def _sweep_results(sw: Any, folder: Path, path: Path, units: dict[str, str], scheduler: str | None,
+                   workers: int | None, keep_series: bool, progress: Callable[[int, int], None] | None,
                    stop: Callable[[], str | None] | None, resume: bool, html: bool, started: float,
                    closing: list[Any]) -> tuple[list[dict[str, Any]], SweepOutputs]:
     """:func:`run_sweep` from the running of its cases on (the cluster closed by a thread in ``closing``)."""
@@ -645,7 +644,6 @@ def _sweep_results(sw: Any, folder: Path, path: Path, scheduler: str | None, wor
     rows: list[dict[str, Any]] = []
     with results.hold(folder):
         earlier = _resumed(sw, table_path, series_folder, keep_series) if resume else {}
-        units = _units(path)
         parts = sweep_report.SeriesParts(series_folder, units) if keep_series else None
         written: list[dict[str, Any]] = list(earlier.values())  # the rows in the table
 
