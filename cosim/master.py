@@ -244,15 +244,9 @@ def prepare(scenario: Scenario, fmus: dict[str, Path], connections: list[Connect
         label = f"{where}, disturbance {i}"
         if d.component in dropped:
             continue
-        var = variables.get(d.component, {}).get(d.variable)
-        if d.component not in kept:
-            problems.append(f"{label}: no component {d.component!r}")
-        elif var is None:
-            problems.append(f"{label}: no input {d.variable!r} on {d.component!r}")
-        elif var.causality != "input" or var.type != "Real":
-            problems.append(f"{label}: {d.variable!r} on {d.component!r} is not a Real input")
-        elif (d.component, d.variable) in connected:
-            problems.append(f"{label}: input {d.variable!r} on {d.component!r} is connected")
+        problem = _free_input_problem(d.component, d.variable, variables, kept_connections)
+        if problem:
+            problems.append(f"{label}: {problem}")
         else:
             disturbances.append(d)
     stop = scenario.stop_time if stop_time is None else stop_time
@@ -263,21 +257,10 @@ def prepare(scenario: Scenario, fmus: dict[str, Path], connections: list[Connect
         for column in input_table.columns:
             component, _, variable = column.partition(".")
             label = f"{input_table.label}: column {column}"
-            var = variables.get(component, {}).get(variable)
-            if component in dropped:
-                problems.append(f"{label}: {component!r} is left out of this run")
-            elif component not in kept:
-                problems.append(f"{label}: no component {component!r} (components: "
-                                f"{', '.join(sorted(kept))})")
-            elif var is None:
-                problems.append(f"{label}: no input {variable!r} on {component!r}")
-            elif var.causality != "input" or var.type != "Real":
-                problems.append(f"{label}: {variable!r} on {component!r} is not a Real input "
-                                f"(it is {var.causality}, {var.type})")
-            elif (component, variable) in connected:
-                driver = next(c for c in kept_connections if (c.target, c.input) == (component, variable))
-                problems.append(f"{label}: {column} is driven by {driver.source}.{driver.output} "
-                                f"(leave {driver.source} out: --without {driver.source})")
+            problem = (f"{component!r} is left out of this run" if component in dropped else
+                       _free_input_problem(component, variable, variables, kept_connections))
+            if problem:
+                problems.append(f"{label}: {problem}")
             elif (component, variable) in taken:
                 problems.append(f"{label}: {column} is set by the scenario's disturbances too")
         if not problems:
@@ -290,6 +273,26 @@ def prepare(scenario: Scenario, fmus: dict[str, Path], connections: list[Connect
     return Plan(name=scenario.name, fmus=kept, parameters=parameters, connections=kept_connections,
                 disturbances=disturbances, start_time=scenario.start_time, stop_time=stop, step=h,
                 algorithm=algo, models={n: read[n] for n in kept})
+
+
+def _free_input_problem(component: str, variable: str, variables: dict[str, dict[str, Any]],
+                        connections: list[Connection]) -> str | None:
+    """Why the master cannot set ``component.variable`` over time (a disturbance, an input file), or None.
+
+    It must be a Real input of a component in the run that no connection drives.
+    """
+    var = variables.get(component, {}).get(variable)
+    if component not in variables:
+        return f"no component {component!r} (components: {', '.join(sorted(variables))})"
+    if var is None:
+        return f"no input {variable!r} on {component!r}"
+    if var.causality != "input" or var.type != "Real":
+        return f"{variable!r} on {component!r} is not a Real input (it is {var.causality}, {var.type})"
+    driver = next((c for c in connections if (c.target, c.input) == (component, variable)), None)
+    if driver is not None:
+        return (f"input {variable!r} on {component!r} is connected: {component}.{variable} is driven by "
+                f"{driver.source}.{driver.output} (leave {driver.source} out: --without {driver.source})")
+    return None
 
 
 MAX_STEPS = 100_000_000  # communication steps of one run
@@ -309,8 +312,7 @@ def _input_disturbances(table: InputTable, start: float, stop: float, h: float,
         problems.append(f"{table.label}: its rows span {end - first} communication points, more than the "
                         f"{MAX_INPUT_POINTS} an input file may (a longer step, or a shorter file)")
         return []
-    ks = np.arange(first, end + 1, dtype=np.int64)
-    points = np.array([clock.t(0)] + [clock.t(int(k)) for k in ks[ks > 0]])
+    points = np.array([clock.t(k) for k in (0, *range(max(first, 1), end + 1))])
     if last is not None and end == n_full:
         points = np.append(points, stop)
     out = []
