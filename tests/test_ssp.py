@@ -8,9 +8,11 @@ build_fmu.py builds it.
 
 from __future__ import annotations
 
+import json
 import math
 import re
 import shutil
+import subprocess
 import sys
 import tempfile
 import zipfile
@@ -644,6 +646,19 @@ def test_libcosim_runs_the_real_rider_when_built(run_with_libcosim, fmus, bicycl
     path = write_ssp(tmp_path / "BicycleRider.ssp", {"bicycle": bicycle_fmu, "rider": fmus["Rider"]},
                      CONNECTIONS, benchmark(), ["bicycle", "rider"], 0.0, 1.0, 0.01)
     read_ssp(path, tmp_path / "x")
-    t, got = run_with_libcosim(path, 1.0, None, {"bicycle": ["roll", "steerTorque"], "rider": ACTUATED})
-    assert len(t) == 101
-    assert np.all(np.isfinite(got["rider.steerTorque"]))
+    # libcosim in a process of its own, as a libcosim user runs it. In a test worker that had run hundreds
+    # of other tests before (FMU copies of every kind loaded in that process), libcosim aborted in step()
+    # in about one suite run in five, never when run alone: an open defect of that shared-process case
+    script = ("import json, sys, numpy as np\n"
+              "from cosim.libcosim_run import run_with_libcosim\n"
+              "t, got = run_with_libcosim(sys.argv[1], 1.0, None, {'bicycle': ['roll', 'steerTorque'], "
+              "'rider': ['steerTorque', 'driveTorque']})\n"
+              "print(json.dumps({'t': [float(x) for x in t], "
+              "'torque': [float(x) for x in got['rider.steerTorque']]}))\n")
+    assert run_with_libcosim is not None  # libcosimpy is installed (the fixture skips where it is not)
+    done = subprocess.run([sys.executable, "-c", script, str(path)], capture_output=True, text=True,
+                          timeout=300, check=False)
+    assert done.returncode == 0, done.stderr[-3000:]
+    got = json.loads(done.stdout.splitlines()[-1])
+    assert len(got["t"]) == 101
+    assert np.all(np.isfinite(got["torque"]))
