@@ -1,55 +1,38 @@
 """The wheel's one build step beyond pyproject.toml: the three native kernels compiled into it.
 
-``build_py`` compiles ``bicycle/native/_kernel.so``, ``rider/native/_rider_kernel.so``
-and ``cosim/native/_loop.so`` with the system C compiler into the build
-folder, beside their sources, where the packages load them; the wheel is
+``build_py`` compiles each kernel of ``native_kernels.KERNELS``
+(``bicycle/native/_kernel.so``, ``rider/native/_rider_kernel.so``,
+``cosim/native/_loop.so``) with the system C compiler into the build
+folder, beside its copied sources, where its package loads it; the wheel is
 then tagged for this platform (``py3-none-<platform>``: the libraries are
-loaded with ctypes, so one wheel serves every Python 3).  Each kernel's
-sources, flags and library name are read from its package's ``__init__.py``
-(literals, read without importing the package, whose dependencies the build
-environment does not have); the compiling is ``bicycle/native/shared_library.py``'s,
-loaded by its path.  Without a C compiler the wheel goes without them (one
-line says so): the packages compile them into a per-user cache on first use,
-or run their Python paths.  An editable install compiles nothing: ``make``
-builds them beside the sources (or the first use does).
+loaded with ctypes, so one wheel serves every Python 3).  How each is
+compiled is read from its package's ``__init__.py`` (literals, read without
+importing the package, whose dependencies the build environment does not
+have); the list and the compiling are ``fmu_src/native_kernels``', loaded by
+its path (standard library only).  Without a C compiler the wheel goes
+without them (one line says so): the packages compile them into a per-user
+cache on first use, or run their Python paths.  An editable install
+compiles nothing: ``make`` builds them beside the sources (or the first use
+does).
 """
 
 from __future__ import annotations
 
-import ast
 import importlib.util
+import sys
 from pathlib import Path
 
 from setuptools import Distribution, setup
 from setuptools.command.bdist_wheel import bdist_wheel
 from setuptools.command.build_py import build_py
 
-ROOT = Path(__file__).resolve().parent
-# the package each kernel is in, and its folder in the source tree
-KERNELS = {"bicycle.native": ROOT / "fmu_src" / "bicycle" / "native",
-           "rider.native": ROOT / "fmu_src" / "rider" / "native",
-           "cosim.native": ROOT / "cosim" / "native"}
-_CONSTANTS = ("LIBRARY_NAME", "SOURCES", "CFLAGS", "LIBS", "WHAT")
+HELPER = Path(__file__).resolve().parent / "fmu_src" / "native_kernels" / "__init__.py"
 
 
-def _constants(init: Path) -> dict[str, object]:
-    """The module-level literals of a kernel's ``__init__.py`` that say how it is compiled."""
-    found = {}
-    for node in ast.parse(init.read_text()).body:
-        if (isinstance(node, ast.Assign) and len(node.targets) == 1 and isinstance(node.targets[0], ast.Name)
-                and node.targets[0].id in _CONSTANTS):
-            found[node.targets[0].id] = ast.literal_eval(node.value)
-    missing = sorted(set(_CONSTANTS) - set(found))
-    if missing:
-        msg = f"{init}: no literal {', '.join(missing)}"
-        raise RuntimeError(msg)
-    return found
-
-
-def _shared_library():  # noqa: ANN202 - a module loaded by path
-    path = KERNELS["bicycle.native"] / "shared_library.py"
-    spec = importlib.util.spec_from_file_location("_bicycle_fmu_shared_library", path)
+def _native_kernels():  # noqa: ANN202 - a module loaded by path
+    spec = importlib.util.spec_from_file_location("_bicycle_fmu_native_kernels", HELPER)
     module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # for its dataclass
     spec.loader.exec_module(module)
     return module
 
@@ -62,15 +45,13 @@ class BuildPy(build_py):
         super().run()
         if self.editable_mode:
             return
-        shared = _shared_library()
-        for package, folder in KERNELS.items():
-            c = _constants(folder / "__init__.py")
-            out = Path(self.build_lib, *package.split("."), c["LIBRARY_NAME"])
+        kernels = _native_kernels()
+        for package in kernels.KERNELS:
+            kernel = kernels.Kernel.read(Path(self.get_package_dir(package)).resolve())
             try:
-                shared.compile_library([folder / s for s in c["SOURCES"]], out, c["CFLAGS"], c["LIBS"],
-                                       c["WHAT"])
-            except shared.CompileError as err:
-                print(f"bicycle-fmu: {c['WHAT']} is not in this build ({str(err).splitlines()[0]}); "  # noqa: T201
+                kernel.build(Path(self.build_lib, *package.split("."), kernel.name))
+            except kernels.CompileError as err:
+                print(f"bicycle-fmu: {kernel.what} is not in this build ({str(err).splitlines()[0]}); "  # noqa: T201
                       "it is compiled on first use where a compiler is then, else the Python path runs")
 
 

@@ -25,13 +25,14 @@ code behind ``python build_fmu.py``); this module only calls it.
 
 from __future__ import annotations
 
-import os
 import shutil
 import sys
 import tempfile
 from importlib import metadata
 from pathlib import Path
 from types import ModuleType
+
+from native_kernels import cache_root  # the kernels' cache is under it too
 
 from .errors import CosimError
 
@@ -49,17 +50,6 @@ def _builder() -> ModuleType:
                "(pip install .), or in a checkout build with: python build_fmu.py")
         raise CosimError(msg) from err
     return builder
-
-
-def cache_root() -> Path:
-    """``$XDG_CACHE_HOME/bicycle-fmu``, or ``~/.cache/bicycle-fmu`` where that is unset, empty or relative.
-
-    The native kernels' cache is under it too (``bicycle.native.shared_library``, which this
-    module does not import: the command line imports it before anything heavy).
-    """
-    base = os.environ.get("XDG_CACHE_HOME", "")
-    root = Path(base) if base and Path(base).is_absolute() else Path.home() / ".cache"
-    return root / _DISTRIBUTION
 
 
 def version() -> str:

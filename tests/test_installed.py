@@ -13,6 +13,7 @@ not trip over each other.
 
 from __future__ import annotations
 
+import importlib
 import os
 import re
 import shutil
@@ -24,6 +25,7 @@ import tomllib
 import zipfile
 from pathlib import Path
 
+import native_kernels
 import pytest
 
 from cosim import dist
@@ -36,8 +38,9 @@ BUILT = ("Bicycle.fmu", "Rider.fmu", "BicycleRider.ssp", "BicycleRider-slalom.ss
 NOT_SOURCES = {".git", ".venv", "dist", "results", "build", ".pytest_cache", ".ruff_cache", "__pycache__",
                ".peer-venv", "cross-check"}
 VERSION = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["version"]
-# the three native kernels, where their packages load them from (tests/test_native*.py load them in a checkout)
-KERNELS = ("bicycle/native/_kernel.so", "rider/native/_rider_kernel.so", "cosim/native/_loop.so")
+# the native kernels, where their packages load them from (tests/test_native*.py load them in a checkout)
+KERNELS = tuple(f"{package.replace('.', '/')}/{importlib.import_module(package).LIBRARY_NAME}"
+                for package in native_kernels.KERNELS)
 
 
 def _not_sources(_folder: str, names: list[str]) -> set[str]:
@@ -164,7 +167,7 @@ from cosim import native as loop
 p = BenchmarkParameters.benchmark()
 print(model.whipple(p).backend, native.unavailable_reason() or "-", rider_native.unavailable_reason() or "-",
       loop.unavailable_reason() or "-")
-print(native._path)
+print(native._library.path)
 print(rider_native.LIBRARY)
 print(loop.LIBRARY)
 """

@@ -2,7 +2,8 @@
 
 Three layers (docs/architecture.md): the physics and control packages
 ``bicycle`` and ``rider`` (``fmu_src/bicycle``, ``fmu_src/rider``), the FMI
-layer ``bicycle_fmi`` (``fmu_src/fmi``) and the master ``cosim``.  A module
+layer ``bicycle_fmi`` (``fmu_src/fmi``) and the master ``cosim``; below them
+all, the kernels' helper ``native_kernels`` (``fmu_src/native_kernels``).  A module
 may import from its own layer and the layers below it, never from above; no
 chain of imports, lazy ones (inside functions) included, leads back to where
 it started.  Imports under ``if TYPE_CHECKING:`` never run and are left out.
@@ -18,9 +19,11 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 # package name -> its folder
 PACKAGES = {"bicycle": ROOT / "fmu_src" / "bicycle", "rider": ROOT / "fmu_src" / "rider",
-            "bicycle_fmi": ROOT / "fmu_src" / "fmi", "cosim": ROOT / "cosim"}
-# package -> its layer (higher layers may import lower ones)
-LAYER = {"bicycle": 0, "rider": 0, "bicycle_fmi": 1, "cosim": 2}
+            "bicycle_fmi": ROOT / "fmu_src" / "fmi", "cosim": ROOT / "cosim",
+            "native_kernels": ROOT / "fmu_src" / "native_kernels"}
+# package -> its layer (higher layers may import lower ones); native_kernels (compiling and loading the
+# kernels, standard library only) is below the packages that have a kernel
+LAYER = {"native_kernels": -1, "bicycle": 0, "rider": 0, "bicycle_fmi": 1, "cosim": 2}
 
 
 def modules(packages: dict[str, Path]) -> dict[str, Path]:
@@ -126,6 +129,7 @@ def test_every_layer_is_read(edges):
     assert {m.split(".")[0] for m in edges} == set(PACKAGES)
     assert "bicycle_fmi.builder" in edges["cosim.dist"]  # cosim builds the FMUs through the builder
     assert "bicycle.parameters" in edges["bicycle.measured"]
+    assert "native_kernels" in edges["cosim.native"] and "native_kernels" in edges["bicycle.native._kernels"]
 
 
 def test_no_import_goes_up_a_layer(edges):

@@ -151,8 +151,10 @@ def test_python_path_is_chosen_with_one_line_when_the_kernel_is_missing(tmp_path
     script = textwrap.dedent("""
         import logging, sys
         logging.basicConfig(level=logging.INFO, stream=sys.stdout, format="%(message)s")
+        import dataclasses
         from bicycle import native
-        native.LIBRARY = native.LIBRARY.with_name("missing.so")
+        from native_kernels import Library
+        native._library = Library(dataclasses.replace(native.KERNEL, name="missing.so"), native._open)
         from bicycle import BenchmarkParameters, model
         p = BenchmarkParameters.benchmark()
         print(model.whipple(p).backend, model.whipple(p.replace(w=1.1)).backend)

@@ -20,6 +20,7 @@ from cosim.errors import FmuCallError
 from cosim.master import Connection, prepare, simulate
 from cosim.scenario import Disturbance, list_scenarios, load_scenario
 from cosim.ssp import read_ssp
+from native_kernels import Library
 
 pytestmark = pytest.mark.integration
 
@@ -58,8 +59,7 @@ def both(plan, monkeypatch, **kwargs):
     in_c = one()
     with monkeypatch.context() as m:
         m.setenv("COSIM_STEPPING", "python")
-        m.setattr(native, "_library", [])
-        m.setattr(native, "_reason", [])
+        m.setattr(native, "_library", Library(native.KERNEL, native._open))
         in_python = one()
     return in_c, in_python
 
@@ -134,8 +134,7 @@ def test_an_interrupt_between_slices_in_c_equals_python(loaded, monkeypatch, cou
         return {"progress": lambda f: reached.__setitem__(0, f), "stop": stop}
     a = simulate(plan, **runs())
     monkeypatch.setenv("COSIM_STEPPING", "python")
-    monkeypatch.setattr(native, "_library", [])
-    monkeypatch.setattr(native, "_reason", [])
+    monkeypatch.setattr(native, "_library", Library(native.KERNEL, native._open))
     b = simulate(plan, **runs())
     assert_same((a, None), (b, None))
     assert a.status == "interrupted" and a.message == "interrupted by SIGINT at t = 1.2 s" and len(a.rows) == 121
@@ -154,9 +153,8 @@ def test_the_c_loop_returns_to_python_at_every_slice(loaded, monkeypatch, counte
 
 
 def test_the_python_loop_is_the_fallback_with_one_line_saying_so(loaded, monkeypatch, caplog, tmp_path):
-    monkeypatch.setattr(native, "LIBRARY", tmp_path / "_loop.so")  # not built
-    monkeypatch.setattr(native, "_library", [])
-    monkeypatch.setattr(native, "_reason", [])
+    not_built = dataclasses.replace(native.KERNEL, name="_loop_not_built.so")
+    monkeypatch.setattr(native, "_library", Library(not_built, native._open))
     monkeypatch.setenv("CC", "no-such-cc")  # and not to be compiled into the (empty) cache on first use
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
     with caplog.at_level("WARNING", logger="cosim.native"):
@@ -164,8 +162,8 @@ def test_the_python_loop_is_the_fallback_with_one_line_saying_so(loaded, monkeyp
         simulate(plan_of(loaded, "lane-change", stop_time=0.5))
     lines = [r.getMessage() for r in caplog.records if r.name == "cosim.native"]
     assert len(lines) == 1
-    assert lines[0].startswith(f"the master steps in Python: {tmp_path / '_loop.so'} is not built, and there is "
-                               "no C compiler (CC='no-such-cc') to compile it into ")
+    assert lines[0].startswith(f"the master steps in Python: {native.HERE / '_loop_not_built.so'} is not built, "
+                               "and there is no C compiler (CC='no-such-cc') to compile it into ")
     assert first.status == "completed" and len(first.rows) == 51
 
 

@@ -14,7 +14,7 @@ a failed call, which Python then handles as its own loop does.
 The shared library ``_loop.so`` is built next to the sources with the
 system C compiler (:func:`build`, ``python -m cosim.native``; ``make``
 does it, a wheel carries it), else compiled once into the per-user cache on
-first use (``bicycle.native.shared_library``, one line on stderr).  Where it
+first use (:mod:`native_kernels`, one line on stderr).  Where it
 cannot be had or loaded, or the environment says ``COSIM_STEPPING=python``,
 the master steps in Python (saying so once in the log, ``cosim.native``).
 """
@@ -28,18 +28,19 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from bicycle.native.shared_library import CompileError, compile_library, locate
+from native_kernels import Kernel, KernelError, Library
 
 __all__ = ["LIBRARY", "Stepper", "build", "library", "main", "unavailable_reason"]
 
 HERE = Path(__file__).resolve().parent
-# LIBRARY_NAME, SOURCES, CFLAGS and LIBS are literals: setup.py reads them without importing the package
+# how the loop is compiled, in literals: setup.py reads them without importing the package
 LIBRARY_NAME = "_loop.so"
-LIBRARY = HERE / LIBRARY_NAME
 SOURCES = ("loop.c",)
 CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-ffp-contract=off", "-Wall", "-Wextra", "-Werror")
 LIBS = ()
 WHAT = "the stepping loop"
+KERNEL = Kernel(HERE, LIBRARY_NAME, SOURCES, CFLAGS, LIBS, WHAT)
+LIBRARY = KERNEL.library
 VERSION = 1
 DONE, SLICE, DISCARD, FAILED = range(4)
 FUNCTIONS = ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal", "fmi2GetBoolean")
@@ -91,17 +92,26 @@ def build(out: Path | None = None) -> Path:
     Raises
     ------
     RuntimeError
-        No compiler, or the compilation failed (with the compiler's messages).
+        No compiler, or the compilation failed (a ``CompileError``, with the compiler's messages).
     """
-    try:
-        out = LIBRARY if out is None else Path(out)
-        return compile_library([HERE / s for s in SOURCES], out, CFLAGS, LIBS, WHAT)
-    except CompileError as err:
-        raise RuntimeError(str(err)) from None
+    return KERNEL.build(out)
 
 
-_library: list[Any] = []  # the loaded library, once per process
-_reason: list[str] = []
+def _open(path: Path) -> Any:
+    lib = ctypes.PyDLL(str(path))  # the GIL held: the FMUs' loggers call Python
+    lib.cl_version.restype = ctypes.c_int
+    lib.cl_sizeof_component.restype = lib.cl_sizeof_run.restype = ctypes.c_size_t
+    if (lib.cl_version() != VERSION or lib.cl_sizeof_component() != ctypes.sizeof(Component)
+            or lib.cl_sizeof_run() != ctypes.sizeof(Run)):
+        msg = "it is of another version: rebuild it (python -m cosim.native)"
+        raise KernelError(msg)
+    lib.cl_steps.argtypes = [ctypes.POINTER(Run), _I64, _I64, _D]
+    lib.cl_steps.restype = ctypes.c_int
+    return lib
+
+
+# the loop in this process: LIBRARY, else the per-user cache's copy, compiled there on first use
+_library = Library(KERNEL, _open)
 
 
 def library() -> Any:
@@ -109,40 +119,18 @@ def library() -> Any:
 
     ``LIBRARY``, else the per-user cache's copy, compiled there on first use.
     """
-    if not _library and not _reason:
+    if not _library.tried:
         if os.environ.get("COSIM_STEPPING", "").lower() == "python":
-            _reason.append("COSIM_STEPPING=python")
-        else:
-            path, why = locate(LIBRARY, [HERE / s for s in SOURCES], CFLAGS, LIBS, WHAT)
-            if path is None:
-                _reason.append(why)
-            else:
-                _load(path)
-        if _reason and _reason[0] != "COSIM_STEPPING=python":
-            _log.warning("the master steps in Python: %s", _reason[0])
-    return _library[0] if _library else None
-
-
-def _load(path: Path) -> None:
-    try:
-        lib = ctypes.PyDLL(str(path))  # the GIL held: the FMUs' loggers call Python
-        lib.cl_version.restype = ctypes.c_int
-        lib.cl_sizeof_component.restype = lib.cl_sizeof_run.restype = ctypes.c_size_t
-        if (lib.cl_version() != VERSION or lib.cl_sizeof_component() != ctypes.sizeof(Component)
-                or lib.cl_sizeof_run() != ctypes.sizeof(Run)):
-            _reason.append(f"{path} is of another version: rebuild it (python -m cosim.native)")
-        else:
-            lib.cl_steps.argtypes = [ctypes.POINTER(Run), _I64, _I64, _D]
-            lib.cl_steps.restype = ctypes.c_int
-            _library.append(lib)
-    except (OSError, AttributeError) as err:
-        _reason.append(f"{path} cannot be loaded: {err}")
+            _library.refuse("COSIM_STEPPING=python")
+        elif _library.load() is None:
+            _log.warning("the master steps in Python: %s", _library.reason)
+    return _library.load()
 
 
 def unavailable_reason() -> str:
     """Why the C loop is not used ('' if it is)."""
     library()
-    return _reason[0] if _reason else ""
+    return _library.reason
 
 
 def _address(function: Any) -> int:

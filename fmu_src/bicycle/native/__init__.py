@@ -5,11 +5,12 @@ fall events of ``simulator`` operation for operation; ``whipple_generated.c``
 holds the same expressions as ``_whipple_generated.py`` (both written by
 ``derivation/build_eom.py``).  The shared library ``_kernel.so`` is built
 next to the sources with the system C compiler (:func:`build`; ``make``
-and ``build_fmu.py`` call it, and a wheel carries it there) and loaded with
-ctypes, so that nothing is needed at run time beyond the standard library.
-Where it is not beside the sources (an install from an sdist without a
-compiler at the time), it is compiled once into the per-user cache on first
-use (:mod:`.shared_library`, one line on stderr saying so).
+calls it, the FMU builder compiles it into each FMU, and a wheel carries it
+there) and loaded with ctypes, so that nothing is needed at run time beyond
+the standard library.  Where it is not beside the sources (an install from
+an sdist without a compiler at the time), it is compiled once into the
+per-user cache on first use (:mod:`native_kernels`, one line on stderr
+saying so).
 
 Which path runs (the ``backend`` of ``model.whipple``, ``eom.Whipple``,
 ``model.reduced_rhs``, ``model.simulate`` and ``simulator.Simulator``):
@@ -24,18 +25,21 @@ import ctypes
 import os
 from pathlib import Path
 
+from ._kernels import Kernel, KernelError, Library
+
 __all__ = ["BACKENDS", "KernelError", "build", "canonical_matrices", "library", "raw_library",
            "resolve_backend", "unavailable_reason"]
 
 HERE = Path(__file__).resolve().parent
-# LIBRARY_NAME, SOURCES, CFLAGS and LIBS are literals: setup.py reads them without importing the package
+# how the kernel is compiled, in literals: setup.py reads them without importing the package
 LIBRARY_NAME = "_kernel.so"
-LIBRARY = HERE / LIBRARY_NAME
 SOURCES = ("kernel.c", "whipple_generated.c", "canonical.c")
 CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-ffp-contract=off", "-fvisibility=default",
           "-Wall", "-Wextra", "-Werror")
 LIBS = ("-lm",)
 WHAT = "the native kernel"
+KERNEL = Kernel(HERE, LIBRARY_NAME, SOURCES, CFLAGS, LIBS, WHAT)
+LIBRARY = KERNEL.library
 BACKENDS = ("native", "python")
 N = 10
 N_PARAMETERS = 26
@@ -46,10 +50,6 @@ VERSION = 5
 
 
 OK, PITCH, SINGULAR, STEP, TOO_MANY, NONFINITE, EVENT = range(7)
-
-
-class KernelError(RuntimeError):
-    """The native kernel cannot be built or loaded."""
 
 
 class Model(ctypes.Structure):
@@ -73,19 +73,14 @@ class Solver(ctypes.Structure):
 
 
 def build(out: Path | None = None) -> Path:
-    """Compile the kernel with ``$CC`` (default ``cc``) into ``out`` (default: ``_kernel.so`` here)."""
-    from .shared_library import CompileError, compile_library  # building only: not imported by an FMU
+    """Compile the kernel with ``$CC`` (default ``cc``) into ``out`` (default: ``_kernel.so`` here).
 
-    try:
-        out = LIBRARY if out is None else Path(out)
-        return compile_library([HERE / s for s in SOURCES], out, CFLAGS, LIBS, WHAT)
-    except CompileError as err:
-        raise KernelError(str(err)) from None
-
-
-_library: ctypes.CDLL | None = None
-_reason = ""
-_path: Path | None = None  # the library loaded: LIBRARY, or the per-user cache's
+    Raises
+    ------
+    KernelError
+        No compiler, or the compilation failed (a ``CompileError``, with the compiler's messages).
+    """
+    return KERNEL.build(out)
 
 
 def _bind(lib: ctypes.CDLL) -> ctypes.CDLL:
@@ -116,6 +111,12 @@ def _bind(lib: ctypes.CDLL) -> ctypes.CDLL:
     return lib
 
 
+def _open(path: Path) -> ctypes.CDLL:
+    return _bind(ctypes.CDLL(str(path)))
+
+
+# the kernel in this process: LIBRARY, else the per-user cache's copy, compiled there on first use
+_library = Library(KERNEL, _open)
 _raw: ctypes.CDLL | None = None
 
 
@@ -123,7 +124,7 @@ def raw_library() -> ctypes.CDLL | None:
     """The kernel's functions without argument conversion (hot paths pass ctypes objects only)."""
     global _raw  # noqa: PLW0603 - loaded once per process
     if _raw is None and library() is not None:
-        _raw = ctypes.CDLL(str(_path))
+        _raw = ctypes.CDLL(str(_library.path))
     return _raw
 
 
@@ -131,30 +132,14 @@ def library() -> ctypes.CDLL | None:
     """The loaded kernel, or None (see :func:`unavailable_reason`).
 
     ``LIBRARY``, else the per-user cache's copy, compiled there on first use
-    (:func:`.shared_library.locate`).
+    (:func:`native_kernels.locate`).
     """
-    global _library, _reason, _path  # noqa: PLW0603 - loaded once per process
-    if _library is None and not _reason:
-        path, why = LIBRARY, ""
-        if not LIBRARY.is_file():  # not beside the sources (never in an FMU: its builder compiles it there)
-            from .shared_library import locate
-
-            path, why = locate(LIBRARY, [HERE / s for s in SOURCES], CFLAGS, LIBS, WHAT)
-        if path is None:
-            _reason = why
-        else:
-            try:
-                _library = _bind(ctypes.CDLL(str(path)))
-                _path = path
-            except (OSError, KernelError, AttributeError) as err:
-                _reason = f"{path} cannot be loaded: {err}"
-    return _library
+    return _library.load()
 
 
 def unavailable_reason() -> str:
     """Why the native kernel is not available ('' if it is)."""
-    library()
-    return _reason
+    return _library.why_not()
 
 
 _announced = False

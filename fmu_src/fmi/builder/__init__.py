@@ -16,8 +16,10 @@ folder, which the model imports under a private module name (see
 ``needsExecutionTool="false"`` and FMU-state support, never with
 interpolated inputs.  Their linux64 binary is the project's FMI front
 (``front/``), compiled here with the system C compiler (:mod:`.front`), in
-front of pythonfmu's binary; the bundled physics package carries its native
-kernel (``bicycle/native/_kernel.so``), compiled here too.
+front of pythonfmu's binary; each bundled package carries its native
+kernels (``native_kernels.KERNELS``: ``bicycle/native/_kernel.so``,
+``rider/native/_rider_kernel.so``), compiled here too, with the kernels'
+helper beside them as ``_kernels.py`` (``native_kernels``' own file).
 
 Where the sources come from (:data:`SOURCES`, :func:`package_folder`): the
 FMUs' scripts, models, slave base class and the front from this package's
@@ -40,6 +42,7 @@ import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
+import native_kernels
 from pythonfmu import FmuBuilder
 
 from . import documentation, front, reproducible
@@ -52,8 +55,8 @@ HERE = Path(__file__).resolve().parent
 SOURCES = HERE.parent
 # the checkout the sources are in (None when installed): its pyproject and last commit
 CHECKOUT = SOURCES.parent.parent if (SOURCES.parent.parent / "pyproject.toml").is_file() else None
-# never bundled: caches and the host's own kernels
-_IGNORED = ("__pycache__", "*.pyc", "_kernel.so*", "_rider_kernel.so*")
+# never bundled: caches (and the host's own kernels, :func:`_ignored`)
+_CACHES = ("__pycache__", "*.pyc")
 
 
 @dataclass(frozen=True)
@@ -112,23 +115,35 @@ def package_folder(name: str) -> Path:
     return Path(importlib.import_module(name).__file__).resolve().parent
 
 
-def _package_files(folder: Path) -> list[Path]:
-    """The files of a package that an FMU bundles (what :func:`_copy_package` copies)."""
+def _kernels(name: str) -> dict[Path, native_kernels.Kernel]:
+    """The native kernels of the package ``name``, by their folder relative to it."""
+    return {Path(*package.split(".")[1:]): importlib.import_module(package).KERNEL
+            for package in native_kernels.KERNELS if package.split(".")[0] == name}
+
+
+def _ignored(name: str) -> tuple[str, ...]:
+    """What an FMU never takes of the package ``name``: caches, the host's kernels (and temporaries)."""
+    return (*_CACHES, *(f"{kernel.name}*" for kernel in _kernels(name).values()))
+
+
+def _package_files(name: str) -> list[Path]:
+    """The files of the package ``name`` that an FMU bundles (what :func:`_copy_package` copies)."""
+    folder, ignored = package_folder(name), _ignored(name)
     return sorted(p for p in folder.rglob("*") if p.is_file() and not any(
-        fnmatch.fnmatch(part, pattern) for part in p.relative_to(folder).parts for pattern in _IGNORED))
+        fnmatch.fnmatch(part, pattern) for part in p.relative_to(folder).parts for pattern in ignored))
 
 
 def _copy_package(name: str, dest: Path) -> Path:
+    """Copy the package into ``dest``, with its kernels compiled for this FMU and their helper beside them.
+
+    The helper (``native_kernels``) goes in as each kernel's ``_kernels.py``, where the package imports it
+    relatively: the FMU imports no module of the project by its global name.
+    """
     target = dest / name
-    shutil.copytree(package_folder(name), target, ignore=shutil.ignore_patterns(*_IGNORED))
-    if name == "bicycle":  # its native kernel, compiled for this FMU
-        from bicycle import native
-
-        native.build(target / "native" / "_kernel.so")
-    if name == "rider":  # the control law's native step, compiled for this FMU
-        from rider import native as rider_native
-
-        rider_native.build(target / "native" / "_rider_kernel.so")
+    shutil.copytree(package_folder(name), target, ignore=shutil.ignore_patterns(*_ignored(name)))
+    for folder, kernel in _kernels(name).items():
+        kernel.build(target / folder / kernel.name)
+        shutil.copy2(native_kernels.__file__, target / folder / "_kernels.py")
     return target
 
 
@@ -262,7 +277,8 @@ def _source_files() -> dict[str, Path]:
         files.update({f"fmi/{name}": SOURCES / name for name in spec.fmi_files})
         for name in spec.packages:
             folder = package_folder(name)
-            files.update({f"{name}/{p.relative_to(folder).as_posix()}": p for p in _package_files(folder)})
+            files.update({f"{name}/{p.relative_to(folder).as_posix()}": p for p in _package_files(name)})
+    files["native_kernels/__init__.py"] = Path(native_kernels.__file__)
     return files
 
 

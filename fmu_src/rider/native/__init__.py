@@ -17,8 +17,8 @@ enter Python.
 The shared library ``_rider_kernel.so`` is built next to the sources with
 the system C compiler (:func:`build`, or ``python -m rider.native``; a
 wheel carries it there), else compiled once into the per-user cache on
-first use (``bicycle.native.shared_library``, one line on stderr).  The
-package imports its parent relatively only, so that it works under another
+first use (:mod:`native_kernels`, one line on stderr).  The package imports
+its parent and the helper relatively only, so that it works under another
 package name (the Rider FMU loads the rider package as ``rider_fmu__rider``).
 """
 
@@ -41,19 +41,21 @@ from ..schedule import (  # noqa: TID252
     coupling_problem,
     grid_problem,
 )
+from ._kernels import Kernel, KernelError, Library
 
 __all__ = ["KernelError", "NativeRider", "RiderStruct", "Schedule", "build", "gain_schedule", "library",
            "unavailable_reason"]
 
 HERE = Path(__file__).resolve().parent
-# LIBRARY_NAME, SOURCES, CFLAGS and LIBS are literals: setup.py reads them without importing the package
+# how the kernel is compiled, in literals: setup.py reads them without importing the package
 LIBRARY_NAME = "_rider_kernel.so"
-LIBRARY = HERE / LIBRARY_NAME
 SOURCES = ("rider_kernel.c", "gain_schedule.c")
 CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-ffp-contract=off", "-fvisibility=default",
           "-Wall", "-Wextra", "-Werror")
 LIBS = ("-lm",)
 WHAT = "the native rider kernel"
+KERNEL = Kernel(HERE, LIBRARY_NAME, SOURCES, CFLAGS, LIBS, WHAT)
+LIBRARY = KERNEL.library
 VERSION = 2
 N_MEASUREMENTS = 8
 N_OUTPUTS = 7
@@ -65,10 +67,6 @@ OUTPUT_NAMES = ("steer_torque", "drive_torque", "roll_reference", "heading_refer
 OK, MEASUREMENT, STEP, OUTPUT, STATE, RIDER, SCHEDULE, NO_TURN, NO_LQR = range(9)
 
 _MEASUREMENT_NAMES = ("x", "y", "yaw", "roll", "roll_rate", "steer", "steer_rate", "speed")
-
-
-class KernelError(RuntimeError):
-    """The native rider kernel cannot be built or loaded."""
 
 
 _D = ctypes.c_double
@@ -111,20 +109,9 @@ def build(out: Path | None = None) -> Path:
     Raises
     ------
     KernelError
-        No compiler, or the compilation failed (with the compiler's messages).
+        No compiler, or the compilation failed (a ``CompileError``, with the compiler's messages).
     """
-    # building only (the FMU builder, make): the physics package's compiler, which an FMU never imports
-    from bicycle.native.shared_library import CompileError, compile_library
-
-    try:
-        out = LIBRARY if out is None else Path(out)
-        return compile_library([HERE / s for s in SOURCES], out, CFLAGS, LIBS, WHAT)
-    except CompileError as err:
-        raise KernelError(str(err)) from None
-
-
-_library: ctypes.CDLL | None = None
-_reason = ""
+    return KERNEL.build(out)
 
 
 def _bind(lib: ctypes.CDLL) -> ctypes.CDLL:
@@ -146,29 +133,22 @@ def _bind(lib: ctypes.CDLL) -> ctypes.CDLL:
     return lib
 
 
+def _open(path: Path) -> ctypes.CDLL:
+    return _bind(ctypes.CDLL(str(path)))
+
+
+# the kernel in this process: LIBRARY, else the per-user cache's copy, compiled there on first use
+_library = Library(KERNEL, _open)
+
+
 def library() -> ctypes.CDLL | None:
     """The loaded kernel, or None (see :func:`unavailable_reason`)."""
-    global _library, _reason  # noqa: PLW0603 - loaded once per process
-    if _library is None and not _reason:
-        path, why = LIBRARY, ""
-        if not LIBRARY.is_file():  # never in an FMU (its builder compiles it there): an install without it
-            from bicycle.native.shared_library import locate
-
-            path, why = locate(LIBRARY, [HERE / s for s in SOURCES], CFLAGS, LIBS, WHAT)
-        if path is None:
-            _reason = why
-        else:
-            try:
-                _library = _bind(ctypes.CDLL(str(path)))
-            except (OSError, KernelError, AttributeError) as err:
-                _reason = f"{path} cannot be loaded: {err}"
-    return _library
+    return _library.load()
 
 
 def unavailable_reason() -> str:
     """Why the native kernel is not available ('' if it is)."""
-    library()
-    return _reason
+    return _library.why_not()
 
 
 def _doubles(values: Sequence[float]) -> ctypes.Array:

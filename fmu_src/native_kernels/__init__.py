@@ -1,0 +1,249 @@
+"""The project's native kernels: which there are, compiling one, and finding and loading it where it runs.
+
+The three kernels are C compiled into shared libraries loaded with ctypes:
+``bicycle.native`` (the equations and the integrator), ``rider.native``
+(the control law's step) and ``cosim.native`` (the master's stepping loop),
+listed in :data:`KERNELS`, the one list that ``setup.py`` reads and the
+Makefile and ``pyproject.toml`` are checked against
+(``tests/test_native_kernels.py``).  Each package says how its kernel is
+compiled in module-level literals (``LIBRARY_NAME``, ``SOURCES``,
+``CFLAGS``, ``LIBS``, ``WHAT``; :meth:`Kernel.read` reads them without
+importing the package) and holds them as a :class:`Kernel`, which compiles
+it (:meth:`Kernel.build`: ``make``, ``python -m <package>``, the FMU
+builder, the wheel's build) and finds it (:func:`locate`):
+
+1. beside its sources (where a wheel carries it, ``make`` puts it in a
+   checkout and the FMU builder in an FMU);
+2. else in the per-user cache, ``$XDG_CACHE_HOME/bicycle-fmu/native/<digest>/``
+   (``~/.cache`` where that is unset, empty or relative), ``<digest>`` a
+   hash of the sources, the flags, the compiler's name and the machine;
+3. else it is compiled into that cache, once, with one line on stderr
+   saying so and where; where that cannot be (no C compiler, a failed
+   compilation), the reason, and the package runs its Python path saying
+   why.
+
+A :class:`Library` loads a kernel once per process and keeps why it could
+not.  Standard library only, and no import of the project: ``setup.py``
+loads this file by its path before anything is installed, and each FMU
+carries this file as ``_kernels.py`` beside the kernels it bundles (see
+``bicycle/native/_kernels.py``).
+"""
+
+from __future__ import annotations
+
+import ast
+import hashlib
+import os
+import platform
+import shutil
+import subprocess
+import sys
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+__all__ = ["KERNELS", "CompileError", "Kernel", "KernelError", "Library", "cache_root", "cached_path",
+           "compile_library", "compiler", "locate"]
+
+# the packages with a native kernel (the folder of each is pyproject.toml's package-dir)
+KERNELS = ("bicycle.native", "rider.native", "cosim.native")
+# the module-level literals of a kernel's package that say how it is compiled
+CONSTANTS = ("LIBRARY_NAME", "SOURCES", "CFLAGS", "LIBS", "WHAT")
+
+
+class KernelError(RuntimeError):
+    """A native kernel cannot be built or loaded."""
+
+
+class CompileError(KernelError):
+    """A kernel cannot be compiled: no C compiler, or the compiler failed (its messages included)."""
+
+
+def compiler() -> str:
+    """The C compiler: ``$CC``, default ``cc``."""
+    return os.environ.get("CC") or "cc"
+
+
+def compile_library(sources: Sequence[Path], out: Path, cflags: Sequence[str], libs: Sequence[str] = (),
+                    what: str = "the native kernel") -> Path:
+    """Compile ``sources`` into the shared library ``out`` (replaced atomically).
+
+    Parameters
+    ----------
+    sources : sequence of Path
+        The C files.
+    out : Path
+        The library to write; its folder is created.  Written beside it
+        first and renamed, so that a process that loaded the old library
+        keeps its copy and two compilations at once do not mix.
+    cflags, libs : sequence of str
+        The compiler's flags (before the sources) and libraries (after).
+    what : str
+        What is compiled, for the messages.
+
+    Returns
+    -------
+    Path
+        ``out``.
+
+    Raises
+    ------
+    CompileError
+        No C compiler (``$CC``, default ``cc``), or it failed.
+    """
+    cc = compiler()
+    if shutil.which(cc) is None:
+        msg = f"no C compiler found (CC={cc!r}) to build {what}"
+        raise CompileError(msg)
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(f"{out.name}.{os.getpid()}.tmp")
+    command = [cc, *cflags, *map(str, sources), "-o", str(tmp), *libs]
+    done = subprocess.run(command, capture_output=True, text=True, check=False)  # noqa: S603
+    if done.returncode != 0:
+        tmp.unlink(missing_ok=True)
+        msg = f"compiling {what} failed:\n{' '.join(command)}\n{done.stderr}"
+        raise CompileError(msg)
+    tmp.replace(out)
+    return out
+
+
+def cache_root() -> Path:
+    """``$XDG_CACHE_HOME/bicycle-fmu``, or ``~/.cache/bicycle-fmu`` where that is unset, empty or relative."""
+    base = os.environ.get("XDG_CACHE_HOME", "")
+    root = Path(base) if base and Path(base).is_absolute() else Path.home() / ".cache"
+    return root / "bicycle-fmu"
+
+
+def cached_path(name: str, sources: Sequence[Path], cflags: Sequence[str], libs: Sequence[str] = ()) -> Path:
+    """Where the cache keeps the library ``name`` compiled from ``sources`` (and the headers beside them)."""
+    digest = hashlib.sha256()
+    folders = sorted({Path(s).parent for s in sources})
+    files = sorted({*map(Path, sources), *(h for f in folders for h in f.glob("*.h"))})
+    for part in (*(f"{p.name}\0{p.read_text()}" for p in files), *cflags, "\0", *libs, compiler(),
+                 platform.machine(), sys.platform):
+        digest.update(part.encode() + b"\0")
+    return cache_root() / "native" / digest.hexdigest()[:16] / name
+
+
+def locate(library: Path, sources: Sequence[Path], cflags: Sequence[str], libs: Sequence[str] = (),
+           what: str = "the native kernel") -> tuple[Path | None, str]:
+    """The library to load, compiled into the cache first where needed (see the module); or why there is none.
+
+    Parameters
+    ----------
+    library : Path
+        The library beside its sources (what a wheel carries, what ``make`` builds).
+    sources, cflags, libs, what
+        As for :func:`compile_library`.
+
+    Returns
+    -------
+    tuple of (Path or None, str)
+        The library's path and ``""``, or None and the reason, one line
+        (``... is not built, and ...``).
+    """
+    if library.is_file():
+        return library, ""
+    cached = cached_path(library.name, sources, cflags, libs)
+    if cached.is_file():
+        return cached, ""
+    cc = compiler()
+    if shutil.which(cc) is None:
+        return None, (f"{library} is not built, and there is no C compiler (CC={cc!r}) to compile it into "
+                      f"{cached.parent}")
+    sys.stderr.write(f"compiling {what} into {cached} (once; {library} is not built) ...\n")
+    sys.stderr.flush()
+    try:
+        compile_library(sources, cached, cflags, libs, what)
+    except (CompileError, OSError) as err:
+        said = [line for line in str(err).splitlines() if line.strip()]
+        return None, f"{library} is not built, and compiling it into {cached.parent} failed: {said[-1]}"
+    return cached, ""
+
+
+@dataclass(frozen=True)
+class Kernel:
+    """One kernel: its folder (its package's), the library's file name, and how it is compiled."""
+
+    folder: Path
+    name: str
+    sources: tuple[str, ...]
+    cflags: tuple[str, ...]
+    libs: tuple[str, ...]
+    what: str
+
+    @classmethod
+    def read(cls, folder: Path) -> Kernel:
+        """The kernel of the package in ``folder``, from its ``__init__.py``'s literals (not imported)."""
+        init = Path(folder) / "__init__.py"
+        found = {}
+        for node in ast.parse(init.read_text(encoding="utf-8")).body:
+            if (isinstance(node, ast.Assign) and len(node.targets) == 1
+                    and isinstance(node.targets[0], ast.Name) and node.targets[0].id in CONSTANTS):
+                found[node.targets[0].id] = ast.literal_eval(node.value)
+        missing = [c for c in CONSTANTS if c not in found]
+        if missing:
+            msg = f"{init}: no literal {', '.join(missing)}"
+            raise KernelError(msg)
+        return cls(Path(folder), *(found[c] for c in CONSTANTS))
+
+    @property
+    def library(self) -> Path:
+        """The library beside the sources."""
+        return self.folder / self.name
+
+    def build(self, out: Path | None = None) -> Path:
+        """Compile the kernel into ``out`` (default: :attr:`library`); :func:`compile_library`'s errors."""
+        sources = [self.folder / s for s in self.sources]
+        out = self.library if out is None else out
+        return compile_library(sources, out, self.cflags, self.libs, self.what)
+
+    def locate(self) -> tuple[Path | None, str]:
+        """:func:`locate` of this kernel: beside its sources, else the cache's (compiled there first)."""
+        sources = [self.folder / s for s in self.sources]
+        return locate(self.library, sources, self.cflags, self.libs, self.what)
+
+
+class Library:
+    """A kernel's library in this process: located and opened once, or why not.
+
+    Parameters
+    ----------
+    kernel : Kernel
+        The kernel.
+    open_library : callable
+        Opens the located file and checks it (``ctypes.CDLL`` and the
+        kernel's signatures and version); raises ``OSError``,
+        ``AttributeError`` or :class:`KernelError` where it cannot.
+    """
+
+    def __init__(self, kernel: Kernel, open_library: Callable[[Path], Any]) -> None:
+        self.kernel = kernel
+        self._open = open_library
+        self.opened: Any = None
+        self.path: Path | None = None  # the file opened: beside the sources, or the cache's
+        self.reason = ""  # why there is none ('' while there is, or before the first try)
+        self.tried = False
+
+    def load(self) -> Any:
+        """The opened library, or None (:attr:`reason` says why); tried once."""
+        if not self.tried:
+            self.tried = True
+            path, self.reason = self.kernel.locate()
+            if path is not None:
+                try:
+                    self.opened, self.path = self._open(path), path
+                except (OSError, AttributeError, KernelError) as err:
+                    self.reason = f"{path} cannot be loaded: {err}"
+        return self.opened
+
+    def refuse(self, reason: str) -> None:
+        """Never load it in this process, for ``reason``."""
+        self.tried, self.reason = True, reason
+
+    def why_not(self) -> str:
+        """Why there is no library ('' if there is), after the one try."""
+        self.load()
+        return self.reason
