@@ -14,13 +14,11 @@ import textwrap
 import time
 from pathlib import Path
 
+from bicycle_fmi import builder
 from fmpy import extract, read_model_description
 from pythonfmu import FmuBuilder
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-import build_fmu  # noqa: E402
-
 sys.path.insert(0, str(ROOT / "benchmarks"))
 from _slave import initialized  # noqa: E402
 
@@ -63,7 +61,7 @@ def main() -> None:
     steps, h = 1000, 0.01
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp)
-        bicycle = build_fmu.build(build_fmu.FMUS["Bicycle"], out)
+        bicycle = builder.build(builder.FMUS["Bicycle"], out)
         script = out / "trivial_fmu_bench.py"
         script.write_text(TRIVIAL)
         trivial = Path(FmuBuilder.build_FMU(script, dest=out, needsExecutionTool=False))

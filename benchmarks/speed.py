@@ -54,14 +54,12 @@ import time
 import venv
 from pathlib import Path
 
+from bicycle import BenchmarkParameters, model
+from bicycle_fmi import builder
+from fmpy import extract, read_model_description
+from pythonfmu import FmuBuilder
+
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-from bicycle import BenchmarkParameters, model  # noqa: E402
-from fmpy import extract, read_model_description  # noqa: E402
-from pythonfmu import FmuBuilder  # noqa: E402
-
-import build_fmu  # noqa: E402
-
 sys.path.insert(0, str(ROOT / "benchmarks"))
 from _slave import initialized  # noqa: E402
 
@@ -69,8 +67,8 @@ PEER_VENV = ROOT / "benchmarks" / ".peer-venv"
 PEER_PACKAGES = ("pydy==0.9.4", "cython", "sympy==1.14.0", "numpy", "scipy", "setuptools")
 RTOL = ATOL = 1e-8
 # the lane change's connections: (source, output, target, input)
-PAIR_CONNECTIONS = (*(("bicycle", n, "rider", n) for n in build_fmu.SENSED),
-                    *(("rider", n, "bicycle", n) for n in build_fmu.DRIVEN))
+PAIR_CONNECTIONS = (*(("bicycle", n, "rider", n) for n in builder.SENSED),
+                    *(("rider", n, "bicycle", n) for n in builder.DRIVEN))
 PAIR_ROUNDS = 15
 
 
@@ -200,11 +198,11 @@ def each_fmu(bicycle: Path, rider: Path) -> dict[str, float]:
         load_scenario("lane-change"), {"bicycle": bicycle, "rider": rider},
         [master.Connection(*c) for c in PAIR_CONNECTIONS], {}, stop_time=10.0, step=0.01))
     column = {c: i for i, c in enumerate(run.columns)}
-    driven = [[row[column[f"rider.{n}"]] for n in build_fmu.DRIVEN] for row in run.rows]
-    sensed = [[row[column[f"bicycle.{n}"]] for n in build_fmu.SENSED] for row in run.rows]
+    driven = [[row[column[f"rider.{n}"]] for n in builder.DRIVEN] for row in run.rows]
+    sensed = [[row[column[f"bicycle.{n}"]] for n in builder.SENSED] for row in run.rows]
     rounds = range(7)
-    return {"bicycle": min(exchange_steps(bicycle, list(build_fmu.DRIVEN), {}, driven) for _ in rounds),
-            "rider": min(exchange_steps(rider, list(build_fmu.SENSED), {"maneuver": 1}, sensed)
+    return {"bicycle": min(exchange_steps(bicycle, list(builder.DRIVEN), {}, driven) for _ in rounds),
+            "rider": min(exchange_steps(rider, list(builder.SENSED), {"maneuver": 1}, sensed)
                          for _ in rounds)}
 
 
@@ -494,7 +492,7 @@ def main() -> None:
     if args.goals:
         with tempfile.TemporaryDirectory() as tmp:
             out = Path(tmp)
-            built = build_fmu.build_all(out)
+            built = builder.build_all(out)
             print("\n6. goal 3: the master's lane change (10 s at 10 ms) against a C host of the same FMUs")
             goal3(out, built["Bicycle"], built["Rider"], callgrind=not args.no_callgrind)
             print("\n7. goal 4: cosim run lane-change end to end (least of rounds)")
@@ -523,10 +521,10 @@ def main() -> None:
               f"evaluations)   native / pydy = {rides['native'] / peer_ride:.2f}  (goal <= 0.5)")
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp)
-        built = build_fmu.build_all(out)
+        built = builder.build_all(out)
         bicycle, rider = built["Bicycle"], built["Rider"]
         print("\n3. Bicycle.fmu alone, 10 s through fmpy (doStep and one getReal of 8 outputs per step)")
-        outputs = list(build_fmu.SENSED)
+        outputs = list(builder.SENSED)
         for h, goal in ((0.1, 1.0), (0.01, 2.0)):
             t = min(fmu_ride(bicycle, h, {"rollRate_start": 0.5}, outputs) for _ in range(7))
             ratio = f"   / pydy ride = {t / peer_ride:.2f}  (goal <= {goal:g})" if the_peer else ""

@@ -28,6 +28,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any, Self
 
+from bicycle_fmi.builder import command as builder_command
+
 from .dist import build_dist, version
 from .errors import CosimError, shown
 from .scenario import list_scenarios, load_scenario
@@ -172,12 +174,13 @@ def create_command_parser(parser: argparse.ArgumentParser) -> None:
     sweep.add_argument("--dist", dest="dist", help="folder of the built FMUs (as for run)")
     sweep.add_argument("--quiet", dest="quiet", action="store_true",
                        help="print no progress on stderr (errors are always printed)")
-    build = sub.add_parser("build", help="build the FMUs and the system package "
-                           "(what python build_fmu.py builds in a checkout)",
+    build = sub.add_parser("build", help="build the FMUs and the system packages "
+                           "(python -m bicycle_fmi.builder)",
                            description=_paragraph("Build Bicycle.fmu, Rider.fmu and the system packages into "
-                                                  "a folder (what python build_fmu.py builds in a "
-                                                  "checkout)."))
-    build.add_argument("--dist", dest="dist", default="dist", help="output folder (default: dist)")
+                                                  "a folder: the builder's own command, python -m "
+                                                  "bicycle_fmi.builder (in a checkout also python "
+                                                  "build_fmu.py)."))
+    builder_command.create_command_parser(build)
 
 
 def _case_progress(stream=sys.stderr) -> Callable[[int, int], None]:  # noqa: ANN001
@@ -246,9 +249,10 @@ def _sweep(args: dict[str, Any]) -> int:
     return 0
 
 
-def _build(folder: str) -> int:
-    """``build``: both FMUs and the system package into ``folder``; prints their paths."""
-    built = build_dist(folder)
+def _build(args: dict[str, Any]) -> int:
+    """``build``: the builder's command (:func:`build_dist`, its failures as one line); prints the paths."""
+    args.pop("execute")  # the builder's build_all, which build_dist calls
+    built = build_dist(args.pop("dist"), **args)
     for path in built.values():
         _say(str(path))
     return 0
@@ -364,7 +368,7 @@ def main(argv: list[str] | None = None) -> int:
     create_command_parser(parser)
     args = vars(parser.parse_args(argv))
     command = args.pop("command")
-    commands: dict[str, Callable[[], int]] = {"list": _list, "build": lambda: _build(args["dist"]),
+    commands: dict[str, Callable[[], int]] = {"list": _list, "build": lambda: _build(args),
                                               "sweep": lambda: _sweep(args), "run": lambda: _run(args)}
     try:
         status = commands[command]()

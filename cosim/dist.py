@@ -20,7 +20,7 @@ when complete: two runs that start at once both build, the first rename
 wins, and neither sees a half-written folder.
 
 The building itself is the project's builder (``bicycle_fmi.builder``, the
-code behind ``python build_fmu.py``); this module only calls it.
+code behind ``python -m bicycle_fmi.builder``); this module only calls it.
 """
 
 from __future__ import annotations
@@ -65,16 +65,17 @@ def cache_folder() -> Path:
     return cache_root() / f"{version()}-{_builder().source_digest()}"
 
 
-def build_dist(folder: str | Path = DIST) -> dict[str, Path]:
+def build_dist(folder: str | Path = DIST, **options: object) -> dict[str, Path]:
     """Build both FMUs and the system package into ``folder``; returns name -> path.
 
-    What ``bicycle-cosim build`` runs (the same code as ``python build_fmu.py``).
-    A build that fails (no C compiler, an unwritable folder, ...) raises
-    :class:`CosimError` with the builder's message.
+    What ``bicycle-cosim build`` runs: the builder's ``build_all`` (``python -m
+    bicycle_fmi.builder``), given ``options`` (``only``, ``cross_check``,
+    ``fmucheck``).  A build that fails (no C compiler, an unwritable folder,
+    ...) raises :class:`CosimError` with the builder's message.
     """
     builder = _builder()
     try:
-        return builder.build_all(Path(folder))
+        return builder.build_all(Path(folder), **options)
     except (RuntimeError, OSError) as err:
         msg = f"building the FMUs into {folder} failed: {err}"
         raise CosimError(msg) from err

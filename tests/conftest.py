@@ -49,24 +49,19 @@ def fmi2_schema_errors():
 
 @pytest.fixture(scope="session")
 def fmus(tmp_path_factory) -> dict[str, Path]:
-    """The project's FMUs, freshly built by build_fmu.py into a temporary folder."""
-    import sys
+    """The project's FMUs, freshly built by the builder (bicycle_fmi.builder) into a temporary folder."""
+    from bicycle_fmi import builder
 
-    root = Path(__file__).resolve().parents[1]
-    sys.path.insert(0, str(root))
-    try:
-        import build_fmu
-    finally:
-        sys.path.remove(str(root))
     out = tmp_path_factory.mktemp("dist")
-    return {name: build_fmu.build(spec, out) for name, spec in build_fmu.FMUS.items()}
+    return {name: builder.build(spec, out) for name, spec in builder.FMUS.items()}
 
 
 @pytest.fixture(scope="session")
 def system(fmus) -> Path:
-    """dist/BicycleRider.ssp, written by build_fmu.py next to the fresh FMUs."""
-    import build_fmu
-    return build_fmu.write_system(fmus["Bicycle"].parent, fmus["Bicycle"], fmus["Rider"])
+    """dist/BicycleRider.ssp, written by the builder next to the fresh FMUs."""
+    from bicycle_fmi import builder
+
+    return builder.write_system(fmus["Bicycle"].parent, fmus["Bicycle"], fmus["Rider"])
 
 
 @pytest.fixture(scope="module")

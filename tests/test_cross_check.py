@@ -1,4 +1,4 @@
-"""The FMI cross-check package (build_fmu.py --cross-check) follows the cross-check rules' layout.
+"""The FMI cross-check package (python -m bicycle_fmi.builder --cross-check) follows the cross-check rules' layout.
 
 What is checked, per FMU (modelica/fmi-cross-check, FMI-CROSS-CHECK-RULES.md 4.1, section 9.1):
 
@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import os
 import shutil
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -40,11 +39,6 @@ pytestmark = pytest.mark.integration
 
 @pytest.fixture(scope="module")
 def package(fmus, tmp_path_factory):
-    sys.path.insert(0, str(ROOT))
-    try:
-        import build_fmu
-    finally:
-        sys.path.remove(str(ROOT))
     from bicycle_fmi.builder import cross_check, reproducible
 
     root = tmp_path_factory.mktemp("cross-check")

@@ -12,19 +12,13 @@ from __future__ import annotations
 import gc
 import math
 import os
-import sys
 from pathlib import Path
 
 import pytest
-
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-import build_fmu  # noqa: E402
-from cosim import master  # noqa: E402
-from cosim.fmu import Exchange, Slave  # noqa: E402
-from cosim.scenario import load_scenario  # noqa: E402
-
-sys.path.remove(str(ROOT))
+from bicycle_fmi import builder
+from cosim import master
+from cosim.fmu import Exchange, Slave
+from cosim.scenario import load_scenario
 
 
 @pytest.fixture
@@ -33,8 +27,8 @@ def mirror_off(monkeypatch):
 
 
 def _lane_change(fmus: dict[str, Path], stop: float = 3.0) -> master.RunResult:
-    connections = [master.Connection("bicycle", n, "rider", n) for n in build_fmu.SENSED]
-    connections += [master.Connection("rider", n, "bicycle", n) for n in build_fmu.DRIVEN]
+    connections = [master.Connection("bicycle", n, "rider", n) for n in builder.SENSED]
+    connections += [master.Connection("rider", n, "bicycle", n) for n in builder.DRIVEN]
     plan = master.prepare(load_scenario("lane-change"), {"bicycle": fmus["Bicycle"], "rider": fmus["Rider"]},
                           connections, {}, stop_time=stop, step=0.01)
     return master.simulate(plan)
@@ -86,7 +80,7 @@ def test_calls_into_python_per_communication_step(fmus, monkeypatch, mirror):
         slave.exit_initialization()
         counter = _Counter(_python_slave("Bicycle"))
         outputs = [v.name for v in slave.model.modelVariables if v.causality == "output"]
-        exchange = Exchange(slave, outputs, list(build_fmu.DRIVEN))
+        exchange = Exchange(slave, outputs, list(builder.DRIVEN))
         for k in range(20):
             exchange.write([0.1, 0.0])
             assert exchange.step(k * 0.01, 0.01).status == "ok"

@@ -194,7 +194,7 @@ def test_guid_follows_the_content():
 def test_the_build_is_reproducible_byte_for_byte(tmp_path):
     env = {**os.environ, "SOURCE_DATE_EPOCH": "1700000000"}
     for folder in ("a", "b"):
-        subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--out", str(tmp_path / folder)],
+        subprocess.run([sys.executable, "-m", "bicycle_fmi.builder", "--dist", str(tmp_path / folder)],
                        check=True, env=env, capture_output=True, cwd=tmp_path)
     for name in ("Bicycle.fmu", "Rider.fmu", "BicycleRider.ssp"):
         a, b = ((tmp_path / folder / name).read_bytes() for folder in ("a", "b"))

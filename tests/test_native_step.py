@@ -12,23 +12,17 @@ from __future__ import annotations
 
 import gc
 import math
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from bicycle_fmi import builder
+from cosim import master
+from cosim.errors import FmuCallError
+from cosim.fmu import Exchange, Slave
+from cosim.scenario import load_scenario
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-import build_fmu  # noqa: E402
-from cosim import master  # noqa: E402
-from cosim.errors import FmuCallError  # noqa: E402
-from cosim.fmu import Exchange, Slave  # noqa: E402
-from cosim.scenario import load_scenario  # noqa: E402
-
-sys.path.remove(str(ROOT))
-
-SENSED, DRIVEN = list(build_fmu.SENSED), list(build_fmu.DRIVEN)
+SENSED, DRIVEN = list(builder.SENSED), list(builder.DRIVEN)
 
 
 @pytest.fixture(params=["native", "forwarded"])

@@ -1,7 +1,8 @@
 """Build the project's FMUs with pythonfmu, and the system package that connects them.
 
-The code behind ``python build_fmu.py`` (a checkout) and ``bicycle-cosim
-build`` (an installed package): :func:`build_all` writes ``Bicycle.fmu``,
+The code behind ``python -m bicycle_fmi.builder`` (:mod:`.command`; in a
+checkout also ``python build_fmu.py``) and ``bicycle-cosim build``:
+:func:`build_all` writes ``Bicycle.fmu``,
 ``Rider.fmu``, ``BicycleRider.ssp`` and the other systems of
 :data:`SYSTEMS` into a folder.  Each SSP package (SSP 1.0) holds both FMUs
 as the components ``bicycle`` and ``rider``, all connections, one parameter
@@ -39,6 +40,7 @@ import shutil
 import sys
 import tempfile
 import zipfile
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -260,11 +262,48 @@ def write_system(out: Path, bicycle: Path, rider: Path, name: str = "BicycleRide
     return reproducible.write_zip(ssp, reproducible.read_zip(ssp), reproducible.build_time(CHECKOUT), stored)
 
 
-def build_all(out: Path) -> dict[str, Path]:
-    """Both FMUs and the system packages (:data:`SYSTEMS`); returns name -> path."""
-    built = {name: build(spec, out) for name, spec in FMUS.items()}
-    for name in SYSTEMS:
-        built[name] = write_system(out, built["Bicycle"], built["Rider"], name)
+def build_all(dist: str | Path = "dist", only: Sequence[str] | None = None, cross_check: Path | None = None,
+              fmucheck: str | None = None) -> dict[str, Path]:
+    """Build the FMUs and the system packages into ``dist``; returns name -> path of everything written.
+
+    Parameters
+    ----------
+    dist : str or Path
+        The folder to write into (created).
+    only : sequence of str, optional
+        Build only these FMUs (names of :data:`FMUS`), and no system package.  None: both FMUs and
+        every system package of :data:`SYSTEMS`.
+    cross_check : Path, optional
+        Also write the FMUs built as an FMI cross-check submission under this folder
+        (:func:`.cross_check.write_cross_check`); its folders are returned as ``"<name> cross-check"``.
+    fmucheck : str, optional
+        The FMU Compliance Checker the cross-check runs.  None: ``$FMUCHECK``, else ``fmuCheck`` or
+        ``fmuCheck.linux64`` on PATH; without one the ``_cc`` log and results are left out and the
+        ReadMe says so.
+
+    Raises
+    ------
+    ValueError
+        ``only`` names no FMU of :data:`FMUS`.
+    """
+    dist = Path(dist)
+    unknown = [name for name in only or () if name not in FMUS]
+    if unknown:
+        msg = f"only = {unknown[0]!r}: not an FMU of this project (one of {', '.join(FMUS)})"
+        raise ValueError(msg)
+    built = {name: build(FMUS[name], dist) for name in (only or FMUS)}
+    if not only:
+        for name in SYSTEMS:
+            built[name] = write_system(dist, built["Bicycle"], built["Rider"], name)
+    if cross_check is not None:
+        from . import cross_check as submission  # numpy and fmpy: only where a cross-check is written
+
+        checker = (fmucheck or os.environ.get("FMUCHECK") or shutil.which("fmuCheck")
+                   or shutil.which("fmuCheck.linux64"))
+        fmus = {name: built[name] for name in FMUS if name in built}
+        version = reproducible.package_version(CHECKOUT)
+        folders = submission.write_cross_check(Path(cross_check), fmus, version, checker)
+        built.update({f"{name} cross-check": folder for name, folder in folders.items()})
     return built
 
 
