@@ -14,11 +14,9 @@
 
 #include <dlfcn.h>
 #include <pthread.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/stat.h>
 
 static pthread_mutex_t python_lock = PTHREAD_MUTEX_INITIALIZER;
 static int python_ready;
@@ -29,28 +27,6 @@ PyObject *python_none;
 char python_problem[PROBLEM_SIZE];
 char python_description[2 * PATH_MAX + 64];
 bridge_functions bridge;
-
-int is_file(const char *path)
-{
-    struct stat st;
-    return stat(path, &st) == 0 && S_ISREG(st.st_mode);
-}
-
-int is_dir(const char *path)
-{
-    struct stat st;
-    return stat(path, &st) == 0 && S_ISDIR(st.st_mode);
-}
-
-void append(char *buffer, size_t size, const char *format, ...)
-{
-    size_t used = strlen(buffer);
-    if (used + 1 >= size) return;
-    va_list args;
-    va_start(args, format);
-    vsnprintf(buffer + used, size - used, format, args);
-    va_end(args);
-}
 
 /* Bind the C API from `handle`; 0 with python_problem set if `where` lacks a function. */
 static int bind_api(void *handle, const char *where)

@@ -152,35 +152,6 @@ static int check_settable(component *c, const char *function, const front_variab
 
 #define CHECK_ARRAYS() do { if (nvr > 0) { NOT_NULL(vr); NOT_NULL(value); } } while (0)
 
-/* The shortest text that reads back as `v` (like Python's repr), in `buf` of REAL_TEXT bytes. */
-const char *real_text(double v, char *buf)
-{
-    if (!isfinite(v)) {
-        snprintf(buf, REAL_TEXT, "%s", isnan(v) ? "nan" : v > 0 ? "inf" : "-inf");
-        return buf;
-    }
-    /* the fewest significant digits that read back as v, then Python's layout: positional for decimal
-       exponents from -4 to 15 (with ".0" where it is whole), scientific beyond */
-    int digits = 1;
-    char e[REAL_TEXT];
-    for (; digits < 17; digits++) {
-        snprintf(e, sizeof e, "%.*e", digits - 1, v);
-        if (strtod(e, NULL) == v) break;
-    }
-    snprintf(e, sizeof e, "%.*e", digits - 1, v);
-    int exponent = atoi(strchr(e, 'e') + 1);
-    if (exponent < -4 || exponent >= 16) {
-        char mantissa[REAL_TEXT];
-        snprintf(mantissa, sizeof mantissa, "%.*s", (int)(strchr(e, 'e') - e), e);
-        snprintf(buf, REAL_TEXT, "%se%c%02d", mantissa, exponent < 0 ? '-' : '+', abs(exponent));
-        return buf;
-    }
-    int decimals = digits - 1 - exponent;
-    snprintf(buf, REAL_TEXT, "%.*f", decimals > 0 ? decimals : 0, v);
-    if (decimals <= 0) append(buf, REAL_TEXT, ".0");
-    return buf;
-}
-
 /* -- fmi2Get* and fmi2Set* ----------------------------------------------------------------- */
 
 fmi2Status fmi2GetReal(fmi2Component cv, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
