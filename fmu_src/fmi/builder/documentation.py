@@ -224,7 +224,7 @@ min/max) are refused at the step that receives them, naming the input, with the 
 <li>Energy conserved to better than 1e-9 (relative) over 10 s of unforced motion; front contact height
 below 1e-12 m: <code>python -m pytest tests/test_model.py -k "energy or ground"</code>.</li>
 <li>The paper's printed equations checked one by one (docs/seed-errata.md), the zero-caster model against
-the exact one: <code>python -m pytest tests/test_seed_model.py</code>.</li>
+the exact one: <code>python -m pytest tests/test_seed_derivation.py tests/test_seed_model.py</code>.</li>
 <li>Through this FMU (fmpy and libcosim): small perturbations follow the linear solution to 1 % of peak at
 5 and 3 m/s; energy conserved to 1e-7 over 10 s; 1, 10 and 100 ms communication steps agree to the
 tolerance; state restore repeats a step bit for bit:
