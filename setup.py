@@ -5,11 +5,10 @@
 ``cosim/native/_loop.so``) with the system C compiler into the build
 folder, beside its copied sources, where its package loads it; the wheel is
 then tagged for this platform (``py3-none-<platform>``: the libraries are
-loaded with ctypes, so one wheel serves every Python 3).  How each is
-compiled is read from its package's ``__init__.py`` (literals, read without
-importing the package, whose dependencies the build environment does not
-have); the list and the compiling are ``fmu_src/native_kernels``', loaded by
-its path (standard library only).  Without a C compiler the wheel goes
+loaded with ctypes, so one wheel serves every Python 3).  The list, how each
+kernel is compiled and the compiling are ``fmu_src/native_kernels``', loaded
+by its path (standard library only: the build environment has none of the
+packages' dependencies).  Without a C compiler the wheel goes
 without them (one line says so): the packages compile them into a per-user
 cache on first use, or run their Python paths.  An editable install
 compiles nothing: ``make`` builds them beside the sources (or the first use
@@ -46,8 +45,8 @@ class BuildPy(build_py):
         if self.editable_mode:
             return
         kernels = _native_kernels()
-        for package in kernels.KERNELS:
-            kernel = kernels.Kernel.read(Path(self.get_package_dir(package)).resolve())
+        for package, listed in kernels.KERNELS.items():
+            kernel = listed.at(Path(self.get_package_dir(package)).resolve())
             try:
                 kernel.build(Path(self.build_lib, *package.split("."), kernel.name))
             except kernels.CompileError as err:

@@ -13,7 +13,6 @@ not trip over each other.
 
 from __future__ import annotations
 
-import importlib
 import os
 import re
 import shutil
@@ -39,8 +38,7 @@ NOT_SOURCES = {".git", ".venv", "dist", "results", "build", ".pytest_cache", ".r
                ".peer-venv", "cross-check"}
 VERSION = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["version"]
 # the native kernels, where their packages load them from (tests/test_native*.py load them in a checkout)
-KERNELS = tuple(f"{package.replace('.', '/')}/{importlib.import_module(package).LIBRARY_NAME}"
-                for package in native_kernels.KERNELS)
+KERNELS = tuple(f"{package.replace('.', '/')}/{kernel.name}" for package, kernel in native_kernels.KERNELS.items())
 
 
 def _not_sources(_folder: str, names: list[str]) -> set[str]:

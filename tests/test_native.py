@@ -153,8 +153,7 @@ def test_python_path_is_chosen_with_one_line_when_the_kernel_is_missing(tmp_path
         logging.basicConfig(level=logging.INFO, stream=sys.stdout, format="%(message)s")
         import dataclasses
         from bicycle import native
-        from native_kernels import Library
-        native._library = Library(dataclasses.replace(native.KERNEL, name="missing.so"), native._open)
+        native._library.kernel = dataclasses.replace(native.KERNEL, name="missing.so")
         from bicycle import BenchmarkParameters, model
         p = BenchmarkParameters.benchmark()
         print(model.whipple(p).backend, model.whipple(p.replace(w=1.1)).backend)

@@ -16,12 +16,14 @@ from __future__ import annotations
 
 import ctypes
 import importlib
+import os
 import re
 import subprocess
 import sys
 import textwrap
 import tomllib
 import zipfile
+from collections.abc import Iterable
 from fnmatch import fnmatch
 from pathlib import Path
 
@@ -40,7 +42,8 @@ def cache(tmp_path, monkeypatch):
 
 
 def _locate(beside):
-    return native_kernels.locate(beside, [loop.HERE / s for s in loop.SOURCES], loop.CFLAGS, loop.LIBS,
+    kernel = loop.KERNEL
+    return native_kernels.locate(beside, [loop.HERE / s for s in kernel.sources], kernel.cflags, kernel.libs,
                                  "the stepping loop")
 
 
@@ -65,9 +68,9 @@ def test_compiled_into_the_cache_once_with_one_line(tmp_path, cache, capsys):
 
 
 def test_other_flags_are_another_cached_library(cache):
-    sources = [loop.HERE / s for s in loop.SOURCES]
-    a = native_kernels.cached_path("_loop.so", sources, loop.CFLAGS)
-    b = native_kernels.cached_path("_loop.so", sources, (*loop.CFLAGS, "-DX"))
+    sources = [loop.HERE / s for s in loop.KERNEL.sources]
+    a = native_kernels.cached_path("_loop.so", sources, loop.KERNEL.cflags)
+    b = native_kernels.cached_path("_loop.so", sources, (*loop.KERNEL.cflags, "-DX"))
     assert a != b and a.parent.parent == b.parent.parent == cache
 
 
@@ -95,8 +98,7 @@ def test_a_library_in_the_cache_is_loaded_by_the_package(tmp_path):
     script = textwrap.dedent("""
         import dataclasses
         from bicycle import native
-        from native_kernels import Library
-        native._library = Library(dataclasses.replace(native.KERNEL, name="missing.so"), native._open)
+        native._library.kernel = dataclasses.replace(native.KERNEL, name="missing.so")
         from bicycle import BenchmarkParameters, model
         print(model.whipple(BenchmarkParameters.benchmark()).backend, native._library.path)
     """)
@@ -119,7 +121,7 @@ def package_folder(package: str, package_dir: dict[str, str]) -> str:
     return "/".join(parts)
 
 
-def pyproject_problems(pyproject: dict, kernels: tuple[str, ...], root: Path) -> list[str]:
+def pyproject_problems(pyproject: dict, kernels: Iterable[str], root: Path) -> list[str]:
     """Where pyproject.toml disagrees with the list: a kernel's package not packaged, a source not shipped."""
     setuptools = pyproject["tool"]["setuptools"]
     problems = []
@@ -128,7 +130,7 @@ def pyproject_problems(pyproject: dict, kernels: tuple[str, ...], root: Path) ->
             problems.append(f"{package}: not in [tool.setuptools] packages")
         folder = root / package_folder(package, setuptools["package-dir"])
         patterns = setuptools["package-data"].get(package, [])
-        kernel = native_kernels.Kernel.read(folder)
+        kernel = native_kernels.KERNELS[package]
         for source in (*kernel.sources, *(p.name for p in folder.glob("*.h"))):
             if not any(fnmatch(source, pattern) for pattern in patterns):
                 problems.append(f"{package}: {source} is not in its package-data {patterns}")
@@ -151,7 +153,7 @@ def makefile_problems(makefile: str, kernels: dict[str, str]) -> list[str]:
         if recipe != f"$(PY) -m {package}":
             problems.append(f"{package}: {target} is not made by $(PY) -m {package}")
         folder = path.rpartition("/")[0]
-        sources = importlib.import_module(package).SOURCES
+        sources = native_kernels.KERNELS[package].sources
         if not all(f"{folder}/{c}" in prerequisites or f"{folder}/*.c" in prerequisites for c in sources):
             problems.append(f"{package}: {target} does not depend on its C sources")
         for needs in ("test", "demo"):
@@ -163,8 +165,8 @@ def makefile_problems(makefile: str, kernels: dict[str, str]) -> list[str]:
 
 
 def _expected_libraries(package_dir: dict[str, str]) -> dict[str, str]:
-    return {package: f"{package_folder(package, package_dir)}/{importlib.import_module(package).LIBRARY_NAME}"
-            for package in native_kernels.KERNELS}
+    return {package: f"{package_folder(package, package_dir)}/{kernel.name}"
+            for package, kernel in native_kernels.KERNELS.items()}
 
 
 @pytest.fixture(scope="module")
@@ -172,15 +174,16 @@ def pyproject() -> dict:
     return tomllib.loads((ROOT / "pyproject.toml").read_text())
 
 
-def test_each_package_of_the_list_holds_its_kernel_in_literals(pyproject):
+def test_each_package_of_the_list_takes_its_kernel_from_it(pyproject):
     package_dir = pyproject["tool"]["setuptools"]["package-dir"]
-    for package in native_kernels.KERNELS:
+    for package, kernel in native_kernels.KERNELS.items():
         module = importlib.import_module(package)
         folder = ROOT / package_folder(package, package_dir)
         assert Path(module.__file__).parent == folder
-        assert native_kernels.Kernel.read(folder) == module.KERNEL  # what setup.py reads is what runs
-        assert module.LIBRARY == folder / module.LIBRARY_NAME
+        assert module.KERNEL == kernel.at(folder)  # what setup.py compiles is what the package loads
+        assert module.LIBRARY == folder / kernel.name
         assert module._library.kernel is module.KERNEL
+        assert all((folder / source).is_file() for source in kernel.sources)
 
 
 def test_pyproject_packages_every_kernel_and_its_sources(pyproject):
@@ -238,7 +241,11 @@ def test_the_fmus_carry_the_helper_and_need_no_project_module_by_its_global_name
                               logger=lambda *args: said.append(args[-1].decode()))
             print(sum("run in Python" in line for line in said), sum("runs in Python" in line for line in said))
     """)
-    done = subprocess.run([sys.executable, "-c", script, str(fmus["Bicycle"]), str(fmus["Rider"])],
-                          capture_output=True, text=True, timeout=300, check=False, cwd=tmp_path)
-    assert done.returncode == 0, done.stderr[-3000:]
-    assert done.stdout.split() == ["0", "0", "0", "0"], "both FMUs step natively (no 'in Python' line)"
+    def run(**env: str) -> list[str]:
+        done = subprocess.run([sys.executable, "-c", script, str(fmus["Bicycle"]), str(fmus["Rider"])],
+                              capture_output=True, text=True, timeout=300, check=False, cwd=tmp_path,
+                              env={**os.environ, **env})
+        assert done.returncode == 0, done.stderr[-3000:]
+        return done.stdout.split()
+    assert run() == ["0", "0", "0", "0"], "both FMUs step natively (no 'in Python' line)"
+    assert run(BICYCLE_BACKEND="python")[:2] == ["1", "0"], "the log would say so"

@@ -9,6 +9,7 @@ a stop time that is no multiple of the step.
 
 from __future__ import annotations
 
+import ctypes
 import dataclasses
 import math
 from pathlib import Path
@@ -59,7 +60,7 @@ def both(plan, monkeypatch, **kwargs):
     in_c = one()
     with monkeypatch.context() as m:
         m.setenv("COSIM_STEPPING", "python")
-        m.setattr(native, "_library", Library(native.KERNEL, native._open))
+        m.setattr(native, "_library", Library(native.KERNEL, native._bind, native._library.abi, ctypes.PyDLL))
         in_python = one()
     return in_c, in_python
 
@@ -134,7 +135,7 @@ def test_an_interrupt_between_slices_in_c_equals_python(loaded, monkeypatch, cou
         return {"progress": lambda f: reached.__setitem__(0, f), "stop": stop}
     a = simulate(plan, **runs())
     monkeypatch.setenv("COSIM_STEPPING", "python")
-    monkeypatch.setattr(native, "_library", Library(native.KERNEL, native._open))
+    monkeypatch.setattr(native, "_library", Library(native.KERNEL, native._bind, native._library.abi, ctypes.PyDLL))
     b = simulate(plan, **runs())
     assert_same((a, None), (b, None))
     assert a.status == "interrupted" and a.message == "interrupted by SIGINT at t = 1.2 s" and len(a.rows) == 121
@@ -154,7 +155,7 @@ def test_the_c_loop_returns_to_python_at_every_slice(loaded, monkeypatch, counte
 
 def test_the_python_loop_is_the_fallback_with_one_line_saying_so(loaded, monkeypatch, caplog, tmp_path):
     not_built = dataclasses.replace(native.KERNEL, name="_loop_not_built.so")
-    monkeypatch.setattr(native, "_library", Library(not_built, native._open))
+    monkeypatch.setattr(native, "_library", Library(not_built, native._bind, native._library.abi, ctypes.PyDLL))
     monkeypatch.setenv("CC", "no-such-cc")  # and not to be compiled into the (empty) cache on first use
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
     with caplog.at_level("WARNING", logger="cosim.native"):

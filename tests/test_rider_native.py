@@ -36,7 +36,7 @@ CANONICAL = blinear.canonical_matrices(P)
 @pytest.fixture(scope="session", autouse=True)
 def kernel():
     """The loaded kernel: built first if missing or older than its sources; the module skips without it."""
-    sources = [native.HERE / s for s in (*native.SOURCES, "rider_kernel.h")]
+    sources = [native.HERE / s for s in (*native.KERNEL.sources, "rider_kernel.h")]
     lib = native.LIBRARY
     if not lib.is_file() or lib.stat().st_mtime < max(s.stat().st_mtime for s in sources):
         try:

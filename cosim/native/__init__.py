@@ -28,18 +28,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from native_kernels import Kernel, KernelError, Library
+from native_kernels import KERNELS, Library
 
 __all__ = ["LIBRARY", "Stepper", "build", "library", "main", "unavailable_reason"]
 
 HERE = Path(__file__).resolve().parent
-# how the loop is compiled, in literals: setup.py reads them without importing the package
-LIBRARY_NAME = "_loop.so"
-SOURCES = ("loop.c",)
-CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-ffp-contract=off", "-Wall", "-Wextra", "-Werror")
-LIBS = ()
-WHAT = "the stepping loop"
-KERNEL = Kernel(HERE, LIBRARY_NAME, SOURCES, CFLAGS, LIBS, WHAT)
+KERNEL = KERNELS["cosim.native"].at(HERE)  # its library's name, sources and flags
 LIBRARY = KERNEL.library
 VERSION = 1
 DONE, SLICE, DISCARD, FAILED = range(4)
@@ -76,42 +70,22 @@ class Run(ctypes.Structure):
                 ("since", _I64))
 
 
-def build(out: Path | None = None) -> Path:
-    """Compile the loop with ``$CC`` (default ``cc``) into ``out`` (default: ``_loop.so`` here).
-
-    Parameters
-    ----------
-    out : Path or None
-        The shared library to write (replaced atomically).
-
-    Returns
-    -------
-    Path
-        The library written.
-
-    Raises
-    ------
-    RuntimeError
-        No compiler, or the compilation failed (a ``CompileError``, with the compiler's messages).
-    """
-    return KERNEL.build(out)
+# build(out=None): compile the kernel into out, by default LIBRARY (make, python -m cosim.native)
+build = KERNEL.build
 
 
-def _open(path: Path) -> Any:
-    lib = ctypes.PyDLL(str(path))  # the GIL held: the FMUs' loggers call Python
+def _bind(lib: Any) -> Any:
     lib.cl_version.restype = ctypes.c_int
     lib.cl_sizeof_component.restype = lib.cl_sizeof_run.restype = ctypes.c_size_t
-    if (lib.cl_version() != VERSION or lib.cl_sizeof_component() != ctypes.sizeof(Component)
-            or lib.cl_sizeof_run() != ctypes.sizeof(Run)):
-        msg = "it is of another version: rebuild it (python -m cosim.native)"
-        raise KernelError(msg)
     lib.cl_steps.argtypes = [ctypes.POINTER(Run), _I64, _I64, _D]
     lib.cl_steps.restype = ctypes.c_int
     return lib
 
 
 # the loop in this process: LIBRARY, else the per-user cache's copy, compiled there on first use
-_library = Library(KERNEL, _open)
+_library = Library(KERNEL, _bind, {"cl_version": VERSION, "cl_sizeof_component": ctypes.sizeof(Component),
+                                    "cl_sizeof_run": ctypes.sizeof(Run)},
+                   ctypes.PyDLL)  # the GIL held: the FMUs' loggers call Python
 
 
 def library() -> Any:

@@ -1,16 +1,15 @@
-"""The project's native kernels: which there are, compiling one, and finding and loading it where it runs.
+"""The project's native kernels: which there are, how each is compiled, found and loaded where it runs.
 
 The three kernels are C compiled into shared libraries loaded with ctypes:
 ``bicycle.native`` (the equations and the integrator), ``rider.native``
-(the control law's step) and ``cosim.native`` (the master's stepping loop),
-listed in :data:`KERNELS`, the one list that ``setup.py`` reads and the
-Makefile and ``pyproject.toml`` are checked against
-(``tests/test_native_kernels.py``).  Each package says how its kernel is
-compiled in module-level literals (``LIBRARY_NAME``, ``SOURCES``,
-``CFLAGS``, ``LIBS``, ``WHAT``; :meth:`Kernel.read` reads them without
-importing the package) and holds them as a :class:`Kernel`, which compiles
-it (:meth:`Kernel.build`: ``make``, ``python -m <package>``, the FMU
-builder, the wheel's build) and finds it (:func:`locate`):
+(the control law's step) and ``cosim.native`` (the master's stepping loop).
+:data:`KERNELS` lists them with how each is compiled (its library's name,
+sources, flags): the one table that ``setup.py`` reads, that each package
+takes its :class:`Kernel` from, and that the Makefile and
+``pyproject.toml`` are checked against (``tests/test_native_kernels.py``).
+A kernel is compiled by :meth:`Kernel.build` (``make``, ``python -m
+<package>``, the FMU builder, the wheel's build) and found
+(:func:`locate`):
 
 1. beside its sources (where a wheel carries it, ``make`` puts it in a
    checkout and the FMU builder in an FMU);
@@ -31,25 +30,20 @@ carries this file as ``_kernels.py`` beside the kernels it bundles (see
 
 from __future__ import annotations
 
-import ast
+import ctypes
 import hashlib
 import os
 import platform
 import shutil
 import subprocess
 import sys
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 __all__ = ["KERNELS", "CompileError", "Kernel", "KernelError", "Library", "cache_root", "cached_path",
            "compile_library", "compiler", "locate"]
-
-# the packages with a native kernel (the folder of each is pyproject.toml's package-dir)
-KERNELS = ("bicycle.native", "rider.native", "cosim.native")
-# the module-level literals of a kernel's package that say how it is compiled
-CONSTANTS = ("LIBRARY_NAME", "SOURCES", "CFLAGS", "LIBS", "WHAT")
 
 
 class KernelError(RuntimeError):
@@ -165,63 +159,84 @@ def locate(library: Path, sources: Sequence[Path], cflags: Sequence[str], libs: 
 
 @dataclass(frozen=True)
 class Kernel:
-    """One kernel: its folder (its package's), the library's file name, and how it is compiled."""
+    """One kernel: its package, the library's file name, how it is compiled; and its folder once known."""
 
-    folder: Path
+    package: str
     name: str
     sources: tuple[str, ...]
     cflags: tuple[str, ...]
     libs: tuple[str, ...]
     what: str
+    folder: Path | None = None  # the package's folder, where the sources are (:meth:`at`)
 
-    @classmethod
-    def read(cls, folder: Path) -> Kernel:
-        """The kernel of the package in ``folder``, from its ``__init__.py``'s literals (not imported)."""
-        init = Path(folder) / "__init__.py"
-        found = {}
-        for node in ast.parse(init.read_text(encoding="utf-8")).body:
-            if (isinstance(node, ast.Assign) and len(node.targets) == 1
-                    and isinstance(node.targets[0], ast.Name) and node.targets[0].id in CONSTANTS):
-                found[node.targets[0].id] = ast.literal_eval(node.value)
-        missing = [c for c in CONSTANTS if c not in found]
-        if missing:
-            msg = f"{init}: no literal {', '.join(missing)}"
-            raise KernelError(msg)
-        return cls(Path(folder), *(found[c] for c in CONSTANTS))
+    def at(self, folder: Path) -> Kernel:
+        """The same kernel, its sources in ``folder``."""
+        return replace(self, folder=Path(folder))
 
     @property
     def library(self) -> Path:
         """The library beside the sources."""
-        return self.folder / self.name
+        return self._folder() / self.name
 
     def build(self, out: Path | None = None) -> Path:
         """Compile the kernel into ``out`` (default: :attr:`library`); :func:`compile_library`'s errors."""
-        sources = [self.folder / s for s in self.sources]
+        sources = [self._folder() / s for s in self.sources]
         out = self.library if out is None else out
         return compile_library(sources, out, self.cflags, self.libs, self.what)
 
     def locate(self) -> tuple[Path | None, str]:
         """:func:`locate` of this kernel: beside its sources, else the cache's (compiled there first)."""
-        sources = [self.folder / s for s in self.sources]
+        sources = [self._folder() / s for s in self.sources]
         return locate(self.library, sources, self.cflags, self.libs, self.what)
+
+    def _folder(self) -> Path:
+        if self.folder is None:
+            msg = f"{self.package}: the kernel's folder is not known (Kernel.at)"
+            raise KernelError(msg)
+        return self.folder
+
+
+# the flags of the physics' and the control law's kernels (-ffp-contract=off: no fused multiply-add,
+# so that the C rounds as the Python paths do)
+_MODEL_FLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-ffp-contract=off", "-fvisibility=default",
+                "-Wall", "-Wextra", "-Werror")
+# the packages with a native kernel (the folder of each is pyproject.toml's package-dir), and how each
+# is compiled
+KERNELS = {kernel.package: kernel for kernel in (
+    Kernel("bicycle.native", "_kernel.so", ("kernel.c", "whipple_generated.c", "canonical.c"), _MODEL_FLAGS,
+           ("-lm",), "the native kernel"),
+    Kernel("rider.native", "_rider_kernel.so", ("rider_kernel.c", "gain_schedule.c"), _MODEL_FLAGS, ("-lm",),
+           "the native rider kernel"),
+    Kernel("cosim.native", "_loop.so", ("loop.c",),
+           ("-std=c99", "-O2", "-fPIC", "-shared", "-ffp-contract=off", "-Wall", "-Wextra", "-Werror"), (),
+           "the stepping loop"),
+)}
 
 
 class Library:
-    """A kernel's library in this process: located and opened once, or why not.
+    """A kernel's library in this process: located, opened and bound once, or why not.
 
     Parameters
     ----------
     kernel : Kernel
         The kernel.
-    open_library : callable
-        Opens the located file and checks it (``ctypes.CDLL`` and the
-        kernel's signatures and version); raises ``OSError``,
-        ``AttributeError`` or :class:`KernelError` where it cannot.
+    bind : callable
+        Declares the opened library's signatures and returns it (``AttributeError`` where one is missing).
+    abi : mapping of str to int
+        What the library's functions without arguments must answer for the
+        library to be the one the package was written for: its version, the
+        sizes of the structures it shares with Python.
+    dll : callable
+        Opens the file: ``ctypes.CDLL``, or ``ctypes.PyDLL`` for a library
+        that calls back into Python (``OSError`` where it cannot).
     """
 
-    def __init__(self, kernel: Kernel, open_library: Callable[[Path], Any]) -> None:
+    def __init__(self, kernel: Kernel, bind: Callable[[Any], Any], abi: Mapping[str, int],
+                 dll: Callable[[str], Any] = ctypes.CDLL) -> None:
         self.kernel = kernel
-        self._open = open_library
+        self.bind = bind
+        self.abi = abi
+        self.dll = dll
         self.opened: Any = None
         self.path: Path | None = None  # the file opened: beside the sources, or the cache's
         self.reason = ""  # why there is none ('' while there is, or before the first try)
@@ -230,14 +245,21 @@ class Library:
     def load(self) -> Any:
         """The opened library, or None (:attr:`reason` says why); tried once."""
         if not self.tried:
-            self.tried = True
             path, self.reason = self.kernel.locate()
+            self.tried = True
             if path is not None:
                 try:
-                    self.opened, self.path = self._open(path), path
+                    self.opened, self.path = self._checked(self.bind(self.dll(str(path)))), path
                 except (OSError, AttributeError, KernelError) as err:
                     self.reason = f"{path} cannot be loaded: {err}"
         return self.opened
+
+    def _checked(self, lib: Any) -> Any:
+        if any(getattr(lib, function)() != value for function, value in self.abi.items()):
+            msg = (f"it is of another version of {self.kernel.what}: rebuild it (make, or python -m "
+                   f"{self.kernel.package})")
+            raise KernelError(msg)
+        return lib
 
     def refuse(self, reason: str) -> None:
         """Never load it in this process, for ``reason``."""

@@ -25,20 +25,13 @@ import ctypes
 import os
 from pathlib import Path
 
-from ._kernels import Kernel, KernelError, Library
+from ._kernels import KERNELS, KernelError, Library
 
 __all__ = ["BACKENDS", "KernelError", "build", "canonical_matrices", "library", "raw_library",
            "resolve_backend", "unavailable_reason"]
 
 HERE = Path(__file__).resolve().parent
-# how the kernel is compiled, in literals: setup.py reads them without importing the package
-LIBRARY_NAME = "_kernel.so"
-SOURCES = ("kernel.c", "whipple_generated.c", "canonical.c")
-CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-ffp-contract=off", "-fvisibility=default",
-          "-Wall", "-Wextra", "-Werror")
-LIBS = ("-lm",)
-WHAT = "the native kernel"
-KERNEL = Kernel(HERE, LIBRARY_NAME, SOURCES, CFLAGS, LIBS, WHAT)
+KERNEL = KERNELS["bicycle.native"].at(HERE)  # its library's name, sources and flags
 LIBRARY = KERNEL.library
 BACKENDS = ("native", "python")
 N = 10
@@ -72,15 +65,8 @@ class Solver(ctypes.Structure):
                 ("n_rejected", ctypes.c_long), ("fail_t", ctypes.c_double))
 
 
-def build(out: Path | None = None) -> Path:
-    """Compile the kernel with ``$CC`` (default ``cc``) into ``out`` (default: ``_kernel.so`` here).
-
-    Raises
-    ------
-    KernelError
-        No compiler, or the compilation failed (a ``CompileError``, with the compiler's messages).
-    """
-    return KERNEL.build(out)
+# build(out=None): compile the kernel into out, by default LIBRARY (make, python -m bicycle.native)
+build = KERNEL.build
 
 
 def _bind(lib: ctypes.CDLL) -> ctypes.CDLL:
@@ -105,18 +91,14 @@ def _bind(lib: ctypes.CDLL) -> ctypes.CDLL:
     for name in ("bk_pitch", "bk_accelerations", "bk_rhs", "bk_solver_init", "bk_set_inputs", "bk_advance",
                  "bk_outputs", "bk_step", "bk_singularity_measure"):
         getattr(lib, name).restype = ctypes.c_int
-    if lib.bk_version() != VERSION or lib.bk_sizeof_solver() != ctypes.sizeof(Solver):
-        msg = "it is of another version of the kernel: rebuild it (make, or python -m bicycle.native)"
-        raise KernelError(msg)
     return lib
 
 
-def _open(path: Path) -> ctypes.CDLL:
-    return _bind(ctypes.CDLL(str(path)))
-
-
-# the kernel in this process: LIBRARY, else the per-user cache's copy, compiled there on first use
-_library = Library(KERNEL, _open)
+# the kernel in this process: LIBRARY, else the per-user cache's copy, compiled there on first use;
+# library() is the loaded kernel or None, unavailable_reason() why it is None ('' if it is not)
+_library = Library(KERNEL, _bind, {"bk_version": VERSION, "bk_sizeof_solver": ctypes.sizeof(Solver)})
+library = _library.load
+unavailable_reason = _library.why_not
 _raw: ctypes.CDLL | None = None
 
 
@@ -126,20 +108,6 @@ def raw_library() -> ctypes.CDLL | None:
     if _raw is None and library() is not None:
         _raw = ctypes.CDLL(str(_library.path))
     return _raw
-
-
-def library() -> ctypes.CDLL | None:
-    """The loaded kernel, or None (see :func:`unavailable_reason`).
-
-    ``LIBRARY``, else the per-user cache's copy, compiled there on first use
-    (:func:`native_kernels.locate`).
-    """
-    return _library.load()
-
-
-def unavailable_reason() -> str:
-    """Why the native kernel is not available ('' if it is)."""
-    return _library.why_not()
 
 
 _announced = False

@@ -41,20 +41,13 @@ from ..schedule import (  # noqa: TID252
     coupling_problem,
     grid_problem,
 )
-from ._kernels import Kernel, KernelError, Library
+from ._kernels import KERNELS, KernelError, Library
 
 __all__ = ["KernelError", "NativeRider", "RiderStruct", "Schedule", "build", "gain_schedule", "library",
            "unavailable_reason"]
 
 HERE = Path(__file__).resolve().parent
-# how the kernel is compiled, in literals: setup.py reads them without importing the package
-LIBRARY_NAME = "_rider_kernel.so"
-SOURCES = ("rider_kernel.c", "gain_schedule.c")
-CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-ffp-contract=off", "-fvisibility=default",
-          "-Wall", "-Wextra", "-Werror")
-LIBS = ("-lm",)
-WHAT = "the native rider kernel"
-KERNEL = Kernel(HERE, LIBRARY_NAME, SOURCES, CFLAGS, LIBS, WHAT)
+KERNEL = KERNELS["rider.native"].at(HERE)  # its library's name, sources and flags
 LIBRARY = KERNEL.library
 VERSION = 2
 N_MEASUREMENTS = 8
@@ -93,25 +86,8 @@ class RiderStruct(ctypes.Structure):
     )
 
 
-def build(out: Path | None = None) -> Path:
-    """Compile the kernel with ``$CC`` (default ``cc``) into ``out`` (default: ``_rider_kernel.so`` here).
-
-    Parameters
-    ----------
-    out : Path or None
-        The shared library to write (replaced atomically).
-
-    Returns
-    -------
-    Path
-        The library written.
-
-    Raises
-    ------
-    KernelError
-        No compiler, or the compilation failed (a ``CompileError``, with the compiler's messages).
-    """
-    return KERNEL.build(out)
+# build(out=None): compile the kernel into out, by default LIBRARY (make, python -m rider.native)
+build = KERNEL.build
 
 
 def _bind(lib: ctypes.CDLL) -> ctypes.CDLL:
@@ -127,28 +103,14 @@ def _bind(lib: ctypes.CDLL) -> ctypes.CDLL:
     lib.rk_gain_schedule.argtypes = [p, d, p, ctypes.c_long, p, d, p, p, p, ctypes.POINTER(ctypes.c_long)]
     for name in ("rk_commands", "rk_derivatives", "rk_advance", "rk_step", "rk_gain_schedule"):
         getattr(lib, name).restype = ctypes.c_int
-    if lib.rk_version() != VERSION or lib.rk_sizeof_rider() != ctypes.sizeof(RiderStruct):
-        msg = "it is of another version of the kernel: rebuild it (python -m rider.native)"
-        raise KernelError(msg)
     return lib
 
 
-def _open(path: Path) -> ctypes.CDLL:
-    return _bind(ctypes.CDLL(str(path)))
-
-
-# the kernel in this process: LIBRARY, else the per-user cache's copy, compiled there on first use
-_library = Library(KERNEL, _open)
-
-
-def library() -> ctypes.CDLL | None:
-    """The loaded kernel, or None (see :func:`unavailable_reason`)."""
-    return _library.load()
-
-
-def unavailable_reason() -> str:
-    """Why the native kernel is not available ('' if it is)."""
-    return _library.why_not()
+# the kernel in this process: LIBRARY, else the per-user cache's copy, compiled there on first use;
+# library() is the loaded kernel or None, unavailable_reason() why it is None ('' if it is not)
+_library = Library(KERNEL, _bind, {"rk_version": VERSION, "rk_sizeof_rider": ctypes.sizeof(RiderStruct)})
+library = _library.load
+unavailable_reason = _library.why_not
 
 
 def _doubles(values: Sequence[float]) -> ctypes.Array:

@@ -4,6 +4,6 @@ Here it hands that module on.  Inside an FMU the builder puts that module's own 
 that the FMU imports no module of the project by its global name (a host's own copy stays the host's).
 """
 
-from native_kernels import CompileError, Kernel, KernelError, Library
+from native_kernels import KERNELS, CompileError, Kernel, KernelError, Library
 
-__all__ = ["CompileError", "Kernel", "KernelError", "Library"]
+__all__ = ["KERNELS", "CompileError", "Kernel", "KernelError", "Library"]
