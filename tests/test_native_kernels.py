@@ -15,6 +15,7 @@ copy.
 from __future__ import annotations
 
 import ctypes
+import dataclasses
 import importlib
 import os
 import re
@@ -109,6 +110,19 @@ def test_a_library_in_the_cache_is_loaded_by_the_package(tmp_path):
     assert backend == "native" and path.startswith(str(tmp_path / "cache" / "bicycle-fmu" / "native"))
     (line,) = done.stderr.splitlines()
     assert line.startswith(f"compiling the native kernel into {path} (once; ") and "missing.so is not built" in line
+
+
+def test_a_library_of_another_version_is_not_loaded(tmp_path):
+    """The Library's abi: a kernel whose version or structures differ from the package's is refused, saying so."""
+    loop.build(tmp_path / "_loop.so")
+    beside = dataclasses.replace(loop.KERNEL, folder=tmp_path)
+    right = native_kernels.Library(beside, loop._bind, loop._library.abi, ctypes.PyDLL)
+    assert right.load() is not None and right.why_not() == "" and right.path == tmp_path / "_loop.so"
+    older = native_kernels.Library(beside, loop._bind, {**loop._library.abi, "cl_version": loop.VERSION + 1},
+                                   ctypes.PyDLL)
+    assert older.load() is None
+    assert older.why_not() == (f"{tmp_path / '_loop.so'} cannot be loaded: it is of another version of the "
+                               "stepping loop: rebuild it (make, or python -m cosim.native)")
 
 
 # -- one list of kernels ------------------------------------------------------------------------------
