@@ -292,9 +292,9 @@ def test_communication_points_are_the_decimal_start_plus_k_steps_rounded_once():
 
 # -- the shipped system packages carry their scenarios ---------------------------------------------
 def test_the_shipped_packages_bind_the_values_their_scenarios_set(fmus, tmp_path):
-    import build_fmu
-    for name, (scenario, stop_time, _) in build_fmu.SYSTEMS.items():
-        ssp = build_fmu.write_system(tmp_path, fmus["Bicycle"], fmus["Rider"], name)
+    from bicycle_fmi import builder
+    for name, (scenario, stop_time, _) in builder.SYSTEMS.items():
+        ssp = builder.write_system(tmp_path, fmus["Bicycle"], fmus["Rider"], name)
         system = read_ssp(ssp, tmp_path / f"{name}-read")
         sc = load_scenario(scenario)
         assert system.stop_time == sc.stop_time == stop_time, name
