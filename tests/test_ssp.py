@@ -39,7 +39,8 @@ pytestmark = pytest.mark.integration
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
       "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
-      "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations"}
+      "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
+      "oms": "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"}
 ROOT = Path(__file__).resolve().parents[1]
 SENSED = ["x", "y", "yaw", "roll", "rollRate", "steer", "steerRate", "speed"]
 ACTUATED = ["steerTorque", "driveTorque"]
@@ -181,6 +182,14 @@ def test_package_layout(pair_ssp):
     step = root.find("ssd:DefaultExperiment/ssd:Annotations/ssc:Annotation"
                      "[@type='com.opensimulationplatform']/osp:Algorithm/osp:FixedStepAlgorithm", NS)
     assert step.get("baseStepSize") == "0.01"
+    # the annotation OMSimulator 3.0 takes the system's kind from (Model::getSystemType): the first
+    # ssc:Annotation of the system, read by the literal prefixed names
+    (annotation, *_) = root.findall("ssd:System/ssd:Annotations/ssc:Annotation", NS)
+    assert annotation.get("type") == "org.openmodelica"
+    master = annotation.find("oms:Annotations/oms:SimulationInformation/oms:FixedStepMaster", NS)
+    assert master.prefix == "oms"
+    assert master.attrib == {"description": "oms-ma", "stepSize": "0.01", "absoluteTolerance": "1e-08",
+                             "relativeTolerance": "1e-08"}  # the FMUs' DefaultExperiment tolerance
     assert root.find("ssd:DefaultExperiment", NS).attrib == {"startTime": "0.0", "stopTime": "5.0"}
     units = {u.get("name") for u in root.findall("ssd:Units/ssc:Unit", NS)}
     assert {"m", "rad", "rad/s", "m/s", "N.m", "kg", "kg.m2", "m/s2"} <= units

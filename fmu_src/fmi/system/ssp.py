@@ -25,10 +25,10 @@ from lxml import etree
 if TYPE_CHECKING:
     from collections.abc import Mapping, Sequence
 
-__all__ = ["COMPATIBLE", "FMU_TYPE", "NSMAP", "OSP_ANNOTATION", "SCHEMA_DIR", "SSD_FILE", "SSV_FILE",
-           "SSV_TYPE", "Connection", "SystemPackageError", "Value", "Variables", "article",
-           "connection_problems", "format_real", "model_problems", "parameter_problem", "q", "read_model",
-           "schema_problems", "unit_of", "xml_bytes"]
+__all__ = ["COMPATIBLE", "FMU_TYPE", "NSMAP", "OMS_ANNOTATION", "OMS_NS", "OSP_ANNOTATION", "SCHEMA_DIR",
+           "SSD_FILE", "SSV_FILE", "SSV_TYPE", "Connection", "SystemPackageError", "Value", "Variables",
+           "article", "connection_problems", "format_real", "model_problems", "parameter_problem", "q",
+           "read_model", "schema_problems", "unit_of", "xml_bytes"]
 
 SSD_NS = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC_NS = "http://ssp-standard.org/SSP1/SystemStructureCommon"
@@ -42,6 +42,10 @@ SSV_FILE = "resources/parameters.ssv"
 FMU_TYPE = "application/x-fmu-sharedlibrary"
 SSV_TYPE = "application/x-ssp-parameter-set"
 OSP_ANNOTATION = "com.opensimulationplatform"
+# OMSimulator takes a system's kind (its master) only from its own annotation of the system, which it
+# reads by the literal names oms:Annotations/oms:SimulationInformation/oms:FixedStepMaster
+OMS_NS = "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"
+OMS_ANNOTATION = "org.openmodelica"
 GENERATION_TOOL = "bicycle_fmi.system (bicycle-fmu)"
 
 SCHEMA_DIR = Path(fmpy.__file__).parent / "ssp" / "schema"

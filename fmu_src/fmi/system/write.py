@@ -4,7 +4,8 @@
 an ``.ssp`` zip: ``SystemStructure.ssd`` (every component's connectors,
 read from the FMUs' model descriptions, with types and units; the
 connections; a ``DefaultExperiment`` carrying the step size as the OSP
-annotation that libcosim reads), ``resources/<Name>.fmu`` and
+annotation that libcosim reads; the same master as the annotation of the
+system that OMSimulator reads), ``resources/<Name>.fmu`` and
 ``resources/parameters.ssv`` (one parameter set bound to the components
 named).  Both XML files validate against the SSP 1.0 schemas that FMPy
 bundles (``fmpy/ssp/schema``).  Everything is checked against the FMUs
@@ -32,6 +33,8 @@ from .ssp import (
     GENERATION_TOOL,
     KINDS,
     NSMAP,
+    OMS_ANNOTATION,
+    OMS_NS,
     OSP_ANNOTATION,
     SSD_FILE,
     SSP_KIND,
@@ -134,6 +137,33 @@ def _ssv_entry(at: str, parameter: str, value: Any, bound: list[tuple[str, Varia
     return entry
 
 
+def _tolerance(models: Iterable[ModelDescription], tolerance: float | None) -> float:
+    """``tolerance``, or the smallest the FMUs' ``DefaultExperiment`` declares, else OMSimulator's 1e-4."""
+    if tolerance is not None:
+        return tolerance
+    declared = [float(m.defaultExperiment.tolerance) for m in models
+                if m.defaultExperiment is not None and m.defaultExperiment.tolerance is not None]
+    return min(declared, default=1e-4)
+
+
+def _oms_master(system: etree._Element, step_size: float, tolerance: float) -> None:
+    """The system's OMSimulator annotation: a fixed-step master (``oms-ma``) of ``step_size``.
+
+    OMSimulator 3.0 reads the kind of a system from nothing else (without it, it cannot
+    add the system); it passes ``relativeTolerance`` to each FMU's fmi2SetupExperiment.
+    """
+    def oms(tag: str) -> str:
+        return f"{{{OMS_NS}}}{tag}"
+
+    annotations = etree.SubElement(system, q("ssd", "Annotations"))
+    annotation = etree.SubElement(annotations, q("ssc", "Annotation"), type=OMS_ANNOTATION)
+    information = etree.SubElement(etree.SubElement(annotation, oms("Annotations")),
+                                   oms("SimulationInformation"))
+    etree.SubElement(information, oms("FixedStepMaster"), description="oms-ma",
+                     stepSize=format_real(step_size), absoluteTolerance=format_real(tolerance),
+                     relativeTolerance=format_real(tolerance))
+
+
 def parameter_set_xml(name: str, entries: Iterable[tuple[str, str, str]]) -> etree._ElementTree:
     """An ``ssv:ParameterSet`` of (name, SSP type, value text) entries."""
     root = etree.Element(q("ssv", "ParameterSet"), nsmap={"ssv": SSV_NS}, version="1.0", name=name,
@@ -150,7 +180,8 @@ def write_ssp(path: str | Path, components: Mapping[str, str | Path],
               bound_to: Iterable[str] | None = None, start_time: float = 0.0, stop_time: float = 10.0,
               step_size: float = 0.01, description: str | None = None, *,
               system_name: str = "BicycleRider", parameter_set_name: str = "parameters",
-              more_sets: Sequence[tuple[str, Mapping[str, Any], Iterable[str]]] = ()) -> Path:
+              more_sets: Sequence[tuple[str, Mapping[str, Any], Iterable[str]]] = (),
+              tolerance: float | None = None) -> Path:
     """Write an SSP 1.0 package and return its path.
 
     Parameters
@@ -172,6 +203,10 @@ def write_ssp(path: str | Path, components: Mapping[str, str | Path],
                             components bound to), each written as
                             ``resources/<name>.ssv`` and bound after the first
                             (a later binding overrides an earlier one)
+        tolerance           the relative tolerance OMSimulator's master passes to
+                            each FMU's ``fmi2SetupExperiment`` (None: the smallest
+                            ``DefaultExperiment`` tolerance the FMUs declare, else
+                            1e-4, OMSimulator's own default)
 
     Nothing is written if anything is inconsistent: :class:`SspError` lists
     every problem (unknown FMUs, variables, directions, types, parameters).
@@ -185,6 +220,8 @@ def write_ssp(path: str | Path, components: Mapping[str, str | Path],
                         f"and after the start time {start_time!r}")
     if not (math.isfinite(step_size) and step_size > 0):
         problems.append(f"{where}, DefaultExperiment: step size {step_size!r} must be positive")
+    if tolerance is not None and not (math.isfinite(tolerance) and tolerance > 0):
+        problems.append(f"{where}: tolerance {tolerance!r} must be positive and finite")
 
     # the FMUs and their model descriptions
     models: dict[str, ModelDescription] = {}
@@ -244,8 +281,8 @@ def write_ssp(path: str | Path, components: Mapping[str, str | Path],
         raise SystemPackageError(problems)
 
     # SystemStructure.ssd
-    root = etree.Element(q("ssd", "SystemStructureDescription"), nsmap=NSMAP, version="1.0",
-                         name=system_name, generationTool=GENERATION_TOOL)
+    root = etree.Element(q("ssd", "SystemStructureDescription"), nsmap={**NSMAP, "oms": OMS_NS},
+                         version="1.0", name=system_name, generationTool=GENERATION_TOOL)
     system = etree.SubElement(root, q("ssd", "System"), name=system_name)
     if description:
         system.set("description", description)
@@ -272,6 +309,7 @@ def write_ssp(path: str | Path, components: Mapping[str, str | Path],
         for c in connections:
             etree.SubElement(links, q("ssd", "Connection"), startElement=c.from_component,
                              startConnector=c.from_var, endElement=c.to_component, endConnector=c.to_var)
+    _oms_master(system, step_size, _tolerance(models.values(), tolerance))
     if used_units:
         units = etree.SubElement(root, q("ssd", "Units"))
         for name in sorted(used_units):
