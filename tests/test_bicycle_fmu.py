@@ -166,6 +166,9 @@ def test_capabilities_and_metadata(md):
     assert md.author and md.version and md.license and md.description and md.copyright
     de = md.defaultExperiment
     assert (float(de.startTime), float(de.stopTime), float(de.stepSize)) == (0.0, 10.0, 0.01)
+    # the tolerance the FMU uses when the host sets none: a host that passes it changes nothing
+    start = {v.name: v.start for v in md.modelVariables}
+    assert float(de.tolerance) == float(start["tolerance"]) == 1e-8
 
 
 # -- behaviour ---------------------------------------------------------------------------

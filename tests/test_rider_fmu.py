@@ -70,6 +70,9 @@ def test_interface(md):
             assert v.unit in units, v.name
     assert md.coSimulation.canGetAndSetFMUstate and md.coSimulation.canSerializeFMUstate
     assert md.coSimulation.needsExecutionTool is False
+    # no tolerance of its own (the law is exact arithmetic): the bicycle's, for a host that reads one
+    assert float(md.defaultExperiment.tolerance) == 1e-8
+    assert md.modelExchange is None  # a sampled controller: co-simulation only (docs/interface.md)
 
 
 def test_outputs_declare_direct_feedthrough(md):

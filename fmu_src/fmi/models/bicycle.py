@@ -84,7 +84,10 @@ START_VALUES: tuple[tuple[str, str, str, float, dict[str, str]], ...] = (
     ("rollLimit", "rad", "Roll magnitude at which the bicycle has fallen and the simulation ends", 1.2,
      {"min": SMALLEST_POSITIVE, "max": HALF_PI}),
     ("tolerance", "1", "Accuracy of the internal integrator (relative, and absolute per SI unit); "
-     "a tolerance given to fmi2SetupExperiment takes precedence", 1e-8, {"min": "1e-14", "max": "0.01"}),
+     "a tolerance given to fmi2SetupExperiment takes precedence (fmpy, PyFMI and OMSimulator pass the "
+     f"DefaultExperiment's, the same {FmiSlave.default_experiment.tolerance:g}, unless told another)",
+     FmiSlave.default_experiment.tolerance,
+     {"min": "1e-14", "max": "0.01"}),
 )
 TOLERANCE_RANGE = START_VALUES[-1][-1]
 

@@ -69,7 +69,9 @@ class FmiSlave(Calls, States, Mirror, Variables, Fmi2Slave):
     license = "BSD-3-Clause"
     version = VERSION
     copyright = "Copyright (c) 2026 bicycle-fmu developers"
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=0.01)
+    # the tolerance is the one the FMU uses when the host sets none (a host that passes this one, as
+    # fmpy and PyFMI do, changes nothing)
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=0.01, tolerance=1e-8)
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
