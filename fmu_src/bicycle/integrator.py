@@ -433,6 +433,16 @@ class NativeDormandPrince:
         function = ctypes.cast(self._step, ctypes.c_void_p).value
         return int(function or 0), ctypes.addressof(self.s), ctypes.sizeof(self.s)
 
+    def equations_entry(self) -> tuple[int, int]:
+        """For an integrator in native code: the addresses of ``bk_equations`` and of this ``bk_solver``.
+
+        ``bk_equations(solver, inputs, y, dy, z, out)`` (``native/kernel.h``)
+        gives the derivatives, the fall events one by one and the outputs at
+        any state ``y`` of this bicycle, without advancing the solver.
+        """
+        function = ctypes.cast(native.raw_library().bk_equations, ctypes.c_void_p).value
+        return int(function or 0), ctypes.addressof(self.s)
+
     def inputs(self) -> tuple[float, ...]:
         """The inputs the solver holds."""
         return tuple(self.s.model.inputs)

@@ -35,7 +35,8 @@ from .integrator import DormandPrince, IntegrationError, NativeDormandPrince
 from .model import REDUCED_NAMES, State, initial_state, reduced_rhs, to_reduced
 from .parameters import INPUT_BOUNDS, INPUT_TABLE, OUTPUT_TABLE, BenchmarkParameters
 
-__all__ = ["INPUT_NAMES", "OUTPUT_NAMES", "SimulationError", "Simulator", "StepResult", "input_problem"]
+__all__ = ["FALL_EVENTS", "INPUT_NAMES", "OUTPUT_NAMES", "STATE_NAMES", "SimulationError", "Simulator",
+           "StepResult", "input_problem", "state_outputs"]
 
 OUTPUT_NAMES = tuple(name for name, _, _ in OUTPUT_TABLE)
 _NATIVE_OUTPUTS = tuple(n for n in OUTPUT_NAMES if n != "fallen")  # bk_outputs' order
@@ -47,6 +48,14 @@ STEER_LIMIT = 0.5 * math.pi
 # The fall event of the rolling constraints: det A_d down to this fraction of its upright value
 # (Whipple.singularity_measure; docs/falls.md shows why det A_d and why 2 %).
 SINGULARITY_LIMIT = 0.02
+# The three fall events (docs/falls.md), in the order of the kernel's event indicators (bk_equations):
+# what each one's zero means
+FALL_EVENTS = ("the bicycle fell: |roll| reached rollLimit",
+               "the bicycle fell: the front wheel turned across the frame (|steer| reached pi/2)",
+               "the bicycle fell: the rolling constraints became singular (the front wheel folded under; "
+               f"det A_d down to {SINGULARITY_LIMIT!r} of its upright value)")
+# The reduced state, as the integrators and native_equations order it
+STATE_NAMES = REDUCED_NAMES
 # The user's tolerance is the accuracy wanted of the solution; the integrator
 # controls the local error per step, which accumulates over many steps, so it
 # runs ten times tighter.  Absolute and relative tolerances are equal (the
@@ -69,6 +78,25 @@ def input_problem(inputs: Sequence[float], t: float, names: Sequence[str] = INPU
                     f"[{low:g}, {high:g}] (bicycle.parameters.INPUT_BOUNDS, the FMU's min and max); "
                     "the step is refused and the state kept")
     return ""
+
+
+def state_outputs(wh: Whipple, y: Sequence[float], *, fallen: bool = False) -> dict[str, float | bool]:
+    """Every quantity of ``OUTPUT_TABLE`` at the reduced state ``y`` (``REDUCED_NAMES`` order), in Python."""
+    x, yy, yaw, roll, steer, chi_r, chi_f, u_roll, u_steer, u_rear = y
+    pitch = wh.pitch(roll, steer)
+    u_yaw, u_pitch, u_front = wh.dependent_speeds(roll, pitch, steer, u_roll, u_steer, u_rear)
+    fx, fy = wh.front_contact(yaw, roll, pitch, steer)
+    kinetic, potential = wh.energy(roll, pitch, steer,
+                                   (u_roll, u_steer, u_rear, u_yaw, u_pitch, u_front))
+    return {
+        "x": x, "y": yy, "yaw": yaw, "roll": roll, "pitch": pitch, "steer": steer,
+        "rear_wheel_angle": chi_r, "front_wheel_angle": chi_f,
+        "yaw_rate": u_yaw, "roll_rate": u_roll, "pitch_rate": u_pitch, "steer_rate": u_steer,
+        "rear_wheel_rate": u_rear, "speed": wh.rear_contact_speed(u_rear, u_pitch),
+        "front_contact_x": x + fx, "front_contact_y": yy + fy,
+        "kinetic_energy": kinetic, "potential_energy": potential,
+        "fallen": fallen,
+    }
 
 
 @dataclass(frozen=True)
@@ -281,6 +309,26 @@ class Simulator:
             return None
         return self._solver.entry()
 
+    def native_equations(self) -> tuple[int, int] | None:
+        """The equations in C for an integrator of the caller's (an FMU's Model Exchange); None in Python.
+
+        ``bk_equations(solver, inputs, y, dy, z, out)`` (``native/kernel.h``)
+        at any state ``y`` (``REDUCED_NAMES`` order) of this bicycle: the
+        derivatives, the three fall events of :meth:`advance` one by one
+        (``rollLimit - |roll|``, ``pi/2 - |steer|``, the singularity measure
+        less ``SINGULARITY_LIMIT``; each zero at its fall) and the outputs
+        but ``fallen``.  Returns its address and the solver's; this object
+        must be kept while they are used.
+        """
+        if self.backend != "native":
+            return None
+        return self._solver.equations_entry()
+
+    def derivatives(self, inputs: Sequence[float] = (0.0, 0.0, 0.0, 0.0)) -> list[float]:
+        """The time derivatives of the reduced state (``REDUCED_NAMES`` order) now, with ``inputs`` held."""
+        held = tuple(map(float, inputs))
+        return reduced_rhs(self.wh, held)(self.time, self._solver.y)
+
     def resync(self) -> None:
         """Take the inputs and outputs from the kernel after steps made through :meth:`native_entry`."""
         if self.backend == "native":
@@ -294,22 +342,7 @@ class Simulator:
             out: dict[str, float | bool] = dict(zip(_NATIVE_OUTPUTS, self._solver.outputs()))
             out["fallen"] = self.fallen
             return out
-        wh, y = self.wh, self._solver.y
-        x, yy, yaw, roll, steer, chi_r, chi_f, u_roll, u_steer, u_rear = y
-        pitch = wh.pitch(roll, steer)
-        u_yaw, u_pitch, u_front = wh.dependent_speeds(roll, pitch, steer, u_roll, u_steer, u_rear)
-        fx, fy = wh.front_contact(yaw, roll, pitch, steer)
-        kinetic, potential = wh.energy(roll, pitch, steer,
-                                       (u_roll, u_steer, u_rear, u_yaw, u_pitch, u_front))
-        return {
-            "x": x, "y": yy, "yaw": yaw, "roll": roll, "pitch": pitch, "steer": steer,
-            "rear_wheel_angle": chi_r, "front_wheel_angle": chi_f,
-            "yaw_rate": u_yaw, "roll_rate": u_roll, "pitch_rate": u_pitch, "steer_rate": u_steer,
-            "rear_wheel_rate": u_rear, "speed": wh.rear_contact_speed(u_rear, u_pitch),
-            "front_contact_x": x + fx, "front_contact_y": yy + fy,
-            "kinetic_energy": kinetic, "potential_energy": potential,
-            "fallen": self.fallen,
-        }
+        return state_outputs(self.wh, self._solver.y, fallen=self.fallen)
 
     def outputs(self) -> dict[str, float | bool]:
         """Every quantity of ``OUTPUT_TABLE`` at the current time."""

@@ -39,10 +39,15 @@ N_PARAMETERS = 26
 N_INPUTS = 4
 N_OUTPUTS = 18
 N_CONSTANTS = 240
-VERSION = 5
+VERSION = 6
+N_INDICATORS = 3
 
 
 OK, PITCH, SINGULAR, STEP, TOO_MANY, NONFINITE, EVENT = range(7)
+# what each status from PITCH on means (bk_equations gives PITCH, SINGULAR and NONFINITE)
+STATUS_TEXTS = ("no pitch puts the front wheel on the ground", "a singular 3 x 3 matrix (the rolling "
+                "constraints' or the reduced mass matrix)", "the step size fell below its limit",
+                "more steps than one advance may take", "a derivative is not finite", "the fall event")
 
 
 class Model(ctypes.Structure):
@@ -84,12 +89,13 @@ def _bind(lib: ctypes.CDLL) -> ctypes.CDLL:
     lib.bk_outputs.argtypes = [ctypes.POINTER(Model), p, p]
     lib.bk_step.argtypes = [ctypes.POINTER(Solver), d, p, p]
     lib.bk_singularity_measure.argtypes = [ctypes.POINTER(Model), d, d, p]
+    lib.bk_equations.argtypes = [ctypes.c_void_p, p, p, p, p, p]
     lib.bk_step_budget.argtypes = [d]
     lib.bk_step_budget.restype = d
     lib.bk_canonical.argtypes = [p, p]
     lib.bk_canonical.restype = None
     for name in ("bk_pitch", "bk_accelerations", "bk_rhs", "bk_solver_init", "bk_set_inputs", "bk_advance",
-                 "bk_outputs", "bk_step", "bk_singularity_measure"):
+                 "bk_outputs", "bk_step", "bk_singularity_measure", "bk_equations"):
         getattr(lib, name).restype = ctypes.c_int
     return lib
 

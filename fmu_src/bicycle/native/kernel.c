@@ -24,7 +24,7 @@
 #define MAX_STEPS 20000.0        /* integrator._MAX_STEPS */
 #define SINGULARITY_LIMIT 0.02   /* simulator.SINGULARITY_LIMIT */
 
-int bk_version(void) { return 5; }
+int bk_version(void) { return 6; }
 
 size_t bk_sizeof_solver(void) { return sizeof(bk_solver); }
 
@@ -237,14 +237,14 @@ int bk_accelerations(bk_model *m, double roll, double pitch, double steer, doubl
     return BK_OK;
 }
 
-/* model.reduced_rhs */
-int bk_rhs(bk_model *m, const double *y, double *dy)
+/* model.reduced_rhs, with `inputs` held */
+static int rhs(bk_model *m, const double *y, const double *inputs, double *dy)
 {
     double pitch, u[6], du[6];
     m->n_rhs++;
     int status = pitch_from_zero(m, y[3], y[4], &pitch);
     if (status) return status;
-    status = bk_accelerations(m, y[3], pitch, y[4], y[7], y[8], y[9], m->inputs, u, du);
+    status = bk_accelerations(m, y[3], pitch, y[4], y[7], y[8], y[9], inputs, u, du);
     if (status) return status;
     const double v = m->rR * (u[2] + u[4]);
     dy[0] = v * cos(y[2]);
@@ -259,6 +259,9 @@ int bk_rhs(bk_model *m, const double *y, double *dy)
     dy[9] = du[2];
     return BK_OK;
 }
+
+/* model.reduced_rhs */
+int bk_rhs(bk_model *m, const double *y, double *dy) { return rhs(m, y, m->inputs, dy); }
 
 /* -- integrator.DormandPrince --------------------------------------------------------------- */
 
@@ -427,6 +430,32 @@ static double event(bk_solver *s, const double *y)
     double measure;
     if (bk_singularity_measure(&s->model, y[3], y[4], &measure) != BK_OK || !isfinite(measure)) return g;
     return fmin(g, measure - SINGULARITY_LIMIT);
+}
+
+/* The fall events of `event` one by one, for an integrator of the host's: each is zero at its fall and
+   positive before it.  Where no pitch puts the front wheel on the ground (beyond the fold, where
+   det A_d vanishes too), the third is that of det A_d = 0. */
+static void indicators(bk_solver *s, const double *y, double *z)
+{
+    double measure;
+    z[0] = s->roll_limit - fabs(y[3]);
+    z[1] = STEER_LIMIT - fabs(y[4]);
+    int status = bk_singularity_measure(&s->model, y[3], y[4], &measure);
+    z[2] = (status == BK_OK && isfinite(measure) ? measure : 0.0) - SINGULARITY_LIMIT;
+}
+
+int bk_equations(void *solver, const double *inputs, const double *y, double *dy, double *z, double *out)
+{
+    bk_solver *s = solver;
+    if (z) indicators(s, y, z);
+    int status = dy ? rhs(&s->model, y, inputs, dy) : BK_OK;
+    if (status == BK_OK && dy) {
+        for (int i = 0; i < BK_N; i++) {
+            if (!isfinite(dy[i])) return BK_NONFINITE;
+        }
+    }
+    if (status == BK_OK && out) status = bk_outputs(&s->model, y, out);
+    return status;
 }
 
 static int crossed(const bk_solver *s, double g0, double g1)

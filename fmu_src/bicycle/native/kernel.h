@@ -70,6 +70,14 @@ int bk_advance(bk_solver *s, double t_end);
 int bk_outputs(bk_model *m, const double *y, double *out);
 int bk_singularity_measure(bk_model *m, double roll, double steer, double *measure);
 int bk_step(bk_solver *s, double t_end, const double *inputs, double *out);
+/* The equations for an integrator of the host's (an FMU's Model Exchange), at the state y (BK_N) of the
+   solver's bicycle with `inputs` held: the derivatives dy (BK_N, those of bk_rhs), the three fall events
+   z (those of bk_advance one by one, each zero at its fall: rollLimit - |roll|, pi/2 - |steer|, the
+   singularity measure - SINGULARITY_LIMIT) and the outputs out (those of bk_outputs).  Any of dy, z and
+   out may be NULL; z is always made, the status is that of dy and out.  The solver itself is not
+   advanced (only its caches change). */
+#define BK_N_INDICATORS 3
+int bk_equations(void *solver, const double *inputs, const double *y, double *dy, double *z, double *out);
 
 /* Meijaard's canonical matrices in closed form (canonical.c): out = M, C1, K0, K2, each 2 x 2 row-major,
    of the parameters p[26] (bicycle.parameters order). */
