@@ -45,6 +45,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import native_kernels
+from bicycle_fmi.slave.variables import CAPABILITIES
 from pythonfmu import FmuBuilder
 
 from . import documentation, front, reproducible
@@ -163,8 +164,7 @@ def build(spec: FmuSpec, out: Path) -> Path:
             shutil.copy2(SOURCES / name, package / name)
         files.append(package)
         fmu = FmuBuilder.build_FMU(
-            script, dest=out / f"{spec.name}.fmu", project_files=files,
-            needsExecutionTool=False, canGetAndSetFMUstate=True, canSerializeFMUstate=True,
+            script, dest=out / f"{spec.name}.fmu", project_files=files, **CAPABILITIES,
             canInterpolateInputs=False)
     finish(Path(fmu), spec)
     # pythonfmu leaves the script and its modules imported from the staging

@@ -1,4 +1,4 @@
-"""Bicycle.fmu: the nonlinear bicycle as an FMI 2.0 co-simulation slave (pythonfmu).
+"""Bicycle.fmu: the nonlinear bicycle as an FMI 2.0 co-simulation and Model Exchange slave (pythonfmu).
 
 The slave class lives here; ``bicycle_fmu.py``, the script pythonfmu loads,
 only imports it (see there why).  This adapter only speaks FMI: it registers
@@ -25,6 +25,14 @@ value references, wrong types and non-finite values):
 * an FMU state that is not one of this bicycle (fields, non-finite numbers,
   roll beyond ``rollLimit``, a configuration the wheels cannot have): fmi2Error
   from ``fmi2SetFMUstate``, and the instance goes on from its own state.
+
+Model Exchange: the continuous states are the reduced state of
+``bicycle.simulator`` (the outputs ``x`` ... ``rearWheelRate``), each with
+its derivative ``der(...)``; the three fall events are the event indicators.
+Once initialized, the FMI front holds the states and evaluates the kernel's
+``bk_equations`` offered here (:meth:`Bicycle.native_equations`): no host
+call of an integrator reaches this slave.  On the Python backend there is
+no Model Exchange (fmi2ExitInitializationMode says why).
 """
 
 from __future__ import annotations
@@ -42,6 +50,7 @@ from ..slave import (
     HALF_PI,
     SMALLEST_POSITIVE,
     FmiSlave,
+    NativeEquations,
     NativeStep,
     benchmark_parameters,
     camel,
@@ -95,6 +104,19 @@ OUTPUT_RANGES: dict[str, dict[str, str]] = {
     "roll": {"min": f"-{HALF_PI}", "max": HALF_PI},
     "kineticEnergy": {"min": "0"},
 }
+# Where the model structure is probed: a start with no symmetry, no value zero, and inputs
+GENERIC_START = {"x_start": 1.0, "y_start": -2.0, "yaw_start": 0.3, "roll_start": 0.1, "steer_start": 0.05,
+                 "rollRate_start": 0.2, "steerRate_start": -0.3, "speed_start": 4.0}
+GENERIC_INPUTS = (0.3, -0.2, 0.5, 4.0)
+PER_SECOND = {"m": "m/s", "rad": "rad/s", "rad/s": "rad/s2"}
+
+
+def _perturbed(value: float, sign: float) -> float:
+    return value * (1.0 + sign * 1e-3) + sign * 1e-3
+
+
+def _changed(a: float, b: float) -> bool:
+    return a != b and abs(a - b) > 1e-12 * max(1.0, abs(a))
 
 
 class Bicycle(FmiSlave):
@@ -107,13 +129,14 @@ class Bicycle(FmiSlave):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         self.physics = load_package(self.resources, "bicycle", PHYSICS, Path(__file__).parents[2],
-                                    ("parameters", "simulator", "native"))
+                                    ("parameters", "simulator", "native", "model"))
         tables = self.physics.parameters
         self._output_names: dict[str, str] = {}  # FMI name -> simulator output
         self._inputs = [camel(n) for n, _, _ in tables.INPUT_TABLE]
         self._tolerance_override: float | None = None
         self._start_time = 0.0
         self._sim: Any = None
+        self._provisional: Any = None  # before initialization: the simulator the values set would start
         self._stale = False
 
         benchmark = tables.BenchmarkParameters.benchmark()
@@ -137,29 +160,39 @@ class Bicycle(FmiSlave):
             self._output_names[camel(name)] = name
             self.output(camel(name), unit, text, boolean=name == "fallen",
                         ranges=OUTPUT_RANGES.get(camel(name)))
+        # Model Exchange: the reduced state's outputs are the continuous states
+        states = {name: (unit, text) for name, unit, text in tables.STATE_TABLE}
+        for i, name in enumerate(self.physics.simulator.STATE_NAMES):
+            unit, text = states[name]
+            self.derivative(camel(name), PER_SECOND[unit], f"Time derivative of {camel(name)}, a continuous "
+                            f"state of Model Exchange ({text[0].lower()}{text[1:]})",
+                            self._derivative_getter(i))
 
-    # -- model structure -------------------------------------------------------------
+    def event_indicators(self) -> int:
+        """The fall events (``bicycle.simulator.FALL_EVENTS``) are Model Exchange's event indicators."""
+        return len(self.physics.simulator.FALL_EVENTS)
+
+    # -- model structure (numerical probing: a quantity depends on a known if it changes with it) -------
     def initial_dependencies(self) -> dict[str, set[str]]:
-        """Which parameters each output depends on at initialization (numerical probing).
+        """Which parameters and inputs each output and state derivative depends on at initialization.
 
-        Every parameter is perturbed in turn at a generic start state; an
-        output depends on it if its initial value changes.
+        Every parameter and input is perturbed in turn at a generic start
+        state; a quantity depends on it if its initial value changes.
         """
-        generic = dict(self.values, x_start=1.0, y_start=-2.0, yaw_start=0.3, roll_start=0.1,
-                       steer_start=0.05, rollRate_start=0.2, steerRate_start=-0.3, speed_start=4.0)
-        base = self._initial_outputs(generic)
-        deps: dict[str, set[str]] = {name: set() for name in self._output_names}
+        generic = dict(self.values, **GENERIC_START, **dict(zip(self._inputs, GENERIC_INPUTS)))
+        base = self._initial_values(generic)
+        deps: dict[str, set[str]] = {name: set() for name in base}
         for name, value in generic.items():
-            if name in ("rollLimit", "tolerance") or name in self._inputs:
+            if name in ("rollLimit", "tolerance"):
                 continue
             out = None
             for sign in (1.0, -1.0):  # some parameters sit at a bound on one side
                 perturbed = dict(generic)
-                perturbed[name] = value * (1.0 + sign * 1e-3) + sign * 1e-3
+                perturbed[name] = _perturbed(value, sign)
                 try:
                     with warnings.catch_warnings():  # a perturbed wheel misses the triangle inequality
                         warnings.simplefilter("ignore", self.physics.parameters.InertiaWarning)
-                        out = self._initial_outputs(perturbed)
+                        out = self._initial_values(perturbed)
                     break
                 except ValueError:
                     continue
@@ -167,13 +200,55 @@ class Bicycle(FmiSlave):
                 msg = f"cannot perturb {name} to probe dependencies"
                 raise RuntimeError(msg)
             for fmi_name, a in base.items():
-                if a != out[fmi_name] and abs(a - out[fmi_name]) > 1e-12 * max(1.0, abs(a)):
+                if _changed(a, out[fmi_name]):
                     deps[fmi_name].add(name)
         return deps
 
-    def _initial_outputs(self, values: dict[str, float]) -> dict[str, float]:
-        out = self._make_simulator(values, values["tolerance"]).outputs()
-        return {fmi: float(out[name]) for fmi, name in self._output_names.items()}
+    def _initial_values(self, values: dict[str, float]) -> dict[str, float]:
+        """The outputs and state derivatives the values start with."""
+        sim = self._make_simulator(values, values["tolerance"])
+        out = sim.outputs()
+        derivatives = sim.derivatives([values[n] for n in self._inputs])
+        return {**{fmi: float(out[name]) for fmi, name in self._output_names.items()},
+                **dict(zip(self.states.values(), derivatives))}
+
+    def _probe(self, values: Callable[[list[float], list[float]], dict[str, float]]) -> dict[str, set[str]]:
+        """The states and inputs each of ``values(state, inputs)`` depends on, at a generic state."""
+        generic = dict(self.values, **GENERIC_START)
+        y = self._make_simulator(generic, generic["tolerance"]).get_state()["y"]
+        inputs = list(GENERIC_INPUTS)
+        base = values(y, inputs)
+        deps: dict[str, set[str]] = {name: set() for name in base}
+        knowns = [(state, y, i) for i, state in enumerate(self.states)]
+        knowns += [(name, inputs, i) for i, name in enumerate(self._inputs)]
+        for known, vector, i in knowns:
+            kept = vector[i]
+            vector[i] = _perturbed(kept, 1.0)
+            out = values(y, inputs)
+            vector[i] = kept
+            for name, a in base.items():
+                if _changed(a, out[name]):
+                    deps[name].add(known)
+        return deps
+
+    def output_dependencies(self) -> dict[str, set[str]]:
+        """The states each output depends on (no output depends directly on an input)."""
+        simulator = self.physics.simulator
+        wh = self._make_simulator(self.values, self.values["tolerance"]).wh
+
+        def outputs(y: list[float], _inputs: list[float]) -> dict[str, float]:
+            out = simulator.state_outputs(wh, y)
+            return {fmi: float(out[name]) for fmi, name in self._output_names.items()}
+        return self._probe(outputs)
+
+    def derivative_dependencies(self) -> dict[str, set[str]]:
+        """The states and inputs each state derivative depends on."""
+        model = self.physics.model
+        wh = self._make_simulator(self.values, self.values["tolerance"]).wh
+
+        def derivatives(y: list[float], inputs: list[float]) -> dict[str, float]:
+            return dict(zip(self.states.values(), model.reduced_rhs(wh, tuple(inputs))(0.0, y)))
+        return self._probe(derivatives)
 
     # -- life cycle ------------------------------------------------------------------
     def _backend(self) -> str:
@@ -219,11 +294,14 @@ class Bicycle(FmiSlave):
             return
         self._provisional_key = key
         try:
-            out = self._make_simulator(self.values, self._tolerance()).outputs()
+            self._provisional = self._make_simulator(self.values, self._tolerance())
         except ValueError:
+            self._provisional = None
             self.outputs = {}
-            return
-        self.outputs = {fmi: out[name] for fmi, name in self._output_names.items()}
+        else:
+            out = self._provisional.outputs()
+            self.outputs = {fmi: out[name] for fmi, name in self._output_names.items()}
+        self.offer_equations()  # Model Exchange: a host may read the event indicators now
 
     def refresh_outputs(self) -> None:
         """Outputs are available in Initialization Mode too; after a step they are made when asked for."""
@@ -264,6 +342,36 @@ class Bicycle(FmiSlave):
         self._sim.resync()
         self._stale = True
 
+    def native_equations(self) -> NativeEquations | None:
+        """The kernel's ``bk_equations`` for Model Exchange (None on the Python backend).
+
+        Those of the simulator started, else of the one the values set would
+        start (None where they give no state).
+        """
+        sim = self._sim if self._sim is not None else self._provisional
+        entry = None if sim is None else sim.native_equations()
+        if entry is None:
+            return None
+        physics = self.physics
+        fmi_names = {name: fmi for fmi, name in self._output_names.items()}
+        bounds = physics.parameters.INPUT_BOUNDS
+        simulator = physics.simulator
+        return NativeEquations(*entry, owner=sim, inputs=tuple(self._inputs),
+                               bounds=tuple(bounds[n] for n in simulator.INPUT_NAMES),
+                               outputs=tuple(fmi_names[n] for n in simulator.OUTPUT_NAMES if n != "fallen"),
+                               states=tuple(self.states), terminal="fallen", reasons=simulator.FALL_EVENTS,
+                               failures=physics.native.STATUS_TEXTS)
+
+    def _derivative_getter(self, index: int) -> Callable[[], float]:
+        return lambda: self._derivatives()[index]
+
+    def _derivatives(self) -> list[float]:
+        """The state derivatives now, with the inputs set (zeros where the values give no state yet)."""
+        sim = self._sim if self._sim is not None else self._provisional
+        if sim is None:
+            return [0.0] * len(self.states)
+        return sim.derivatives([self.values[n] for n in self._inputs])
+
     def setup(self, start_time: float, stop_time: float | None,  # noqa: ARG002 - FMI's
               tolerance: float | None) -> None:
         """Remember the start time and a tolerance that overrides the parameter."""
@@ -282,6 +390,11 @@ class Bicycle(FmiSlave):
             sim = self._make_simulator(self.values, self._tolerance())
         except ValueError as err:
             self.refuse(f"fmi2ExitInitializationMode: invalid parameter: {fmi_message(str(err))}")
+            return
+        if self.model_exchange and sim.native_equations() is None:
+            reason = self.physics.native.unavailable_reason() or "BICYCLE_BACKEND=python"
+            self.refuse("fmi2ExitInitializationMode: Model Exchange evaluates the native kernel's equations, "
+                        f"and the bicycle runs in Python here ({reason}); co-simulation runs")
             return
         self._sim = sim
         self._update_outputs()

@@ -11,8 +11,9 @@
   the project's FMI front (``fmu_src/fmi/front``) turns into the call's
   status; Python warnings raised inside go to the FMI log as warnings
   (:mod:`.calls`);
-* it shares the front's mirror and offers the front its native step
-  (:mod:`.mirror`), and saves and restores FMU states (:mod:`.states`);
+* it shares the front's mirror and offers the front its native step and,
+  for Model Exchange, its native equations (:mod:`.mirror`), and saves and
+  restores FMU states (:mod:`.states`);
 * :func:`load_package` imports a bundled package under a private name, so
   that several FMUs and the host never share modules (:mod:`.names`).
 
@@ -30,7 +31,7 @@ from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.fmi2slave import Fmi2Slave
 
 from .calls import Calls
-from .mirror import FRONT_CHANNEL, Mirror, NativeStep
+from .mirror import FRONT_CHANNEL, Mirror, NativeEquations, NativeStep
 from .names import (
     BELOW_HALF_PI,
     HALF_PI,
@@ -46,7 +47,8 @@ from .states import States
 from .variables import UNITS, Variables
 
 __all__ = ["BELOW_HALF_PI", "FRONT_CHANNEL", "HALF_PI", "SMALLEST_POSITIVE", "UNITS", "FmiSlave",
-           "NativeStep", "benchmark_parameters", "camel", "fmi_message", "load_package", "parameter_name"]
+           "NativeEquations", "NativeStep", "benchmark_parameters", "camel", "fmi_message", "load_package",
+           "parameter_name"]
 
 VERSION = "0.1.0"
 
@@ -82,6 +84,8 @@ class FmiSlave(Calls, States, Mirror, Variables, Fmi2Slave):
         self._mirror: Any = None  # the front's mirror header, once attached
         self._native_seen = 0  # the front's count of native steps when this slave last ran
         self._offered: tuple[NativeStep, tuple] | None = None  # the native step offered, its C arrays
+        self._equations: tuple[NativeEquations, Any, tuple] | None = None  # equations offered, their C table
+        self.states: dict[str, str] = {}  # Model Exchange: each continuous state's derivative
         self._publishing = False
         self._publish_refused = False
 

@@ -58,21 +58,27 @@ class Calls:
         self.refresh_outputs()
         return getter(self, vrs)
 
-    def _reals(self) -> tuple[dict[int, tuple[bool, str]], dict[int, str]]:
-        """Value reference -> (is an output, name) of every Real, and -> name of the settable ones."""
+    def _reals(self) -> tuple[dict[int, tuple[int, Any]], dict[int, str]]:
+        """Value reference -> how to read it of every Real, and -> name of the settable ones.
+
+        How to read: (0, name) in ``values``, (1, name) in ``outputs``, (2, getter) a local
+        variable (a state derivative), made when asked for.
+        """
         if getattr(self, "_real_table", None) is None:
             reals = {vr: v for vr, v in self.vars.items() if isinstance(v, Real)}
+            kinds = {Fmi2Causality.output: 1, Fmi2Causality.local: 2}
             self._real_table = (
-                {vr: (v.causality == Fmi2Causality.output, v.name) for vr, v in reals.items()},
-                {vr: v.name for vr, v in reals.items() if v.causality != Fmi2Causality.output})
+                {vr: (kinds.get(v.causality, 0), v.getter if v.causality == Fmi2Causality.local else v.name)
+                 for vr, v in reals.items()},
+                {vr: v.name for vr, v in reals.items() if v.causality not in kinds})
         return self._real_table
 
     def _get_reals(self, vrs: list[int]) -> list[float]:
         self.refresh_outputs()
         table, values, outputs = self._reals()[0], self.values, self.outputs
         try:
-            return [float(outputs.get(name, 0.0)) if output else float(values[name])
-                    for output, name in map(table.__getitem__, vrs)]
+            return [float(values[key]) if kind == 0 else float(outputs.get(key, 0.0)) if kind == 1
+                    else float(key()) for kind, key in map(table.__getitem__, vrs)]
         except KeyError as err:
             msg = f"value reference {err.args[0]} is not a Real of this FMU"
             raise TypeError(msg) from None

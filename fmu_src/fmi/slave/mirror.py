@@ -1,4 +1,4 @@
-"""The front's mirror: values published for the getters, inputs kept for the step, the native step."""
+"""The front's mirror: values published, inputs kept, the native step and the native equations."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from dataclasses import dataclass
 from pythonfmu.enums import Fmi2Causality, Fmi2Status
 from pythonfmu.variables import Real, String
 
-__all__ = ["FRONT_CHANNEL", "MIRROR_VR", "Mirror", "NativeStep"]
+__all__ = ["FRONT_CHANNEL", "MIRROR_VR", "Mirror", "NativeEquations", "NativeStep"]
 
 # fmi2SetString of this value reference (in no model description) hands the slave the address
 # of the front's mirror (fmu_src/fmi/front): a header of 16 uint64 (mirror_header there),
@@ -19,7 +19,8 @@ _MIRROR_HEADER_WORDS = 16
 _MIRROR_HEADER_BYTES = 8 * _MIRROR_HEADER_WORDS
 # the header's words
 (_GENERATION, _SLOTS, _CONSUMES, _PENDING, _STEP_FUNCTION, _STEP_CONTEXT, _CONTEXT_BYTES, _N_INPUTS,
- _INPUT_REFS, _INPUT_MIN, _INPUT_MAX, _N_OUTPUTS, _OUTPUT_REFS, _NATIVE_STEPS) = range(14)
+ _INPUT_REFS, _INPUT_MIN, _INPUT_MAX, _N_OUTPUTS, _OUTPUT_REFS, _NATIVE_STEPS, _MODEL_EXCHANGE,
+ _EQUATIONS) = range(16)
 
 # The log category on which a slave tells the front the time its outputs hold after a refused
 # step (fmi2LastSuccessfulTime); the front reads it and passes it on to nobody.
@@ -49,8 +50,53 @@ class NativeStep:
     outputs: tuple[str, ...]
 
 
+@dataclass(frozen=True)
+class NativeEquations:
+    """A model's equations in native code, which the FMI front evaluates for Model Exchange.
+
+    ``function`` is the address of a C function ``int equations(void
+    *context, const double *inputs, const double *x, double *dx, double *z,
+    double *outputs)`` giving at the states ``x`` (``states``, in the order
+    of ModelStructure/Derivatives) with ``inputs`` held the derivatives
+    ``dx``, the event indicators ``z`` and the ``outputs`` (any may be NULL;
+    ``z`` is always made; 0: ``dx`` and ``outputs`` are made, k > 0: they
+    cannot be, for the reason ``failures[k - 1]``).  ``terminal`` names the
+    Boolean output that becomes true where an event indicator reaches zero,
+    ``reasons`` what each indicator's zero means.  ``owner`` keeps the
+    context alive while it is offered.  See docs/fmi-boundary.md.
+    """
+
+    function: int
+    context: int
+    owner: object
+    inputs: tuple[str, ...]
+    bounds: tuple[tuple[float, float], ...]
+    outputs: tuple[str, ...]
+    states: tuple[str, ...]
+    terminal: str
+    reasons: tuple[str, ...]
+    failures: tuple[str, ...]
+
+
+class _Equations(ctypes.Structure):
+    """``native_equations`` of the front (front.h)."""
+
+    _fields_ = tuple((name, ctypes.c_uint64) for name in (
+        "function", "context", "n_inputs", "input_refs", "input_min", "input_max", "n_outputs", "output_refs",
+        "n_states", "state_refs", "n_indicators", "terminal_ref", "reasons", "n_failures", "failures"))
+
+
+def _texts(texts: tuple[str, ...]) -> ctypes.Array:
+    """The texts one after the other, each ended by a NUL."""
+    data = b"".join(t.encode() + b"\0" for t in texts) or b"\0"
+    return ctypes.create_string_buffer(data, len(data))
+
+
 class Mirror:
     """A slave's side of the mirror (docs/fmi-boundary.md)."""
+
+    #: made for Model Exchange (the front says so in the mirror)
+    model_exchange = False
 
     # -- the front's mirror ---------------------------------------------------------------
     def ready_to_publish(self) -> bool:
@@ -87,11 +133,50 @@ class Mirror:
             range(reals[0], reals[-1] + 1)) else None
         self._mirror = header
         self._native_seen = int(header[_NATIVE_STEPS])
+        self.model_exchange = bool(header[_MODEL_EXCHANGE])
         header[_CONSUMES] = 1  # the front may keep inputs for fmi2DoStep
 
     def native_step(self) -> NativeStep | None:
         """The native step the front may make in the slave's present state (default: none)."""
         return None
+
+    def native_equations(self) -> NativeEquations | None:
+        """The native equations for Model Exchange at the values set now (default: none)."""
+        return None
+
+    def offer_equations(self) -> None:
+        """Tell the front which native equations it may evaluate now (Model Exchange only).
+
+        Made after every call that reaches the slave; a slave whose equations
+        change within a call (a new model for new values) calls it itself.
+        The offer replaced is kept until the new one is in place.
+        """
+        header = self._mirror
+        if header is None or not self.model_exchange:
+            return
+        offer = self.native_equations()
+        if offer is None:
+            header[_EQUATIONS] = 0
+            self._equations = None
+            return
+        if self._equations is not None and self._equations[0] == offer:
+            return
+        refs = {v.name: vr for vr, v in self.vars.items()}
+        arrays = ((ctypes.c_uint32 * len(offer.inputs))(*(refs[n] for n in offer.inputs)),
+                  (ctypes.c_double * len(offer.inputs))(*(low for low, _ in offer.bounds)),
+                  (ctypes.c_double * len(offer.inputs))(*(high for _, high in offer.bounds)),
+                  (ctypes.c_uint32 * len(offer.outputs))(*(refs[n] for n in offer.outputs)),
+                  (ctypes.c_uint32 * len(offer.states))(*(refs[n] for n in offer.states)),
+                  _texts(offer.reasons), _texts(offer.failures))
+        address = [ctypes.addressof(a) for a in arrays]
+        table = _Equations(function=offer.function, context=offer.context, n_inputs=len(offer.inputs),
+                           input_refs=address[0], input_min=address[1], input_max=address[2],
+                           n_outputs=len(offer.outputs), output_refs=address[3], n_states=len(offer.states),
+                           state_refs=address[4], n_indicators=len(offer.reasons),
+                           terminal_ref=refs[offer.terminal], reasons=address[5],
+                           n_failures=len(offer.failures), failures=address[6])
+        header[_EQUATIONS] = ctypes.addressof(table)
+        self._equations = (offer, table, arrays)  # the old offer goes only now
 
     def native_steps_taken(self) -> None:
         """The front made native steps since the slave last ran: bring its Python side up to date.
@@ -144,6 +229,12 @@ class Mirror:
             header[_STEP_FUNCTION] = 0
             self._offered = None
             self.log(f"the native step is not offered: {type(err).__name__}: {err}", Fmi2Status.ok)
+        try:
+            self.offer_equations()
+        except Exception as err:  # noqa: BLE001 - no exception leaves the slave; the front says what is missing
+            header[_EQUATIONS] = 0
+            self._equations = None
+            self.log(f"the native equations are not offered: {type(err).__name__}: {err}", Fmi2Status.ok)
         if not self.ready_to_publish():
             return
         self._publishing, self._publish_refused = True, False

@@ -1,4 +1,11 @@
-"""Variables of a slave: registration from tables, units, ranges and the model structure in the XML."""
+"""Variables of a slave: registration from tables, units, ranges and the model structure in the XML.
+
+A slave that registers state derivatives (:meth:`Variables.derivative`) is
+also a Model Exchange FMU: its model description gets ``ModelExchange``
+beside ``CoSimulation`` (one binary, the same capabilities), the number of
+event indicators, each derivative's ``derivative`` attribute and
+``ModelStructure/Derivatives``.
+"""
 
 from __future__ import annotations
 
@@ -10,7 +17,11 @@ from xml.etree.ElementTree import Element, SubElement
 from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Variability
 from pythonfmu.variables import Boolean, Integer, Real
 
-__all__ = ["UNITS", "Variables"]
+__all__ = ["CAPABILITIES", "UNITS", "Variables"]
+
+# What both interfaces declare of the FMU (the builder passes them to pythonfmu, which writes them into
+# CoSimulation after to_xml; ModelExchange takes them from here)
+CAPABILITIES = {"needsExecutionTool": False, "canGetAndSetFMUstate": True, "canSerializeFMUstate": True}
 
 # SI exponents of the units (FMI 2.0 BaseUnit) and display units (name, factor).
 UNITS: dict[str, tuple[dict[str, str], tuple[tuple[str, float], ...]]] = {
@@ -19,6 +30,7 @@ UNITS: dict[str, tuple[dict[str, str], tuple[tuple[str, float], ...]]] = {
     "m": ({"m": "1"}, ()),
     "rad": ({"rad": "1"}, (("deg", 180.0 / math.pi),)),
     "rad/s": ({"rad": "1", "s": "-1"}, (("deg/s", 180.0 / math.pi),)),
+    "rad/s2": ({"rad": "1", "s": "-2"}, (("deg/s2", 180.0 / math.pi),)),
     "1/m": ({"m": "-1"}, ()),
     "m/s": ({"m": "1", "s": "-1"}, (("km/h", 3.6),)),
     "m/s2": ({"m": "1", "s": "-2"}, ()),
@@ -89,18 +101,53 @@ class Variables:
             getter=lambda: float(self.outputs.get(name, 0.0))))
         self.xml_attributes[name] = {"unit": unit, **(ranges or {})}
 
+    def derivative(self, state: str, unit: str, description: str, getter: Callable[[], float]) -> str:
+        """The continuous local ``der(<state>)``, the time derivative of the Real ``state``; its name.
+
+        ``state`` becomes a continuous state of Model Exchange, in the order
+        of registration.
+        """
+        name = f"der({state})"
+        self.register_variable(Real(
+            name, causality=Fmi2Causality.local, variability=Fmi2Variability.continuous,
+            initial=Fmi2Initial.calculated, description=description, getter=getter))
+        self.xml_attributes[name] = {"unit": unit}
+        self.states[state] = name
+        return name
+
     def output_names(self) -> list[str]:
         """Names of the outputs, in registration order."""
         return [v.name for v in self.vars.values() if v.causality == Fmi2Causality.output]
 
     # -- model structure ------------------------------------------------------------------
+    def event_indicators(self) -> int:
+        """The number of event indicators of Model Exchange (default: none)."""
+        return 0
+
     def output_dependencies(self) -> dict[str, Iterable[str]]:
-        """Inputs each output depends on directly (default: none, the outputs are states)."""
+        """Inputs and continuous states each output depends on directly (default: none)."""
         return dict.fromkeys(self.output_names(), ())
 
-    def initial_dependencies(self) -> dict[str, Iterable[str]]:
-        """Parameters and inputs each output depends on at initialization."""
+    def derivative_dependencies(self) -> dict[str, Iterable[str]]:
+        """Inputs and continuous states each state derivative depends on (needed with :meth:`derivative`)."""
         raise NotImplementedError
+
+    def initial_dependencies(self) -> dict[str, Iterable[str]]:
+        """Parameters and inputs each output (and each state derivative) depends on at initialization."""
+        raise NotImplementedError
+
+    def _model_exchange(self, root: Element) -> None:
+        """``ModelExchange`` beside ``CoSimulation`` (one binary, the same capabilities); the indicators."""
+        cs = root.find("CoSimulation")
+        shared = ("modelIdentifier", "canBeInstantiatedOnlyOncePerProcess",
+                  "canNotUseMemoryManagementFunctions")
+        me = Element("ModelExchange", {k: cs.get(k) for k in shared if cs.get(k) is not None})
+        for name, value in CAPABILITIES.items():
+            me.set(name, str(value).lower())
+        me.set("completedIntegratorStepNotNeeded", "false")  # it tells a host that stepped over an event
+        me.set("providesDirectionalDerivative", "false")
+        root.insert(list(root).index(cs), me)
+        root.set("numberOfEventIndicators", str(self.event_indicators()))
 
     def to_xml(self, model_options: dict[str, str] | None = None) -> Element:
         """Pythonfmu's model description plus units, ranges and the model structure."""
@@ -119,6 +166,8 @@ class Variables:
             msg = f"units without a definition: {sorted(unknown_units)}"
             raise ValueError(msg)
         root.insert(list(root).index(root.find("CoSimulation")) + 1, units)
+        if self.states:
+            self._model_exchange(root)
 
         index = {}
         for i, sv in enumerate(root.find("ModelVariables"), start=1):
@@ -133,14 +182,23 @@ class Variables:
         def indices(names: Iterable[str]) -> str:
             return " ".join(str(i) for i in sorted(index[n] for n in names))
 
+        variables = root.find("ModelVariables")
+        for state, derivative in self.states.items():
+            variables[index[derivative] - 1][0].set("derivative", str(index[state]))
         structure = root.find("ModelStructure")
         direct = self.output_dependencies()
         for unknown in structure.find("Outputs"):
-            name = root.find("ModelVariables")[int(unknown.get("index")) - 1].get("name")
+            name = variables[int(unknown.get("index")) - 1].get("name")
             unknown.set("dependencies", indices(direct[name]))
+        if self.states:
+            derivatives = SubElement(structure, "Derivatives")
+            of_derivative = self.derivative_dependencies()
+            for derivative in self.states.values():
+                SubElement(derivatives, "Unknown", index=str(index[derivative]),
+                           dependencies=indices(of_derivative[derivative]))
         initial = SubElement(structure, "InitialUnknowns")
         dependencies = self.initial_dependencies()
-        for name in self.output_names():
+        for name in sorted([*self.output_names(), *self.states.values()], key=index.__getitem__):
             SubElement(initial, "Unknown", index=str(index[name]),
                        dependencies=indices(dependencies[name]))
         return root
