@@ -108,8 +108,10 @@ def model_files(model_description: bytes, python: str | None = None,
     outputs = root.find("ModelStructure/Outputs")
     for unknown in outputs if outputs is not None else ():
         deps = unknown.get("dependencies")
-        if deps is None or deps.split():  # no attribute: may depend on every input
-            feedthrough.add(int(unknown.get("index")))
+        if deps is None or any(variables[int(i) - 1].get("causality") == "input" for i in deps.split()):
+            feedthrough.add(int(unknown.get("index")))  # no attribute: may depend on every input
+    states = _continuous_states(root, variables, identifier)
+    indicators = int(root.get("numberOfEventIndicators", "0"))
     by_vr: dict[int, int] = {}
     rows = []
     for i, sv in enumerate(variables):
@@ -139,11 +141,25 @@ def model_files(model_description: bytes, python: str | None = None,
         f"#define FRONT_SLOTS {slots}u",
         f"#define FRONT_N_VARIABLES {len(variables)}u",
         f"#define FRONT_N_CATEGORIES {len(names)}u",
+        "/* Model Exchange: 1 if the model description has it; the numbers of its states and event",
+        "   indicators (variables: a model of none compares no unsigned number with 0), and as many slots",
+        "   (at least one: C has no arrays of none) */",
+        f"#define FRONT_MODEL_EXCHANGE {int(root.find('ModelExchange') is not None)}",
+        "#define FRONT_N_STATES front_n_states",
+        "#define FRONT_N_EVENT_INDICATORS front_n_event_indicators",
+        f"#define FRONT_STATE_SLOTS {max(1, len(states))}u",
+        f"#define FRONT_INDICATOR_SLOTS {max(1, indicators)}u",
         "",
         "FRONT_HIDDEN extern const front_variable FRONT_VARIABLES[FRONT_N_VARIABLES];",
         "/* the index in FRONT_VARIABLES of each value reference, -1 where none */",
         "FRONT_HIDDEN extern const int FRONT_INDEX_OF_VR[FRONT_SLOTS];",
         "FRONT_HIDDEN extern const char *const FRONT_LOG_CATEGORIES[FRONT_N_CATEGORIES];",
+        "/* each continuous state (ModelStructure/Derivatives' order): its value reference, its",
+        "   derivative's, its nominal value */",
+        "FRONT_HIDDEN extern const size_t front_n_states, front_n_event_indicators;",
+        "FRONT_HIDDEN extern const fmi2ValueReference FRONT_STATE_REFS[FRONT_STATE_SLOTS];",
+        "FRONT_HIDDEN extern const fmi2ValueReference FRONT_DERIVATIVE_REFS[FRONT_STATE_SLOTS];",
+        "FRONT_HIDDEN extern const double FRONT_STATE_NOMINALS[FRONT_STATE_SLOTS];",
         "/* the text of fmu_src/fmi/front/bridge.py */",
         "FRONT_HIDDEN extern const char FRONT_BRIDGE_SOURCE[];",
         "",
@@ -166,12 +182,37 @@ def model_files(model_description: bytes, python: str | None = None,
         *(f"    {_c_string(n)}," for n in names),
         "};",
         "",
+        f"const size_t front_n_states = {len(states)}u, front_n_event_indicators = {indicators}u;",
+        *(f"const {kind} {table}[FRONT_STATE_SLOTS] = {{{', '.join(values) or '0'}}};"
+          for kind, table, values in (
+              ("fmi2ValueReference", "FRONT_STATE_REFS", [f"{vr}u" for vr, _, _ in states]),
+              ("fmi2ValueReference", "FRONT_DERIVATIVE_REFS", [f"{vr}u" for _, vr, _ in states]),
+              ("double", "FRONT_STATE_NOMINALS", [repr(nominal) for _, _, nominal in states]))),
+        "",
         "const char FRONT_BRIDGE_SOURCE[] =",
         *_c_text(BRIDGE.read_text(encoding="utf-8")),
         ";",
         "",
     ]
     return {"front_model.h": "\n".join(header), "front_model.c": "\n".join(tables)}
+
+
+def _continuous_states(root: ET.Element, variables: list[ET.Element],
+                       identifier: str) -> list[tuple[int, int, float]]:
+    """(value reference, its derivative's, nominal) of each state, in ModelStructure/Derivatives' order."""
+    derivatives = root.find("ModelStructure/Derivatives")
+    states = []
+    for unknown in derivatives if derivatives is not None else ():
+        derivative = variables[int(unknown.get("index")) - 1]
+        state = variables[int(derivative[0].get("derivative")) - 1]
+        states.append((int(state.get("valueReference")), int(derivative.get("valueReference")),
+                       float(state[0].get("nominal", "1.0"))))
+    me = root.find("ModelExchange")
+    if me is not None and me.get("modelIdentifier") != identifier:
+        msg = (f"{identifier}: the ModelExchange modelIdentifier {me.get('modelIdentifier')!r} differs from "
+               "the CoSimulation one: the front is one binary for both")
+        raise FrontBuildError(msg)
+    return states
 
 
 def _fmi_headers() -> Path:

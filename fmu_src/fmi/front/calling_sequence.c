@@ -1,8 +1,9 @@
 /*
- * calling_sequence.c - the FMI 2.0 co-simulation calling sequence (FMI 2.0.4, section 4.2.4):
- * the FMI functions that make or free an instance, set it up, move it between states, and
- * answer its status, as well as those the FMUs do not provide.  Each opens with begin (calls.c)
- * on the mask of the states it is allowed in (front.h).
+ * calling_sequence.c - the FMI 2.0 calling sequences of co-simulation (FMI 2.0.4, section 4.2.4)
+ * and Model Exchange (section 3.2.3): the FMI functions that make or free an instance, set it up,
+ * move it between states, and answer its status, as well as those the FMUs do not provide (those
+ * of Model Exchange's own modes are in continuous.c).  Each opens with begin (calls.c) on the mask
+ * of the states it is allowed in (front.h).
  */
 #include "front.h"
 
@@ -99,9 +100,14 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     reason[0] = '\0';
     if (!instanceName) {
         snprintf(reason, sizeof reason, "instanceName must not be NULL");
-    } else if (fmuType != fmi2CoSimulation) {
-        snprintf(reason, sizeof reason, "fmuType = %d: %s is a co-simulation FMU only (fmi2CoSimulation = %d)",
-                 (int)fmuType, FRONT_MODEL_IDENTIFIER, (int)fmi2CoSimulation);
+    } else if (fmuType != fmi2CoSimulation && !(FRONT_MODEL_EXCHANGE && fmuType == fmi2ModelExchange)) {
+        if (FRONT_MODEL_EXCHANGE)
+            snprintf(reason, sizeof reason, "fmuType = %d: %s is a co-simulation (fmi2CoSimulation = %d) and "
+                     "Model Exchange (fmi2ModelExchange = %d) FMU", (int)fmuType, FRONT_MODEL_IDENTIFIER,
+                     (int)fmi2CoSimulation, (int)fmi2ModelExchange);
+        else
+            snprintf(reason, sizeof reason, "fmuType = %d: %s is a co-simulation FMU only (fmi2CoSimulation = %d)",
+                     (int)fmuType, FRONT_MODEL_IDENTIFIER, (int)fmi2CoSimulation);
     } else if (!fmuGUID || strcmp(fmuGUID, FRONT_GUID) != 0) {
         snprintf(reason, sizeof reason, "fmuGUID = \"%.100s\" is not this FMU's GUID \"%s\"",
                  fmuGUID ? fmuGUID : "(NULL)", FRONT_GUID);
@@ -136,6 +142,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     c->logging_on = loggingOn != fmi2False;
     c->categories = (1u << N_CATEGORIES) - 1u;
     c->state = S_INSTANTIATED;
+    c->model_exchange = fmuType == fmi2ModelExchange;
     front_log(c, fmi2OK, "fmi2Instantiate: the slave runs on %s", python_description);
     /* the bridge logs everything; the front decides what reaches the host */
     c->inner = bridge.Instantiate(name, fmuType, fmuGUID, path, &c->to_bridge, visible, fmi2True);
@@ -146,6 +153,17 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         return NULL;
     }
     attach_mirror(c);
+    if (c->model_exchange && !c->mirror) { /* the equations are offered through it */
+        const char *off = getenv("BICYCLE_FMU_MIRROR");
+        front_log(c, fmi2Error, "fmi2Instantiate: Model Exchange needs the front's mirror, %s",
+                  off && strcmp(off, "off") == 0 ? "which BICYCLE_FMU_MIRROR=off turns off"
+                                                 : "which the slave did not take");
+        bridge.FreeInstance(c->inner);
+        free(c->mirror);
+        free(c->name);
+        free(c);
+        return NULL;
+    }
     register_instance(c);
     return c;
 }
@@ -228,8 +246,23 @@ fmi2Status fmi2##F(fmi2Component cv) \
     return s; \
 }
 TRANSITION(EnterInitializationMode, MASK_EnterInitializationMode, S_INITIALIZATION)
-TRANSITION(ExitInitializationMode, MASK_ExitInitializationMode, S_STEP_COMPLETE)
 TRANSITION(Terminate, MASK_Terminate, S_TERMINATED)
+
+/* Co-simulation: to Step Complete.  Model Exchange: to Event Mode, the front holding the states. */
+fmi2Status fmi2ExitInitializationMode(fmi2Component cv)
+{
+    BEGIN(ExitInitializationMode, MASK_ExitInitializationMode);
+    fmi2Status s;
+    FORWARD(s, bridge.ExitInitializationMode(c->inner));
+    if (s > fmi2Warning) return s;
+    if (!c->model_exchange) {
+        c->state = S_STEP_COMPLETE;
+        return s;
+    }
+    if (!start_continuous(c, "fmi2ExitInitializationMode")) return fmi2Error;
+    c->state = S_EVENT;
+    return s;
+}
 
 fmi2Status fmi2Reset(fmi2Component cv)
 {
@@ -240,6 +273,7 @@ fmi2Status fmi2Reset(fmi2Component cv)
         c->state = S_INSTANTIATED;
         c->time = c->last_successful_time = 0.0;
         c->terminated = 0;
+        c->continuous = c->ended = c->evaluated = 0;
         reattach_mirror(c);
     }
     return s;
@@ -262,7 +296,7 @@ fmi2Status fmi2SetRealInputDerivatives(fmi2Component cv, const fmi2ValueReferenc
                                        const fmi2Integer order[], const fmi2Real value[])
 {
     (void)vr; (void)nvr; (void)order; (void)value;
-    BEGIN(SetRealInputDerivatives, MASK_Set);
+    BEGIN(SetRealInputDerivatives, MASK_SetRealInputDerivatives);
     front_log(c, fmi2Error, "fmi2SetRealInputDerivatives: not provided (canInterpolateInputs=false)");
     return fmi2Error;
 }
@@ -271,7 +305,7 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component cv, const fmi2ValueReferen
                                         const fmi2Integer order[], fmi2Real value[])
 {
     (void)vr; (void)nvr; (void)order; (void)value;
-    BEGIN(GetRealOutputDerivatives, MASK_Get);
+    BEGIN(GetRealOutputDerivatives, MASK_GetRealOutputDerivatives);
     front_log(c, fmi2Error, "fmi2GetRealOutputDerivatives: not provided (maxOutputDerivativeOrder=0)");
     return fmi2Error;
 }

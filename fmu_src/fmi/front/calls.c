@@ -17,6 +17,8 @@ const char *state_name(int state)
     case S_STEP_FAILED: return "Step Failed";
     case S_TERMINATED: return "Terminated";
     case S_FATAL: return "Fatal";
+    case S_EVENT: return "Event Mode";
+    case S_CONTINUOUS_TIME: return "Continuous-Time Mode";
     default: return "unknown";
     }
 }
@@ -60,11 +62,21 @@ component *unregister_instance(fmi2Component cv)
 
 fmi2Status worst(fmi2Status a, fmi2Status b) { return a > b ? a : b; }
 
-/* Look up the instance and check the state; the caller returns fmi2Error on NULL. */
+/* Look up the instance and check its interface and state; the caller returns fmi2Error on NULL. */
 component *begin(fmi2Component cv, int mask, const char *function)
 {
     component *c = lookup(cv);
     if (!c) return NULL;
+    if ((mask & ME_ONLY) && !c->model_exchange) {
+        front_log(c, fmi2Error, "%s is a Model Exchange function, but this instance was made for co-simulation "
+                  "(fmi2Instantiate with fmi2CoSimulation)", function);
+        return NULL;
+    }
+    if ((mask & CS_ONLY) && c->model_exchange) {
+        front_log(c, fmi2Error, "%s is a co-simulation function, but this instance was made for Model Exchange "
+                  "(fmi2Instantiate with fmi2ModelExchange)", function);
+        return NULL;
+    }
     if (!(c->state & mask)) {
         front_log(c, fmi2Error, "%s is not allowed in state %s%s", function, state_name(c->state),
                   c->state == S_FATAL ? " (after fmi2Fatal only fmi2FreeInstance may be called)" : "");

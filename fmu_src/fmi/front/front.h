@@ -15,10 +15,11 @@
  *     numpy cannot be initialized twice in one process) (python.c);
  *   - checks every instance and FMU-state pointer against the ones it issued
  *     (calls.c, states.c);
- *   - enforces the FMI 2.0 co-simulation calling sequence (FMI 2.0.4,
- *     section 4.2.4) with one mask of allowed states per function: begin()
- *     (calls.c) opens every call, the functions that move an instance between
- *     states are in calling_sequence.c;
+ *   - enforces the FMI 2.0 calling sequences of co-simulation (FMI 2.0.4,
+ *     section 4.2.4) and of Model Exchange (section 3.2.3) with one mask of
+ *     allowed states per function: begin() (calls.c) opens every call, the
+ *     functions that move an instance between states are in
+ *     calling_sequence.c, those of Model Exchange in continuous.c;
  *   - checks value references, types, causality and variability of every
  *     get and set, and refuses non-finite Reals (values.c);
  *   - wraps serialized FMU states in a header with a format version, the
@@ -27,7 +28,11 @@
  *     (log.c).
  * Then it forwards the call to pythonfmu's binary (the "bridge",
  * binaries/linux64/<modelIdentifier>_pythonfmu.so), which runs the slave;
- * fmi2DoStep may instead make the slave's native step (step.c).
+ * fmi2DoStep may instead make the slave's native step (step.c).  An FMU whose
+ * model description has a ModelExchange element is also a Model Exchange FMU:
+ * once initialized, the front holds its continuous states and evaluates the
+ * slave's native equations itself (equations.c), so that no call of a host's
+ * integrator enters Python (see native_equations below).
  *
  * The slave tells the front how a call went through the log: the status of
  * a call is the worst status among the messages the slave logged during it
@@ -49,9 +54,14 @@
  *                       bridge_logger  []
  *   calling_sequence.c  fmi2Instantiate, fmi2FreeInstance, fmi2SetDebugLogging,
  *                       fmi2SetupExperiment, the transitions, fmi2Reset, fmi2Get*Status and
- *                       the functions not provided  [calls, log, python, text, values]
+ *                       the functions not provided  [calls, equations, log, python, text, values]
+ *   continuous.c        the functions of Model Exchange: the event and continuous-time modes,
+ *                       the states, derivatives, event indicators and nominals
+ *                       [calls, equations, log, text, values]
  *   values.c            variables and values: the checks, the mirror, fmi2Get* and fmi2Set*
- *                       [calls, log, text]
+ *                       [calls, equations, log, text]
+ *   equations.c         Model Exchange's values: the slave's native equations at the front's
+ *                       states, the inputs' bounds, the end of the simulation  [log, text]
  *   states.c            FMU states  [bridge, calls, log, text, values]
  *   step.c              fmi2DoStep (and the slave's native step), fmi2CancelStep
  *                       [calls, log, text, values]
@@ -104,29 +114,51 @@ typedef struct {
 #define FRONT_PYTHON_MIN_MINOR 9
 #define FRONT_PYTHON_MAX_MINOR 13
 
-/* -- states of the FMI 2.0 co-simulation state machine ------------------------------------- */
+/* -- states of the FMI 2.0 state machines (co-simulation and Model Exchange) --------------- */
 
 enum {
     S_INSTANTIATED = 1 << 0,
     S_INITIALIZATION = 1 << 1,
-    S_STEP_COMPLETE = 1 << 2,
-    S_STEP_FAILED = 1 << 3,
+    S_STEP_COMPLETE = 1 << 2,   /* co-simulation */
+    S_STEP_FAILED = 1 << 3,     /* co-simulation */
     S_TERMINATED = 1 << 4,
-    S_FATAL = 1 << 5
+    S_FATAL = 1 << 5,
+    S_EVENT = 1 << 6,           /* Model Exchange: Event Mode */
+    S_CONTINUOUS_TIME = 1 << 7  /* Model Exchange: Continuous-Time Mode */
 };
+/* in a mask: the function belongs to one interface (an instance of the other is refused, saying so) */
+#define CS_ONLY (1 << 8)
+#define ME_ONLY (1 << 9)
 
-#define ANY_BUT_FATAL (S_INSTANTIATED | S_INITIALIZATION | S_STEP_COMPLETE | S_STEP_FAILED | S_TERMINATED)
+#define ANY_BUT_FATAL (S_INSTANTIATED | S_INITIALIZATION | S_STEP_COMPLETE | S_STEP_FAILED | S_EVENT | \
+                       S_CONTINUOUS_TIME | S_TERMINATED)
 #define MASK_SetDebugLogging ANY_BUT_FATAL
 #define MASK_SetupExperiment S_INSTANTIATED
 #define MASK_EnterInitializationMode S_INSTANTIATED
 #define MASK_ExitInitializationMode S_INITIALIZATION
-#define MASK_Terminate (S_STEP_COMPLETE | S_STEP_FAILED)
+#define MASK_Terminate (S_STEP_COMPLETE | S_STEP_FAILED | S_EVENT | S_CONTINUOUS_TIME)
 #define MASK_Reset ANY_BUT_FATAL
-#define MASK_Get (S_INITIALIZATION | S_STEP_COMPLETE | S_STEP_FAILED | S_TERMINATED)
-#define MASK_Set (S_INSTANTIATED | S_INITIALIZATION | S_STEP_COMPLETE)
+#define MASK_Get (S_INITIALIZATION | S_STEP_COMPLETE | S_STEP_FAILED | S_EVENT | S_CONTINUOUS_TIME | S_TERMINATED)
+#define MASK_Set (S_INSTANTIATED | S_INITIALIZATION | S_STEP_COMPLETE | S_EVENT | S_CONTINUOUS_TIME)
+#define MASK_SetDiscrete (S_INSTANTIATED | S_INITIALIZATION | S_STEP_COMPLETE | S_EVENT) /* not Real */
 #define MASK_FMUstate ANY_BUT_FATAL
-#define MASK_DoStep S_STEP_COMPLETE
-#define MASK_Status (S_STEP_COMPLETE | S_STEP_FAILED | S_TERMINATED)
+/* co-simulation only */
+#define MASK_DoStep (CS_ONLY | S_STEP_COMPLETE)
+#define MASK_Status (CS_ONLY | S_STEP_COMPLETE | S_STEP_FAILED | S_TERMINATED)
+#define MASK_SetRealInputDerivatives (CS_ONLY | S_INSTANTIATED | S_INITIALIZATION | S_STEP_COMPLETE)
+#define MASK_GetRealOutputDerivatives (CS_ONLY | S_INITIALIZATION | S_STEP_COMPLETE | S_STEP_FAILED | \
+                                       S_TERMINATED)
+/* Model Exchange only (FMI 2.0.4, section 3.2.3; the masks of Reference-FMUs' fmi2Functions.c) */
+#define MASK_EnterEventMode (ME_ONLY | S_EVENT | S_CONTINUOUS_TIME)
+#define MASK_NewDiscreteStates (ME_ONLY | S_EVENT)
+#define MASK_EnterContinuousTimeMode (ME_ONLY | S_EVENT)
+#define MASK_CompletedIntegratorStep (ME_ONLY | S_CONTINUOUS_TIME)
+#define MASK_SetTime (ME_ONLY | S_EVENT | S_CONTINUOUS_TIME)
+#define MASK_SetContinuousStates (ME_ONLY | S_CONTINUOUS_TIME)
+#define MASK_GetEventIndicators (ME_ONLY | S_INITIALIZATION | S_EVENT | S_CONTINUOUS_TIME | S_TERMINATED)
+#define MASK_GetContinuousStates MASK_GetEventIndicators
+#define MASK_GetDerivatives (ME_ONLY | S_EVENT | S_CONTINUOUS_TIME | S_TERMINATED)
+#define MASK_GetNominalsOfContinuousStates (ME_ONLY | S_INSTANTIATED | S_EVENT | S_CONTINUOUS_TIME | S_TERMINATED)
 
 /* -- the bridge: the calls into the Python slave (bridge.c) ------------------------------- */
 
@@ -178,6 +210,23 @@ typedef struct {
  * same step itself and says what happened.  The front counts the native steps (`native_steps`):
  * the slave brings what it keeps in Python up to date from the context when it next runs.  The
  * slave sets or clears the offer after every call that reaches it.
+ *
+ * An instance made for Model Exchange says so in `model_exchange` before the slave takes the
+ * mirror.  Its slave offers its equations in native code (`equations`, the address of a
+ * native_equations, 0 while it has none): a function `int equations(void *context, const double
+ * *inputs, const double *x, double *dx, double *z, double *outputs)` that gives, at the states x
+ * (in the order of ModelStructure/Derivatives) with the inputs held, the derivatives dx, the
+ * event indicators z and the outputs computed from the states (any of dx, z and outputs may be
+ * NULL; z is always made; it returns 0 where dx and outputs are made).  The equations are
+ * autonomous (no time).  The offer names the value references of the inputs, with their bounds,
+ * of the outputs and of the states, a Boolean output that becomes true where an event indicator
+ * reaches zero (the simulation ends there: terminateSimulation), and texts: what each
+ * indicator's zero means and what each nonzero status of the function means.  After
+ * fmi2ExitInitializationMode the front holds the states and answers every Model Exchange call,
+ * the outputs, the states' derivatives and that Boolean from the equations without entering
+ * Python; in Initialization Mode it takes the states as the slave's outputs and evaluates the
+ * event indicators there with the equations the slave offers for the values set.  The offer
+ * (and everything it points to) stays valid until the next call that reaches the slave.
  */
 #define MIRROR_VR 0x7FFFFFFFu /* pythonfmu passes value references to Python as C int */
 #define NATIVE_CONTEXT_MAX 16384u /* a larger context is never stepped natively */
@@ -200,9 +249,31 @@ typedef struct {
     uint64_t n_outputs;      /* number of outputs, in the order of the function's `outputs` */
     uint64_t output_refs;    /* address of uint32 value references [n_outputs] */
     uint64_t native_steps;   /* steps the front made natively, counted by the front */
-    uint64_t reserved[2];
+    uint64_t model_exchange; /* set by the front: the instance is a Model Exchange one */
+    uint64_t equations;      /* address of a native_equations, set by the slave (0: none) */
     /* followed by double value[slots], then unsigned char dirty[slots] */
 } mirror_header;
+
+typedef int native_equations_function(void *context, const double *inputs, const double *x, double *dx,
+                                      double *z, double *outputs);
+
+typedef struct {
+    uint64_t function;      /* address of a native_equations_function */
+    uint64_t context;       /* its first argument */
+    uint64_t n_inputs;      /* number of inputs, in the order of the function's `inputs` */
+    uint64_t input_refs;    /* address of uint32 value references [n_inputs] */
+    uint64_t input_min;     /* address of double [n_inputs]: lower bounds */
+    uint64_t input_max;     /* address of double [n_inputs]: upper bounds */
+    uint64_t n_outputs;     /* number of outputs, in the order of the function's `outputs` */
+    uint64_t output_refs;   /* address of uint32 value references [n_outputs] */
+    uint64_t n_states;      /* FRONT_N_STATES */
+    uint64_t state_refs;    /* address of uint32 value references [n_states]: FRONT_STATE_REFS */
+    uint64_t n_indicators;  /* FRONT_N_EVENT_INDICATORS */
+    uint64_t terminal_ref;  /* the Boolean output set where an indicator reaches zero */
+    uint64_t reasons;       /* address of n_indicators texts, each after the other's NUL */
+    uint64_t n_failures;    /* number of texts at `failures` */
+    uint64_t failures;      /* what the function's status 1, 2, ... means, each after the other's NUL */
+} native_equations;
 
 /* -- instances and FMU states -------------------------------------------------------------- */
 
@@ -229,6 +300,16 @@ typedef struct component {
     unsigned char *dirty;  /* inputs set but not yet taken by the slave */
     int mirror_valid;      /* the slave has published since the last call that reached it */
     int native_allowed;    /* the slave's native step may be used (BICYCLE_FMU_NATIVE_STEP != off) */
+    /* Model Exchange (continuous.c, equations.c) */
+    int model_exchange;    /* made for Model Exchange (fmi2Instantiate with fmi2ModelExchange) */
+    int continuous;        /* initialized: the front holds the states and evaluates the equations */
+    int ended;             /* 1 + the event indicator whose zero ended the simulation; 0: not ended */
+    double end_time;       /* when it ended */
+    double x[FRONT_STATE_SLOTS];          /* the continuous states */
+    int evaluated;                        /* `computed` holds the equations at x and the inputs */
+    double computed[FRONT_SLOTS];         /* by value reference: derivatives and outputs at x */
+    unsigned char owned[FRONT_SLOTS];     /* 1: a value the equations give (or the terminal Boolean) */
+    native_equations offer;               /* the slave's offer, as last checked */
 } component;
 
 struct front_state {
@@ -238,6 +319,11 @@ struct front_state {
     int terminated;
     double time;
     double last_successful_time;
+    /* Model Exchange: the front's part (component's fields of the same names) */
+    int continuous;
+    int ended;
+    double end_time;
+    double x[FRONT_STATE_SLOTS];
 };
 
 /* -- shared state -------------------------------------------------------------------------- */
@@ -305,6 +391,25 @@ FRONT_HIDDEN fmi2Status forwarded(component *c, uint64_t before, fmi2Status brid
 
 #define FORWARD(S, CALL) do { flush_inputs(c); uint64_t g_ = generation(c); fmi2Status b_ = (CALL); \
     (S) = forwarded(c, g_, b_); } while (0)
+
+/* -- equations.c --------------------------------------------------------------------------- */
+
+/* The slave's native equations as it offers them now, checked against the model (NULL: none, or
+   not usable, and `why` says which); also kept in c->offer. */
+FRONT_HIDDEN const native_equations *equations_offer(component *c, const char **why);
+/* After fmi2ExitInitializationMode: the states from the slave's outputs, the values the equations
+   give; 0 (logged) if the slave offers no usable equations. */
+FRONT_HIDDEN int start_continuous(component *c, const char *function);
+/* The derivatives and outputs at c->x into c->computed (once per states and inputs); logged. */
+FRONT_HIDDEN fmi2Status evaluate(component *c, const char *function);
+/* The event indicators at x (z of FRONT_N_EVENT_INDICATORS); logged. */
+FRONT_HIDDEN fmi2Status event_indicators(component *c, const double *x, double *z, const char *function);
+/* The event indicator furthest at or below zero at c->x: the simulation ends there (c->ended, logged
+   once); 1 if it has ended, 0 if not, -1 if the indicators cannot be evaluated (logged). */
+FRONT_HIDDEN int check_end(component *c, const char *function);
+/* Why `value` cannot be an input of the equations ("" if it can), in `why` of `size` bytes. */
+FRONT_HIDDEN const char *input_problem(component *c, const front_variable *v, double value, char *why,
+                                       size_t size);
 
 /* -- text.c -------------------------------------------------------------------------------- */
 

@@ -1,6 +1,7 @@
 /*
- * states.c - FMU states: the front's own part of each (FMI state, time, terminated) around the
- * bridge's, and the header and checksum that wrap a serialized state.
+ * states.c - FMU states: the front's own part of each (FMI state, time, terminated; in Model
+ * Exchange the continuous states and the end) around the bridge's, and the header and checksum
+ * that wrap a serialized state.
  */
 #include "front.h"
 
@@ -32,6 +33,10 @@ static void capture(const component *c, front_state *s)
     s->terminated = c->terminated;
     s->time = c->time;
     s->last_successful_time = c->last_successful_time;
+    s->continuous = c->continuous;
+    s->ended = c->ended;
+    s->end_time = c->end_time;
+    memcpy(s->x, c->x, sizeof s->x);
 }
 
 /* *FMUstate NULL: a new state; else a live state of this instance, overwritten. */
@@ -91,6 +96,11 @@ fmi2Status fmi2SetFMUstate(fmi2Component cv, fmi2FMUstate FMUstate)
         c->terminated = s->terminated;
         c->time = s->time;
         c->last_successful_time = s->last_successful_time;
+        c->continuous = s->continuous;
+        c->ended = s->ended;
+        c->end_time = s->end_time;
+        memcpy(c->x, s->x, sizeof c->x);
+        c->evaluated = 0;
     }
     return st;
 }
@@ -111,9 +121,12 @@ fmi2Status fmi2FreeFMUstate(fmi2Component cv, fmi2FMUstate *FMUstate)
 }
 
 /*
- * Serialized state: header | payload (the bridge's bytes) | checksum.
- * Numbers are native-endian: a state is restored on the platform that saved it.
+ * Serialized state: header | Model Exchange's part | payload (the bridge's bytes) | checksum.
+ * Numbers are native-endian: a state is restored on the platform that saved it.  Model Exchange's
+ * part is CONTINUOUS_DOUBLES doubles (continuous, ended, end_time, the states), only in a state of
+ * a Model Exchange instance; a co-simulation state has none (`continuous` 0 in its header).
  */
+#define CONTINUOUS_DOUBLES (3u + FRONT_STATE_SLOTS)
 #define STATE_MAGIC "BFMUSTAT"
 #define STATE_FORMAT 1u
 #define GUID_FIELD 64
@@ -126,9 +139,22 @@ typedef struct {
     double time;
     double last_successful_time;
     uint32_t terminated;
-    uint32_t reserved;
+    uint32_t continuous; /* Model Exchange: 1 + CONTINUOUS_DOUBLES; co-simulation: 0 */
     uint64_t payload_size;
 } state_header;
+
+static size_t continuous_bytes(const component *c)
+{
+    return c->model_exchange ? CONTINUOUS_DOUBLES * sizeof(double) : 0u;
+}
+
+static void continuous_part(const front_state *s, double *out)
+{
+    out[0] = s->continuous;
+    out[1] = s->ended;
+    out[2] = s->end_time;
+    for (size_t i = 0; i < FRONT_N_STATES; i++) out[3 + i] = s->x[i];
+}
 
 static uint64_t fnv1a(const unsigned char *data, size_t n, uint64_t h)
 {
@@ -155,7 +181,7 @@ fmi2Status fmi2SerializedFMUstateSize(fmi2Component cv, fmi2FMUstate FMUstate, s
     if (!s) return unknown_state(c, "fmi2SerializedFMUstateSize", FMUstate);
     size_t n;
     fmi2Status st = payload_size(c, s, &n);
-    if (st <= fmi2Warning) *size = sizeof(state_header) + n + sizeof(uint64_t);
+    if (st <= fmi2Warning) *size = sizeof(state_header) + continuous_bytes(c) + n + sizeof(uint64_t);
     return st;
 }
 
@@ -165,12 +191,12 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component cv, fmi2FMUstate FMUstate, fmi2By
     NOT_NULL(serializedState);
     front_state *s = find_state(c, FMUstate);
     if (!s) return unknown_state(c, "fmi2SerializeFMUstate", FMUstate);
-    size_t n;
+    size_t n, k = continuous_bytes(c);
     fmi2Status st = payload_size(c, s, &n);
     if (st > fmi2Warning) return st;
-    if (size != sizeof(state_header) + n + sizeof(uint64_t)) {
+    if (size != sizeof(state_header) + k + n + sizeof(uint64_t)) {
         front_log(c, fmi2Error, "fmi2SerializeFMUstate: size = %zu, but the state needs %zu bytes "
-                  "(fmi2SerializedFMUstateSize)", size, sizeof(state_header) + n + sizeof(uint64_t));
+                  "(fmi2SerializedFMUstateSize)", size, sizeof(state_header) + k + n + sizeof(uint64_t));
         return fmi2Error;
     }
     state_header h;
@@ -182,17 +208,24 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component cv, fmi2FMUstate FMUstate, fmi2By
     h.time = s->time;
     h.last_successful_time = s->last_successful_time;
     h.terminated = (uint32_t)s->terminated;
+    h.continuous = k ? 1u + CONTINUOUS_DOUBLES : 0u;
     h.payload_size = n;
     unsigned char *out = (unsigned char *)serializedState;
     memcpy(out, &h, sizeof h);
-    st = worst(st, finish(c, bridge.SerializeFMUstate(c->inner, s->inner, (fmi2Byte *)out + sizeof h, n)));
+    if (k) {
+        double part[CONTINUOUS_DOUBLES];
+        continuous_part(s, part);
+        memcpy(out + sizeof h, part, k);
+    }
+    st = worst(st, finish(c, bridge.SerializeFMUstate(c->inner, s->inner, (fmi2Byte *)out + sizeof h + k, n)));
     if (st > fmi2Warning) return st;
-    uint64_t sum = fnv1a(out, sizeof h + n, FNV_OFFSET);
-    memcpy(out + sizeof h + n, &sum, sizeof sum);
+    uint64_t sum = fnv1a(out, sizeof h + k + n, FNV_OFFSET);
+    memcpy(out + sizeof h + k + n, &sum, sizeof sum);
     return st;
 }
 
-static const char *check_serialized(const unsigned char *in, size_t size, state_header *h)
+static const char *check_serialized(const component *c, const unsigned char *in, size_t size, state_header *h,
+                                    double *part)
 {
     if (size < sizeof *h + sizeof(uint64_t)) return "too short to be a serialized state of this FMU";
     memcpy(h, in, sizeof *h);
@@ -201,12 +234,32 @@ static const char *check_serialized(const unsigned char *in, size_t size, state_
     if (memchr(h->guid, '\0', sizeof h->guid) == NULL || strcmp(h->guid, FRONT_GUID) != 0) {
         return "a state of another FMU (its GUID differs)";
     }
-    if (h->payload_size != size - sizeof *h - sizeof(uint64_t)) return "its length does not match its header";
+    size_t k = continuous_bytes(c);
+    if (h->continuous != (k ? 1u + CONTINUOUS_DOUBLES : 0u)) {
+        return c->model_exchange ? "a state of a co-simulation instance, and this one is Model Exchange"
+                                 : "a state of a Model Exchange instance, and this one is co-simulation";
+    }
+    if (size < sizeof *h + k + sizeof(uint64_t) || h->payload_size != size - sizeof *h - k - sizeof(uint64_t))
+        return "its length does not match its header";
     uint64_t sum;
     memcpy(&sum, in + size - sizeof sum, sizeof sum);
     if (sum != fnv1a(in, size - sizeof sum, FNV_OFFSET)) return "its checksum does not match (corrupted)";
     if (!(h->state & ANY_BUT_FATAL) || (h->state & (h->state - 1u))) return "its FMI state is not valid";
+    if ((h->state & (S_STEP_COMPLETE | S_STEP_FAILED)) ? c->model_exchange :
+        (h->state & (S_EVENT | S_CONTINUOUS_TIME)) ? !c->model_exchange : 0)
+        return "its FMI state is not one of this instance's interface";
     if (!isfinite(h->time) || !isfinite(h->last_successful_time)) return "its time is not finite";
+    if (k) {
+        memcpy(part, in + sizeof *h, k);
+        for (size_t i = 0; i < CONTINUOUS_DOUBLES; i++) {
+            if (!isfinite(part[i])) return "its continuous states are not finite";
+        }
+        if ((part[0] != 0.0 && part[0] != 1.0) || !(part[1] >= 0.0 && part[1] <= FRONT_N_EVENT_INDICATORS) ||
+            part[1] != (int)part[1])
+            return "its Model Exchange part is not valid";
+        if (part[0] == 0.0 && (h->state & (S_EVENT | S_CONTINUOUS_TIME | S_TERMINATED)))
+            return "its Model Exchange part is not valid";
+    }
     return NULL;
 }
 
@@ -217,7 +270,8 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component cv, const fmi2Byte serializedSt
     NOT_NULL(serializedState);
     NOT_NULL(FMUstate);
     state_header h;
-    const char *problem = check_serialized((const unsigned char *)serializedState, size, &h);
+    double part[CONTINUOUS_DOUBLES];
+    const char *problem = check_serialized(c, (const unsigned char *)serializedState, size, &h, part);
     if (problem) {
         front_log(c, fmi2Error, "fmi2DeSerializeFMUstate: refused %zu bytes: %s", size, problem);
         return fmi2Error;
@@ -226,7 +280,8 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component cv, const fmi2Byte serializedSt
     front_state *s = state_slot(c, "fmi2DeSerializeFMUstate", FMUstate, &created);
     if (!s) return fmi2Error;
     fmi2FMUstate inner = NULL;
-    fmi2Status st = finish(c, bridge.DeSerializeFMUstate(c->inner, serializedState + sizeof h,
+    size_t k = continuous_bytes(c);
+    fmi2Status st = finish(c, bridge.DeSerializeFMUstate(c->inner, serializedState + sizeof h + k,
                                                          (size_t)h.payload_size, &inner));
     if (st > fmi2Warning || !inner) {
         if (inner) bridge.FreeFMUstate(c->inner, &inner);
@@ -248,6 +303,12 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component cv, const fmi2Byte serializedSt
     s->terminated = h.terminated != 0;
     s->time = h.time;
     s->last_successful_time = h.last_successful_time;
+    if (k) {
+        s->continuous = (int)part[0];
+        s->ended = (int)part[1];
+        s->end_time = part[2];
+        for (size_t i = 0; i < FRONT_N_STATES; i++) s->x[i] = part[3 + i];
+    }
     if (created) keep_state(c, s, FMUstate);
     return st;
 }

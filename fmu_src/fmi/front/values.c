@@ -31,8 +31,9 @@ void attach_mirror(component *c)
     if (setting && strcmp(setting, "off") == 0) return; /* every call forwarded (for comparison) */
     size_t bytes = sizeof(mirror_header) + FRONT_SLOTS * (sizeof(double) + 1);
     mirror_header *m = calloc(1, bytes);
-    if (!m) return; /* no mirror: slower, not wrong */
+    if (!m) return; /* no mirror: slower, not wrong (but no Model Exchange) */
     m->slots = FRONT_SLOTS;
+    m->model_exchange = (uint64_t)c->model_exchange;
     if (!offer_mirror(c, m)) {
         free(m);
         return;
@@ -51,6 +52,7 @@ void reattach_mirror(component *c)
     mirror_header *m = c->mirror;
     if (!m) return;
     m->step_function = 0;
+    m->equations = 0;
     m->consumes = 0;
     m->pending = 0;
     memset(c->dirty, 0, FRONT_SLOTS);
@@ -130,27 +132,54 @@ static int check_refs(component *c, const char *function, const fmi2ValueReferen
     return 1;
 }
 
-/* May `v` be set in the current state? (FMI 2.0.4, table in section 4.2.4) */
+/* May `v` be set in the current state? (FMI 2.0.4, tables in sections 3.2.3 and 4.2.4: in
+   Continuous-Time Mode only continuous inputs) */
 static int check_settable(component *c, const char *function, const front_variable *v)
 {
     int allowed;
     if (v->causality == C_PARAMETER && v->variability == V_FIXED) allowed = S_INSTANTIATED | S_INITIALIZATION;
-    else if (v->causality == C_PARAMETER && v->variability == V_TUNABLE) allowed = MASK_Set;
-    else if (v->causality == C_INPUT) allowed = MASK_Set;
+    else if (v->causality == C_PARAMETER && v->variability == V_TUNABLE) allowed = MASK_Set & ~S_CONTINUOUS_TIME;
+    else if (v->causality == C_INPUT && v->variability == V_CONTINUOUS) allowed = MASK_Set;
+    else if (v->causality == C_INPUT) allowed = MASK_Set & ~S_CONTINUOUS_TIME;
     else {
         front_log(c, fmi2Error, "%s: %s is %s and cannot be set", function, v->name,
                   v->causality == C_OUTPUT ? "an output" : "not a parameter or an input");
         return 0;
     }
     if (!(c->state & allowed)) {
-        front_log(c, fmi2Error, "%s: %s is a %s and cannot be set in state %s", function, v->name,
-                  v->causality == C_INPUT ? "input" : "fixed parameter", state_name(c->state));
+        front_log(c, fmi2Error, "%s: %s is a%s %s and cannot be set in state %s", function, v->name,
+                  v->causality == C_INPUT ? (v->variability == V_CONTINUOUS ? "n" : " discrete") :
+                  v->variability == V_FIXED ? " fixed" : " tunable", v->causality == C_INPUT ? "input" : "parameter",
+                  state_name(c->state));
         return 0;
     }
     return 1;
 }
 
 #define CHECK_ARRAYS() do { if (nvr > 0) { NOT_NULL(vr); NOT_NULL(value); } } while (0)
+
+/* Model Exchange once initialized: what the equations give from the front's states (equations.c),
+   the inputs as the front holds them, the rest (parameters) from the slave. */
+static fmi2Status continuous_reals(component *c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
+{
+    int owned = 0, other = 0;
+    for (size_t i = 0; i < nvr; i++) {
+        if (c->owned[vr[i]]) owned = 1;
+        else if (variable(vr[i])->causality != C_INPUT) other = 1;
+    }
+    fmi2Status s = owned ? evaluate(c, "fmi2GetReal") : fmi2OK;
+    if (s > fmi2Warning) return s;
+    if (other) {
+        flush_inputs(c);
+        s = worst(s, finish(c, bridge.GetReal(c->inner, vr, nvr, value)));
+        if (s > fmi2Warning) return s;
+    }
+    for (size_t i = 0; i < nvr; i++) {
+        if (c->owned[vr[i]]) value[i] = c->computed[vr[i]];
+        else if (variable(vr[i])->causality == C_INPUT) value[i] = c->mirrored[vr[i]];
+    }
+    return s;
+}
 
 /* -- fmi2Get* and fmi2Set* ----------------------------------------------------------------- */
 
@@ -160,7 +189,9 @@ fmi2Status fmi2GetReal(fmi2Component cv, const fmi2ValueReference vr[], size_t n
     CHECK_ARRAYS();
     if (!check_refs(c, "fmi2GetReal", vr, nvr, T_REAL)) return fmi2Error;
     fmi2Status s;
-    if (mirrored(c, vr, nvr)) {
+    if (c->continuous) {
+        s = continuous_reals(c, vr, nvr, value);
+    } else if (mirrored(c, vr, nvr)) {
         for (size_t i = 0; i < nvr; i++) value[i] = c->mirrored[vr[i]];
         s = finish(c, fmi2OK);
     } else {
@@ -178,19 +209,30 @@ fmi2Status fmi2GetReal(fmi2Component cv, const fmi2ValueReference vr[], size_t n
     return s;
 }
 
-/* Integers and Booleans are mirrored as doubles (exact); Strings are always forwarded. */
+/* Integers and Booleans are mirrored as doubles (exact); Strings are always forwarded.  In Model
+   Exchange once initialized, the front's terminal Boolean (see native_equations) is its own. */
 #define GETTER(F, TYPE, T) \
 fmi2Status fmi2Get##F(fmi2Component cv, const fmi2ValueReference vr[], size_t nvr, TYPE value[]) \
 { \
     BEGIN(Get##F, MASK_Get); \
     CHECK_ARRAYS(); \
     if (!check_refs(c, "fmi2Get" #F, vr, nvr, T)) return fmi2Error; \
-    if (mirrored(c, vr, nvr)) { \
+    if (!c->continuous && mirrored(c, vr, nvr)) { \
         for (size_t i = 0; i < nvr; i++) value[i] = (TYPE)c->mirrored[vr[i]]; \
         return finish(c, fmi2OK); \
     } \
+    size_t own_ = 0; \
+    for (size_t i = 0; c->continuous && i < nvr; i++) own_ += c->owned[vr[i]]; \
+    if (c->continuous && own_ == nvr) { \
+        for (size_t i = 0; i < nvr; i++) value[i] = (TYPE)(c->ended != 0); \
+        return fmi2OK; \
+    } \
     flush_inputs(c); \
-    return finish(c, bridge.Get##F(c->inner, vr, nvr, value)); \
+    fmi2Status s = finish(c, bridge.Get##F(c->inner, vr, nvr, value)); \
+    for (size_t i = 0; c->continuous && s <= fmi2Warning && i < nvr; i++) { \
+        if (c->owned[vr[i]]) value[i] = (TYPE)(c->ended != 0); \
+    } \
+    return s; \
 }
 GETTER(Integer, fmi2Integer, T_INTEGER)
 GETTER(Boolean, fmi2Boolean, T_BOOLEAN)
@@ -227,6 +269,22 @@ fmi2Status fmi2SetReal(fmi2Component cv, const fmi2ValueReference vr[], size_t n
             return fmi2Error;
         }
     }
+    if (c->continuous) { /* Model Exchange: inputs only (the parameters are fixed), kept for the equations */
+        char why[MESSAGE_SIZE];
+        for (size_t i = 0; i < nvr; i++) {
+            if (*input_problem(c, variable(vr[i]), value[i], why, sizeof why)) {
+                front_log(c, fmi2Error, "fmi2SetReal: %s", why);
+                return fmi2Error;
+            }
+        }
+        for (size_t i = 0; i < nvr; i++) {
+            c->mirrored[vr[i]] = value[i];
+            c->mirror->pending += !c->dirty[vr[i]];
+            c->dirty[vr[i]] = 1;
+        }
+        c->evaluated = 0;
+        return fmi2OK;
+    }
     if (c->mirror && c->mirror_valid && c->state == S_STEP_COMPLETE) {
         size_t i = 0;
         while (i < nvr && variable(vr[i])->causality == C_INPUT) i++;
@@ -248,7 +306,7 @@ fmi2Status fmi2SetReal(fmi2Component cv, const fmi2ValueReference vr[], size_t n
 #define SETTER(F, TYPE, T) \
 fmi2Status fmi2Set##F(fmi2Component cv, const fmi2ValueReference vr[], size_t nvr, const TYPE value[]) \
 { \
-    BEGIN(Set##F, MASK_Set); \
+    BEGIN(Set##F, MASK_SetDiscrete); \
     CHECK_ARRAYS(); \
     if (!check_set(c, "fmi2Set" #F, vr, nvr, T)) return fmi2Error; \
     fmi2Status s; \
@@ -260,7 +318,7 @@ SETTER(Boolean, fmi2Boolean, T_BOOLEAN)
 
 fmi2Status fmi2SetString(fmi2Component cv, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[])
 {
-    BEGIN(SetString, MASK_Set);
+    BEGIN(SetString, MASK_SetDiscrete);
     CHECK_ARRAYS();
     if (!check_set(c, "fmi2SetString", vr, nvr, T_STRING)) return fmi2Error;
     for (size_t i = 0; i < nvr; i++) NOT_NULL(value[i]);
