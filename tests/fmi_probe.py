@@ -307,6 +307,7 @@ def scenario_instantiate_checks(fmu: Raw) -> dict:
     for case, kwargs in {"wrong_guid": {"guid": "{00000000-0000-0000-0000-000000000000}"},
                          "empty_guid": {"guid": ""},
                          "model_exchange": {"kind": MODEL_EXCHANGE},
+                         "no_kind": {"kind": 7},
                          "bad_uri": {"uri": b"http://example.invalid/resources"},
                          "missing_folder": {"uri": b"file:///nonexistent/resources"}}.items():
         since = len(fmu.messages)

@@ -33,6 +33,9 @@ OUTPUTS = ["x", "y", "yaw", "roll", "pitch", "steer", "rearWheelAngle", "frontWh
            "yawRate", "rollRate", "pitchRate", "steerRate", "rearWheelRate", "speed",
            "frontContactX", "frontContactY", "kineticEnergy", "potentialEnergy", "fallen"]
 STATE_OUTPUTS = [n for n in OUTPUTS if n != "fallen"]
+# Model Exchange's continuous states: the reduced state, in its order
+STATES = ["x", "y", "yaw", "roll", "steer", "rearWheelAngle", "frontWheelAngle", "rollRate", "steerRate",
+          "rearWheelRate"]
 
 
 @pytest.fixture(scope="module")
@@ -143,9 +146,25 @@ def test_model_structure(md):
     index = {v.name: i for i, v in enumerate(md.modelVariables, start=1)}
     outputs = [u.variable.name for u in md.outputs]
     assert outputs == OUTPUTS
-    assert all(u.dependencies == [] for u in md.outputs)  # states: no input feeds through
+    # no input feeds through: every output is a function of the continuous states alone
+    direct = {u.variable.name: {d.name for d in u.dependencies} for u in md.outputs}
+    assert all(d.causality == "output" for u in md.outputs for d in u.dependencies)
+    assert {n: direct[n] for n in STATES} == {n: {n} for n in STATES}  # each state is an output
+    assert direct["pitch"] == {"roll", "steer"}  # the holonomic constraint
+    assert direct["speed"] == {"roll", "steer", "rollRate", "steerRate", "rearWheelRate"}
+    assert direct["frontContactX"] == {"x", "yaw", "roll", "steer"}
+    assert direct["fallen"] == set()  # changes at events only
+    # the equations: no force depends on where the bicycle is, where it heads or how far its wheels turned
+    derivatives = {u.variable.name: {d.name for d in u.dependencies} for u in md.derivatives}
+    assert list(derivatives) == [f"der({n})" for n in STATES]
+    assert derivatives["der(roll)"] == {"rollRate"} and derivatives["der(rearWheelAngle)"] == {"rearWheelRate"}
+    assert derivatives["der(x)"] == {"yaw", "roll", "steer", "rollRate", "steerRate", "rearWheelRate"}
+    for rate in ("rollRate", "steerRate", "rearWheelRate"):
+        assert derivatives[f"der({rate})"] == {"roll", "steer", "rollRate", "steerRate", "rearWheelRate",
+                                               *INPUTS}, rate
     initial = {u.variable.name: {d.name for d in u.dependencies} for u in md.initialUnknowns}
-    assert set(initial) == set(OUTPUTS)
+    assert set(initial) == set(OUTPUTS) | set(derivatives)
+    assert set(INPUTS) <= initial["der(steerRate)"] and not set(INPUTS) & initial["steerRate"]
     assert initial["x"] == {"x_start"}
     assert initial["roll"] == {"roll_start"}
     assert initial["fallen"] == set()

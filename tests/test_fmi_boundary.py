@@ -133,9 +133,14 @@ def test_freed_arbitrary_and_null_fmu_states(fmu):
 # -- 6. instantiate ----------------------------------------------------------------------------------
 def test_instantiate_checks_guid_type_and_resources(fmu):
     r = probe(fmu, "instantiate_checks")
-    for case, words in {"wrong_guid": "is not this FMU's GUID", "empty_guid": "is not this FMU's GUID",
-                        "model_exchange": "co-simulation FMU only", "bad_uri": "is not a file: URI",
-                        "missing_folder": "is not this FMU's resources folder"}.items():
+    refused = {"wrong_guid": "is not this FMU's GUID", "empty_guid": "is not this FMU's GUID",
+               "bad_uri": "is not a file: URI", "missing_folder": "is not this FMU's resources folder"}
+    if fmu.stem == "Bicycle":  # co-simulation and Model Exchange; the Rider co-simulation only
+        refused["no_kind"] = "fmuType = 7: Bicycle is a co-simulation (fmi2CoSimulation = 1) and Model Exchange"
+        assert not r["model_exchange"]["null"]
+    else:
+        refused["model_exchange"] = refused["no_kind"] = "co-simulation FMU only"
+    for case, words in refused.items():
         assert r[case]["null"], case
         assert len(r[case]["messages"]) == 1 and words in r[case]["messages"][0], (case, r[case])
     assert r["valid"]

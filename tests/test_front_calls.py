@@ -114,6 +114,7 @@ def test_the_checks_find_a_pair_that_calls_each_other_and_a_map_that_leaves_a_ca
     made_up = calls(objects)
     assert made_up == {"a": {"b"}, "b": {"a"}, "c": {"a"}}
     assert mutual(made_up) == [("a", "b")]
-    header = (front.FRONT / "front.h").read_text().replace("[calls, log, text]", "[calls, log]", 1)
+    header = (front.FRONT / "front.h").read_text().replace("[calls, equations, log, text]",
+                                                            "[calls, equations, log]", 1)
     assert front_map(header) != graph
-    assert front_map(header)["values"] == {"calls", "log"}
+    assert front_map(header)["values"] == {"calls", "equations", "log"}
