@@ -13,7 +13,7 @@ DEV_STAMP := $(VENV)/.installed-dev
 
 KERNEL := fmu_src/bicycle/native/_kernel.so
 RIDER_KERNEL := fmu_src/rider/native/_rider_kernel.so
-LOOP := cosim/native/_loop.so
+LOOP := cosim/engine/native/_loop.so
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -30,9 +30,9 @@ $(KERNEL): $(STAMP) $(wildcard fmu_src/bicycle/native/*.c fmu_src/bicycle/native
 	$(PY) -m bicycle.native
 $(RIDER_KERNEL): $(STAMP) $(wildcard fmu_src/rider/native/*.c fmu_src/rider/native/*.h)
 	$(PY) -m rider.native
-# the master's stepping loop (cosim.native; without it the master steps in Python, saying so once)
-$(LOOP): $(STAMP) cosim/native/loop.c
-	$(PY) -m cosim.native
+# the master's stepping loop (cosim.engine.native; without it the master steps in Python, saying so once)
+$(LOOP): $(STAMP) cosim/engine/native/loop.c
+	$(PY) -m cosim.engine.native
 
 demo: $(STAMP) $(KERNEL) $(RIDER_KERNEL) $(LOOP)
 	$(PY) build_fmu.py

@@ -1,7 +1,7 @@
 """The wheel's one build step beyond pyproject.toml: the three native kernels compiled into it.
 
 ``build_py`` compiles ``bicycle/native/_kernel.so``, ``rider/native/_rider_kernel.so``
-and ``cosim/native/_loop.so`` with the system C compiler into the build
+and ``cosim/engine/native/_loop.so`` with the system C compiler into the build
 folder, beside their sources, where the packages load them; the wheel is
 then tagged for this platform (``py3-none-<platform>``: the libraries are
 loaded with ctypes, so one wheel serves every Python 3).  Each kernel's
@@ -28,7 +28,7 @@ ROOT = Path(__file__).resolve().parent
 # the package each kernel is in, and its folder in the source tree
 KERNELS = {"bicycle.native": ROOT / "fmu_src" / "bicycle" / "native",
            "rider.native": ROOT / "fmu_src" / "rider" / "native",
-           "cosim.native": ROOT / "cosim" / "native"}
+           "cosim.engine.native": ROOT / "cosim" / "engine" / "native"}
 _CONSTANTS = ("LIBRARY_NAME", "SOURCES", "CFLAGS", "LIBS", "WHAT")
 
 

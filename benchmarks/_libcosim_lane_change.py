@@ -13,9 +13,9 @@ from pathlib import Path
 import numpy as np
 from fmpy import read_model_description
 
-from cosim.libcosim_run import run_with_libcosim
-from cosim.scenario import load_scenario
-from cosim.ssp import read_ssp
+from cosim.engine.libcosim import run_with_libcosim
+from cosim.engine.scenario import load_scenario
+from cosim.system.ssp import read_ssp
 
 
 def main() -> None:

@@ -1,4 +1,4 @@
-"""The lane change through cosim.master for N steps (benchmarks/speed.py times it, and callgrind counts it).
+"""The lane change through cosim.engine.master for N steps (benchmarks/speed.py times it; callgrind).
 
 Usage: ``python benchmarks/_master_steps.py BICYCLE.fmu RIDER.fmu N [--marked]``.  Prints the stepping time.
 With ``--marked`` it runs the lane change once to warm up, then for 1000 and for 500 steps, calling
@@ -14,9 +14,9 @@ import os
 import sys
 from pathlib import Path
 
-import cosim.native
-from cosim import master
-from cosim.scenario import load_scenario
+import cosim.engine.native
+from cosim.engine import master
+from cosim.engine.scenario import load_scenario
 
 SENSED = ("x", "y", "yaw", "roll", "rollRate", "steer", "steerRate", "speed")
 DRIVEN = ("steerTorque", "driveTorque")
@@ -25,7 +25,7 @@ DRIVEN = ("steerTorque", "driveTorque")
 def main() -> None:
     """Run, print the stepping time."""
     bicycle, rider, n = Path(sys.argv[1]), Path(sys.argv[2]), int(sys.argv[3])
-    cosim.native.SLICE_SECONDS = 1e9
+    cosim.engine.native.SLICE_SECONDS = 1e9
     connections = [master.Connection("bicycle", v, "rider", v) for v in SENSED]
     connections += [master.Connection("rider", v, "bicycle", v) for v in DRIVEN]
 

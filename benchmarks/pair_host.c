@@ -11,8 +11,8 @@
  *   integer INDEX VR VALUE                 an Integer parameter
  *   out INDEX VR KIND                      an output of FMU INDEX (KIND r or b), in the recorded order
  *   in INDEX VR SOURCE_OUTPUT              an input of FMU INDEX, from that output of the other FMU
- *   h STEP Q SCALE                        the step, and t_k = k Q / SCALE as cosim.master computes it
- * Each round instantiates (the first) or resets the two FMUs, initializes them as cosim.master does
+ *   h STEP Q SCALE                        the step, and t_k = k Q / SCALE as cosim.engine.master computes it
+ * Each round instantiates (the first) or resets the two FMUs, initializes them as cosim.engine.master does
  * (the first FMU's outputs to the second's inputs, then all inputs again), makes STEPS communication
  * steps at t_k, and records every output into a buffer.  It prints the stepping time of each
  * round ("round SECONDS") and the last row ("last V V ..." at %.17g, to be compared with the master's).

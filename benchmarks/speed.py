@@ -17,7 +17,7 @@ of repeated runs (other load on the machine only adds time) of:
 5. memory: RSS per further Bicycle.fmu instance, and over 200
    instantiate/free cycles;
 6. goal 3 of issue #20: the master's lane-change stepping (the C loop of
-   ``cosim.native``, and the Python loop) against a C host stepping the same
+   ``cosim.engine.native``, and the Python loop) against a C host stepping the same
    two FMUs (``benchmarks/pair_host.c``, built here with the system
    compiler; its last row must equal the master's bit for bit), in time
    (least of interleaved rounds) and in instructions per communication step
@@ -176,7 +176,7 @@ def exchange_steps(path: Path, inputs: list[str], starts: dict[str, float], valu
 
     ``values``: the inputs of each step (taken in turn).
     """
-    from cosim.fmu import Exchange, Slave
+    from cosim.fmi.fmu import Exchange, Slave
 
     with Slave(path, path.stem) as slave:
         slave.setup(0.0, stop_time=1e9)
@@ -193,8 +193,8 @@ def exchange_steps(path: Path, inputs: list[str], starts: dict[str, float], valu
 
 def each_fmu(bicycle: Path, rider: Path) -> dict[str, float]:
     """Seconds per 1000 master steps of each FMU alone, with the inputs of a lane change's first 10 s."""
-    from cosim import master
-    from cosim.scenario import load_scenario
+    from cosim.engine import master
+    from cosim.engine.scenario import load_scenario
 
     run = master.simulate(master.prepare(
         load_scenario("lane-change"), {"bicycle": bicycle, "rider": rider},
@@ -274,15 +274,15 @@ def hand_loop(a: Path, b: Path, h: float = 0.01) -> float:
 
 def master_run(fmus: dict[str, Path], connections: list[tuple[str, str, str, str]],
                scenario: str = "straight-push", h: float = 0.01) -> float:
-    """Seconds of stepping (not instantiation) of 10 s of a system through cosim.master.
+    """Seconds of stepping (not instantiation) of 10 s of a system through cosim.engine.master.
 
     The bundled ``scenario``'s parameters and disturbances are used only if
     its components are the system's.
     """
     import dataclasses
 
-    from cosim import master
-    from cosim.scenario import load_scenario
+    from cosim.engine import master
+    from cosim.engine.scenario import load_scenario
 
     sc = load_scenario(scenario)
     if set(sc.parameters) - set(fmus) or any(d.component not in fmus for d in sc.disturbances):
@@ -337,8 +337,8 @@ def _host_spec(folder: Path, bicycle: Path, rider: Path) -> tuple[Path, list[flo
     """The C host's spec for the lane change (benchmarks/pair_host.c), and the master's last row."""
     from fmpy import extract as unzip
 
-    from cosim import master
-    from cosim.scenario import load_scenario
+    from cosim.engine import master
+    from cosim.engine.scenario import load_scenario
 
     plan = master.prepare(load_scenario("lane-change"), {"bicycle": bicycle, "rider": rider},
                           [master.Connection(*c) for c in PAIR_CONNECTIONS], {}, stop_time=10.0, step=0.01)

@@ -15,7 +15,7 @@ worker per core) and with ``--workers 1``, and prints from what the sweeps measu
    memory after its first and its last chunk; the projection for 10^4 cases.
 
 ``--parquet N`` (default 10^4) also writes a table of N rows and the series of N lane changes as the
-sweep writes them (``cosim.sweep_report``: N copies of one case's 1001 rows, each with its case number)
+sweep writes them (``cosim.sweep.report``: N copies of one case's 1001 rows, each with its case number)
 and times ``pandas.read_parquet`` of both.
 
 For the record; no test asserts timings.
@@ -90,9 +90,9 @@ def parquet_figures(folder: Path, ssp: Path, n: int) -> None:
     """Write a table and the series of ``n`` cases as a sweep does, and time reading them with pandas."""
     import numpy as np
 
-    from cosim.results import csv_text
-    from cosim.sweep import Case, _case, parse_sweep, series_result
-    from cosim.sweep_report import SeriesParts, write_table_parquet
+    from cosim.results.files import csv_text
+    from cosim.sweep.file import Case, _case, parse_sweep, series_result
+    from cosim.sweep.report import SeriesParts, write_table_parquet
 
     axis = {"from": 3.0, "to": 7.0, "num": n}
     sweep = parse_sweep({"scenario": "lane-change", "axes": {"bicycle.speed_start": axis}}, "big", "big")

@@ -28,9 +28,10 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any, Self
 
-from .dist import build_dist, version
+from cosim.engine.scenario import list_scenarios, load_scenario
+from cosim.system.dist import build_dist, version
+
 from .errors import CosimError, shown
-from .scenario import list_scenarios, load_scenario
 
 # cosim.run (the master, fmpy, numpy) is imported when a command needs it: `run` first starts the
 # process that draws its pictures, so that it imports matplotlib while this one loads and steps
@@ -305,7 +306,7 @@ def _error(err: CosimError) -> int:
 
 
 def _run(args: dict[str, Any]) -> int:
-    from .painter import Painter
+    from cosim.pictures.painter import Painter
 
     quiet = args.pop("quiet", False)
     painter = Painter() if args.get("plot", True) else None  # before the imports below: it imports matplotlib
@@ -343,7 +344,7 @@ def _run(args: dict[str, Any]) -> int:
 def _list() -> int:
     for name in list_scenarios():
         _say(f"{name:16s} {load_scenario(name).description}")
-    from .sweep import list_sweeps, load_sweep
+    from cosim.sweep.file import list_sweeps, load_sweep
 
     for name in list_sweeps():
         _say(f"{name:16s} (sweep) {load_sweep(name).description}")

@@ -10,13 +10,15 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from . import plots, results
-from .caption import Caption, caption
-from .columns import units_of
+from cosim.engine.columns import units_of
+from cosim.engine.master import Connection, RunResult, prepare, simulate
+from cosim.engine.scenario import load_scenario
+from cosim.pictures import plots
+from cosim.pictures.caption import Caption, caption
+from cosim.pictures.roles import roles
+from cosim.results import files as results
+
 from .errors import CosimError, ResultsError
-from .master import Connection, RunResult, prepare, simulate
-from .roles import roles
-from .scenario import load_scenario
 from .workdir import run_folder
 
 __all__ = ["BUNDLED_PARAMETERS", "Outputs", "SweepOutputs", "bundled_parameter_sets", "parse_parameters",
@@ -82,7 +84,7 @@ def parse_parameters(items: Sequence[str] | None) -> list[tuple[str, dict[str, d
     component that declares all its parameters (a bicycle set: the bicycle and
     the rider's model of it).
     """
-    from .ssp import read_ssv
+    from cosim.system.ssp import read_ssv
 
     out = []
     for item in items or ():
@@ -107,8 +109,8 @@ def parse_parameters(items: Sequence[str] | None) -> list[tuple[str, dict[str, d
 
 
 def _system_path(name: str, ssp: str | Path | None, dist: str | Path | None) -> Path:
-    """The system package: ``ssp`` if given, else ``name`` where :func:`cosim.dist.find_system` finds it."""
-    from .dist import find_system
+    """The system package: ``ssp`` if given, else ``name`` as :func:`cosim.system.dist.find_system` finds."""
+    from cosim.system.dist import find_system
 
     path = Path(ssp) if ssp else find_system(dist, name)
     if not path.is_file():
@@ -118,7 +120,7 @@ def _system_path(name: str, ssp: str | Path | None, dist: str | Path | None) -> 
 
 
 def _system(name: str, ssp: str | Path | None, dist: str | Path | None, unzip_dir: Path | None = None) -> Any:
-    from .ssp import read_ssp
+    from cosim.system.ssp import read_ssp
 
     return read_ssp(_system_path(name, ssp, dist), unzip_dir)
 
@@ -153,7 +155,7 @@ def run_scenario(scenario: str, *, stop_time: float | None = None, step: float |
         ``gauss-seidel`` or ``jacobi`` (None: the scenario's).
     ssp : path, optional
         The system package (None: the scenario's ``system``, looked for as
-        :func:`cosim.dist.find_system` says).
+        :func:`cosim.system.dist.find_system` says).
     without : list of str, optional
         Components to leave out (e.g. ``["rider"]``).
     dist : path, optional
@@ -166,18 +168,18 @@ def run_scenario(scenario: str, *, stop_time: float | None = None, step: float |
     plot : bool
         Write the PNG plots.
     html : bool
-        Also write the run's page, ``<scenario>.html`` (:mod:`cosim.ride_page`): the bicycle in
+        Also write the run's page, ``<scenario>.html`` (:mod:`cosim.pictures.ride_page`): the bicycle in
         3D with a time slider, its path and its time histories; one self-contained file.
     format : list of str, optional
         The time histories' files, ``csv``, ``parquet``, ``mat`` (items may be comma-separated;
-        default ``csv``): ``<scenario>.<format>`` (:mod:`cosim.formats`).  The CSV is written as
+        default ``csv``): ``<scenario>.<format>`` (:mod:`cosim.results.formats`).  The CSV is written as
         the run goes; the others whole at its end (after a failure, of the rows so far).
     outputs : list of str, optional
         The columns those files hold (``component.variable``, items may be comma-separated; default:
         every recorded column: each component's outputs and the inputs the scenario or
         ``input_file`` sets).  The plots and the summary see every column.
     input_file : path, optional
-        A CSV of input values (:mod:`cosim.input_file`): ``time`` first, then columns named
+        A CSV of input values (:mod:`cosim.engine.input_file`): ``time`` first, then columns named
         ``component.variable`` of Real inputs no connection drives; linear between its rows, as
         FMPy's ``--input-file``.
     fmi_logging : bool
@@ -205,9 +207,9 @@ def run_scenario(scenario: str, *, stop_time: float | None = None, step: float |
     RunResult, Outputs
         What happened, and the files written (a picture not drawn: None).
         The results folder is checked first, and held while the run writes
-        into it (:func:`cosim.results.hold`: another run into the same
+        into it (:func:`cosim.results.files.hold`: another run into the same
         folder is refused); the CSV is written as the run goes (each row
-        whole, :class:`cosim.results.CsvStream`); the JSON and the pictures
+        whole, :class:`cosim.results.files.CsvStream`); the JSON and the pictures
         are each written whole or not at all; the FMUs and the system
         package are extracted into one run folder (:mod:`cosim.workdir`),
         removed however the run ends.  When an FMI call fails, or a row
@@ -215,7 +217,7 @@ def run_scenario(scenario: str, *, stop_time: float | None = None, step: float |
         is written first, if it can be, then the error is raised, saying
         whether the summary was written.
     """
-    from .formats import parse_formats
+    from cosim.results.formats import parse_formats
 
     formats = parse_formats(format)
     folder = results.check_folder(out)
@@ -226,14 +228,14 @@ def run_scenario(scenario: str, *, stop_time: float | None = None, step: float |
     overrides = parse_set(set)
     table = None
     if input_file is not None:
-        from .input_file import read_input_file
+        from cosim.engine.input_file import read_input_file
 
         table = read_input_file(Path(input_file))
     summary_path = folder / f"{sc.name}.json"
     with contextlib.ExitStack() as held:
         # matplotlib imported beside the run, in the process that will draw (ended however the run ends)
         if plot and painter is None:
-            from .painter import Painter
+            from cosim.pictures.painter import Painter
 
             painter = Painter()
         if painter is not None:
@@ -297,7 +299,7 @@ def _chosen_outputs(plan: Any, outputs: Sequence[str] | None) -> list[str] | Non
 def _other_formats(err: CosimError | None, result: RunResult, folder: Path, formats: Sequence[str],
                    chosen: list[str] | None) -> list[Path]:
     """The time histories as Parquet and MAT where asked for; after a failure ``err`` says what is written."""
-    from . import formats as fmt
+    from cosim.results import formats as fmt
 
     writers = {"parquet": fmt.write_parquet, "mat": fmt.write_mat}
     written = []
@@ -370,10 +372,10 @@ def _pictures(result: RunResult, folder: Path, sc: Any, *, plot: bool, animate: 
               notes: Callable[[str], None] | None = None) -> dict[str, Path | None]:
     """The pictures of a run that recorded something, each whole; those not drawn (a stop, no rows) None.
 
-    The two PNGs are drawn by ``painter`` (:class:`cosim.plots.Painter`) where there is one, side by
+    The two PNGs are drawn by ``painter`` (:class:`cosim.pictures.plots.Painter`) where there is one, side by
     side; then the page (``page``: the bicycle's parameters and the page's header, :func:`_page_setup`,
     or None for no page) and the GIF here, after them.  ``looks``: the PNGs' keywords (``title``: the
-    :class:`~cosim.caption.Caption`, ``roles``, ``units``; None: the scenario's description).
+    :class:`~cosim.pictures.caption.Caption`, ``roles``, ``units``; None: the scenario's description).
     """
     name = sc.name
     looks = looks or {"title": sc.description}
@@ -393,7 +395,7 @@ def _pictures(result: RunResult, folder: Path, sc: Any, *, plot: bool, animate: 
                     drawn[key] = plots.plot_time_histories(result, path, **options) \
                         if key == "time_histories" else plots.plot_path(result, path, **options)
         if page is not None and not (stop is not None and stop()):
-            from . import ride_page
+            from cosim.pictures import ride_page
 
             drawn["page"] = ride_page.write_page(result, folder / f"{name}.html", page[0], page[1])
         if animate and not (stop is not None and stop()):
@@ -418,7 +420,7 @@ def _page_setup(sc: Any, plan: Any, files_given: list[tuple[str, dict[str, dict[
     Read while the run's FMUs are extracted (the FMU's own start values are the parameters no binding
     or override sets).
     """
-    from . import ride_page
+    from cosim.pictures import ride_page
 
     params, label = None, "no bicycle in this run"
     if "bicycle" in plan.fmus:
@@ -445,8 +447,8 @@ def _parameter_set_label(values: dict[str, Any], files: list[str]) -> str:
     """How the page names the bicycle's parameters: the files given, and the known set they equal, if any."""
     from bicycle import BenchmarkParameters
 
-    from .ride_page import bicycle_parameter_names
-    from .ssp import read_ssv
+    from cosim.pictures.ride_page import bicycle_parameter_names
+    from cosim.system.ssp import read_ssv
 
     names = bicycle_parameter_names()
     known = [("the benchmark bicycle of Meijaard et al. (2007), Table 1",
@@ -462,7 +464,7 @@ def _parameter_set_label(values: dict[str, Any], files: list[str]) -> str:
 def _sweep_after(err: ResultsError, sw: Any, rows: list[dict[str, Any]], table: Path, summary: Path,
                  text: str) -> None:
     """After a sweep's results could not be written: the table in case order and the summary, if they fit."""
-    from . import sweep_report
+    from cosim.sweep import report as sweep_report
 
     try:
         sweep_report.write_table(sw, rows, table)
@@ -494,9 +496,10 @@ def _checked_units(sw: Any, path: Path) -> dict[str, str]:
     Values set in every case (``[set]``, ``--set``) that no case could take are refused here, before
     any case runs.
     """
+    from cosim.fmi.fmu import read_model
+    from cosim.sweep.file import Case
+
     from .errors import ScenarioError
-    from .fmu import read_model
-    from .sweep import Case
 
     with run_folder() as work:
         system = _system("", path, None, work / "system")
@@ -520,7 +523,7 @@ def _resumed(sw: Any, table: Path, series: Path, keep_series: bool) -> dict[int,
     With ``keep_series`` a row counts only if its case's series is in a complete part (every case of
     the part has its row); parts that are not are removed, and the cases of both run again.
     """
-    from . import sweep_report
+    from cosim.sweep import report as sweep_report
 
     done = sweep_report.read_table_rows(sw, table)
     if keep_series:
@@ -575,7 +578,7 @@ def run_sweep(sweep: str, *, out: str | Path = "results", scheduler: str | None 
     ssp, dist : path, optional
         The system package, as for :func:`run_scenario`.
     html : bool
-        Also write ``<sweep>.html`` (:mod:`cosim.sweep_page`): the map, and each case's command and
+        Also write ``<sweep>.html`` (:mod:`cosim.sweep.page`): the map, and each case's command and
         key metrics; with ``keep_series`` each case's own page too, ``<sweep>/case-<n>.html``.
     progress : callable, optional
         Called with (cases done, cases to run).
@@ -604,7 +607,7 @@ def run_sweep(sweep: str, *, out: str | Path = "results", scheduler: str | None 
     """
     import time
 
-    from .sweep import load_sweep
+    from cosim.sweep.file import load_sweep
 
     folder = results.check_folder(out)
     sw = _with_set(load_sweep(sweep), set)
@@ -634,8 +637,8 @@ def _sweep_results(sw: Any, folder: Path, path: Path, units: dict[str, str], sch
     import json
     import time
 
-    from . import sweep_report
-    from .sweep import SweepStats, run_cases
+    from cosim.sweep import report as sweep_report
+    from cosim.sweep.file import SweepStats, run_cases
 
     n_cases = sw.count()
     table_path, series_folder = folder / f"{sw.name}.csv", folder / sw.name
@@ -697,7 +700,7 @@ def _sweep_results(sw: Any, folder: Path, path: Path, units: dict[str, str], sch
         picture = sweep_report.plot_sweep(sw, rows, folder / f"{sw.name}.png", units)
         page = None
         if html:
-            from . import sweep_page
+            from cosim.sweep import page as sweep_page
 
             pages = {int(p.stem[5:]): f"{sw.name}/{p.name}" for p in series_folder.glob("case-*.html")}
             series = {case: f"{sw.name}/{part.name}"
@@ -718,8 +721,9 @@ def _case_pages(sw: Any, ssp: Path, folder: Path) -> Callable[[dict[str, Any]], 
     """
     from plotly.offline import get_plotlyjs
 
-    from . import ride_page, sweep_page
-    from .ssp import read_ssp
+    from cosim.pictures import ride_page
+    from cosim.sweep import page as sweep_page
+    from cosim.system.ssp import read_ssp
 
     with run_folder() as work:
         system = read_ssp(ssp, work / "system")

@@ -5,7 +5,7 @@ Usage::
     python examples/cosim_by_hand.py [BICYCLE_FMU] [RIDER_FMU] [--csv lane_change.csv]
 
 The FMUs default to those bicycle-cosim finds (``./dist``, else the user's
-cache, built there once: :func:`cosim.dist.find_fmu`).
+cache, built there once: :func:`cosim.system.dist.find_fmu`).
 
 Gauss-Seidel at 10 ms: each step the bicycle advances with the rider's
 torques, then the rider with the bicycle's new outputs.  The scenario is
@@ -23,7 +23,7 @@ from pathlib import Path
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-from cosim.dist import find_fmu
+from cosim.system.dist import find_fmu
 
 SENSED = ["x", "y", "yaw", "roll", "rollRate", "steer", "steerRate", "speed"]  # bicycle -> rider
 DRIVEN = ["steerTorque", "driveTorque"]                                         # rider -> bicycle

@@ -22,7 +22,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave, fmi2LastSuccessfulTime
 
-from cosim.dist import find_fmu
+from cosim.system.dist import find_fmu
 
 OUT = ["roll", "rollRate", "steer", "steerRate", "speed"]
 

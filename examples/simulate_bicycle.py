@@ -22,7 +22,7 @@ import numpy as np
 from fmpy import simulate_fmu
 from matplotlib.figure import Figure
 
-from cosim.dist import find_fmu
+from cosim.system.dist import find_fmu
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -41,7 +41,7 @@ def fmpy_rows(fmu: Path, name: str):  # noqa: ANN201 - numpy array
     """``name``'s case (its outputs at every step, t = 0 included) through fmpy on the Python running the tests."""
     import numpy as np
 
-    from cosim.fmu import Slave
+    from cosim.fmi.fmu import Slave
 
     outputs, starts = CASES[name]
     with Slave(fmu, name.lower()) as s:

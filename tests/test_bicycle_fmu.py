@@ -19,7 +19,7 @@ from bicycle import BenchmarkParameters, linear, model
 from bicycle.eom import PitchError
 from bicycle.simulator import SINGULARITY_LIMIT
 from cosim.errors import FmuCallError
-from cosim.fmu import Slave
+from cosim.fmi.fmu import Slave
 
 pytestmark = pytest.mark.integration
 
@@ -440,7 +440,7 @@ MEMORY_PROBE = """
 import gc, os, sys
 from pathlib import Path
 from fmpy import extract
-from cosim.fmu import Slave
+from cosim.fmi.fmu import Slave
 fmu = Path(sys.argv[1])
 folder = Path(extract(str(fmu)))
 def rss():

@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 from conftest import run_cli as cli
 
-from cosim.master import Connection, prepare, simulate
-from cosim.scenario import load_scenario, parse_scenario
-from cosim.ssp import read_ssp
+from cosim.engine.master import Connection, prepare, simulate
+from cosim.engine.scenario import load_scenario, parse_scenario
+from cosim.system.ssp import read_ssp
 
 pytestmark = pytest.mark.integration
 
@@ -146,7 +146,7 @@ def test_cosimulation_converges_to_the_coupled_system(loaded, monolithic):
 @pytest.mark.slow
 def test_jacobi_agrees_with_libcosim(loaded, system):
     pytest.importorskip("libcosimpy")
-    from cosim.libcosim_run import run_with_libcosim
+    from cosim.engine.libcosim import run_with_libcosim
     sc = load_scenario("lane-change")
     ours = ride(loaded, sc, algorithm="jacobi", step=0.01)
     outputs = {c: sorted({v for (a, v, _, _) in loaded.connections if a == c}) for c in ("bicycle", "rider")}
@@ -277,7 +277,7 @@ def test_communication_points_are_the_decimal_start_plus_k_steps_rounded_once():
     import random
     from decimal import Decimal
 
-    from cosim.master import _Clock
+    from cosim.engine.master import _Clock
 
     rng = random.Random(8)
     cases = [(0.0, 0.01, 1000), (0.3, 0.1, 50), (-2.5, 0.003, 3000), (1e15, 1.0, 20), (12.345678, 1e-4, 500)]
@@ -307,7 +307,7 @@ def test_the_shipped_packages_bind_the_values_their_scenarios_set(fmus, tmp_path
 def test_libcosim_rides_the_shipped_package_unchanged_as_the_master_does(loaded, system):
     """No initial values given to libcosim: what it rides is what the package binds (the lane change)."""
     pytest.importorskip("libcosimpy")
-    from cosim.libcosim_run import run_with_libcosim
+    from cosim.engine.libcosim import run_with_libcosim
     ours = ride(loaded, "lane-change", algorithm="jacobi", step=0.01)
     outputs = {c: sorted({v for (a, v, _, _) in loaded.connections if a == c}) for c in ("bicycle", "rider")}
     times, theirs = run_with_libcosim(system, 10.0, 0.01, outputs)

@@ -325,8 +325,8 @@ def test_a_long_description_is_cut_in_the_plots(workdir, tmpdir_env):
                timeout=120)
     assert done.returncode == 0, done.stderr
     assert (workdir / "verbose" / "verbose_time.png").stat().st_size > 1000
-    from cosim.caption import DESCRIPTION_LINES
-    from cosim.plots import _title
+    from cosim.pictures.caption import DESCRIPTION_LINES
+    from cosim.pictures.plots import _title
     title = _title("lorem ipsum " * 90_000, 8.0)
     assert len(title.splitlines()) == DESCRIPTION_LINES and title.endswith("\u2026")
 
@@ -685,7 +685,7 @@ def test_a_slave_that_cannot_be_instantiated_leaves_no_extracted_copy(workdir, t
     import tempfile
 
     from cosim.errors import FmuCallError
-    from cosim.fmu import Slave
+    from cosim.fmi.fmu import Slave
 
     ssp = repack(workdir / "dist" / "BicycleRider.ssp", tmp_path / "guid.ssp", "resources/Bicycle.fmu",
                  lambda name, data: data.replace(b'guid="', b'guid="{0', 1) if name == "modelDescription.xml" else data)

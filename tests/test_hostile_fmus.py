@@ -196,7 +196,7 @@ CONDITIONS = ("positive definite", "triangle inequality", "trail", "front wheel"
 @pytest.mark.parametrize("model", ["Bicycle", "Rider"])
 def test_17_a_parameter_at_its_declared_bound_is_accepted_or_its_description_says_why_not(fmus, model):
     from cosim.errors import FmuCallError
-    from cosim.fmu import Slave
+    from cosim.fmi.fmu import Slave
 
     md = read_model_description(str(fmus[model]))
     checked = 0
@@ -221,7 +221,7 @@ def test_17_a_parameter_at_its_declared_bound_is_accepted_or_its_description_say
 # -- 18. messages that name the right variable, by its FMI name -----------------------------------------------
 def test_18_the_rider_names_the_bicycle_parameters_for_a_bicycle_without_steady_turn(fmus):
     from cosim.errors import FmuCallError
-    from cosim.fmu import Slave
+    from cosim.fmi.fmu import Slave
 
     with Slave(fmus["Rider"], "r") as s, pytest.raises(FmuCallError) as err:
         s.setup(0.0)
@@ -234,7 +234,7 @@ def test_18_the_rider_names_the_bicycle_parameters_for_a_bicycle_without_steady_
 
 def test_18_the_rider_refuses_in_fmi_names_only(fmus):
     from cosim.errors import FmuCallError
-    from cosim.fmu import Slave
+    from cosim.fmi.fmu import Slave
 
     from rider.control import SETTINGS_TABLE
     python_names = {name for name, *_ in SETTINGS_TABLE if "_" in name}

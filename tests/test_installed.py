@@ -7,7 +7,7 @@ from an empty folder with an empty per-user cache, as a user who never saw
 the repository would: import the library (the native kernels load, no make),
 run ``bicycle-cosim`` (``--version``, ``--help`` in plain text, ``run``,
 ``build``) and every example of the sdist.  The quick ones check the lookup
-order of ``cosim.dist`` and that two runs building into the cache at once do
+order of ``cosim.system.dist`` and that two runs building into the cache at once do
 not trip over each other.
 """
 
@@ -26,7 +26,7 @@ from pathlib import Path
 
 import pytest
 
-from cosim import dist
+from cosim.system import dist
 from cosim.errors import CosimError
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -37,7 +37,7 @@ NOT_SOURCES = {".git", ".venv", "dist", "results", "build", ".pytest_cache", ".r
                ".peer-venv", "cross-check"}
 VERSION = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["version"]
 # the three native kernels, where their packages load them from (tests/test_native*.py load them in a checkout)
-KERNELS = ("bicycle/native/_kernel.so", "rider/native/_rider_kernel.so", "cosim/native/_loop.so")
+KERNELS = ("bicycle/native/_kernel.so", "rider/native/_rider_kernel.so", "cosim/engine/native/_loop.so")
 
 
 def _not_sources(_folder: str, names: list[str]) -> set[str]:
@@ -160,7 +160,7 @@ import logging
 logging.basicConfig(level=logging.INFO, format="%(name)s: %(message)s")
 from bicycle import BenchmarkParameters, model, native
 from rider import native as rider_native
-from cosim import native as loop
+from cosim.engine import native as loop
 p = BenchmarkParameters.benchmark()
 print(model.whipple(p).backend, native.unavailable_reason() or "-", rider_native.unavailable_reason() or "-",
       loop.unavailable_reason() or "-")

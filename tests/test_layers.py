@@ -124,7 +124,7 @@ def edges() -> dict[str, set[str]]:
 
 def test_every_layer_is_read(edges):
     assert {m.split(".")[0] for m in edges} == set(PACKAGES)
-    assert "bicycle_fmi.builder" in edges["cosim.dist"]  # cosim builds the FMUs through the builder
+    assert "bicycle_fmi.builder" in edges["cosim.system.dist"]  # cosim builds the FMUs through the builder
     assert "bicycle.parameters" in edges["bicycle.measured"]
 
 

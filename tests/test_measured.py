@@ -113,7 +113,7 @@ def test_the_bundled_ssv_files_are_what_the_script_writes(tmp_path):
 
 @pytest.mark.parametrize("name", list(MEASURED))
 def test_each_ssv_file_reads_back_to_the_packages_values(name):
-    from cosim.ssp import read_ssv
+    from cosim.system.ssp import read_ssv
 
     values = read_ssv(ROOT / "cosim" / "parameters" / f"{name.lower()}.ssv")
     expected = {("lambda" if k == "lam" else k): v for k, v in measured_values(name).items()}
@@ -122,7 +122,7 @@ def test_each_ssv_file_reads_back_to_the_packages_values(name):
 
 def test_read_ssv_lists_problems_naming_the_file(tmp_path):
     from cosim.errors import SspError
-    from cosim.ssp import read_ssv
+    from cosim.system.ssp import read_ssv
 
     bad = tmp_path / "bad.ssv"
     bad.write_text('<?xml version="1.0"?><ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/'
@@ -141,7 +141,7 @@ def test_read_ssv_lists_problems_naming_the_file(tmp_path):
 
 @pytest.mark.integration
 def test_parameters_option_equals_setting_every_value_on_bicycle_and_rider(workdir):
-    from cosim.ssp import read_ssv
+    from cosim.system.ssp import read_ssv
 
     path = ROOT / "cosim" / "parameters" / "browser.ssv"
     base = ("run", "lane-change", "--stop-time", "1.5")

@@ -1,4 +1,4 @@
-"""The master's C stepping loop (cosim.native) gives the Python loop's rows, bit for bit.
+"""The master's C stepping loop (cosim.engine.native) gives the Python loop's rows, bit for bit.
 
 ``COSIM_STEPPING=python`` steps in Python, the reference; every test runs the
 same plan both ways and compares everything the run recorded and how it
@@ -15,11 +15,11 @@ from pathlib import Path
 
 import pytest
 
-import cosim.native as native
+import cosim.engine.native as native
 from cosim.errors import FmuCallError
-from cosim.master import Connection, prepare, simulate
-from cosim.scenario import Disturbance, list_scenarios, load_scenario
-from cosim.ssp import read_ssp
+from cosim.engine.master import Connection, prepare, simulate
+from cosim.engine.scenario import Disturbance, list_scenarios, load_scenario
+from cosim.system.ssp import read_ssp
 
 pytestmark = pytest.mark.integration
 
@@ -159,10 +159,10 @@ def test_the_python_loop_is_the_fallback_with_one_line_saying_so(loaded, monkeyp
     monkeypatch.setattr(native, "_reason", [])
     monkeypatch.setenv("CC", "no-such-cc")  # and not to be compiled into the (empty) cache on first use
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
-    with caplog.at_level("WARNING", logger="cosim.native"):
+    with caplog.at_level("WARNING", logger="cosim.engine.native"):
         first = simulate(plan_of(loaded, "lane-change", stop_time=0.5))
         simulate(plan_of(loaded, "lane-change", stop_time=0.5))
-    lines = [r.getMessage() for r in caplog.records if r.name == "cosim.native"]
+    lines = [r.getMessage() for r in caplog.records if r.name == "cosim.engine.native"]
     assert len(lines) == 1
     assert lines[0].startswith(f"the master steps in Python: {tmp_path / '_loop.so'} is not built, and there is "
                                "no C compiler (CC='no-such-cc') to compile it into ")

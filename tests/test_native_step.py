@@ -21,10 +21,10 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 import build_fmu  # noqa: E402
-from cosim import master  # noqa: E402
+from cosim.engine import master  # noqa: E402
 from cosim.errors import FmuCallError  # noqa: E402
-from cosim.fmu import Exchange, Slave  # noqa: E402
-from cosim.scenario import load_scenario  # noqa: E402
+from cosim.fmi.fmu import Exchange, Slave  # noqa: E402
+from cosim.engine.scenario import load_scenario  # noqa: E402
 
 sys.path.remove(str(ROOT))
 

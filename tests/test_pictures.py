@@ -1,7 +1,7 @@
 """A run's pictures and summary say what ran (#21): titles, warnings, the controller by its connections.
 
 The figures are inspected as matplotlib objects (their texts, limits, artists), never as pixels: the
-drawing functions are run here with ``cosim.plots.save`` replaced by one that keeps the figure.
+drawing functions are run here with ``cosim.pictures.plots.save`` replaced by one that keeps the figure.
 """
 
 from __future__ import annotations
@@ -17,9 +17,9 @@ import numpy as np
 import pytest
 from conftest import run_cli as cli
 
-from cosim import plots
-from cosim.master import Connection, RunResult
-from cosim.roles import roles
+from cosim.pictures import plots
+from cosim.engine.master import Connection, RunResult
+from cosim.pictures.roles import roles
 
 pytestmark = pytest.mark.integration
 
@@ -53,8 +53,8 @@ def figures(monkeypatch):
         def close(self) -> None:
             pass
 
-    import cosim.painter
-    monkeypatch.setattr(cosim.painter, "Painter", HerePainter)
+    import cosim.pictures.painter
+    monkeypatch.setattr(cosim.pictures.painter, "Painter", HerePainter)
     return kept
 
 
@@ -78,7 +78,7 @@ def browser_name() -> str:
 def test_the_titles_and_summary_name_the_speed_the_parameter_set_and_every_override(system, tmp_path,
                                                                                      figures):
     from cosim.run import run_scenario
-    from cosim.scenario import load_scenario
+    from cosim.engine.scenario import load_scenario
 
     result, files = run_scenario("lane-change", ssp=system, out=tmp_path, parameters=["browser"],
                                  set=["bicycle.speed_start=3", "rider.targetSpeed=3"], animate=True)
@@ -227,7 +227,7 @@ def test_a_controller_of_ones_own_gets_its_torque_panel_in_the_runs_picture(fmus
 
 
 def test_sweep_metrics_find_the_controller_by_its_connections():
-    from cosim.sweep import case_metrics
+    from cosim.sweep.file import case_metrics
 
     result, connections = one_ride("controller")
     metrics = case_metrics(result, connections)
@@ -288,13 +288,13 @@ def test_the_animation_has_labelled_axes_with_units_and_never_shows_minus_zero(t
 @pytest.fixture
 def maps(monkeypatch):
     """Every figure a sweep's picture saves, by file name."""
-    from cosim import sweep_report
+    from cosim.sweep import report as sweep_report
 
     return _kept_figures(monkeypatch, sweep_report)
 
 
 def a_sweep(metric: str, description: str = "a grid", random: bool = False):  # noqa: ANN201
-    from cosim.sweep import parse_sweep
+    from cosim.sweep.file import parse_sweep
 
     axes = ({"bicycle.speed_start": {"low": 1.0, "high": 6.0}, "bicycle.rollRate_start": {"low": 0.0, "high": 1.0}}
             if random else {"bicycle.speed_start": {"from": 1.0, "to": 6.0, "num": 6},
@@ -322,7 +322,7 @@ UNITS = {"bicycle.speed_start": "m/s", "bicycle.rollRate_start": "rad/s"}
 
 @pytest.mark.parametrize("metric", ["fell", "recovered"])
 def test_a_boolean_map_has_two_colours_and_a_two_entry_colour_bar(tmp_path, maps, metric):
-    from cosim.sweep_report import plot_sweep
+    from cosim.sweep.report import plot_sweep
 
     sweep = a_sweep(metric)
     plot_sweep(sweep, some_rows(sweep), tmp_path / "grid.png", UNITS)
@@ -337,7 +337,7 @@ def test_a_boolean_map_has_two_colours_and_a_two_entry_colour_bar(tmp_path, maps
 
 
 def test_a_signed_metric_is_drawn_in_a_diverging_map_centred_on_zero(tmp_path, maps):
-    from cosim.sweep_report import plot_sweep
+    from cosim.sweep.report import plot_sweep
 
     sweep = a_sweep("final_lateral_error")
     rows = some_rows(sweep)
@@ -352,7 +352,7 @@ def test_a_signed_metric_is_drawn_in_a_diverging_map_centred_on_zero(tmp_path, m
 
 @pytest.mark.parametrize("random", [False, True])
 def test_fallen_cases_are_marked_on_the_map_of_another_metric(tmp_path, maps, random):
-    from cosim.sweep_report import plot_sweep
+    from cosim.sweep.report import plot_sweep
 
     sweep = a_sweep("max_abs_roll", random=random)
     rows = some_rows(sweep)
@@ -366,7 +366,7 @@ def test_fallen_cases_are_marked_on_the_map_of_another_metric(tmp_path, maps, ra
 
 
 def test_a_maps_axes_and_colour_bar_have_units(tmp_path, maps):
-    from cosim.sweep_report import plot_sweep
+    from cosim.sweep.report import plot_sweep
 
     sweep = a_sweep("max_abs_roll")
     plot_sweep(sweep, some_rows(sweep), tmp_path / "grid.png", UNITS)
@@ -376,8 +376,8 @@ def test_a_maps_axes_and_colour_bar_have_units(tmp_path, maps):
 
 
 def test_a_long_sweep_title_is_wrapped_inside_the_picture(tmp_path, maps):
-    from cosim.sweep import load_sweep
-    from cosim.sweep_report import plot_sweep
+    from cosim.sweep.file import load_sweep
+    from cosim.sweep.report import plot_sweep
 
     envelope = load_sweep("rider-envelope")
     sweep = a_sweep("max_abs_roll", description=envelope.description + " " + envelope.description)

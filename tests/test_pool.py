@@ -1,4 +1,4 @@
-"""Instances reused between runs (cosim.pool, fmi2Reset) give the rows of fresh instances, bit for bit.
+"""Instances reused between runs (cosim.fmi.pool, fmi2Reset) give the rows of fresh instances, bit for bit.
 
 A sweep's worker keeps its two instances from case to case (reset after
 each run) and the rider's gain schedule is made once per process for the
@@ -18,10 +18,10 @@ from pathlib import Path
 import pytest
 
 from cosim.errors import FmuCallError
-from cosim.master import Connection, prepare, simulate
-from cosim.pool import Pool
-from cosim.scenario import list_scenarios, load_scenario
-from cosim.ssp import read_ssp
+from cosim.engine.master import Connection, prepare, simulate
+from cosim.fmi.pool import Pool
+from cosim.engine.scenario import list_scenarios, load_scenario
+from cosim.system.ssp import read_ssp
 
 pytestmark = pytest.mark.integration
 
@@ -100,7 +100,7 @@ def test_a_reused_rider_with_a_cached_gain_schedule_equals_a_fresh_process(loade
                            "--out", str(tmp_path / "alone")], capture_output=True, text=True, timeout=600,
                           check=False)
     assert done.returncode == 0, done.stderr
-    from cosim.results import csv_text
+    from cosim.results.files import csv_text
 
     assert csv_text(again) == (tmp_path / "alone" / "lane-change.csv").read_text()
 

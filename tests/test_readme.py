@@ -42,7 +42,7 @@ def test_the_sweep_format_reference_names_every_key_metric_and_option():
     import argparse
 
     from cosim import cli
-    from cosim.sweep import _KEYS, METRICS
+    from cosim.sweep.file import _KEYS, METRICS
 
     doc = (ROOT / "docs" / "sweeps.md").read_text(encoding="utf-8")
     for key in _KEYS:
@@ -73,7 +73,7 @@ def _dry_run(folder, target):
 
 def test_make_demo_installs_the_runtime_dependencies_once_and_test_the_dev_extras(tmp_path):
     shutil.copy(ROOT / "Makefile", tmp_path / "Makefile")
-    for name in ("pyproject.toml", "cosim/native/loop.c"):  # what the install and kernel rules depend on
+    for name in ("pyproject.toml", "cosim/engine/native/loop.c"):  # what the install and kernel rules depend on
         (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
         (tmp_path / name).write_text("")
     for folder in (".venv", "fmu_src/bicycle/native", "fmu_src/rider/native"):  # where make -t touches

@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 from PIL import Image
 
-from cosim import plots
+from cosim.pictures import plots
 from cosim.run import run_scenario
 
 ROOT = Path(__file__).resolve().parents[1]

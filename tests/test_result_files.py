@@ -236,7 +236,7 @@ def test_sweep_set_refuses_an_axis_and_a_name_no_case_could_take(system, tmp_pat
 
 
 def test_an_input_file_is_read_row_by_row_and_bounded(tmp_path, monkeypatch):
-    from cosim import input_file
+    from cosim.engine import input_file
     from cosim.errors import ScenarioError
 
     path = tmp_path / "in.csv"

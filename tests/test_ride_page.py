@@ -1,4 +1,4 @@
-"""The run's page (``cosim run ... --html``, cosim.ride_page): what its figure data draws.
+"""The run's page (``cosim run ... --html``, cosim.pictures.ride_page): what its figure data draws.
 
 What is checked, from the page's own figure data (tests/ride_page_data.py reads it back):
 
@@ -32,9 +32,9 @@ from ride_page_data import decode, drawn_roll, figure, frame_traces, points, rea
 
 from bicycle import BenchmarkParameters
 from bicycle import kinematics as kin
-from cosim import ride_page
-from cosim.master import RunResult
-from cosim.ssp import read_ssv
+from cosim.pictures import ride_page
+from cosim.engine.master import RunResult
+from cosim.system.ssp import read_ssv
 
 pytestmark = pytest.mark.integration
 

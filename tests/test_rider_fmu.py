@@ -12,7 +12,7 @@ from fmpy.validation import validate_fmu
 
 from bicycle import BenchmarkParameters, linear
 from cosim.errors import FmuCallError
-from cosim.fmu import Slave
+from cosim.fmi.fmu import Slave
 from rider import Measurements, Rider, RiderSettings
 
 pytestmark = pytest.mark.integration

@@ -16,7 +16,7 @@ import textwrap
 import pytest
 
 from bicycle.native import shared_library
-from cosim import native as loop
+from cosim.engine import native as loop
 
 
 @pytest.fixture

@@ -1,4 +1,4 @@
-"""SSP packages: cosim.ssp (write, read, validate) and cosim.libcosim_run (OSP libcosim).
+"""SSP packages: cosim.system.ssp (write, read, validate) and cosim.engine.libcosim (OSP libcosim).
 
 The rider is a stand-in built here from tests/data/ssp/standin_rider (the
 rider's variable names, a trivial sample-and-hold law), so that these tests
@@ -28,8 +28,8 @@ from bicycle_fmi.builder import copy_slave_package
 from pythonfmu import FmuBuilder
 
 from cosim.errors import CosimError, SspError
-from cosim.fmu import Slave
-from cosim.ssp import SCHEMA_DIR, Connection, read_ssp, write_ssp
+from cosim.fmi.fmu import Slave
+from cosim.system.ssp import SCHEMA_DIR, Connection, read_ssp, write_ssp
 
 if TYPE_CHECKING:
     from collections.abc import Callable
@@ -427,7 +427,7 @@ def test_a_parameter_given_twice_in_the_package_is_refused_as_in_a_parameter_fil
     """The same .ssv is refused inside the package and through --parameters: neither value is guessed."""
     import copy
 
-    from cosim.ssp import read_ssv
+    from cosim.system.ssp import read_ssv
 
     def edit(root):
         container = root.find("ssv:Parameters", NS)
@@ -509,12 +509,12 @@ def test_failed_read_removes_its_temporary_folder(pair_ssp, tmp_path, monkeypatc
 
 @pytest.fixture(scope="session")
 def run_with_libcosim():
-    """cosim.libcosim_run.run_with_libcosim (libcosimpy is a development dependency)."""
-    return pytest.importorskip("cosim.libcosim_run").run_with_libcosim
+    """cosim.engine.libcosim.run_with_libcosim (libcosimpy is a development dependency)."""
+    return pytest.importorskip("cosim.engine.libcosim").run_with_libcosim
 
 
 def fmpy_run(fmu: Path, parameters: dict[str, float], t_end: float, h: float, names: list[str]) -> np.ndarray:
-    """The bicycle alone through cosim.fmu.Slave; rows at every step, t = 0 included."""
+    """The bicycle alone through cosim.fmi.fmu.Slave; rows at every step, t = 0 included."""
     with Slave(fmu, "bicycle") as s:
         s.setup(0.0)
         s.set(parameters)
@@ -650,7 +650,7 @@ def test_libcosim_runs_the_real_rider_when_built(run_with_libcosim, fmus, bicycl
     # of other tests before (FMU copies of every kind loaded in that process), libcosim aborted in step()
     # in about one suite run in five, never when run alone: an open defect of that shared-process case
     script = ("import json, sys, numpy as np\n"
-              "from cosim.libcosim_run import run_with_libcosim\n"
+              "from cosim.engine.libcosim import run_with_libcosim\n"
               "t, got = run_with_libcosim(sys.argv[1], 1.0, None, {'bicycle': ['roll', 'steerTorque'], "
               "'rider': ['steerTorque', 'driveTorque']})\n"
               "print(json.dumps({'t': [float(x) for x in t], "

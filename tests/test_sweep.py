@@ -24,8 +24,8 @@ import pytest
 from conftest import in_a_small_filesystem
 
 from cosim.errors import ScenarioError
-from cosim.results import csv_text
-from cosim.sweep import METRICS, case_metrics, load_sweep, parse_sweep, run_cases, series_result
+from cosim.results.files import csv_text
+from cosim.sweep.file import METRICS, case_metrics, load_sweep, parse_sweep, run_cases, series_result
 
 pytestmark = pytest.mark.integration
 
@@ -220,7 +220,7 @@ def test_cli_sweep_writes_table_summary_and_map_and_an_interrupt_keeps_finished_
 
 # -- limits, a killed sweep, a full disk, schedulers that are not ------------------------------------------------
 def test_a_sweep_of_more_cases_than_the_limit_is_refused_before_it_starts(tmp_path):
-    from cosim.sweep import MAX_CASES
+    from cosim.sweep.file import MAX_CASES
 
     too_many = {"bicycle.speed_start": {"from": 1, "to": 8, "num": 10_000_000}}
     product = {"bicycle.speed_start": {"from": 1, "to": 8, "num": 1000},
@@ -243,7 +243,7 @@ def test_a_sweep_of_more_cases_than_the_limit_is_refused_before_it_starts(tmp_pa
                           capture_output=True, text=True, timeout=120, check=False)
     assert done.returncode == 2 and "Traceback" not in done.stderr
     assert done.stderr.strip() == ("error: huge.toml: axes.bicycle.speed_start: num = 10000000: more than the "
-                                   f"{MAX_CASES} cases a sweep may have (cosim.sweep.MAX_CASES)")
+                                   f"{MAX_CASES} cases a sweep may have (cosim.sweep.file.MAX_CASES)")
 
 
 def expected_cell(value) -> str:
@@ -257,7 +257,7 @@ def expected_cell(value) -> str:
 def test_a_killed_sweep_leaves_a_table_of_its_finished_cases(system, tmp_path, monkeypatch):
     import tempfile
 
-    from cosim.sweep import run_case
+    from cosim.sweep.file import run_case
 
     monkeypatch.setenv("TMPDIR", str(tmp_path))
     monkeypatch.setattr(tempfile, "tempdir", None)  # the reference cases below extract into tmp_path
@@ -525,7 +525,7 @@ def test_a_worker_killed_mid_sweep_loses_no_row_and_gives_none_twice(system, tmp
             workers[0].kill()
             killed.append(workers[0].pid)
 
-    from cosim.sweep import SweepStats
+    from cosim.sweep.file import SweepStats
 
     stats = SweepStats()
     rows = run_cases(sweep, Path(system), workers=2, on_row=on_row, stats=stats)

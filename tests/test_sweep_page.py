@@ -1,4 +1,4 @@
-"""The sweep's page (``cosim sweep ... --html``, cosim.sweep_page): the map, each case's command and metrics.
+"""The sweep's page (``cosim sweep ... --html``, cosim.sweep.page): the map, each case's command and metrics.
 
 What is checked: the page holds the map (a heat map of the sweep's metric over its two grid axes, each
 cell knowing its case) and one row per case with its values, status, metrics and the command that runs it

@@ -21,7 +21,7 @@ from pathlib import Path
 
 from bicycle import BenchmarkParameters
 
-from cosim import plots
+from cosim.pictures import plots
 from cosim.run import run_scenario
 
 HERE = Path(__file__).resolve().parent

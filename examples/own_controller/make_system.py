@@ -6,7 +6,7 @@ Usage::
 
 1. builds ``SteerIntoTheFall.fmu`` from ``steer_into_the_fall.py`` with
    pythonfmu's builder;
-2. writes ``MySystem.ssp`` (SSP 1.0) with :func:`cosim.ssp.write_ssp`: the
+2. writes ``MySystem.ssp`` (SSP 1.0) with :func:`cosim.system.ssp.write_ssp`: the
    components ``bicycle`` and ``controller``, the bicycle's roll and steer
    to the controller, its steer torque back;
 3. writes ``my-ride.toml``, a scenario whose ``system = "MySystem.ssp"`` is
@@ -54,8 +54,8 @@ def build_controller(out: Path) -> Path:
 
 def main(argv: list[str] | None = None) -> int:
     """Build the controller, write the system package and the scenario."""
-    from cosim.dist import find_fmu
-    from cosim.ssp import write_ssp
+    from cosim.system.dist import find_fmu
+    from cosim.system.ssp import write_ssp
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--bicycle", type=Path, help="Bicycle.fmu (default: as bicycle-cosim finds it)")

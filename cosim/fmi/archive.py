@@ -47,7 +47,7 @@ from pathlib import Path, PurePosixPath
 
 import fmpy
 
-from .errors import ArchiveError, FmuLoadError
+from cosim.errors import ArchiveError, FmuLoadError
 
 __all__ = ["MAX_RATIO", "MAX_TOTAL", "PATH_MAX", "RATIO_FLOOR", "check_fmu_binaries", "check_members",
            "check_shared_library", "extract"]
@@ -196,12 +196,12 @@ def extract(archive: str | Path, target: str | Path, what: str = "archive") -> P
 
 def _check_sizes(where: str, size: int, packed: int) -> None:
     if size > MAX_TOTAL:
-        msg = (f"{where}: more than {MAX_TOTAL >> 20} MiB uncompressed (cosim.archive.MAX_TOTAL); "
+        msg = (f"{where}: more than {MAX_TOTAL >> 20} MiB uncompressed (cosim.fmi.archive.MAX_TOTAL); "
                "refused as a zip bomb")
         raise ArchiveError(msg)
     if size > RATIO_FLOOR and size > MAX_RATIO * max(packed, 1):
         msg = (f"{where}: compressed more than {MAX_RATIO:g} to 1 ({size >> 20} MiB from {packed >> 10} KiB; "
-               "cosim.archive.MAX_RATIO); refused as a zip bomb")
+               "cosim.fmi.archive.MAX_RATIO); refused as a zip bomb")
         raise ArchiveError(msg)
 
 

@@ -7,7 +7,7 @@ the sweep asks for them), interactive: hovering a case shows its values and metr
 to its row in the list below.  The list gives each case's values, status, key metrics and the command
 that runs it alone; with ``--keep-series`` a link to the Parquet part holding the case's series
 (``<sweep>/series-<n>.parquet``), and to its own page
-(``<sweep>/case-<n>.html``, :func:`cosim.ride_page.write_page`: the bicycle in 3D, the path and the
+(``<sweep>/case-<n>.html``, :func:`cosim.pictures.ride_page.write_page`: the bicycle in 3D, the path and the
 time histories; the case pages share one ``plotly.min.js`` in that folder).
 """
 
@@ -20,10 +20,11 @@ from typing import Any
 
 import numpy as np
 
-from .master import RunResult
-from .results import write_text_whole
-from .sweep import Sweep
-from .sweep_report import _numbers, speed_lines
+from cosim.engine.master import RunResult
+from cosim.results.files import write_text_whole
+
+from .file import Sweep
+from .report import _numbers, speed_lines
 
 __all__ = ["CASE_FRAMES", "MAX_LISTED", "series_result", "write_page"]
 
@@ -50,7 +51,7 @@ table.cases tr:target{background:#fff3b0}
 
 def series_result(row: dict[str, Any], series: dict[str, Any], name: str, step: float,
                   algorithm: str) -> RunResult:
-    """A case's time series (as the sweep keeps them, :func:`cosim.sweep.series_of`) and how it ended."""
+    """A case's time series (as the sweep keeps them, :func:`cosim.sweep.file.series_of`) and how it ended."""
     columns = list(series["columns"])
     times = [float(t) for t in series["times"]]
     rows = series["values"].reshape(len(times), len(columns)).tolist()

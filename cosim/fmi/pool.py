@@ -8,7 +8,7 @@ these once per worker:
 
 * each distinct FMU (by the SHA-256 of its bytes) is extracted once into the
   pool's folder, its model description read and its binaries checked once
-  (:func:`cosim.fmu.unpack`);
+  (:func:`cosim.fmi.fmu.unpack`);
 * an instance, once its run is over, is terminated and reset
   (``fmi2Reset``: as just instantiated) and kept, and the next run of the
   same FMU under the same instance name takes it instead of instantiating
@@ -27,7 +27,8 @@ from pathlib import Path
 
 from fmpy.model_description import ModelDescription
 
-from .errors import CosimError
+from cosim.errors import CosimError
+
 from .fmu import Slave, Unpacked, unpack
 
 __all__ = ["Pool"]
@@ -79,7 +80,7 @@ class Pool:
         return found
 
     def models(self, fmus: dict[str, Path]) -> dict[str, ModelDescription]:
-        """Component -> model description, for :func:`cosim.master.prepare` (each read once)."""
+        """Component -> model description, for :func:`cosim.engine.master.prepare` (each read once)."""
         return {name: self.unpacked(path, name).model for name, path in fmus.items()}
 
     def take(self, path: Path, instance_name: str) -> Slave:

@@ -24,7 +24,7 @@ disturbances on unconnected inputs::
 ``system`` is where the system package comes from: a file name alone
 (``"BicycleRider.ssp"``, ``"MyBike.ssp"``) is looked for next to the
 scenario's file first, then among the built packages (``dist/``, the
-cache: :func:`cosim.dist.find_system`); a path with a folder in it
+cache: :func:`cosim.system.dist.find_system`); a path with a folder in it
 (``"systems/MyBike.ssp"``) or an absolute one names a file, relative to the
 scenario's file, which must exist.  :attr:`Scenario.system` then holds the
 absolute path of a file found that way, else the name.
@@ -32,7 +32,7 @@ absolute path of a file found that way, else the name.
 Problems are collected in one pass and reported together
 (:class:`~cosim.errors.ScenarioError`, one per line, each naming the file
 and the entry).  Checks against the FMUs (do the components and variables
-exist?) happen in :func:`cosim.master.prepare`.
+exist?) happen in :func:`cosim.engine.master.prepare`.
 """
 
 from __future__ import annotations
@@ -45,11 +45,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .errors import ScenarioError, shown
+from cosim.errors import ScenarioError, shown
 
 __all__ = ["SCENARIO_DIR", "Disturbance", "Scenario", "list_scenarios", "load_scenario"]
 
-SCENARIO_DIR = Path(__file__).parent / "scenarios"
+SCENARIO_DIR = Path(__file__).parents[1] / "scenarios"  # cosim/scenarios
 ALGORITHMS = ("gauss-seidel", "jacobi")
 _KEYS = {"description", "system", "stop_time", "step", "algorithm", "without", "parameters",
          "disturbances", "start_time"}

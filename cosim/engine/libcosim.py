@@ -28,8 +28,8 @@ from libcosimpy.CosimExecution import CosimExecution
 from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
 from libcosimpy.CosimObserver import CosimObserver
 
-from .errors import CosimError
-from .ssp import read_ssp
+from cosim.errors import CosimError
+from cosim.system.ssp import read_ssp
 
 if TYPE_CHECKING:
     from collections.abc import Mapping, Sequence
@@ -125,7 +125,7 @@ def run_with_libcosim(ssp_path: str | Path, stop_time: float, step_size: float |
 
     Parameters
     ----------
-        ssp_path        the ``.ssp`` package (validated by :func:`cosim.ssp.read_ssp` first)
+        ssp_path        the ``.ssp`` package (validated by :func:`cosim.system.ssp.read_ssp` first)
         stop_time       end of the run [s]; it starts at the package's start time
         step_size       communication step [s] (None: the package's OSP step size)
         variables       component -> names of the Real or Integer variables to record

@@ -1,7 +1,7 @@
 """A sweep's results on disk: the table (CSV, one row per case), each case's series, and the plots.
 
 * ``<sweep>.csv``: ``case``, the values each case set (axes, then ties),
-  ``status``, ``message``, the metrics of :data:`cosim.sweep.METRICS`,
+  ``status``, ``message``, the metrics of :data:`cosim.sweep.file.METRICS`,
   ``wall_time`` and ``command`` (the command that runs the case alone).
   Empty cells where a metric does not apply.  The table is written as the
   cases finish (:class:`TableStream`: the header at once, then each row
@@ -33,16 +33,17 @@ from typing import Any
 
 import numpy as np
 
-from .caption import wrap
-from .errors import ResultsError
-from .plots import pyplot, save
-from .results import CsvLines, LineFile, write_text_whole, write_whole
-from .sweep import METRICS, Sweep
+from cosim.errors import ResultsError
+from cosim.pictures.caption import wrap
+from cosim.pictures.plots import pyplot, save
+from cosim.results.files import CsvLines, LineFile, write_text_whole, write_whole
+
+from .file import METRICS, Sweep
 
 __all__ = ["METRIC_UNITS", "SIGNED", "SeriesParts", "TableStream", "columns", "plot_sweep", "read_table_rows",
            "speed_lines", "write_table", "write_table_parquet"]
 
-# the units of the metrics (cosim.sweep.METRICS; fell and recovered are true or false)
+# the units of the metrics (cosim.sweep.file.METRICS; fell and recovered are true or false)
 METRIC_UNITS = {"fall_time": "s", "max_abs_roll": "rad", "final_abs_roll": "rad", "final_lateral_error": "m",
                 "settling_time": "s", "steer_torque_peak": "N.m", "steer_torque_rms": "N.m", "wall_time": "s"}
 _BOOLEANS = ("fell", "recovered")
@@ -66,7 +67,7 @@ def _cell(value: Any) -> Any:
 class TableStream:
     """The table written as the cases finish: the header at once, then each row whole as it comes.
 
-    Rows go to a :class:`~cosim.results.LineFile`: a killed sweep leaves
+    Rows go to a :class:`~cosim.results.files.LineFile`: a killed sweep leaves
     complete rows only, and a full disk cuts the table back to its last
     complete row and raises :class:`~cosim.errors.ResultsError`.
     """
@@ -128,7 +129,7 @@ def _arrow_type(values: list[Any]) -> Any:
 
 
 def write_table_parquet(sweep: Sweep, rows: list[dict[str, Any]], path: Path, units: dict[str, str]) -> Path:
-    """The table as Parquet, whole or not at all (:func:`~cosim.results.write_whole`); returns ``path``.
+    """The table as Parquet, whole or not at all (:func:`~cosim.results.files.write_whole`); returns ``path``.
 
     ``units``: ``component.variable`` -> unit, for the columns of the values the cases set.
     """
@@ -158,7 +159,7 @@ class SeriesParts:
     """A sweep's series, written as Parquet parts of at least ``batch`` cases each, whole.
 
     ``add(row)`` takes a finished case's row with its ``series``
-    (:func:`cosim.sweep.series_of`) and returns the rows whose series are
+    (:func:`cosim.sweep.file.series_of`) and returns the rows whose series are
     written, to be put in the table after their part is: so every row in the
     table has its series on disk (``--resume`` checks, :meth:`cases_in`).
     """
@@ -187,7 +188,7 @@ class SeriesParts:
         if not rows:
             return []
         names = ["case", "time", *rows[0]["series"]["columns"]]
-        declared = rows[0]["series"].get("types") or ()  # the columns' FMI types (cosim.sweep.series_of)
+        declared = rows[0]["series"].get("types") or ()  # the columns' FMI types (cosim.sweep.file.series_of)
         parts = []
         for row in rows:
             series = row.pop("series")
@@ -257,7 +258,7 @@ def read_table_rows(sweep: Sweep, path: Path) -> dict[int, dict[str, Any]]:
     CosimError
         (exit status 2) No table there, or not this sweep's (one line saying what differs).
     """
-    from .errors import CosimError
+    from cosim.errors import CosimError
 
     label = f"--resume: {path}"
     try:

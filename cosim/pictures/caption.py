@@ -22,7 +22,7 @@ from typing import Any
 
 __all__ = ["DESCRIPTION_LINES", "Caption", "caption", "known_sets", "wrap"]
 
-BUNDLED_PARAMETERS = Path(__file__).parent / "parameters"  # cosim.run.BUNDLED_PARAMETERS
+BUNDLED_PARAMETERS = Path(__file__).parents[1] / "parameters"  # cosim.run.BUNDLED_PARAMETERS
 
 
 @dataclass(frozen=True)
@@ -141,9 +141,9 @@ def caption(scenario: Any, plan: Any, bindings: Mapping[str, Mapping[str, Any]],
 
     Parameters
     ----------
-    scenario : cosim.scenario.Scenario
+    scenario : cosim.engine.scenario.Scenario
         The scenario run.
-    plan : cosim.master.Plan
+    plan : cosim.engine.master.Plan
         Its plan: the values each component is set to, and the model descriptions.
     bindings : dict
         The system package's parameter values per component (the system's own values, with the

@@ -34,12 +34,12 @@ refused before anything runs: at 2-3 cases a second on two cores that is
 half a day already).  They are made one by one as the sweep submits them,
 at most ``IN_FLIGHT`` = 256 at a time.
 Each case is one co-simulation through the same master as ``run``
-(:func:`cosim.master.prepare` and :func:`cosim.master.simulate`): its row
+(:func:`cosim.engine.master.prepare` and :func:`cosim.engine.master.simulate`): its row
 is the same whether it runs alone, in a local cluster or on any Dask
 cluster, bit for bit on one machine.  The cases go to the workers in
 chunks of consecutive cases (:func:`run_chunk`, one Dask task each, sized to
 about ``CHUNK_SECONDS`` by the cases' measured cost); in a worker they share
-its :class:`cosim.pool.Pool` (the FMUs extracted and read once, the
+its :class:`cosim.fmi.pool.Pool` (the FMUs extracted and read once, the
 instances reset and reused), and a case costs little more than its steps.  A case that fails (a bad value,
 fmi2Error, fmi2Fatal) is a row with its status and message.  Each row
 carries the command that runs the case alone (``command``).
@@ -65,13 +65,13 @@ from typing import Any
 
 import numpy as np
 
-from .columns import units_of
-from .errors import CosimError, ScenarioError, shown
-from .master import Connection, RunResult, prepare, simulate
-from .pool import Pool
-from .roles import roles
-from .scenario import Scenario, load_scenario
-from .workdir import new_folder, remove_stale
+from cosim.engine.columns import units_of
+from cosim.engine.master import Connection, RunResult, prepare, simulate
+from cosim.engine.scenario import Scenario, load_scenario
+from cosim.errors import CosimError, ScenarioError, shown
+from cosim.fmi.pool import Pool
+from cosim.pictures.roles import roles
+from cosim.workdir import new_folder, remove_stale
 
 __all__ = ["IN_FLIGHT", "MAX_CASES", "METRICS", "SWEEP_DIR", "Case", "Sweep", "SweepStats", "case_metrics",
            "connect", "list_sweeps", "load_sweep", "run_case", "run_cases", "run_chunk"]
@@ -79,7 +79,7 @@ __all__ = ["IN_FLIGHT", "MAX_CASES", "METRICS", "SWEEP_DIR", "Case", "Sweep", "S
 MAX_CASES = 100_000  # cases of one sweep
 IN_FLIGHT = 256  # cases submitted and not yet finished, at most
 
-SWEEP_DIR = Path(__file__).parent / "sweeps"
+SWEEP_DIR = Path(__file__).parents[1] / "sweeps"  # cosim/sweeps
 METRICS = ("fell", "fall_time", "max_abs_roll", "final_abs_roll", "recovered", "final_lateral_error",
            "settling_time", "steer_torque_peak", "steer_torque_rms")
 SETTLED = 0.1  # settling: |roll| stays within this fraction of its peak from then on
@@ -180,7 +180,7 @@ def _axis(key: str, spec: Any, where: str, problems: list[str]) -> tuple[Any, ..
             return ()
         if num > MAX_CASES:
             problems.append(f"{where}: axes.{key}: num = {num}: more than the {MAX_CASES} cases a sweep "
-                            "may have (cosim.sweep.MAX_CASES)")
+                            "may have (cosim.sweep.file.MAX_CASES)")
             return ()
         if num == 1:
             return (float(low),)
@@ -269,13 +269,13 @@ def parse_sweep(data: dict[str, Any], name: str, where: str, base: Path | None =
         problems.append(f"{where}: plot.lines = {shown(lines)}: only 'weave-capsize'")
     if random and isinstance(samples, int) and samples > MAX_CASES:
         problems.append(f"{where}: random.samples = {samples}: more than the {MAX_CASES} cases a sweep "
-                        "may have (cosim.sweep.MAX_CASES)")
+                        "may have (cosim.sweep.file.MAX_CASES)")
         samples = 0
     count = math.prod(len(v) for v in axes.values() if v is not None) * (samples if random else 1)
     if count > MAX_CASES:
         sizes = " x ".join(str(len(v) if v is not None else samples) for v in axes.values())
         problems.append(f"{where}: {sizes} = {count} cases, more than the {MAX_CASES} a sweep may have "
-                        "(cosim.sweep.MAX_CASES)")
+                        "(cosim.sweep.file.MAX_CASES)")
     if problems or scenario is None:
         raise ScenarioError("\n".join(problems))
     return Sweep(name=name, description=str(data.get("description", "")), scenario=scenario,
@@ -316,7 +316,7 @@ def case_metrics(result: RunResult, connections: Sequence[Connection] = ()) -> d
     """The numbers a sweep reports of one run (None where they do not apply).
 
     The controller's steer torque and lateral error are found by what drives the bicycle
-    (:func:`cosim.roles.roles`: the output connected to its ``steerTorque``), whatever the
+    (:func:`cosim.pictures.roles.roles`: the output connected to its ``steerTorque``), whatever the
     controller's component is called.
     """
     found = roles(result.columns, connections)
@@ -342,7 +342,7 @@ def case_metrics(result: RunResult, connections: Sequence[Connection] = ()) -> d
 
 
 _SYSTEMS: dict[str, Any] = {}  # per process: package digest -> the system, extracted into the run folder
-_POOL: list[Pool] = []  # per process: the FMUs extracted once and the instances kept (cosim.pool)
+_POOL: list[Pool] = []  # per process: the FMUs extracted once and the instances kept (cosim.fmi.pool)
 
 
 def _system(ssp: bytes, digest: str) -> tuple[Any, Pool]:
@@ -357,7 +357,7 @@ def _system(ssp: bytes, digest: str) -> tuple[Any, Pool]:
         _POOL.append(Pool(folder / "fmus"))
     pool = _POOL[0]
     if digest not in _SYSTEMS:
-        from .ssp import read_ssp
+        from cosim.system.ssp import read_ssp
 
         folder = pool.folder.parent / f"system-{digest[:16]}"
         folder.mkdir()
@@ -370,15 +370,15 @@ def _system(ssp: bytes, digest: str) -> tuple[Any, Pool]:
 def series_of(result: RunResult) -> dict[str, Any]:
     """A run's time series as a sweep keeps them: ``{"columns", "times", "values"}`` (numpy arrays).
 
-    ``cosim.results.csv_text(series_result(series))`` is the CSV ``run`` writes of the same run.
+    ``cosim.results.files.csv_text(series_result(series))`` is the CSV ``run`` writes of the same run.
     """
     return {"columns": list(result.columns), "times": np.array(result.times, dtype=float),
             "values": result.values, "types": [c.type for c in result.info[1:]]}
 
 
 def series_result(series: dict[str, Any], name: str = "") -> RunResult:
-    """The :class:`~cosim.master.RunResult` of a kept series (its times and rows; nothing else)."""
-    from .columns import column_info
+    """The :class:`~cosim.engine.master.RunResult` of a kept series (its times and rows; nothing else)."""
+    from cosim.engine.columns import column_info
 
     result = RunResult(name=name, algorithm="", step=0.0, times=series["times"].tolist(),
                        rows=series["values"].tolist(), columns=list(series["columns"]))
@@ -600,7 +600,7 @@ def run_cases(sweep: Sweep, ssp_path: Path, *, scheduler: str | None = None, wor
     ``CHUNK_SECONDS`` by the cases' measured cost: :func:`_chunk_size`), at
     most ``IN_FLIGHT`` cases at a time; the sweep itself and the system
     package are sent to the workers once.  Each worker extracts the FMUs
-    once and reuses its instances from case to case (:mod:`cosim.pool`).
+    once and reuses its instances from case to case (:mod:`cosim.fmi.pool`).
     A worker that dies (killed, out of memory) loses nothing: Dask runs its
     chunk on another worker, and a chunk that cannot be run is run again one
     case at a time; a case that kills every worker it runs on is a row with

@@ -1,6 +1,6 @@
 """The co-simulation master: fixed communication step, Gauss-Seidel or Jacobi.
 
-It talks to the FMUs only through FMI (:mod:`cosim.fmu`).  One run:
+It talks to the FMUs only through FMI (:mod:`cosim.fmi.fmu`).  One run:
 
 1. instantiate every component, ``fmi2SetupExperiment``, enter
    initialization, set parameters (the system's bindings, then the
@@ -20,7 +20,7 @@ It talks to the FMUs only through FMI (:mod:`cosim.fmu`).  One run:
      point, then all components step;
 
    time-table disturbances set their (unconnected) inputs at each ``t_k``;
-   the steps are made by the C loop of :mod:`cosim.native` where it is
+   the steps are made by the C loop of :mod:`cosim.engine.native` where it is
    built (the same calls in the same order: the same rows, bit for bit),
    which returns to Python before a disturbance switches, after each 50 ms
    slice, at a Discard and at a failed call; else, and for disturbances on
@@ -52,10 +52,11 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from cosim.errors import CosimError, FmuCallError, ScenarioError, shown
+from cosim.fmi.fmu import Exchange, Slave
+from cosim.fmi.pool import Pool
+
 from .columns import ColumnInfo, column_info
-from .errors import CosimError, FmuCallError, ScenarioError, shown
-from .fmu import Exchange, Slave
-from .pool import Pool
 from .scenario import Disturbance, Scenario
 
 if TYPE_CHECKING:
@@ -109,7 +110,7 @@ class RunResult:
     wall_time: float = 0.0
     step_time: float = 0.0  # of wall_time, the stepping (after initialization)
     log: list[tuple[str, str, str]] = field(default_factory=list)  # (component, status, text)
-    # time, then each column: its type, unit, display unit, description (cosim.columns)
+    # time, then each column: its type, unit, display unit, description (cosim.engine.columns)
     info: list[ColumnInfo] = field(default_factory=list, repr=False, compare=False)
     # simulate(..., as_array=True): the rows as numpy arrays of rows, in order, instead of in `rows`
     blocks: list[np.ndarray] = field(default_factory=list, repr=False, compare=False)
@@ -176,13 +177,13 @@ def prepare(scenario: Scenario, fmus: dict[str, Path], connections: list[Connect
         scenario's own ``without``.
     models : dict, optional
         Component -> model description, read already (e.g. by a
-        :class:`cosim.pool.Pool`); the others are read from their files.
+        :class:`cosim.fmi.pool.Pool`); the others are read from their files.
         The plan keeps them, so that the run does not read them again.
-    input_table : cosim.input_file.InputTable, optional
+    input_table : cosim.engine.input_file.InputTable, optional
         An input file (``--input-file``): each of its columns, a Real input no connection drives,
         becomes a disturbance of its values at the communication points.
     """
-    from .fmu import read_model
+    from cosim.fmi.fmu import read_model
 
     where = scenario.where
     problems: list[str] = []
@@ -413,7 +414,7 @@ class _Clock:
 
 def _stepping(run: _Run, order: list[str], plan: Plan, result: RunResult, sink: Any,
               stop: Callable[[], str | None] | None, progress: Callable[[float], None] | None) -> None:
-    """Every communication step, in C (:mod:`cosim.native`) where it can, else in Python; the same rows."""
+    """Every communication step, in C (:mod:`.native`) where it can, else in Python: the same rows."""
     start, h = plan.start_time, plan.step
     n_full, last = communication_points(start, plan.stop_time, h)
     n_steps = n_full + (last is not None)
@@ -673,7 +674,7 @@ def simulate(plan: Plan, progress: Callable[[float], None] | None = None, *,
         once, then ``sink.row(t, values)`` at every communication point.
     work_dir : Path, optional
         Where the FMUs are extracted (None: the system's temporary folder).
-    pool : cosim.pool.Pool, optional
+    pool : cosim.fmi.pool.Pool, optional
         Where the FMUs are extracted once and the instances come from and
         go back to (reset) after the run, instead of being made and freed
         (``work_dir`` is then not used).
@@ -683,7 +684,7 @@ def simulate(plan: Plan, progress: Callable[[float], None] | None = None, *,
         the same numbers, without a Python float for each (a sweep's cases).
     fmi_log : callable, optional
         Receives a line for every FMI call and every message of an FMU (``--fmi-logging``, see
-        :class:`cosim.fmu.Slave`); the steps are then taken in Python (the C loop logs nothing).
+        :class:`cosim.fmi.fmu.Slave`); the steps are then taken in Python (the C loop logs nothing).
         Not with ``pool``.
 
     Raises
@@ -796,7 +797,7 @@ def _ended(run: _Run, name: str, outcome: Any, t: float, plan: Plan, result: Run
 
 def _record(result: RunResult, run: _Run, plan: Plan, t: float, sink: Any = None) -> None:
     row: list[float] = []
-    for values in run.values.values():  # floats already (cosim.fmu.Exchange.read), in the slaves' order
+    for values in run.values.values():  # floats already (cosim.fmi.fmu.Exchange.read), in the slaves' order
         row += values
     if plan.disturbances:
         row += [d.value(t, 0.0) for d in plan.disturbances]

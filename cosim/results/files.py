@@ -27,10 +27,10 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
 
-from .errors import CosimError, ResultsError
+from cosim.errors import CosimError, ResultsError
 
 if TYPE_CHECKING:
-    from .master import RunResult
+    from cosim.engine.master import RunResult
 
 __all__ = ["CsvLines", "CsvStream", "LineFile", "check_folder", "csv_text", "file_name_problem", "hold",
            "summary", "write_csv", "write_summary", "write_text_whole", "write_whole"]
@@ -307,7 +307,7 @@ def _last(result: RunResult, column: str) -> float | None:
 def summary(result: RunResult, description: str = "", ran: dict[str, Any] | None = None) -> dict[str, Any]:
     """The run in a few numbers: did it fall, how far did it lean, where did it end.
 
-    ``ran``: what the run did, beside the scenario's description (:meth:`cosim.caption.Caption.as_dict`:
+    ``ran``: what the run did, beside the scenario's description (:meth:`cosim.pictures.caption.Caption.as_dict`:
     its start speed, parameter set and the values set), kept as ``ran``.
     """
     roll = result.series("bicycle.roll") if "bicycle.roll" in result.columns else None
@@ -335,7 +335,7 @@ def summary(result: RunResult, description: str = "", ran: dict[str, Any] | None
                                        if status != "ok")),  # each once, in order
     }
     data = {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in data.items()}
-    # every column of the time histories: FMI type, unit, display unit, description (cosim.columns)
+    # every column of the time histories: FMI type, unit, display unit, description (cosim.engine.columns)
     data["columns"] = [c.as_dict() for c in result.info]
     return data
 

@@ -1,7 +1,7 @@
 /*
- * loop.c - the master's communication steps in C (cosim/native/__init__.py loads it with ctypes).
+ * loop.c - the master's communication steps in C (cosim/engine/native/__init__.py loads it with ctypes).
  *
- * What cosim.master's Python loop does at each communication point, for every component, through the
+ * What cosim.engine.master's Python loop does at each communication point, for every component, through the
  * FMUs' own fmi2 functions: fmi2SetReal of the connected inputs (and of the disturbances written with
  * them), fmi2DoStep, fmi2GetReal (and fmi2GetBoolean) of the outputs, then the row recorded; in the
  * same order, with the same arguments, so that the rows are the same bit for bit.  Gauss-Seidel (each

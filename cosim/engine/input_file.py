@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import ScenarioError
+from cosim.errors import ScenarioError
 
 __all__ = ["InputTable", "read_input_file", "sampled"]
 

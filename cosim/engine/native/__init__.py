@@ -1,9 +1,9 @@
 """The master's stepping loop in C (``loop.c``), loaded with ctypes; the Python loop is the reference.
 
 :class:`Stepper` hands ``cl_steps`` the FMUs' own fmi2 functions, the
-value-reference arrays of each component's :class:`~cosim.fmu.Exchange`,
+value-reference arrays of each component's :class:`~cosim.fmi.fmu.Exchange`,
 the connections and the disturbances, and takes back the rows recorded.  The
-C loop makes the calls the Python loop of :func:`cosim.master.simulate`
+C loop makes the calls the Python loop of :func:`cosim.engine.master.simulate`
 makes, in the same order with the same arguments: the rows are the same bit
 for bit (``tests/test_native_loop.py``, both algorithms, falls, refused
 inputs, disturbances, interrupts).  It returns to Python after a chunk of
@@ -12,11 +12,11 @@ a stop request and the progress are answered), at a Discard (a fall) and at
 a failed call, which Python then handles as its own loop does.
 
 The shared library ``_loop.so`` is built next to the sources with the
-system C compiler (:func:`build`, ``python -m cosim.native``; ``make``
+system C compiler (:func:`build`, ``python -m cosim.engine.native``; ``make``
 does it, a wheel carries it), else compiled once into the per-user cache on
 first use (``bicycle.native.shared_library``, one line on stderr).  Where it
 cannot be had or loaded, or the environment says ``COSIM_STEPPING=python``,
-the master steps in Python (saying so once in the log, ``cosim.native``).
+the master steps in Python (saying so once in the log, ``cosim.engine.native``).
 """
 
 from __future__ import annotations
@@ -47,7 +47,7 @@ SLICE_SECONDS = 0.05  # wall time between two returns to Python (a stop request 
 CHUNK_ROWS = 4096  # rows of one call, at most
 EXACT = 2**53  # integers up to this convert to doubles exactly
 
-_log = logging.getLogger("cosim.native")
+_log = logging.getLogger("cosim.engine.native")
 
 _I64, _I32, _U, _D = ctypes.c_int64, ctypes.c_int32, ctypes.c_uint, ctypes.c_double
 _P = ctypes.c_void_p
@@ -130,7 +130,7 @@ def _load(path: Path) -> None:
         lib.cl_sizeof_component.restype = lib.cl_sizeof_run.restype = ctypes.c_size_t
         if (lib.cl_version() != VERSION or lib.cl_sizeof_component() != ctypes.sizeof(Component)
                 or lib.cl_sizeof_run() != ctypes.sizeof(Run)):
-            _reason.append(f"{path} is of another version: rebuild it (python -m cosim.native)")
+            _reason.append(f"{path} is of another version: rebuild it (python -m cosim.engine.native)")
         else:
             lib.cl_steps.argtypes = [ctypes.POINTER(Run), _I64, _I64, _D]
             lib.cl_steps.restype = ctypes.c_int
@@ -158,7 +158,7 @@ class Stepper:
 
     Parameters
     ----------
-    run : cosim.master._Run
+    run : cosim.engine.master._Run
         The opened and initialized run (slaves, exchanges, sources, driven disturbances).
     order : list of str
         The stepping order.
@@ -257,6 +257,6 @@ class Stepper:
 
 
 def main() -> int:
-    """``python -m cosim.native``: build the loop next to its sources."""
+    """``python -m cosim.engine.native``: build the loop next to its sources."""
     print(build())  # noqa: T201 - a command
     return 0

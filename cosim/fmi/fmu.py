@@ -33,8 +33,9 @@ from fmpy.fmi2 import (
 )
 from fmpy.model_description import ModelDescription, ScalarVariable
 
+from cosim.errors import CosimError, FmuCallError
+
 from .archive import check_fmu_binaries, extract
-from .errors import CosimError, FmuCallError
 
 __all__ = ["Exchange", "LogMessage", "Slave", "StepOutcome", "Unpacked", "read_model", "unpack"]
 
@@ -87,7 +88,7 @@ class Unpacked:
 
 
 def unpack(path: Path, folder: Path, instance_name: str, digest: str) -> Unpacked:
-    """Extract the FMU ``path`` into ``folder`` (within :func:`cosim.archive.extract`'s limits) and check it.
+    """Extract the FMU ``path`` into ``folder`` (within the limits of :func:`.archive.extract`).
 
     Raises
     ------
@@ -129,9 +130,9 @@ class Slave:
         :class:`Exchange`'s own calls) and every message the FMU logs, whose
         every log category is then switched on (``fmi2SetDebugLogging``).
 
-    The FMU is extracted within the limits of :func:`cosim.archive.extract`,
+    The FMU is extracted within the limits of :func:`cosim.fmi.archive.extract`,
     and its binaries are checked before they are loaded
-    (:func:`cosim.archive.check_fmu_binaries`): a missing or truncated
+    (:func:`cosim.fmi.archive.check_fmu_binaries`): a missing or truncated
     binary is a one-line :class:`~cosim.errors.FmuLoadError`, never a signal.
     """
 
@@ -143,7 +144,7 @@ class Slave:
         self.call_log = call_log  # --fmi-logging: every FMI call and every message, one line each
         self.name = instance_name
         where = f"{instance_name}: {self.path.name}"
-        if unpacked is not None:  # extracted, read and checked once already (cosim.pool)
+        if unpacked is not None:  # extracted, read and checked once already (cosim.fmi.pool)
             self.model: ModelDescription = unpacked.model
             self._own_dir = False
             self.unzip_dir = unpacked.folder
@@ -166,7 +167,7 @@ class Slave:
                 raise
         self.variables: dict[str, ScalarVariable] = {v.name: v for v in self.model.modelVariables}
         self.messages: list[LogMessage] = []
-        self.logged = ctypes.c_int64(0)  # len(messages), where C code can read it (cosim.native)
+        self.logged = ctypes.c_int64(0)  # len(messages), where C code can read it (cosim.engine.native)
         self.time: float | None = None
         self._exchanges: dict[tuple[tuple[str, ...], tuple[str, ...]], Exchange] = {}
         self._callbacks = fmi2CallbackFunctions()

@@ -15,14 +15,15 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from cosim.results.files import write_whole
+
 from .caption import DESCRIPTION_LINES, Caption, wrap
-from .results import write_whole
 from .roles import roles as find_roles
 
 if TYPE_CHECKING:
     import matplotlib.pyplot as plt
 
-    from .master import RunResult
+    from cosim.engine.master import RunResult
 
 __all__ = ["Stopped", "animate", "plot_path", "plot_time_histories"]
 
@@ -63,7 +64,7 @@ def describe(fig: Any, dpi: float) -> dict[str, Any]:
 
 
 def save(fig: Any, path: Path, dpi: float) -> Path:
-    """Save a figure as PNG, whole or not at all (:func:`cosim.results.write_whole`); note it in ``DRAWN``."""
+    """Save a figure as PNG, whole or not at all (``results.files.write_whole``); note it in ``DRAWN``."""
     write_whole(Path(path), lambda temporary: fig.savefig(temporary, dpi=dpi, format="png"))
     DRAWN[Path(path).name] = describe(fig, dpi)
     return path
@@ -84,7 +85,7 @@ TITLE_SIZE = 10.0  # points, of a picture's title
 def _title(title: str | Caption, width_inches: float, size: float = TITLE_SIZE) -> str:
     """A title wrapped to a picture ``width_inches`` wide at ``size`` points: every word kept.
 
-    A :class:`~cosim.caption.Caption` gives the scenario and its description, then what ran (speed,
+    A :class:`~cosim.pictures.caption.Caption` gives the scenario and its description, then what ran (speed,
     parameter set, values set).  A character of DejaVu Sans is at most about 0.62 of the size wide
     on average over a line of text; the lines are made to fit at that.
     """
@@ -106,7 +107,7 @@ def plot_time_histories(result: RunResult, path: Path, title: str | Caption = ""
                         roles: dict[str, str] | None = None, units: dict[str, str] | None = None) -> Path:
     """Roll, steer, speed and torques against time; returns ``path``.
 
-    ``roles``: the columns of the controller's outputs (:func:`cosim.roles.roles`; None: found by
+    ``roles``: the columns of the controller's outputs (:func:`cosim.pictures.roles.roles`; None: found by
     their names among the recorded columns); ``units``: ``component.variable`` -> unit.
     """
     t = result.t
@@ -242,8 +243,8 @@ def animate(result: RunResult, path: Path, fps: int = 15, max_frames: int = 240,
 
     ``stop`` is asked after each frame: a true answer ends the drawing
     (:class:`Stopped`), and no GIF is written.  ``roles``: where the
-    rider's reference path is (:func:`cosim.roles.roles`; None: by name).
-    ``title``: what ran (a :class:`~cosim.caption.Caption`), above the
+    rider's reference path is (:func:`cosim.pictures.roles.roles`; None: by name).
+    ``title``: what ran (a :class:`~cosim.pictures.caption.Caption`), above the
     time, roll and steer of each frame.
     """
     t = result.t
@@ -366,7 +367,7 @@ _DRAW = {"time_histories": plot_time_histories, "top_view": plot_path}
 
 
 class _Recorded:
-    """What the pictures read of a :class:`~cosim.master.RunResult` (the painter imports no master)."""
+    """What the pictures read of a :class:`~cosim.engine.master.RunResult` (the painter imports no master)."""
 
     def __init__(self, name: str, times: list[float], columns: list[str], values: np.ndarray, fell: bool,
                  fall_time: float | None) -> None:

@@ -1,8 +1,8 @@
 """The process that draws a run's two pictures while the run steps (:class:`Painter`).
 
-``python -m cosim.painter FD`` is that process: it imports matplotlib (and
+``python -m cosim.pictures.painter FD`` is that process: it imports matplotlib (and
 nothing of the master) at once, draws a figure to load the fonts, then
-draws what the run sends over the socket ``FD`` (:func:`cosim.plots._paint`).
+draws what the run sends over the socket ``FD`` (:func:`cosim.pictures.plots._paint`).
 This module imports only the standard library, so that the command line can
 start the painter before it imports anything else.
 """
@@ -39,7 +39,8 @@ class Painter:
         ours, theirs = socket.socketpair()
         try:  # a session of its own: the run ends it (a Ctrl-C of the terminal reaches the run only)
             self._process: Any = subprocess.Popen(  # noqa: S603 - this interpreter, this package
-                [sys.executable, "-m", "cosim.painter", str(theirs.fileno())], pass_fds=[theirs.fileno()],
+                [sys.executable, "-m", "cosim.pictures.painter", str(theirs.fileno())],
+                pass_fds=[theirs.fileno()],
                 stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                 start_new_session=True)
         except OSError:
@@ -83,7 +84,7 @@ class Painter:
         finally:
             self.close()
         if failure is not None:
-            from .errors import ResultsError
+            from cosim.errors import ResultsError
 
             raise ResultsError(failure[1]) if failure[0] == "ResultsError" else RuntimeError(failure[1])
         for key, path, options in jobs:
@@ -121,7 +122,7 @@ class Painter:
 
 
 if __name__ == "__main__":
-    from ._safe_path import without_current_folder
+    from cosim._safe_path import without_current_folder
 
     without_current_folder()
     from multiprocessing.connection import Connection

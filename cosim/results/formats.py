@@ -1,6 +1,6 @@
 """A run's time histories in the other formats of ``--format``: Parquet and MAT.
 
-Both carry what each column is (:mod:`cosim.columns`), as the CSV's JSON
+Both carry what each column is (:mod:`cosim.engine.columns`), as the CSV's JSON
 summary does:
 
 - **Parquet** (pyarrow): ``time`` and one typed field per column (Real
@@ -15,7 +15,7 @@ summary does:
   them), ``dataInfo``, ``data_1`` (time at start and end) and ``data_2``
   (every row: time first, then the columns; Booleans 0 or 1).
 
-Each file is written whole or not at all (:func:`cosim.results.write_whole`).
+Each file is written whole or not at all (:func:`cosim.results.files.write_whole`).
 """
 
 from __future__ import annotations
@@ -26,12 +26,12 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .columns import ColumnInfo, column_info
-from .errors import CosimError
-from .results import write_whole
+from cosim.engine.columns import ColumnInfo, column_info
+from cosim.errors import CosimError
+from .files import write_whole
 
 if TYPE_CHECKING:
-    from .master import RunResult
+    from cosim.engine.master import RunResult
 
 __all__ = ["FORMATS", "parse_formats", "write_mat", "write_parquet"]
 

@@ -39,8 +39,8 @@ from typing import Any
 
 import numpy as np
 
-from .master import RunResult
-from .results import write_text_whole
+from cosim.engine.master import RunResult
+from cosim.results.files import write_text_whole
 
 __all__ = ["FRAME_INTERVAL", "MAX_FRAMES", "MAX_POINTS", "PageHeader", "bicycle_parameter_names",
            "bicycle_parameters", "figure",

@@ -33,7 +33,7 @@ from importlib import metadata
 from pathlib import Path
 from types import ModuleType
 
-from .errors import CosimError
+from cosim.errors import CosimError
 
 __all__ = ["DIST", "build_dist", "cache_folder", "cache_root", "find_fmu", "find_system", "version"]
 
@@ -157,7 +157,7 @@ def find_fmu(name: str = "Bicycle.fmu", dist: str | Path | None = None) -> Path:
 
 
 def _find(dist: str | Path | None, name: str, what: str) -> Path:
-    if Path(name).is_absolute():  # a scenario's own file (cosim.scenario resolved it)
+    if Path(name).is_absolute():  # a scenario's own file (cosim.engine.scenario resolved it)
         path = Path(name)
         if not path.is_file():
             msg = f"{what} {path} not found"

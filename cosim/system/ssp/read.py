@@ -72,8 +72,8 @@ def read_ssp(path: str | Path, unzip_dir: str | Path | None = None) -> System:
 
 
 def _extract(ssp: Path, target: Path) -> None:
-    """Extract the package within the limits of :func:`cosim.archive.extract`; one line if it fails."""
-    from cosim.archive import extract
+    """Extract the package within the limits of :func:`cosim.fmi.archive.extract`; one line if it fails."""
+    from cosim.fmi.archive import extract
 
     if not ssp.is_file():
         msg = f"{ssp.name}: not a file" if ssp.exists() else f"{ssp.name}: not found"

@@ -1,5 +1,0 @@
-"""``python -m cosim.native``: build the master's stepping loop next to its sources."""
-
-from . import main
-
-raise SystemExit(main())
