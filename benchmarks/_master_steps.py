@@ -15,7 +15,8 @@ import sys
 from pathlib import Path
 
 import cosim.engine.native
-from cosim.engine import master
+from cosim.engine.master import simulate
+from cosim.engine.plan import Connection, prepare
 from cosim.engine.scenario import load_scenario
 
 SENSED = ("x", "y", "yaw", "roll", "rollRate", "steer", "steerRate", "speed")
@@ -26,13 +27,13 @@ def main() -> None:
     """Run, print the stepping time."""
     bicycle, rider, n = Path(sys.argv[1]), Path(sys.argv[2]), int(sys.argv[3])
     cosim.engine.native.SLICE_SECONDS = 1e9
-    connections = [master.Connection("bicycle", v, "rider", v) for v in SENSED]
-    connections += [master.Connection("rider", v, "bicycle", v) for v in DRIVEN]
+    connections = [Connection("bicycle", v, "rider", v) for v in SENSED]
+    connections += [Connection("rider", v, "bicycle", v) for v in DRIVEN]
 
     def run(steps: int) -> float:
-        plan = master.prepare(load_scenario("lane-change"), {"bicycle": bicycle, "rider": rider}, connections,
+        plan = prepare(load_scenario("lane-change"), {"bicycle": bicycle, "rider": rider}, connections,
                               {}, stop_time=steps * 0.01, step=0.01)
-        result = master.simulate(plan)
+        result = simulate(plan)
         assert result.status == "completed", result.message
         return result.step_time
 

@@ -193,12 +193,13 @@ def exchange_steps(path: Path, inputs: list[str], starts: dict[str, float], valu
 
 def each_fmu(bicycle: Path, rider: Path) -> dict[str, float]:
     """Seconds per 1000 master steps of each FMU alone, with the inputs of a lane change's first 10 s."""
-    from cosim.engine import master
+    from cosim.engine.master import simulate
+    from cosim.engine.plan import Connection, prepare
     from cosim.engine.scenario import load_scenario
 
-    run = master.simulate(master.prepare(
+    run = simulate(prepare(
         load_scenario("lane-change"), {"bicycle": bicycle, "rider": rider},
-        [master.Connection(*c) for c in PAIR_CONNECTIONS], {}, stop_time=10.0, step=0.01))
+        [Connection(*c) for c in PAIR_CONNECTIONS], {}, stop_time=10.0, step=0.01))
     column = {c: i for i, c in enumerate(run.columns)}
     driven = [[row[column[f"rider.{n}"]] for n in build_fmu.DRIVEN] for row in run.rows]
     sensed = [[row[column[f"bicycle.{n}"]] for n in build_fmu.SENSED] for row in run.rows]
@@ -281,15 +282,16 @@ def master_run(fmus: dict[str, Path], connections: list[tuple[str, str, str, str
     """
     import dataclasses
 
-    from cosim.engine import master
+    from cosim.engine.master import simulate
+    from cosim.engine.plan import Connection, prepare
     from cosim.engine.scenario import load_scenario
 
     sc = load_scenario(scenario)
     if set(sc.parameters) - set(fmus) or any(d.component not in fmus for d in sc.disturbances):
         sc = dataclasses.replace(sc, parameters={}, disturbances=())
-    plan = master.prepare(sc, fmus, [master.Connection(*c) for c in connections], {}, stop_time=10.0,
+    plan = prepare(sc, fmus, [Connection(*c) for c in connections], {}, stop_time=10.0,
                           step=h)
-    result = master.simulate(plan)
+    result = simulate(plan)
     assert result.status == "completed", result.message
     return result.step_time
 
@@ -337,12 +339,13 @@ def _host_spec(folder: Path, bicycle: Path, rider: Path) -> tuple[Path, list[flo
     """The C host's spec for the lane change (benchmarks/pair_host.c), and the master's last row."""
     from fmpy import extract as unzip
 
-    from cosim.engine import master
+    from cosim.engine.master import simulate
+    from cosim.engine.plan import Connection, prepare
     from cosim.engine.scenario import load_scenario
 
-    plan = master.prepare(load_scenario("lane-change"), {"bicycle": bicycle, "rider": rider},
-                          [master.Connection(*c) for c in PAIR_CONNECTIONS], {}, stop_time=10.0, step=0.01)
-    reference = master.simulate(plan)
+    plan = prepare(load_scenario("lane-change"), {"bicycle": bicycle, "rider": rider},
+                          [Connection(*c) for c in PAIR_CONNECTIONS], {}, stop_time=10.0, step=0.01)
+    reference = simulate(plan)
     lines, outputs = [], {}
     for i, (name, path) in enumerate((("bicycle", bicycle), ("rider", rider))):
         md = read_model_description(str(path))

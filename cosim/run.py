@@ -11,7 +11,9 @@ from pathlib import Path
 from typing import Any
 
 from cosim.engine.columns import units_of
-from cosim.engine.master import Connection, RunResult, prepare, simulate
+from cosim.engine.master import simulate
+from cosim.engine.plan import Connection, prepare
+from cosim.engine.result import RunResult
 from cosim.engine.scenario import load_scenario
 from cosim.pictures import plots
 from cosim.pictures.caption import Caption, caption

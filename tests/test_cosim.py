@@ -12,7 +12,9 @@ import numpy as np
 import pytest
 from conftest import run_cli as cli
 
-from cosim.engine.master import Connection, prepare, simulate
+from cosim.engine.master import simulate
+
+from cosim.engine.plan import Connection, prepare
 from cosim.engine.scenario import load_scenario, parse_scenario
 from cosim.system.ssp import read_ssp
 
@@ -277,14 +279,14 @@ def test_communication_points_are_the_decimal_start_plus_k_steps_rounded_once():
     import random
     from decimal import Decimal
 
-    from cosim.engine.master import _Clock
+    from cosim.engine.clock import Clock
 
     rng = random.Random(8)
     cases = [(0.0, 0.01, 1000), (0.3, 0.1, 50), (-2.5, 0.003, 3000), (1e15, 1.0, 20), (12.345678, 1e-4, 500)]
     cases += [(round(rng.uniform(-50.0, 50.0), rng.randint(0, 9)), round(rng.uniform(1e-4, 1.0), rng.randint(2, 12)),
                200) for _ in range(100)]
     for start, h, n in cases:
-        clock = _Clock(start, h)
+        clock = Clock(start, h)
         got = [clock.t(k) for k in range(n + 1)]
         d_start, d_h = Decimal(repr(start)), Decimal(repr(h))
         assert got == [float(d_start + k * d_h) for k in range(n + 1)], (start, h)

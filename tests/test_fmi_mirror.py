@@ -20,7 +20,9 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 import build_fmu  # noqa: E402
-from cosim.engine import master  # noqa: E402
+from cosim.engine.master import simulate  # noqa: E402
+from cosim.engine.plan import Connection, prepare  # noqa: E402
+from cosim.engine.result import RunResult  # noqa: E402
 from cosim.fmi.fmu import Exchange, Slave  # noqa: E402
 from cosim.engine.scenario import load_scenario  # noqa: E402
 
@@ -32,12 +34,12 @@ def mirror_off(monkeypatch):
     monkeypatch.setenv("BICYCLE_FMU_MIRROR", "off")
 
 
-def _lane_change(fmus: dict[str, Path], stop: float = 3.0) -> master.RunResult:
-    connections = [master.Connection("bicycle", n, "rider", n) for n in build_fmu.SENSED]
-    connections += [master.Connection("rider", n, "bicycle", n) for n in build_fmu.DRIVEN]
-    plan = master.prepare(load_scenario("lane-change"), {"bicycle": fmus["Bicycle"], "rider": fmus["Rider"]},
+def _lane_change(fmus: dict[str, Path], stop: float = 3.0) -> RunResult:
+    connections = [Connection("bicycle", n, "rider", n) for n in build_fmu.SENSED]
+    connections += [Connection("rider", n, "bicycle", n) for n in build_fmu.DRIVEN]
+    plan = prepare(load_scenario("lane-change"), {"bicycle": fmus["Bicycle"], "rider": fmus["Rider"]},
                           connections, {}, stop_time=stop, step=0.01)
-    return master.simulate(plan)
+    return simulate(plan)
 
 
 def test_a_co_simulation_is_the_same_bit_for_bit_with_and_without_the_mirror(fmus, monkeypatch):

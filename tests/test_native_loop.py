@@ -17,7 +17,8 @@ import pytest
 
 import cosim.engine.native as native
 from cosim.errors import FmuCallError
-from cosim.engine.master import Connection, prepare, simulate
+from cosim.engine.master import simulate
+from cosim.engine.plan import Connection, prepare
 from cosim.engine.scenario import Disturbance, list_scenarios, load_scenario
 from cosim.system.ssp import read_ssp
 

@@ -21,7 +21,9 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 import build_fmu  # noqa: E402
-from cosim.engine import master  # noqa: E402
+from cosim.engine.master import simulate  # noqa: E402
+from cosim.engine.plan import Connection, prepare  # noqa: E402
+from cosim.engine.result import RunResult  # noqa: E402
 from cosim.errors import FmuCallError  # noqa: E402
 from cosim.fmi.fmu import Exchange, Slave  # noqa: E402
 from cosim.engine.scenario import load_scenario  # noqa: E402
@@ -52,16 +54,16 @@ def _steps_into_python(slave_class: str) -> list[int]:
     return count
 
 
-def _lane_change(fmus: dict[str, Path], stop: float = 4.0, algorithm: str | None = None) -> master.RunResult:
-    connections = [master.Connection("bicycle", n, "rider", n) for n in SENSED]
-    connections += [master.Connection("rider", n, "bicycle", n) for n in DRIVEN]
+def _lane_change(fmus: dict[str, Path], stop: float = 4.0, algorithm: str | None = None) -> RunResult:
+    connections = [Connection("bicycle", n, "rider", n) for n in SENSED]
+    connections += [Connection("rider", n, "bicycle", n) for n in DRIVEN]
     scenario = load_scenario("lane-change")
     if algorithm is not None:
         import dataclasses
         scenario = dataclasses.replace(scenario, algorithm=algorithm)
-    plan = master.prepare(scenario, {"bicycle": fmus["Bicycle"], "rider": fmus["Rider"]}, connections, {},
+    plan = prepare(scenario, {"bicycle": fmus["Bicycle"], "rider": fmus["Rider"]}, connections, {},
                           stop_time=stop, step=0.01)
-    return master.simulate(plan)
+    return simulate(plan)
 
 
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])

@@ -18,7 +18,8 @@ import pytest
 from conftest import run_cli as cli
 
 from cosim.pictures import plots
-from cosim.engine.master import Connection, RunResult
+from cosim.engine.plan import Connection
+from cosim.engine.result import RunResult
 from cosim.pictures.roles import roles
 
 pytestmark = pytest.mark.integration

@@ -18,7 +18,8 @@ from pathlib import Path
 import pytest
 
 from cosim.errors import FmuCallError
-from cosim.engine.master import Connection, prepare, simulate
+from cosim.engine.master import simulate
+from cosim.engine.plan import Connection, prepare
 from cosim.fmi.pool import Pool
 from cosim.engine.scenario import list_scenarios, load_scenario
 from cosim.system.ssp import read_ssp

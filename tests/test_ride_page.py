@@ -33,7 +33,7 @@ from ride_page_data import decode, drawn_roll, figure, frame_traces, points, rea
 from bicycle import BenchmarkParameters
 from bicycle import kinematics as kin
 from cosim.pictures import ride_page
-from cosim.engine.master import RunResult
+from cosim.engine.result import RunResult
 from cosim.system.ssp import read_ssv
 
 pytestmark = pytest.mark.integration

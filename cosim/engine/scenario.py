@@ -32,7 +32,7 @@ absolute path of a file found that way, else the name.
 Problems are collected in one pass and reported together
 (:class:`~cosim.errors.ScenarioError`, one per line, each naming the file
 and the entry).  Checks against the FMUs (do the components and variables
-exist?) happen in :func:`cosim.engine.master.prepare`.
+exist?) happen in :func:`cosim.engine.plan.prepare`.
 """
 
 from __future__ import annotations

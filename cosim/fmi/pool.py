@@ -80,7 +80,7 @@ class Pool:
         return found
 
     def models(self, fmus: dict[str, Path]) -> dict[str, ModelDescription]:
-        """Component -> model description, for :func:`cosim.engine.master.prepare` (each read once)."""
+        """Component -> model description, for :func:`cosim.engine.plan.prepare` (each read once)."""
         return {name: self.unpacked(path, name).model for name, path in fmus.items()}
 
     def take(self, path: Path, instance_name: str) -> Slave:

@@ -143,7 +143,7 @@ def caption(scenario: Any, plan: Any, bindings: Mapping[str, Mapping[str, Any]],
     ----------
     scenario : cosim.engine.scenario.Scenario
         The scenario run.
-    plan : cosim.engine.master.Plan
+    plan : cosim.engine.plan.Plan
         Its plan: the values each component is set to, and the model descriptions.
     bindings : dict
         The system package's parameter values per component (the system's own values, with the

@@ -23,7 +23,7 @@ from .roles import roles as find_roles
 if TYPE_CHECKING:
     import matplotlib.pyplot as plt
 
-    from cosim.engine.master import RunResult
+    from cosim.engine.result import RunResult
 
 __all__ = ["Stopped", "animate", "plot_path", "plot_time_histories"]
 
@@ -367,7 +367,7 @@ _DRAW = {"time_histories": plot_time_histories, "top_view": plot_path}
 
 
 class _Recorded:
-    """What the pictures read of a :class:`~cosim.engine.master.RunResult` (the painter imports no master)."""
+    """What the pictures read of a :class:`~cosim.engine.result.RunResult` (the painter imports no master)."""
 
     def __init__(self, name: str, times: list[float], columns: list[str], values: np.ndarray, fell: bool,
                  fall_time: float | None) -> None:

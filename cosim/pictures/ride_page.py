@@ -39,7 +39,7 @@ from typing import Any
 
 import numpy as np
 
-from cosim.engine.master import RunResult
+from cosim.engine.result import RunResult
 from cosim.results.files import write_text_whole
 
 __all__ = ["FRAME_INTERVAL", "MAX_FRAMES", "MAX_POINTS", "PageHeader", "bicycle_parameter_names",

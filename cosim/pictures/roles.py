@@ -28,7 +28,7 @@ def roles(columns: Sequence[str], connections: Iterable[Any] = ()) -> dict[str, 
     ----------
     columns : sequence of str
         The recorded ``component.variable`` columns.
-    connections : iterable of cosim.engine.master.Connection
+    connections : iterable of cosim.engine.plan.Connection
         The run's connections (``source``, ``output``, ``target``, ``input``).
     """
     recorded = set(columns)

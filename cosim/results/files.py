@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING, Any, TextIO
 from cosim.errors import CosimError, ResultsError
 
 if TYPE_CHECKING:
-    from cosim.engine.master import RunResult
+    from cosim.engine.result import RunResult
 
 __all__ = ["CsvLines", "CsvStream", "LineFile", "check_folder", "csv_text", "file_name_problem", "hold",
            "summary", "write_csv", "write_summary", "write_text_whole", "write_whole"]

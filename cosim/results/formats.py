@@ -31,7 +31,7 @@ from cosim.errors import CosimError
 from .files import write_whole
 
 if TYPE_CHECKING:
-    from cosim.engine.master import RunResult
+    from cosim.engine.result import RunResult
 
 __all__ = ["FORMATS", "parse_formats", "write_mat", "write_parquet"]
 

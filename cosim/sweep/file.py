@@ -34,7 +34,7 @@ refused before anything runs: at 2-3 cases a second on two cores that is
 half a day already).  They are made one by one as the sweep submits them,
 at most ``IN_FLIGHT`` = 256 at a time.
 Each case is one co-simulation through the same master as ``run``
-(:func:`cosim.engine.master.prepare` and :func:`cosim.engine.master.simulate`): its row
+(:func:`cosim.engine.plan.prepare` and :func:`cosim.engine.master.simulate`): its row
 is the same whether it runs alone, in a local cluster or on any Dask
 cluster, bit for bit on one machine.  The cases go to the workers in
 chunks of consecutive cases (:func:`run_chunk`, one Dask task each, sized to
@@ -66,7 +66,9 @@ from typing import Any
 import numpy as np
 
 from cosim.engine.columns import units_of
-from cosim.engine.master import Connection, RunResult, prepare, simulate
+from cosim.engine.master import simulate
+from cosim.engine.plan import Connection, prepare
+from cosim.engine.result import RunResult
 from cosim.engine.scenario import Scenario, load_scenario
 from cosim.errors import CosimError, ScenarioError, shown
 from cosim.fmi.pool import Pool
@@ -377,7 +379,7 @@ def series_of(result: RunResult) -> dict[str, Any]:
 
 
 def series_result(series: dict[str, Any], name: str = "") -> RunResult:
-    """The :class:`~cosim.engine.master.RunResult` of a kept series (its times and rows; nothing else)."""
+    """The :class:`~cosim.engine.result.RunResult` of a kept series (its times and rows; nothing else)."""
     from cosim.engine.columns import column_info
 
     result = RunResult(name=name, algorithm="", step=0.0, times=series["times"].tolist(),

@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from cosim.engine.master import RunResult
+from cosim.engine.result import RunResult
 from cosim.results.files import write_text_whole
 
 from .file import Sweep
