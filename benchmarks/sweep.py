@@ -91,13 +91,14 @@ def parquet_figures(folder: Path, ssp: Path, n: int) -> None:
     import numpy as np
 
     from cosim.results.files import csv_text
-    from cosim.sweep.file import Case, _case, parse_sweep, series_result
+    from cosim.sweep.cases import run_case, series_result
+    from cosim.sweep.file import Case, parse_sweep
     from cosim.sweep.report import SeriesParts, write_table_parquet
 
     axis = {"from": 3.0, "to": 7.0, "num": n}
     sweep = parse_sweep({"scenario": "lane-change", "axes": {"bicycle.speed_start": axis}}, "big", "big")
     first = Case(0, {"bicycle.speed_start": 3.0})
-    row, _ = _case(sweep, first, ssp.read_bytes(), "parquet", keep_series=True)
+    row = run_case(sweep, first, ssp.read_bytes(), "parquet", keep_series=True)
     series = row.pop("series")
     assert csv_text(series_result(series))  # the real case's series
     rows = [{**row, "case": i, "bicycle.speed_start": float(3.0 + 4.0 * i / max(1, n - 1))} for i in range(n)]

@@ -640,7 +640,7 @@ def _sweep_results(sw: Any, folder: Path, path: Path, units: dict[str, str], sch
     import time
 
     from cosim.sweep import report as sweep_report
-    from cosim.sweep.file import SweepStats, run_cases
+    from cosim.sweep.cluster import SweepStats, run_cases
 
     n_cases = sw.count()
     table_path, series_folder = folder / f"{sw.name}.csv", folder / sw.name

@@ -228,7 +228,7 @@ def test_a_controller_of_ones_own_gets_its_torque_panel_in_the_runs_picture(fmus
 
 
 def test_sweep_metrics_find_the_controller_by_its_connections():
-    from cosim.sweep.file import case_metrics
+    from cosim.sweep.cases import case_metrics
 
     result, connections = one_ride("controller")
     metrics = case_metrics(result, connections)

@@ -42,10 +42,10 @@ def test_the_sweep_format_reference_names_every_key_metric_and_option():
     import argparse
 
     from cosim import cli
-    from cosim.sweep.file import _KEYS, METRICS
+    from cosim.sweep.file import KEYS, METRICS
 
     doc = (ROOT / "docs" / "sweeps.md").read_text(encoding="utf-8")
-    for key in _KEYS:
+    for key in KEYS:
         assert f"`{key}`" in doc or f"`[{key}]`" in doc, key
     for metric in METRICS:
         assert f"| `{metric}` |" in doc, metric

@@ -25,7 +25,9 @@ from conftest import in_a_small_filesystem
 
 from cosim.errors import ScenarioError
 from cosim.results.files import csv_text
-from cosim.sweep.file import METRICS, case_metrics, load_sweep, parse_sweep, run_cases, series_result
+from cosim.sweep.cases import case_metrics, series_result
+from cosim.sweep.cluster import run_cases
+from cosim.sweep.file import METRICS, load_sweep, parse_sweep
 
 pytestmark = pytest.mark.integration
 
@@ -257,7 +259,7 @@ def expected_cell(value) -> str:
 def test_a_killed_sweep_leaves_a_table_of_its_finished_cases(system, tmp_path, monkeypatch):
     import tempfile
 
-    from cosim.sweep.file import run_case
+    from cosim.sweep.cases import run_case
 
     monkeypatch.setenv("TMPDIR", str(tmp_path))
     monkeypatch.setattr(tempfile, "tempdir", None)  # the reference cases below extract into tmp_path
@@ -525,7 +527,7 @@ def test_a_worker_killed_mid_sweep_loses_no_row_and_gives_none_twice(system, tmp
             workers[0].kill()
             killed.append(workers[0].pid)
 
-    from cosim.sweep.file import SweepStats
+    from cosim.sweep.cluster import SweepStats
 
     stats = SweepStats()
     rows = run_cases(sweep, Path(system), workers=2, on_row=on_row, stats=stats)

@@ -51,7 +51,7 @@ table.cases tr:target{background:#fff3b0}
 
 def series_result(row: dict[str, Any], series: dict[str, Any], name: str, step: float,
                   algorithm: str) -> RunResult:
-    """A case's time series (as the sweep keeps them, :func:`cosim.sweep.file.series_of`) and how it ended."""
+    """A case's time series (as the sweep keeps them, :func:`.cases.series_of`) and how it ended."""
     columns = list(series["columns"])
     times = [float(t) for t in series["times"]]
     rows = series["values"].reshape(len(times), len(columns)).tolist()

@@ -159,7 +159,7 @@ class SeriesParts:
     """A sweep's series, written as Parquet parts of at least ``batch`` cases each, whole.
 
     ``add(row)`` takes a finished case's row with its ``series``
-    (:func:`cosim.sweep.file.series_of`) and returns the rows whose series are
+    (:func:`cosim.sweep.cases.series_of`) and returns the rows whose series are
     written, to be put in the table after their part is: so every row in the
     table has its series on disk (``--resume`` checks, :meth:`cases_in`).
     """
@@ -188,7 +188,7 @@ class SeriesParts:
         if not rows:
             return []
         names = ["case", "time", *rows[0]["series"]["columns"]]
-        declared = rows[0]["series"].get("types") or ()  # the columns' FMI types (cosim.sweep.file.series_of)
+        declared = rows[0]["series"].get("types") or ()  # the columns' FMI types (cases.series_of)
         parts = []
         for row in rows:
             series = row.pop("series")
