@@ -225,7 +225,7 @@ def _note(line: str) -> None:
 
 
 def _sweep(args: dict[str, Any]) -> int:
-    from .run import run_sweep
+    from cosim.sweep.run import run_sweep
 
     quiet = args.pop("quiet", False)
     with _Interrupts() as interrupts:

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import contextlib
-import math
-import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -19,15 +17,20 @@ from cosim.pictures import plots
 from cosim.pictures.caption import Caption, caption
 from cosim.pictures.roles import roles
 from cosim.results import files as results
+from cosim.system.dist import system_path
+from cosim.system.parameters import (
+    BUNDLED_PARAMETERS,
+    bundled_parameter_sets,
+    parse_parameters,
+    parse_set,
+    set_text,
+)
+from cosim.system.ssp import read_ssp
 
 from .errors import CosimError, ResultsError
 from .workdir import run_folder
 
-__all__ = ["BUNDLED_PARAMETERS", "Outputs", "SweepOutputs", "bundled_parameter_sets", "parse_parameters",
-           "parse_set", "run_scenario", "run_sweep"]
-
-BUNDLED_PARAMETERS = Path(__file__).parent / "parameters"  # the measured bicycles as .ssv files
-
+__all__ = ["Outputs", "run_scenario"]
 
 @dataclass(frozen=True)
 class Outputs:
@@ -40,91 +43,6 @@ class Outputs:
     animation: Path | None
     page: Path | None = None  # the run's page (--html)
     files: tuple[Path, ...] = ()  # the time histories in every --format asked for (the CSV first)
-
-
-def _value(text: str) -> Any:
-    lowered = text.strip().lower()
-    if lowered in ("true", "false"):
-        return lowered == "true"
-    try:
-        return int(text)
-    except ValueError:
-        pass
-    try:
-        value = float(text)
-    except ValueError:
-        return text
-    if not math.isfinite(value):
-        msg = f"--set value {text!r} is not finite"
-        raise CosimError(msg)
-    return value
-
-
-def parse_set(items: Sequence[str] | None) -> dict[str, dict[str, Any]]:
-    """``["rider.maneuver=1", ...]`` -> ``{"rider": {"maneuver": 1}}``."""
-    out: dict[str, dict[str, Any]] = {}
-    for item in items or ():
-        name, sep, value = item.partition("=")
-        component, dot, variable = name.strip().partition(".")
-        if not sep or not dot or not component or not variable or not value.strip():
-            msg = f"--set {item!r}: expected COMPONENT.PARAMETER=VALUE, e.g. bicycle.speed_start=3"
-            raise CosimError(msg)
-        out.setdefault(component, {})[variable] = _value(value)
-    return out
-
-
-def bundled_parameter_sets() -> list[str]:
-    """Names of the bundled parameter files (``cosim/parameters/<name>.ssv``)."""
-    return sorted(p.stem for p in BUNDLED_PARAMETERS.glob("*.ssv"))
-
-
-def parse_parameters(items: Sequence[str] | None) -> list[tuple[str, dict[str, dict[str, Any]]]]:
-    """``["browser", "bicycle=my.ssv"]`` -> ``[(label, {component: {name: value}}), ...]``.
-
-    Each item is ``[COMPONENT=]FILE``: an ``.ssv`` file, or the name of a
-    bundled one (``browser``).  Without a component the file goes to every
-    component that declares all its parameters (a bicycle set: the bicycle and
-    the rider's model of it).
-    """
-    from cosim.system.ssp import read_ssv
-
-    out = []
-    for item in items or ():
-        component, sep, source = item.partition("=")
-        if not sep:
-            component, source = "*", item
-        component, source = component.strip(), source.strip()
-        if not component or not source:
-            msg = (f"--parameters {item!r}: expected [COMPONENT=]FILE, e.g. browser or "
-                   "bicycle=browser.ssv")
-            raise CosimError(msg)
-        path = Path(source)
-        if not path.is_file():
-            bundled = BUNDLED_PARAMETERS / f"{path.stem.lower()}.ssv"
-            if path.parent != Path() or not bundled.is_file():
-                msg = (f"--parameters {item!r}: no file {source!r}, and no bundled set of that name "
-                       f"(bundled: {', '.join(bundled_parameter_sets())})")
-                raise CosimError(msg)
-            path = bundled
-        out.append((str(source), {component: read_ssv(path)}))
-    return out
-
-
-def _system_path(name: str, ssp: str | Path | None, dist: str | Path | None) -> Path:
-    """The system package: ``ssp`` if given, else ``name`` as :func:`cosim.system.dist.find_system` finds."""
-    from cosim.system.dist import find_system
-
-    path = Path(ssp) if ssp else find_system(dist, name)
-    if not path.is_file():
-        msg = f"system {path} not found"
-        raise CosimError(msg)
-    return path
-
-
-def _system(name: str, ssp: str | Path | None, dist: str | Path | None, unzip_dir: Path | None = None) -> Any:
-    from cosim.system.ssp import read_ssp
-
-    return read_ssp(_system_path(name, ssp, dist), unzip_dir)
 
 
 def run_scenario(scenario: str, *, stop_time: float | None = None, step: float | None = None,
@@ -224,8 +142,8 @@ def run_scenario(scenario: str, *, stop_time: float | None = None, step: float |
     formats = parse_formats(format)
     folder = results.check_folder(out)
     sc = load_scenario(scenario)
-    _check_names(folder, sc.name, [".csv", ".json", "_time.png", "_path.png", ".gif", ".html", ".parquet",
-                                   ".mat"])
+    results.check_names(folder, sc.name, [".csv", ".json", "_time.png", "_path.png", ".gif", ".html",
+                                          ".parquet", ".mat"])
     files_given = parse_parameters(parameters)
     overrides = parse_set(set)
     table = None
@@ -243,7 +161,7 @@ def run_scenario(scenario: str, *, stop_time: float | None = None, step: float |
         if painter is not None:
             held.enter_context(contextlib.closing(painter))
         with run_folder() as work:
-            system = _system(sc.system, ssp, dist, work / "system")
+            system = read_ssp(system_path(sc.system, ssp, dist), work / "system")
             plan = prepare(sc, system.fmus, [Connection(*c) for c in system.connections],
                            system.parameters, stop_time=stop_time, step=step, algorithm=algorithm,
                            overrides=overrides, without=tuple(without or ()), parameter_files=files_given,
@@ -330,14 +248,6 @@ def _fmi_log() -> Callable[[str], None]:
     return log
 
 
-def _check_names(folder: Path, name: str, suffixes: list[str]) -> None:
-    """Refuse a name whose results' file names the folder cannot hold, before anything runs."""
-    problem = results.file_name_problem(folder, [name + suffix for suffix in suffixes])
-    if problem:
-        msg = f"{name[:40]}...: the name makes results' file names too long ({problem}); rename the file"
-        raise CosimError(msg)
-
-
 def _tell_warnings(result: RunResult, notes: Callable[[str], None] | None) -> None:
     """Each warning the run's FMUs logged, once, as one line ``warning: component: text`` to ``notes``.
 
@@ -410,11 +320,6 @@ def _pictures(result: RunResult, folder: Path, sc: Any, *, plot: bool, animate: 
     return drawn
 
 
-def _shown_value(value: Any) -> str:
-    return ("true" if value else "false") if isinstance(value, bool) else repr(value) if isinstance(
-        value, float) else str(value)
-
-
 def _page_setup(sc: Any, plan: Any, files_given: list[tuple[str, dict[str, dict[str, Any]]]],
                 overrides: dict[str, dict[str, Any]], without: Sequence[str] | None) -> tuple[Any, Any]:
     """The run page's bicycle (its parameters as the run sets them; None without a bicycle) and header.
@@ -433,10 +338,10 @@ def _page_setup(sc: Any, plan: Any, files_given: list[tuple[str, dict[str, dict[
             label = f"the bicycle's parameters cannot be read ({err}): the bicycle is not drawn"
         else:
             label = _parameter_set_label(values, [name for name, _ in files_given])
-    listed = [f"{component}.{name} = {_shown_value(value)} (scenario {sc.where})"
+    listed = [f"{component}.{name} = {set_text(value)} (scenario {sc.where})"
               for component, table in sc.parameters.items() for name, value in table.items()]
     listed += [f"--parameters {name} ({', '.join(sorted(table))})" for name, table in files_given]
-    listed += [f"{component}.{name} = {_shown_value(value)} (--set)"
+    listed += [f"{component}.{name} = {set_text(value)} (--set)"
                for component, table in overrides.items() for name, value in table.items()]
     options = [f"from t = {plan.start_time:g} to {plan.stop_time:g} s"]
     options += [f"without {name}" for name in sorted(set(sc.without) | set(without or ()))]
@@ -461,295 +366,3 @@ def _parameter_set_label(values: dict[str, Any], files: list[str]) -> str:
             if all(n in table and float(table[n]) == float(values[n]) for n in names)]
     given = f"--parameters {', '.join(files)}" if files else "the system's bindings"
     return f"{given}: {' = '.join(same) if same else 'none of the known sets'}"
-
-
-def _sweep_after(err: ResultsError, sw: Any, rows: list[dict[str, Any]], table: Path, summary: Path,
-                 text: str) -> None:
-    """After a sweep's results could not be written: the table in case order and the summary, if they fit."""
-    from cosim.sweep import report as sweep_report
-
-    try:
-        sweep_report.write_table(sw, rows, table)
-    except ResultsError:
-        err.also(f"{table.name} keeps its {len(rows)} rows in the order the cases finished")
-    else:
-        err.also(f"{table.name} holds the {len(rows)} cases finished")
-    try:
-        results.write_text_whole(summary, text)
-    except ResultsError as failed:
-        err.also(str(failed))
-
-
-@dataclass(frozen=True)
-class SweepOutputs:
-    """Files a sweep wrote."""
-
-    table: Path
-    summary: Path
-    picture: Path | None
-    series: list[Path]
-    page: Path | None = None  # the sweep's page (--html)
-    parquet: Path | None = None
-
-
-def _checked_units(sw: Any, path: Path) -> dict[str, str]:
-    """The system's units (``component.variable`` -> unit, from its FMUs' model descriptions, read once).
-
-    Values set in every case (``[set]``, ``--set``) that no case could take are refused here, before
-    any case runs.
-    """
-    from cosim.fmi.fmu import read_model
-    from cosim.sweep.file import Case
-
-    from .errors import ScenarioError
-
-    with run_folder() as work:
-        system = _system("", path, None, work / "system")
-        models = {name: read_model(Path(fmu), name) for name, fmu in system.fmus.items()}
-        if sw.fixed:
-            try:
-                prepare(sw.scenario, system.fmus, [Connection(*c) for c in system.connections],
-                        system.parameters, stop_time=sw.stop_time, step=sw.step,
-                        overrides=Case(0, dict(sw.fixed)).overrides(), without=sw.without, models=models)
-            except ScenarioError as err:
-                lines = [f"{sw.name}, a value for every case: {line}" for line in str(err).splitlines()
-                         if line.startswith("--set ")]
-                if lines:
-                    raise ScenarioError("\n".join(lines)) from None
-    return units_of(models)
-
-
-def _resumed(sw: Any, table: Path, series: Path, keep_series: bool) -> dict[int, dict[str, Any]]:
-    """The rows an earlier run of the sweep left in ``table`` (``--resume``), the table cut back to them.
-
-    With ``keep_series`` a row counts only if its case's series is in a complete part (every case of
-    the part has its row); parts that are not are removed, and the cases of both run again.
-    """
-    from cosim.sweep import report as sweep_report
-
-    done = sweep_report.read_table_rows(sw, table)
-    if keep_series:
-        parts = sweep_report.SeriesParts.cases_in(series)
-        kept: set[int] = set()
-        for part, cases in parts.items():
-            if cases and cases <= set(done):
-                kept |= cases
-            else:
-                part.unlink()
-        done = {i: row for i, row in done.items() if i in kept}
-    sweep_report.write_table(sw, [done[i] for i in sorted(done)], table)  # only these rows, in case order
-    return done
-
-
-def _with_set(sw: Any, items: Sequence[str] | None) -> Any:
-    """The sweep with ``--set`` values in every case (its ``fixed``); one line per value it varies."""
-    import dataclasses
-
-    values = {f"{c}.{v}": value for c, table in parse_set(items).items() for v, value in table.items()}
-    varied = set(sw.axes) | set(sw.ties)
-    problems = [f"--set {key}: the sweep varies it (an axis or a tie of {sw.name}); set it there"
-                for key in values if key in varied]
-    if problems:
-        raise CosimError("\n".join(problems))
-    return dataclasses.replace(sw, fixed={**sw.fixed, **values}) if values else sw
-
-
-def run_sweep(sweep: str, *, out: str | Path = "results", scheduler: str | None = None,
-              workers: int | None = None, keep_series: bool = False, ssp: str | Path | None = None,
-              dist: str | Path | None = None, html: bool = False,
-              progress: Callable[[int, int], None] | None = None,
-              stop: Callable[[], str | None] | None = None, resume: bool = False,
-              set: Sequence[str] | None = None,  # noqa: A002 - the option's name
-              ) -> tuple[list[dict[str, Any]], SweepOutputs]:
-    """Run a sweep (:mod:`cosim.sweep`) on Dask and write its table, summary and picture.
-
-    Parameters
-    ----------
-    sweep : str
-        A bundled sweep's name (``self-stability``) or a sweep file.
-    out : path
-        Folder for ``<sweep>.csv``, ``<sweep>.parquet``, ``<sweep>.json``,
-        ``<sweep>.png`` (and ``<sweep>/series-<n>.parquet`` with
-        ``keep_series``).
-    scheduler : str, optional
-        Address of a Dask scheduler; None: a local cluster.
-    workers : int, optional
-        Workers of the local cluster (None: one per core).
-    keep_series : bool
-        Also write each case's time series (Parquet, in parts of 64 cases).
-    ssp, dist : path, optional
-        The system package, as for :func:`run_scenario`.
-    html : bool
-        Also write ``<sweep>.html`` (:mod:`cosim.sweep.page`): the map, and each case's command and
-        key metrics; with ``keep_series`` each case's own page too, ``<sweep>/case-<n>.html``.
-    progress : callable, optional
-        Called with (cases done, cases to run).
-    stop : callable, optional
-        Asked after each chunk of cases and while waiting for one; a reason
-        ends the sweep with the finished rows (exit 130/143/129 on the
-        command line).
-    resume : bool
-        Continue the sweep whose table is in ``out`` (an interrupted or
-        killed run of the same sweep file): its rows are kept and only the
-        cases without one run; the table at the end is the one an
-        uninterrupted run writes (``wall_time`` aside).  A table that is not
-        this sweep's, or none, is one line (exit 2).
-    set : list of str, optional
-        ``COMPONENT.VARIABLE=VALUE`` values for every case (``--set``), over the sweep file's
-        ``[set]``; a value the sweep varies (an axis or a tie) is refused.
-
-    The table is written as the cases finish (each row whole, in the order
-    they finish: a killed sweep leaves every finished case's row; with
-    ``keep_series`` a row follows its series' part), and put in case order
-    when the sweep ends; the summary, the Parquet table and the picture are
-    written whole.  The results folder is held as for :func:`run_scenario`.
-    A row or file that cannot be written (a full disk) ends the sweep with
-    :class:`~cosim.errors.ResultsError` (exit 1), saying what the table
-    holds and whether the summary was written.
-    """
-    import time
-
-    from cosim.sweep.file import load_sweep
-
-    folder = results.check_folder(out)
-    sw = _with_set(load_sweep(sweep), set)
-    last = max(sw.count() - 1, 0)
-    _check_names(folder, sw.name, [".csv", ".json", ".png", ".parquet", ".html", f"/series-{last}.parquet",
-                                   f"/case-{last}.html"])
-    if workers is not None and workers < 1:
-        msg = f"--workers {workers}: must be at least 1"
-        raise CosimError(msg)
-    path = _system_path(sw.scenario.system, ssp, dist)
-    units = _checked_units(sw, path)
-    started = time.perf_counter()
-    closing: list[Any] = []  # the thread closing the cluster while the results are written
-    try:
-        return _sweep_results(sw, folder, path, units, scheduler, workers, keep_series, progress, stop,
-                              resume, html, started, closing)
-    finally:
-        for thread in closing:
-            thread.join()
-
-
-def _sweep_results(sw: Any, folder: Path, path: Path, units: dict[str, str], scheduler: str | None,
-                   workers: int | None, keep_series: bool, progress: Callable[[int, int], None] | None,
-                   stop: Callable[[], str | None] | None, resume: bool, html: bool, started: float,
-                   closing: list[Any]) -> tuple[list[dict[str, Any]], SweepOutputs]:
-    """:func:`run_sweep` from the running of its cases on (the cluster closed by a thread in ``closing``)."""
-    import json
-    import time
-
-    from cosim.sweep import report as sweep_report
-    from cosim.sweep.cluster import SweepStats, run_cases
-
-    n_cases = sw.count()
-    table_path, series_folder = folder / f"{sw.name}.csv", folder / sw.name
-    stats = SweepStats()
-    case_page = _case_pages(sw, path, series_folder) if html and keep_series else None
-    rows: list[dict[str, Any]] = []
-    with results.hold(folder):
-        earlier = _resumed(sw, table_path, series_folder, keep_series) if resume else {}
-        parts = sweep_report.SeriesParts(series_folder, units) if keep_series else None
-        written: list[dict[str, Any]] = list(earlier.values())  # the rows in the table
-
-        def finished(row: dict[str, Any]) -> None:  # each row at once (with its series, after their part)
-            if case_page is not None and "series" in row:
-                case_page(row)
-            for ready in parts.add(row) if parts is not None else [row]:
-                table.row(ready)
-                written.append(ready)
-
-        table = sweep_report.TableStream(sw, table_path, append=resume)
-        failure: ResultsError | None = None
-        try:
-            try:
-                run_cases(sw, path, scheduler=scheduler, workers=workers, keep_series=keep_series,
-                          progress=progress, stop=stop, on_row=finished, skip=earlier, stats=stats,
-                          closing=closing)
-            finally:
-                if parts is not None:  # the series of the cases finished: their part, then their rows
-                    for ready in parts.flush():
-                        table.row(ready)
-                        written.append(ready)
-        except ResultsError as err:  # a full disk: the table holds the rows written
-            failure = err
-        finally:
-            table.close()
-        rows = sorted(written, key=lambda row: row["case"])
-        wall = time.perf_counter() - started
-        statuses: dict[str, int] = {}
-        for row in rows:
-            statuses[row["status"]] = statuses.get(row["status"], 0) + 1
-        status = "error" if failure else "interrupted" if len(rows) < n_cases else "completed"
-        ran = len(rows) - len(earlier)
-        facts = {
-            "sweep": sw.name, "description": sw.description, "scenario": sw.scenario_ref,
-            "status": status, "message": str(failure) if failure else "",
-            "cases": n_cases, "finished": len(rows), "resumed": len(earlier), "statuses": statuses,
-            "fell": sum(bool(r.get("fell")) for r in rows), "wall_time": wall,
-            "cases_per_second": ran / wall if wall > 0 else None,
-            "scheduler": scheduler or f"local cluster, {workers or os.cpu_count()} workers",
-            "measured": stats.summary(),
-        }
-        text = json.dumps(facts, indent=2) + "\n"
-        summary = folder / f"{sw.name}.json"
-        if failure is not None:
-            _sweep_after(failure, sw, rows, table.path, summary, text)
-            raise failure
-        sweep_report.write_table(sw, rows, table.path)  # in case order
-        parquet = sweep_report.write_table_parquet(sw, rows, folder / f"{sw.name}.parquet", units)
-        results.write_text_whole(summary, text)
-        picture = sweep_report.plot_sweep(sw, rows, folder / f"{sw.name}.png", units)
-        page = None
-        if html:
-            from cosim.sweep import page as sweep_page
-
-            pages = {int(p.stem[5:]): f"{sw.name}/{p.name}" for p in series_folder.glob("case-*.html")}
-            series = {case: f"{sw.name}/{part.name}"
-                      for part, cases in sweep_report.SeriesParts.cases_in(series_folder).items()
-                      for case in cases} if keep_series else {}
-            page = sweep_page.write_page(sw, rows, folder / f"{sw.name}.html", facts, pages=pages,
-                                         series=series)
-    return rows, SweepOutputs(table=table.path, summary=summary, picture=picture,
-                              series=list(parts.files) if parts is not None else [], page=page,
-                              parquet=parquet)
-
-
-def _case_pages(sw: Any, ssp: Path, folder: Path) -> Callable[[dict[str, Any]], str]:
-    """What writes a sweep case's own page from its row and series (``<folder>/case-<n>.html``).
-
-    The bicycle's parameters are the system's and the scenario's, read once here, with the case's
-    values over them; the pages share one ``plotly.min.js`` in ``folder``.
-    """
-    from plotly.offline import get_plotlyjs
-
-    from cosim.pictures import ride_page
-    from cosim.sweep import page as sweep_page
-    from cosim.system.ssp import read_ssp
-
-    with run_folder() as work:
-        system = read_ssp(ssp, work / "system")
-        plan = prepare(sw.scenario, system.fmus, [Connection(*c) for c in system.connections],
-                       system.parameters, stop_time=sw.stop_time, step=sw.step, without=sw.without)
-        base = (ride_page.parameter_values(plan.fmus["bicycle"], plan.parameters.get("bicycle", {}))
-                if "bicycle" in plan.fmus else None)
-    folder.mkdir(parents=True, exist_ok=True)
-    results.write_text_whole(folder / "plotly.min.js", get_plotlyjs())
-
-    def write(row: dict[str, Any]) -> str:
-        case = row["case"]
-        values = {k.split(".", 1)[1]: v for k, v in row.items()
-                  if isinstance(k, str) and k.startswith("bicycle.")}
-        params = ride_page.bicycle_parameters(base | values) if base is not None else None
-        result = sweep_page.series_result(row, row["series"], f"{sw.name} case {case}", plan.step,
-                                          plan.algorithm)
-        overrides = [f"{k} = {_shown_value(row[k])} (the case)" for k in [*sw.axes, *sw.ties] if k in row]
-        header = ride_page.PageHeader(scenario=f"{sw.name}, case {case}", description=sw.description,
-                                      parameter_set="the system's bindings, the scenario's and the case's "
-                                      "values", overrides=overrides,
-                                      options=[f"alone: {row.get('command', '')}"])
-        ride_page.write_page(result, folder / f"case-{case}.html", params, header,
-                             max_frames=sweep_page.CASE_FRAMES, plotlyjs="plotly.min.js")
-        return f"{folder.name}/case-{case}.html"
-
-    return write

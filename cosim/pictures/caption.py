@@ -149,7 +149,8 @@ def caption(scenario: Any, plan: Any, bindings: Mapping[str, Mapping[str, Any]],
         The system package's parameter values per component (the system's own values, with the
         FMUs' start values under them).
     files : sequence of (label, table)
-        The parameter files given (``--parameters``), as :func:`cosim.run.parse_parameters` reads them.
+        The parameter files given (``--parameters``), as
+        :func:`cosim.system.parameters.parse_parameters` reads them.
     overrides : dict, optional
         The ``--set`` values, ``{component: {name: value}}``.
     """

@@ -32,7 +32,8 @@ from cosim.errors import CosimError, ResultsError
 if TYPE_CHECKING:
     from cosim.engine.result import RunResult
 
-__all__ = ["CsvLines", "CsvStream", "LineFile", "check_folder", "csv_text", "file_name_problem", "hold",
+__all__ = ["CsvLines", "CsvStream", "LineFile", "check_folder", "check_names", "csv_text", "file_name_problem",
+           "hold",
            "summary", "write_csv", "write_summary", "write_text_whole", "write_whole"]
 
 
@@ -103,6 +104,14 @@ def file_name_problem(folder: Path, names: list[str]) -> str | None:
         if len(os.fsencode(str(folder.absolute() / name))) >= 4096:
             return f"{folder / name[:40]}... would be a path longer than the 4096 bytes a path may have"
     return None
+
+
+def check_names(folder: Path, name: str, suffixes: list[str]) -> None:
+    """Refuse a name whose results' file names the folder cannot hold, before anything runs."""
+    problem = file_name_problem(folder, [name + suffix for suffix in suffixes])
+    if problem:
+        msg = f"{name[:40]}...: the name makes results' file names too long ({problem}); rename the file"
+        raise CosimError(msg)
 
 
 class LineFile:

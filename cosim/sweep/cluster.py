@@ -32,7 +32,7 @@ from cosim.workdir import new_folder, remove_stale
 from .cases import run_chunk
 from .file import METRICS, Case, Sweep
 
-__all__ = ["CHUNK_SECONDS", "IN_FLIGHT", "SweepStats", "connect", "run_cases"]
+__all__ = ["CHUNK_SECONDS", "IN_FLIGHT", "Closing", "SweepStats", "connect", "run_cases"]
 
 IN_FLIGHT = 256  # cases submitted and not yet finished, at most
 
@@ -151,12 +151,33 @@ def connect(scheduler: str, timeout: float = 10.0) -> Any:
         raise CosimError(msg) from None
 
 
+class Closing:
+    """The closing of a sweep's Dask client and local cluster, in a thread of its own.
+
+    The workers take a while to end: :func:`run_cases`, given a ``Closing``, starts the closing here and
+    returns; the caller writes its results meanwhile, then waits for the closing (:meth:`wait`).
+    """
+
+    def __init__(self) -> None:
+        self._thread: threading.Thread | None = None
+
+    def start(self, close: Callable[[], None]) -> None:
+        """Run ``close`` in a thread of its own."""
+        self._thread = threading.Thread(target=close, name="closing the Dask cluster")
+        self._thread.start()
+
+    def wait(self) -> None:
+        """Return once the closing started, if any, is over."""
+        if self._thread is not None:
+            self._thread.join()
+
+
 def run_cases(sweep: Sweep, ssp_path: Path, *, scheduler: str | None = None, workers: int | None = None,
               keep_series: bool = False, progress: Callable[[int, int], None] | None = None,
               stop: Callable[[], str | None] | None = None,
               on_row: Callable[[dict[str, Any]], None] | None = None,
               skip: Container[int] = (), stats: SweepStats | None = None,
-              closing: list[threading.Thread] | None = None) -> list[dict[str, Any]]:
+              closing: Closing | None = None) -> list[dict[str, Any]]:
     """Run every case on Dask, in chunks; the rows in case order (finished ones only, if stopped).
 
     The cases are made as the sweep goes and submitted in chunks of
@@ -196,10 +217,10 @@ def run_cases(sweep: Sweep, ssp_path: Path, *, scheduler: str | None = None, wor
         Cases not to run (``--resume``: those whose rows the table holds).
     stats : SweepStats, optional
         Filled with what the sweep measured of itself.
-    closing : list, optional
-        Where given, the client and the local cluster are closed by a thread appended to it (the
-        workers take a while to end; the caller writes its results meanwhile and joins the thread);
-        else before this returns.
+    closing : Closing, optional
+        Where given, the client and the local cluster are closed in its thread (the workers take a
+        while to end; the caller writes its results meanwhile and waits for it); else before this
+        returns.
     """
     total = sweep.count()
     stats = stats if stats is not None else SweepStats()
@@ -310,7 +331,5 @@ def run_cases(sweep: Sweep, ssp_path: Path, *, scheduler: str | None = None, wor
         if closing is None:
             close()
         else:  # the caller writes its results while the workers end, and waits for this before it returns
-            closer = threading.Thread(target=close, name="closing the Dask cluster")
-            closer.start()
-            closing.append(closer)
+            closing.start(close)
     return [rows[i] for i in sorted(rows)]

@@ -35,7 +35,8 @@ from types import ModuleType
 
 from cosim.errors import CosimError
 
-__all__ = ["DIST", "build_dist", "cache_folder", "cache_root", "find_fmu", "find_system", "version"]
+__all__ = ["DIST", "build_dist", "cache_folder", "cache_root", "find_fmu", "find_system", "system_path",
+           "version"]
 
 DIST = Path("dist")  # the folder ./dist looked in second, and what build_dist writes by default
 _DISTRIBUTION = "bicycle-fmu"
@@ -130,6 +131,15 @@ def find_system(dist: str | Path | None, name: str) -> Path:
         build did not write ``name`` (a scenario naming another system).
     """
     return _find(dist, name, "system")
+
+
+def system_path(name: str, ssp: str | Path | None = None, dist: str | Path | None = None) -> Path:
+    """The system package a run uses: ``ssp`` if given, else ``name`` as :func:`find_system` finds it."""
+    path = Path(ssp) if ssp else find_system(dist, name)
+    if not path.is_file():
+        msg = f"system {path} not found"
+        raise CosimError(msg)
+    return path
 
 
 def find_fmu(name: str = "Bicycle.fmu", dist: str | Path | None = None) -> Path:
