@@ -178,7 +178,7 @@ def exchange_steps(path: Path, inputs: list[str], starts: dict[str, float], valu
     """
     from cosim.fmi.fmu import Exchange, Slave
 
-    with Slave(path, path.stem) as slave:
+    with Slave.from_fmu(path, path.stem) as slave:
         slave.setup(0.0, stop_time=1e9)
         if starts:
             slave.set(starts)

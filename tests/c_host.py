@@ -44,7 +44,7 @@ def fmpy_rows(fmu: Path, name: str):  # noqa: ANN201 - numpy array
     from cosim.fmi.fmu import Slave
 
     outputs, starts = CASES[name]
-    with Slave(fmu, name.lower()) as s:
+    with Slave.from_fmu(fmu, name.lower()) as s:
         s.setup(0.0)
         s.set(starts)
         s.exit_initialization()

@@ -46,7 +46,7 @@ def md(fmu):
 
 
 def start(fmu: Path, name: str = "bicycle", setup_tolerance: float | None = None, **values) -> Slave:
-    s = Slave(fmu, name)
+    s = Slave.from_fmu(fmu, name)
     s.setup(0.0, setup_tolerance)
     if values:
         s.set(values)
@@ -354,7 +354,7 @@ def test_serialized_state_is_plain_json(fmu):
                                              ("tolerance", 5e-324)])
 def test_invalid_parameters_fail_initialization_naming_them(fmu, name, value):
     """fmi2Error naming the variable; the instance stays in Initialization Mode, fixable."""
-    s = Slave(fmu, "bicycle")
+    s = Slave.from_fmu(fmu, "bicycle")
     try:
         s.setup(0.0)
         s.set({name: value})
@@ -437,17 +437,16 @@ def test_instances_are_independent(fmu):
 
 
 MEMORY_PROBE = """
-import gc, os, sys
+import gc, os, sys, tempfile
 from pathlib import Path
-from fmpy import extract
-from cosim.fmi.fmu import Slave
+from cosim.fmi.fmu import Slave, unpack
 fmu = Path(sys.argv[1])
-folder = Path(extract(str(fmu)))
+unpacked = unpack(fmu, Path(tempfile.mkdtemp()), "bicycle")
 def rss():
     with open("/proc/self/statm") as f:
         return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 1e6
 def cycle():
-    s = Slave(fmu, "bicycle", unzip_dir=folder)
+    s = Slave(unpacked, "bicycle")
     s.setup(0.0)
     s.set({"roll_start": 0.1})
     s.exit_initialization()
@@ -605,7 +604,7 @@ def test_native_and_python_fmus_agree_and_exchange_states(fmu, monkeypatch):
 
 def test_the_fmu_runs_the_native_kernel_by_default(fmu, monkeypatch):
     monkeypatch.delenv("BICYCLE_BACKEND", raising=False)
-    s = Slave(fmu, "bicycle")
+    s = Slave.from_fmu(fmu, "bicycle")
     try:
         s.setup(0.0)
         s.exit_initialization()
@@ -613,7 +612,7 @@ def test_the_fmu_runs_the_native_kernel_by_default(fmu, monkeypatch):
     finally:
         s.free()
     monkeypatch.setenv("BICYCLE_BACKEND", "python")
-    s = Slave(fmu, "bicycle")
+    s = Slave.from_fmu(fmu, "bicycle")
     try:
         s.setup(0.0)
         s.exit_initialization()

@@ -696,7 +696,7 @@ def test_a_slave_that_cannot_be_instantiated_leaves_no_extracted_copy(workdir, t
     monkeypatch.setenv("TMPDIR", str(scratch))
     monkeypatch.setattr(tempfile, "tempdir", None)
     with pytest.raises(FmuCallError, match="bicycle: fmi2Instantiate failed"):
-        Slave(tmp_path / "Bicycle.fmu", "bicycle")  # extracts into a folder of its own
+        Slave.from_fmu(tmp_path / "Bicycle.fmu", "bicycle")  # extracts into a folder of its own
     assert list(scratch.iterdir()) == []
 
 

@@ -83,7 +83,7 @@ def test_calls_into_python_per_communication_step(fmus, monkeypatch, mirror):
     if mirror == "on":
         monkeypatch.setenv("BICYCLE_FMU_NATIVE_STEP", "off")
     gc.collect()
-    with Slave(fmus["Bicycle"], "counted") as slave:
+    with Slave.from_fmu(fmus["Bicycle"], "counted") as slave:
         slave.setup(0.0, stop_time=10.0)
         slave.exit_initialization()
         counter = _Counter(_python_slave("Bicycle"))
@@ -102,7 +102,7 @@ def test_calls_into_python_per_communication_step(fmus, monkeypatch, mirror):
 
 
 def _bicycle(fmus: dict[str, Path], name: str) -> Slave:
-    slave = Slave(fmus["Bicycle"], name)
+    slave = Slave.from_fmu(fmus["Bicycle"], name)
     slave.setup(0.0, stop_time=10.0)
     slave.exit_initialization()
     return slave
@@ -145,7 +145,7 @@ def test_an_fmu_state_taken_after_a_set_includes_the_input(fmus):
 def test_a_feedthrough_output_after_a_set_input_is_the_slaves_answer(fmus, monkeypatch):
     """The rider's torque depends directly on its inputs: read after a set, it uses the new input."""
     def torques() -> list[float]:
-        with Slave(fmus["Rider"], "r") as r:
+        with Slave.from_fmu(fmus["Rider"], "r") as r:
             r.setup(0.0, stop_time=10.0)
             r.exit_initialization()
             out = []

@@ -206,7 +206,7 @@ def test_17_a_parameter_at_its_declared_bound_is_accepted_or_its_description_say
             if v.causality != "parameter" or bound is None:
                 continue
             value = float(bound) if v.type == "Real" else int(bound)
-            with Slave(fmus[model], "bounds") as s:
+            with Slave.from_fmu(fmus[model], "bounds") as s:
                 s.setup(0.0)
                 try:
                     s.set({v.name: value})
@@ -223,7 +223,7 @@ def test_18_the_rider_names_the_bicycle_parameters_for_a_bicycle_without_steady_
     from cosim.errors import FmuCallError
     from cosim.fmi.fmu import Slave
 
-    with Slave(fmus["Rider"], "r") as s, pytest.raises(FmuCallError) as err:
+    with Slave.from_fmu(fmus["Rider"], "r") as s, pytest.raises(FmuCallError) as err:
         s.setup(0.0)
         s.set({"zB": 0.0})
         s.exit_initialization()
@@ -239,7 +239,7 @@ def test_18_the_rider_refuses_in_fmi_names_only(fmus):
     from rider.control import SETTINGS_TABLE
     python_names = {name for name, *_ in SETTINGS_TABLE if "_" in name}
     for values in ({"gainSpeedMax": 0.5}, {"turnRadius": 0.2}, {"zB": 0.0}, {"gainSpeedStep": 1e-6}):
-        with Slave(fmus["Rider"], "r") as s, pytest.raises(FmuCallError) as err:
+        with Slave.from_fmu(fmus["Rider"], "r") as s, pytest.raises(FmuCallError) as err:
             s.setup(0.0)
             s.set(values)
             s.exit_initialization()

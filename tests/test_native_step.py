@@ -79,7 +79,7 @@ def test_the_lane_change_is_the_same_bit_for_bit_with_and_without_native_steps(f
 @pytest.mark.parametrize("model", ["Bicycle", "Rider"])
 def test_no_step_reaches_python_with_native_steps(fmus, way, model):
     gc.collect()
-    with Slave(fmus[model], "counted") as slave:
+    with Slave.from_fmu(fmus[model], "counted") as slave:
         slave.setup(0.0, stop_time=10.0)
         slave.exit_initialization()
         count = _steps_into_python(model)
@@ -96,7 +96,7 @@ def test_no_step_reaches_python_with_native_steps(fmus, way, model):
 def test_python_backend_offers_no_native_step(fmus, monkeypatch):
     monkeypatch.setenv("BICYCLE_BACKEND", "python")
     gc.collect()
-    with Slave(fmus["Bicycle"], "py") as slave:
+    with Slave.from_fmu(fmus["Bicycle"], "py") as slave:
         slave.setup(0.0, stop_time=10.0)
         slave.exit_initialization()
         count = _steps_into_python("Bicycle")
@@ -106,7 +106,7 @@ def test_python_backend_offers_no_native_step(fmus, monkeypatch):
 
 
 def _bicycle(fmus: dict[str, Path], name: str, **starts: float) -> Slave:
-    slave = Slave(fmus["Bicycle"], name)
+    slave = Slave.from_fmu(fmus["Bicycle"], name)
     slave.setup(0.0, stop_time=10.0)
     if starts:
         slave.set(starts)
@@ -199,7 +199,7 @@ def test_the_lane_change_in_python_agrees_with_the_native_one(fmus, monkeypatch)
 def test_a_rider_state_restores_in_the_other_path(fmus, monkeypatch, saved_in, restored_in):
     def rider(backend: str) -> Slave:
         monkeypatch.setenv("BICYCLE_BACKEND", backend)
-        r = Slave(fmus["Rider"], backend)
+        r = Slave.from_fmu(fmus["Rider"], backend)
         r.setup(0.0, stop_time=10.0)
         r.set({"maneuver": 1, "targetSpeed": 6.0})
         r.exit_initialization()
@@ -244,14 +244,14 @@ def test_after_fmi2reset_the_instance_steps_as_a_fresh_one_natively(fmus, way, m
         slave.exit_initialization()
 
     gc.collect()
-    with Slave(fmus[model], "reset") as s:
+    with Slave.from_fmu(fmus[model], "reset") as s:
         initialize(s)
         ride(s)
         s._fmu.reset()  # noqa: SLF001 - fmi2Reset, which cosim's Slave does not offer
         initialize(s)
         count = _steps_into_python(model)
         again = ride(s)
-    with Slave(fmus[model], "fresh") as f:
+    with Slave.from_fmu(fmus[model], "fresh") as f:
         initialize(f)
         assert ride(f) == again
     assert count[0] == (0 if way == "native" else 20)

@@ -36,7 +36,7 @@ def md(fmu):
 
 
 def start(fmu: Path, inputs: dict | None = None, **values) -> Slave:
-    s = Slave(fmu, "rider")
+    s = Slave.from_fmu(fmu, "rider")
     s.setup(0.0)
     s.set({**(inputs or {}), **values})
     s.exit_initialization()
@@ -193,7 +193,7 @@ def test_speed_loop_integrates_over_steps(fmu):
     ("lambda", 3.0, "lambda = 3.0"),
 ])
 def test_invalid_settings_fail_initialization_naming_them(fmu, name, value, text):
-    s = Slave(fmu, "rider")
+    s = Slave.from_fmu(fmu, "rider")
     try:
         s.setup(0.0)
         s.set({name: value})

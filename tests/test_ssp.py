@@ -515,7 +515,7 @@ def run_with_libcosim():
 
 def fmpy_run(fmu: Path, parameters: dict[str, float], t_end: float, h: float, names: list[str]) -> np.ndarray:
     """The bicycle alone through cosim.fmi.fmu.Slave; rows at every step, t = 0 included."""
-    with Slave(fmu, "bicycle") as s:
+    with Slave.from_fmu(fmu, "bicycle") as s:
         s.setup(0.0)
         s.set(parameters)
         s.exit_initialization()
@@ -560,7 +560,7 @@ def test_libcosim_takes_the_step_from_the_annotation(run_with_libcosim, bicycle_
 def jacobi(bicycle: Path, rider: Path, parameters: dict[str, float], start: dict[str, float],
            t_end: float, h: float) -> dict[str, np.ndarray]:
     """The Jacobi coupling by hand: step both from t_k, then pass outputs to inputs."""
-    b, r = Slave(bicycle, "bicycle"), Slave(rider, "rider")
+    b, r = Slave.from_fmu(bicycle, "bicycle"), Slave.from_fmu(rider, "rider")
     try:
         for s in (b, r):
             s.setup(0.0)

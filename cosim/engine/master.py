@@ -107,8 +107,8 @@ class _Run:
             if self.pool is not None:
                 slave = self.pool.take(path, name)
             else:
-                slave = Slave(path, name, work_dir=self.work_dir, model=self.plan.models.get(name),
-                              call_log=self.fmi_log)
+                slave = Slave.from_fmu(path, name, work_dir=self.work_dir, model=self.plan.models.get(name),
+                                       call_log=self.fmi_log)
             self.slaves[name] = slave
             self.outputs[name] = [v.name for v in slave.model.modelVariables
                                   if v.causality == "output"]

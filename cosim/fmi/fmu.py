@@ -79,23 +79,28 @@ def read_model(path: Path, instance_name: str) -> ModelDescription:
 
 @dataclass(frozen=True)
 class Unpacked:
-    """An FMU extracted once, its model description read and its binaries checked (see :func:`unpack`)."""
+    """An FMU extracted, its model description read and its binaries checked (see :func:`unpack`)."""
 
     path: Path  # the .fmu file
-    digest: str  # SHA-256 of its bytes
     folder: Path  # the extracted copy
     model: ModelDescription
+    digest: str = ""  # SHA-256 of its bytes, where the caller hashed it (cosim.fmi.pool)
 
 
-def unpack(path: Path, folder: Path, instance_name: str, digest: str) -> Unpacked:
-    """Extract the FMU ``path`` into ``folder`` (within the limits of :func:`.archive.extract`).
+def unpack(path: Path, folder: Path, instance_name: str, digest: str = "",
+           model: ModelDescription | None = None) -> Unpacked:
+    """Extract the FMU ``path`` into ``folder`` (within the limits of :func:`.archive.extract`), check it.
+
+    ``model`` is ``path``'s model description where it is read already (:func:`read_model`).  The
+    binaries are checked before anything loads them (:func:`.archive.check_fmu_binaries`): a missing
+    or truncated binary is a one-line :class:`~cosim.errors.FmuLoadError`, never a signal.
 
     Raises
     ------
     CosimError
-        As :class:`Slave` raises it for the same file; ``folder`` is then removed.
+        Naming the instance and the file; ``folder`` is then removed.
     """
-    model = read_model(path, instance_name)
+    model = model if model is not None else read_model(path, instance_name)
     where = f"{instance_name}: {path.name}"
     try:
         extract(path, folder, where)
@@ -103,68 +108,52 @@ def unpack(path: Path, folder: Path, instance_name: str, digest: str) -> Unpacke
     except CosimError:
         shutil.rmtree(folder, ignore_errors=True)
         raise
-    return Unpacked(path, digest, folder, model)
+    return Unpacked(path, folder, model, digest)
 
 
 class Slave:
-    """An instantiated co-simulation FMU.
+    """An instantiated co-simulation FMU, made from its extracted folder (:func:`unpack`).
 
     Parameters
     ----------
-    path : str or Path
-        The ``.fmu`` file.
+    fmu : Unpacked
+        The FMU extracted and checked.
     instance_name : str
         Name of the instance (used in messages).
-    unzip_dir : Path, optional
-        Folder of an already extracted copy of the FMU.
-    work_dir : Path, optional
-        Where to extract the FMU (None: the system's temporary folder); the
-        copy is removed by :meth:`free`.
-    unpacked : Unpacked, optional
-        The FMU extracted, read and checked already (:func:`unpack`): only
-        the instance is made (``path`` and ``unzip_dir`` are then not read).
-    model : ModelDescription, optional
-        ``path``'s model description, read already (:func:`read_model`).
     call_log : callable, optional
         Receives one line for every FMI call (fmpy's call logger, and the
         :class:`Exchange`'s own calls) and every message the FMU logs, whose
         every log category is then switched on (``fmi2SetDebugLogging``).
+    own_folder : bool
+        Remove the extracted folder when the instance is freed (or cannot be made).
 
-    The FMU is extracted within the limits of :func:`cosim.fmi.archive.extract`,
-    and its binaries are checked before they are loaded
-    (:func:`cosim.fmi.archive.check_fmu_binaries`): a missing or truncated
-    binary is a one-line :class:`~cosim.errors.FmuLoadError`, never a signal.
+    :meth:`from_fmu` extracts an ``.fmu`` file into a folder of its own and makes the instance.
     """
 
-    def __init__(self, path: str | Path, instance_name: str, unzip_dir: Path | None = None, *,
-                 work_dir: Path | None = None, unpacked: Unpacked | None = None,
+    @classmethod
+    def from_fmu(cls, path: str | Path, instance_name: str, *, work_dir: Path | None = None,
                  model: ModelDescription | None = None, call_log: Callable[[str], None] | None = None,
-                 ) -> None:
-        self.path = Path(path)
+                 ) -> Self:
+        """The FMU ``path`` extracted into a new folder in ``work_dir``, removed by :meth:`free`.
+
+        ``work_dir`` None: the system's temporary folder; ``model``: ``path``'s model description,
+        read already (:func:`read_model`).
+        """
+        path = Path(path)
+        model = model if model is not None else read_model(path, instance_name)
+        folder = Path(tempfile.mkdtemp(prefix=f"{instance_name}_", dir=work_dir))
+        return cls(unpack(path, folder, instance_name, model=model), instance_name, call_log=call_log,
+                   own_folder=True)
+
+    def __init__(self, fmu: Unpacked, instance_name: str, *, call_log: Callable[[str], None] | None = None,
+                 own_folder: bool = False) -> None:
+        self.unpacked = fmu
+        self.path = fmu.path
         self.call_log = call_log  # --fmi-logging: every FMI call and every message, one line each
         self.name = instance_name
-        where = f"{instance_name}: {self.path.name}"
-        if unpacked is not None:  # extracted, read and checked once already (cosim.fmi.pool)
-            self.model: ModelDescription = unpacked.model
-            self._own_dir = False
-            self.unzip_dir = unpacked.folder
-        else:
-            self.model = model if model is not None else read_model(self.path, instance_name)
-            self._own_dir = unzip_dir is None
-            if unzip_dir is None:
-                unzip_dir = Path(tempfile.mkdtemp(prefix=f"{instance_name}_", dir=work_dir))
-                try:
-                    extract(self.path, unzip_dir, where)
-                except CosimError:
-                    shutil.rmtree(unzip_dir, ignore_errors=True)
-                    raise
-            self.unzip_dir = Path(unzip_dir)
-            try:
-                check_fmu_binaries(self.unzip_dir, self.model.coSimulation.modelIdentifier, where)
-            except CosimError:
-                if self._own_dir:
-                    shutil.rmtree(self.unzip_dir, ignore_errors=True)
-                raise
+        self.model: ModelDescription = fmu.model
+        self.unzip_dir = fmu.folder
+        self._own_dir = own_folder
         self.variables: dict[str, ScalarVariable] = {v.name: v for v in self.model.modelVariables}
         self.messages: list[LogMessage] = []
         self.logged = ctypes.c_int64(0)  # len(messages), where C code can read it (cosim.engine.native)

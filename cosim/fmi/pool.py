@@ -93,14 +93,15 @@ class Pool:
             slave.path = Path(path)
             return slave
         self.made += 1
-        slave = Slave(path, instance_name, unpacked=unpacked)
-        slave.digest = unpacked.digest  # type: ignore[attr-defined]
-        return slave
+        return Slave(unpacked, instance_name)
 
     def give(self, slave: Slave) -> None:
-        """Take back an instance whose run is over (terminated or not): reset and kept, or freed."""
-        digest = getattr(slave, "digest", None)
-        if digest is None or slave.fatal:
+        """Take back an instance whose run is over (terminated or not): reset and kept, or freed.
+
+        An instance of an FMU the pool did not extract is freed.
+        """
+        digest = slave.unpacked.digest
+        if self._unpacked.get(digest) is not slave.unpacked or slave.fatal:
             slave.free()
             return
         try:
