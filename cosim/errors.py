@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 __all__ = ["ArchiveError", "CosimError", "FmuCallError", "FmuLoadError", "ResultsError", "ScenarioError",
@@ -27,10 +28,12 @@ class CosimError(Exception):
     """Base class: a problem the master reports in one line and exits non-zero for.
 
     ``exit_status`` is the command line's exit status for it: 2 for bad input
-    (this class and most below), 1 where the simulation itself failed.
+    (this class and most below), 1 where the simulation itself failed.  ``result``: where a run
+    failed, what it recorded so far (a :class:`cosim.engine.result.RunResult`; None otherwise).
     """
 
     exit_status = 2
+    result: Any = None
 
     def also(self, note: str) -> None:
         """Add ``note`` to the message (still one line): e.g. what became of the results."""
@@ -78,7 +81,11 @@ class ScenarioError(CosimError):
 
 
 class SspError(CosimError):
-    """An SSP package is malformed or inconsistent with its FMUs."""
+    """An SSP package is malformed or inconsistent with its FMUs: ``problems``, one line each."""
+
+    def __init__(self, message: str, problems: Sequence[str] = ()) -> None:
+        super().__init__(message)
+        self.problems = list(problems) or message.splitlines()
 
 
 class ArchiveError(CosimError):

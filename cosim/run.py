@@ -177,7 +177,7 @@ def run_scenario(scenario: str, *, stop_time: float | None = None, step: float |
                 result = simulate(plan, progress=progress, stop=stop, sink=stream, work_dir=work,
                                   fmi_log=call_log)
             except CosimError as err:
-                partial = getattr(err, "result", None)
+                partial = err.result
                 if partial is not None:
                     _tell_warnings(partial, notes)
                 if partial is not None and partial.n_rows:

@@ -207,8 +207,7 @@ def simulate(plan: Plan, progress: Callable[[float], None] | None = None, *,
         Whatever ``sink`` raises (e.g. :class:`~cosim.errors.ResultsError`
         on a full disk), with ``result`` attached as for an FMI failure.
     """
-    result = RunResult(name=plan.name, algorithm=plan.algorithm, step=plan.step)
-    result.as_array = as_array  # type: ignore[attr-defined]
+    result = RunResult(name=plan.name, algorithm=plan.algorithm, step=plan.step, as_array=as_array)
     run = _Run(plan, work_dir, stop, pool, fmi_log)
     wall = time.perf_counter()
     result.last_step = communication_points(plan.start_time, plan.stop_time, plan.step)[1]
@@ -230,7 +229,7 @@ def simulate(plan: Plan, progress: Callable[[float], None] | None = None, *,
         result.status, result.message = "interrupted", str(interrupted)
     except CosimError as err:  # an FMI call failed, or the results could not be written
         result.status, result.message = "error", str(err)
-        err.result = result  # type: ignore[attr-defined]
+        err.result = result
         if isinstance(err, FmuCallError):
             err.stepping = stepping is not None
         raise
@@ -313,7 +312,7 @@ def _record(result: RunResult, run: _Run, plan: Plan, t: float, sink: Any = None
     if plan.disturbances:
         row += [d.value(t, 0.0) for d in plan.disturbances]
     result.times.append(t)
-    if getattr(result, "as_array", False):
+    if result.as_array:
         result.blocks.append(np.array([row], dtype=float).reshape(1, len(row)))
     else:
         result.rows.append(row)
@@ -379,10 +378,10 @@ def _native_steps(stepper: Any, run: _Run, plan: Plan, result: RunResult, sink: 
     switch = clock.next_switch(k, n_full, disturbances) if disturbances else None
     after = [d.value(clock.t(switch), 0.0) for d in disturbances] if switch is not None else now
     count = (n_full if switch is None else switch) - k
-    as_array = getattr(result, "as_array", False)
-    outcome, times, rows = stepper.steps(k, count, now, -1 if switch is None else switch, after, as_array)
+    outcome, times, rows = stepper.steps(k, count, now, -1 if switch is None else switch, after,
+                                         result.as_array)
     result.times += times
-    if as_array:
+    if result.as_array:
         result.blocks.append(rows)
     else:
         result.rows += rows

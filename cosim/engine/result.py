@@ -33,7 +33,9 @@ class RunResult:
     log: list[tuple[str, str, str]] = field(default_factory=list)  # (component, status, text)
     # time, then each column: its type, unit, display unit, description (cosim.engine.columns)
     info: list[ColumnInfo] = field(default_factory=list, repr=False, compare=False)
-    # simulate(..., as_array=True): the rows as numpy arrays of rows, in order, instead of in `rows`
+    # the rows recorded as numpy arrays of rows, in order, in `blocks` instead of in `rows` (a sweep's cases:
+    # simulate(..., as_array=True))
+    as_array: bool = field(default=False, repr=False, compare=False)
     blocks: list[np.ndarray] = field(default_factory=list, repr=False, compare=False)
 
     @property

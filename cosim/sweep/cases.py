@@ -138,7 +138,7 @@ def _case(sweep: Sweep, case: Case, ssp: bytes, digest: str, keep_series: bool
         try:
             result = simulate(plan, pool=pool, as_array=True)
         except CosimError as err:
-            partial = getattr(err, "result", None)
+            partial = err.result
             row["status"], row["message"] = "error", " ".join(str(err).split())
             if partial is not None:
                 stepping = partial.step_time

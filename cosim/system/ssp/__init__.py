@@ -47,9 +47,7 @@ __all__ = ["SCHEMA_DIR", "Component", "Connection", "Connector", "System", "read
 
 
 def _ssp_error(err: SystemPackageError) -> SspError:
-    error = SspError(str(err))
-    error.problems = err.problems
-    return error
+    return SspError(str(err), err.problems)
 
 
 def write_ssp(path: str | Path, components: Mapping[str, str | Path],

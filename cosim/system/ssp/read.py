@@ -96,7 +96,5 @@ def _read(ssp: Path, target: Path) -> System:
     reader = Checker(ssp, target)
     system = reader.read(tree)
     if reader.problems or system is None:
-        error = SspError("\n".join(reader.problems))
-        error.problems = reader.problems
-        raise error
+        raise SspError("\n".join(reader.problems), reader.problems)
     return system
