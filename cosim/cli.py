@@ -281,14 +281,14 @@ class _Interrupts:
 
     def __enter__(self) -> Self:
         for sig in _SIGNAL_EXIT:
-            self._previous[sig] = signal.signal(sig, self._handle)
+            self._previous[sig] = signal.signal(sig, self._note)
         return self
 
     def __exit__(self, *_exc: object) -> None:
         for sig, handler in self._previous.items():
             signal.signal(sig, handler)
 
-    def _handle(self, signum: int, _frame: object) -> None:
+    def _note(self, signum: int, _frame: object) -> None:
         sig = signal.Signals(signum)
         if self.received is None:
             self.received = sig

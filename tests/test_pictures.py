@@ -49,7 +49,7 @@ def figures(monkeypatch):
 
     class HerePainter:  # draws in this process, so that the figures can be kept
         def draw(self, result, jobs, stop=None):  # noqa: ANN001, ANN202, ARG002
-            return {key: plots._DRAW[key](result, path, **options) for key, path, options in jobs}  # noqa: SLF001
+            return {key: plots.PICTURES[key](result, path, **options) for key, path, options in jobs}
 
         def close(self) -> None:
             pass

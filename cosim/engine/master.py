@@ -404,6 +404,6 @@ def _native_steps(stepper: Any, run: _Run, plan: Plan, result: RunResult, sink: 
         slave.time = t
     elif function != "fmi2SetReal":
         slave.time = t + plan.step
-    run.exchanges[name]._check(function, state.status, state.since)  # noqa: SLF001 - raises
-    msg = f"{name}: {function} returned {state.status} without an error"  # _check raises for status > 1
+    run.exchanges[name].check(function, state.status, state.since)  # raises
+    msg = f"{name}: {function} returned {state.status} without an error"  # check raises for status > 1
     raise CosimError(msg)

@@ -429,7 +429,11 @@ class Exchange:
             self._set_real = _logged(slave, "fmi2SetReal", self._set_real)
             self._do_step = _logged(slave, "fmi2DoStep", self._do_step)
 
-    def _check(self, function: str, status: int, since: int) -> None:
+    def check(self, function: str, status: int, since: int) -> None:
+        """Raise :class:`~cosim.errors.FmuCallError` for a ``status`` of ``function`` worse than Warning.
+
+        ``since``: how many messages the slave had logged before the call (the error names those after).
+        """
         if status > 1:
             slave = self.slave
             slave.fatal = status == 4
@@ -443,7 +447,7 @@ class Exchange:
             since = len(self.slave.messages)
             status = self._set_real(self._c, self._in_vr, self._n_in, self._in)
             if status > 1:
-                self._check("fmi2SetReal", status, since)
+                self.check("fmi2SetReal", status, since)
 
     def read(self) -> list[float]:
         """``fmi2GetReal`` (and ``fmi2GetBoolean``) of the outputs: a new list, in ``outputs`` order.
@@ -453,14 +457,14 @@ class Exchange:
         since = len(self.slave.messages)
         status = self._get_real(self._c, self._out_vr, self._n_real, self._out)
         if status > 1:
-            self._check("fmi2GetReal", status, since)
+            self.check("fmi2GetReal", status, since)
         return self._out_view.tolist() if not self._bool else self._with_booleans(since)
 
     def _with_booleans(self, since: int) -> list[float]:
         """``fmi2GetBoolean`` of the Boolean outputs, and every output (the Reals read already) in order."""
         status = self._get_boolean(self._c, self._bool_vr, self._n_bool, self._bools)
         if status > 1:
-            self._check("fmi2GetBoolean", status, since)
+            self.check("fmi2GetBoolean", status, since)
         if self._reals_first:
             values = self._out_view.tolist()
             for v in self._bools:  # a loop: for one or two Booleans quicker than a comprehension
@@ -488,17 +492,17 @@ class Exchange:
             self._pack_inputs(self._in, 0, *values)
             status = self._set_real(c, self._in_vr, self._n_in, self._in)
             if status > 1:
-                self._check("fmi2SetReal", status, since)
+                self.check("fmi2SetReal", status, since)
         status = self._do_step(c, ctypes.c_double(time), ctypes.c_double(step), 1)
         if status > 1:
             if status != 2:
                 slave.time = time
-                self._check("fmi2DoStep", status, since)
+                self.check("fmi2DoStep", status, since)
             return slave.discarded(), None
         slave.time = time + step
         status = self._get_real(c, self._out_vr, self._n_real, self._out)
         if status > 1:
-            self._check("fmi2GetReal", status, since)
+            self.check("fmi2GetReal", status, since)
         return _OK, (self._out_view.tolist() if not self._bool else self._with_booleans(since))
 
     def step(self, time: float, step: float) -> StepOutcome:
@@ -511,7 +515,7 @@ class Exchange:
             return _OK
         if status != 2:
             slave.time = time
-            self._check("fmi2DoStep", status, since)
+            self.check("fmi2DoStep", status, since)
         return slave.discarded()
 
 

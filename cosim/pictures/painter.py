@@ -2,7 +2,7 @@
 
 ``python -m cosim.pictures.painter FD`` is that process: it imports matplotlib (and
 nothing of the master) at once, draws a figure to load the fonts, then
-draws what the run sends over the socket ``FD`` (:func:`cosim.pictures.plots._paint`).
+draws what the run sends over the socket ``FD`` (:func:`_paint`).
 This module imports only the standard library, so that the command line can
 start the painter before it imports anything else.
 """
@@ -91,7 +91,7 @@ class Painter:
             if key not in drawn:
                 if stop is not None and stop():
                     raise plots.Stopped
-                drawn[key] = plots._DRAW[key](result, path, **options)  # noqa: SLF001 - the same pictures
+                drawn[key] = plots.PICTURES[key](result, path, **options)
         return drawn
 
     def _kill(self, jobs: list[tuple[str, Path, dict[str, Any]]], drawn: dict[str, Path]) -> None:
@@ -121,12 +121,57 @@ class Painter:
         self._conn.close()
 
 
+def _paint(conn: Any) -> None:
+    """The painter's process: import matplotlib, then draw what comes (all but the last picture in forks).
+
+    Signals are the run's to answer (the run kills this process's group to stop the drawing).  Each
+    picture is written whole (``write_whole``) and reported as ``("done", key, path, described)``, a
+    failure as ``("failed", key, kind, text)``; ``("end",)`` when every picture is done.
+    """
+    import signal
+
+    from . import plots
+
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):  # the run's to answer: it kills this group
+        signal.signal(sig, signal.SIG_IGN)
+    plt = plots.pyplot()
+    warm, ax = plt.subplots(figsize=(2, 2))  # the fonts and the first drawing's costs, while the run steps
+    ax.plot([0.0, 1.0], [0.0, 1.0], label="warm")
+    ax.legend()
+    warm.canvas.draw()
+    plt.close(warm)
+    try:
+        times, values, columns, name, fell, fall_time, jobs = conn.recv()
+    except (EOFError, OSError):
+        os._exit(0)
+    result = plots.Recorded(name, times, columns, values, fell, fall_time)
+    children = []
+
+    def one(key: str, path: Path, options: dict[str, Any]) -> None:
+        try:
+            plots.PICTURES[key](result, path, **options)
+            conn.send(("done", key, str(path), plots.DRAWN[path.name]))
+        except Exception as err:  # noqa: BLE001 - told to the run, which raises it there
+            conn.send(("failed", key, type(err).__name__, str(err)))
+
+    for i, (key, path, options) in enumerate(jobs):
+        if i < len(jobs) - 1 and (pid := os.fork()) == 0:  # a child draws this one beside the others
+            one(key, path, options)
+            os._exit(0)
+        elif i < len(jobs) - 1:
+            children.append(pid)
+        else:
+            one(key, path, options)
+    for pid in children:
+        os.waitpid(pid, 0)
+    conn.send(("end",))
+    os._exit(0)
+
+
 if __name__ == "__main__":
     from cosim._safe_path import without_current_folder
 
     without_current_folder()
     from multiprocessing.connection import Connection
-
-    from .plots import _paint
 
     _paint(Connection(int(sys.argv[1])))

@@ -25,7 +25,7 @@ if TYPE_CHECKING:
 
     from cosim.engine.result import RunResult
 
-__all__ = ["Stopped", "animate", "plot_path", "plot_time_histories"]
+__all__ = ["DRAWN", "PICTURES", "Recorded", "Stopped", "animate", "plot_path", "plot_time_histories"]
 
 
 class Stopped(Exception):  # noqa: N818 - not an error: a stop was asked for
@@ -362,12 +362,12 @@ def animate(result: RunResult, path: Path, fps: int = 15, max_frames: int = 240,
     return path
 
 
-# -- the pictures drawn by a process of their own --------------------------------------------------------
-_DRAW = {"time_histories": plot_time_histories, "top_view": plot_path}
+# -- the pictures drawn by a process of their own (cosim.pictures.painter) --------------------------------
+PICTURES = {"time_histories": plot_time_histories, "top_view": plot_path}  # by the painter's keys
 
 
-class _Recorded:
-    """What the pictures read of a :class:`~cosim.engine.result.RunResult` (the painter imports no master)."""
+class Recorded:
+    """What the pictures read of a :class:`~cosim.engine.result.RunResult`, as the painter is sent it."""
 
     def __init__(self, name: str, times: list[float], columns: list[str], values: np.ndarray, fell: bool,
                  fall_time: float | None) -> None:
@@ -376,52 +376,9 @@ class _Recorded:
 
     @property
     def t(self) -> np.ndarray:
+        """Recorded times."""
         return np.array(self.times, dtype=float)
 
     def series(self, column: str) -> np.ndarray:
+        """One recorded variable over time."""
         return np.array(self.values[:, self.columns.index(column)], dtype=float)
-
-
-def _paint(conn: Any) -> None:
-    """The painter's process: import matplotlib, then draw what comes (all but the last picture in forks).
-
-    Signals are the run's to answer (the run kills this process's group to stop the drawing).  Each
-    picture is written whole (``write_whole``) and reported as ``("done", key, path, described)``, a
-    failure as ``("failed", key, kind, text)``; ``("end",)`` when every picture is done.
-    """
-    import signal
-
-    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):  # the run's to answer: it kills this group
-        signal.signal(sig, signal.SIG_IGN)
-    plt = pyplot()
-    warm, ax = plt.subplots(figsize=(2, 2))  # the fonts and the first drawing's costs, while the run steps
-    ax.plot([0.0, 1.0], [0.0, 1.0], label="warm")
-    ax.legend()
-    warm.canvas.draw()
-    plt.close(warm)
-    try:
-        times, values, columns, name, fell, fall_time, jobs = conn.recv()
-    except (EOFError, OSError):
-        os._exit(0)
-    result = _Recorded(name, times, columns, values, fell, fall_time)
-    children = []
-
-    def one(key: str, path: Path, options: dict[str, Any]) -> None:
-        try:
-            _DRAW[key](result, path, **options)
-            conn.send(("done", key, str(path), DRAWN[path.name]))
-        except Exception as err:  # noqa: BLE001 - told to the run, which raises it there
-            conn.send(("failed", key, type(err).__name__, str(err)))
-
-    for i, (key, path, options) in enumerate(jobs):
-        if i < len(jobs) - 1 and (pid := os.fork()) == 0:  # a child draws this one beside the others
-            one(key, path, options)
-            os._exit(0)
-        elif i < len(jobs) - 1:
-            children.append(pid)
-        else:
-            one(key, path, options)
-    for pid in children:
-        os.waitpid(pid, 0)
-    conn.send(("end",))
-    os._exit(0)

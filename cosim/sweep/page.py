@@ -24,7 +24,7 @@ from cosim.engine.result import RunResult
 from cosim.results.files import write_text_whole
 
 from .file import Sweep
-from .report import _numbers, speed_lines
+from .report import numbers, speed_lines
 
 __all__ = ["CASE_FRAMES", "MAX_LISTED", "series_result", "write_page"]
 
@@ -72,7 +72,7 @@ def _map(sweep: Sweep, rows: list[dict[str, Any]]) -> dict[str, Any] | None:
     if not rows or len(axes) > 2:
         return None
     metric = sweep.metric
-    values = _numbers(rows, metric)
+    values = numbers(rows, metric)
     cases = [row["case"] for row in rows]
     data: list[dict[str, Any]] = []
     shapes: list[dict[str, Any]] = []
@@ -81,14 +81,14 @@ def _map(sweep: Sweep, rows: list[dict[str, Any]]) -> dict[str, Any] | None:
                               "xaxis": {"title": {"text": axes[0]}}, "hovermode": "closest",
                               "paper_bgcolor": "white", "plot_bgcolor": "white"}
     if len(axes) == 1:
-        x = _numbers(rows, axes[0])
+        x = numbers(rows, axes[0])
         data.append({"type": "scatter", "mode": "lines+markers", "name": metric, "x": x.tolist(),
                      "y": values.tolist(), "customdata": cases,
                      "hovertemplate": f"case %{{customdata}}<br>{axes[0]} %{{x}}<br>{metric} %{{y}}"
                                       "<extra></extra>"})
         layout["yaxis"] = {"title": {"text": metric}}
     else:
-        x, y = _numbers(rows, axes[0]), _numbers(rows, axes[1])
+        x, y = numbers(rows, axes[0]), numbers(rows, axes[1])
         layout["yaxis"] = {"title": {"text": axes[1]}}
         label = "fell (1) or stayed up (0)" if metric == "fell" else metric
         colours = "RdYlGn_r" if metric == "fell" else "Viridis"

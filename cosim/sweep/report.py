@@ -40,8 +40,8 @@ from cosim.results.files import CsvLines, LineFile, write_text_whole, write_whol
 
 from .file import METRICS, Sweep
 
-__all__ = ["METRIC_UNITS", "SIGNED", "SeriesParts", "TableStream", "columns", "plot_sweep", "read_table_rows",
-           "speed_lines", "write_table", "write_table_parquet"]
+__all__ = ["METRIC_UNITS", "SIGNED", "SeriesParts", "TableStream", "columns", "numbers", "plot_sweep",
+           "read_table_rows", "speed_lines", "write_table", "write_table_parquet"]
 
 # the units of the metrics (cosim.sweep.file.METRICS; fell and recovered are true or false)
 METRIC_UNITS = {"fall_time": "s", "max_abs_roll": "rad", "final_abs_roll": "rad", "final_lateral_error": "m",
@@ -300,7 +300,8 @@ def read_table_rows(sweep: Sweep, path: Path) -> dict[int, dict[str, Any]]:
     return cases
 
 
-def _numbers(rows: list[dict[str, Any]], key: str) -> np.ndarray:
+def numbers(rows: list[dict[str, Any]], key: str) -> np.ndarray:
+    """A column of the rows as floats (a Boolean as 0 or 1; NaN where a row has no number)."""
     def number(v: Any) -> float:
         if isinstance(v, bool):
             return float(v)
@@ -356,11 +357,11 @@ def plot_sweep(sweep: Sweep, rows: list[dict[str, Any]], path: Path,
     metric = sweep.metric
     width = 8.0
     fig, ax = plt.subplots(figsize=(width, 5.5))
-    values = _numbers(rows, metric)
-    fell = _numbers(rows, "fell") == 1.0
+    values = numbers(rows, metric)
+    fell = numbers(rows, "fell") == 1.0
     marked = metric != "fell" and bool(fell.any())
     if len(axes) == 1:
-        x = _numbers(rows, axes[0])
+        x = numbers(rows, axes[0])
         ax.plot(x, values, "o-", label=metric)
         if marked:
             ax.plot(x[fell], values[fell], "x", color="black", markersize=9, label="fell")
@@ -370,12 +371,12 @@ def plot_sweep(sweep: Sweep, rows: list[dict[str, Any]], path: Path,
             ax.set_yticks([0.0, 1.0], [name for name, _ in _TWO[metric]])
         if metric != "max_abs_roll":
             twin = ax.twinx()
-            twin.plot(x, _numbers(rows, "max_abs_roll"), "s--", color="tab:orange", label="max |roll|")
+            twin.plot(x, numbers(rows, "max_abs_roll"), "s--", color="tab:orange", label="max |roll|")
             twin.set_ylabel(label("max_abs_roll"))
         if sweep.lines and axes[0].endswith("speed_start"):
             _speed_lines(ax, vertical=True)
     else:
-        x, y = _numbers(rows, axes[0]), _numbers(rows, axes[1])
+        x, y = numbers(rows, axes[0]), numbers(rows, axes[1])
         if metric in _TWO:
             colours: Any = ListedColormap([colour for _, colour in _TWO[metric]])
             norm: Any = BoundaryNorm([-0.5, 0.5, 1.5], 2)
