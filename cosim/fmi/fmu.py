@@ -386,6 +386,11 @@ class Exchange:
         Real or Boolean variables read after each step, in this order.
     inputs : list of str
         Real variables written before each step, in this order.
+
+    What the C loop (:mod:`cosim.engine.native`) takes over: ``fmi2SetReal``, ``fmi2DoStep``,
+    ``fmi2GetReal``, ``fmi2GetBoolean`` (the FMU's functions), ``component`` (the instance),
+    ``in_vr``, ``real_vr``, ``bool_vr`` (the inputs' and the Real and Boolean outputs' value
+    references) and ``real_at``, ``bool_at`` (where those outputs are in ``outputs``).
     """
 
     def __init__(self, slave: Slave, outputs: list[str], inputs: list[str]) -> None:
@@ -396,27 +401,27 @@ class Exchange:
         # A call that reaches a Python slave takes the GIL again in this thread; the front holds no
         # lock of its own across a call into Python, so other threads cannot deadlock with it.
         dll = ctypes.PyDLL(fmu.dll._name, handle=fmu.dll._handle)  # noqa: SLF001
-        self._get_real, self._get_boolean = dll.fmi2GetReal, dll.fmi2GetBoolean
-        self._set_real, self._do_step = dll.fmi2SetReal, dll.fmi2DoStep
-        self._c = ctypes.c_void_p(fmu.component)
+        self.fmi2GetReal, self.fmi2GetBoolean = dll.fmi2GetReal, dll.fmi2GetBoolean
+        self.fmi2SetReal, self.fmi2DoStep = dll.fmi2SetReal, dll.fmi2DoStep
+        self.component = ctypes.c_void_p(fmu.component)
         kinds = [slave.variable(n).type for n in outputs]
         if any(k not in ("Real", "Boolean") for k in kinds) or any(
                 slave.variable(n).type != "Real" for n in inputs):
             msg = f"{slave.name}: the exchanged variables must be Reals (outputs may be Booleans)"
             raise CosimError(msg)
-        self._real = [i for i, k in enumerate(kinds) if k == "Real"]
-        self._bool = [i for i, k in enumerate(kinds) if k == "Boolean"]
+        self.real_at = [i for i, k in enumerate(kinds) if k == "Real"]
+        self.bool_at = [i for i, k in enumerate(kinds) if k == "Boolean"]
         # the common case, Reals first: the values are the Reals' list plus the Booleans'
-        self._reals_first = self._real == list(range(len(self._real)))
-        self._out_vr = (ctypes.c_uint * len(self._real))(*(slave.variable(outputs[i]).valueReference
-                                                           for i in self._real))
-        self._out = (ctypes.c_double * len(self._real))()
-        self._n_real = ctypes.c_size_t(len(self._real))
-        self._bool_vr = (ctypes.c_uint * len(self._bool))(*(slave.variable(outputs[i]).valueReference
-                                                            for i in self._bool))
-        self._bools = (ctypes.c_int * len(self._bool))()
-        self._n_bool = ctypes.c_size_t(len(self._bool))
-        self._in_vr = (ctypes.c_uint * len(inputs))(*(slave.variable(n).valueReference for n in inputs))
+        self._reals_first = self.real_at == list(range(len(self.real_at)))
+        self.real_vr = (ctypes.c_uint * len(self.real_at))(*(slave.variable(outputs[i]).valueReference
+                                                           for i in self.real_at))
+        self._out = (ctypes.c_double * len(self.real_at))()
+        self._n_real = ctypes.c_size_t(len(self.real_at))
+        self.bool_vr = (ctypes.c_uint * len(self.bool_at))(*(slave.variable(outputs[i]).valueReference
+                                                            for i in self.bool_at))
+        self._bools = (ctypes.c_int * len(self.bool_at))()
+        self._n_bool = ctypes.c_size_t(len(self.bool_at))
+        self.in_vr = (ctypes.c_uint * len(inputs))(*(slave.variable(n).valueReference for n in inputs))
         self._in = (ctypes.c_double * len(inputs))()
         self._n_in = ctypes.c_size_t(len(inputs))
         self._n = len(outputs)
@@ -424,10 +429,10 @@ class Exchange:
         self._out_view = memoryview(self._out).cast("B").cast("d")
         self._pack_inputs = struct.Struct(f"={len(inputs)}d").pack_into
         if slave.call_log is not None:  # --fmi-logging: these direct calls are logged too
-            self._get_real = _logged(slave, "fmi2GetReal", self._get_real)
-            self._get_boolean = _logged(slave, "fmi2GetBoolean", self._get_boolean)
-            self._set_real = _logged(slave, "fmi2SetReal", self._set_real)
-            self._do_step = _logged(slave, "fmi2DoStep", self._do_step)
+            self.fmi2GetReal = _logged(slave, "fmi2GetReal", self.fmi2GetReal)
+            self.fmi2GetBoolean = _logged(slave, "fmi2GetBoolean", self.fmi2GetBoolean)
+            self.fmi2SetReal = _logged(slave, "fmi2SetReal", self.fmi2SetReal)
+            self.fmi2DoStep = _logged(slave, "fmi2DoStep", self.fmi2DoStep)
 
     def check(self, function: str, status: int, since: int) -> None:
         """Raise :class:`~cosim.errors.FmuCallError` for a ``status`` of ``function`` worse than Warning.
@@ -445,7 +450,7 @@ class Exchange:
         if values:
             self._pack_inputs(self._in, 0, *values)
             since = len(self.slave.messages)
-            status = self._set_real(self._c, self._in_vr, self._n_in, self._in)
+            status = self.fmi2SetReal(self.component, self.in_vr, self._n_in, self._in)
             if status > 1:
                 self.check("fmi2SetReal", status, since)
 
@@ -455,14 +460,14 @@ class Exchange:
         Booleans are given as 1.0 (true) and 0.0 (false), as they are recorded.
         """
         since = len(self.slave.messages)
-        status = self._get_real(self._c, self._out_vr, self._n_real, self._out)
+        status = self.fmi2GetReal(self.component, self.real_vr, self._n_real, self._out)
         if status > 1:
             self.check("fmi2GetReal", status, since)
-        return self._out_view.tolist() if not self._bool else self._with_booleans(since)
+        return self._out_view.tolist() if not self.bool_at else self._with_booleans(since)
 
     def _with_booleans(self, since: int) -> list[float]:
         """``fmi2GetBoolean`` of the Boolean outputs, and every output (the Reals read already) in order."""
-        status = self._get_boolean(self._c, self._bool_vr, self._n_bool, self._bools)
+        status = self.fmi2GetBoolean(self.component, self.bool_vr, self._n_bool, self._bools)
         if status > 1:
             self.check("fmi2GetBoolean", status, since)
         if self._reals_first:
@@ -471,9 +476,9 @@ class Exchange:
                 values.append(1.0 if v else 0.0)
             return values
         values = [0.0] * self._n
-        for i, v in zip(self._real, self._out):
+        for i, v in zip(self.real_at, self._out):
             values[i] = v
-        for i, v in zip(self._bool, self._bools):
+        for i, v in zip(self.bool_at, self._bools):
             values[i] = 1.0 if v else 0.0
         return values
 
@@ -487,29 +492,29 @@ class Exchange:
         """
         slave = self.slave
         since = len(slave.messages)
-        c = self._c
+        c = self.component
         if values:
             self._pack_inputs(self._in, 0, *values)
-            status = self._set_real(c, self._in_vr, self._n_in, self._in)
+            status = self.fmi2SetReal(c, self.in_vr, self._n_in, self._in)
             if status > 1:
                 self.check("fmi2SetReal", status, since)
-        status = self._do_step(c, ctypes.c_double(time), ctypes.c_double(step), 1)
+        status = self.fmi2DoStep(c, ctypes.c_double(time), ctypes.c_double(step), 1)
         if status > 1:
             if status != 2:
                 slave.time = time
                 self.check("fmi2DoStep", status, since)
             return slave.discarded(), None
         slave.time = time + step
-        status = self._get_real(c, self._out_vr, self._n_real, self._out)
+        status = self.fmi2GetReal(c, self.real_vr, self._n_real, self._out)
         if status > 1:
             self.check("fmi2GetReal", status, since)
-        return _OK, (self._out_view.tolist() if not self._bool else self._with_booleans(since))
+        return _OK, (self._out_view.tolist() if not self.bool_at else self._with_booleans(since))
 
     def step(self, time: float, step: float) -> StepOutcome:
         """``fmi2DoStep``; a Discard is returned as :meth:`Slave.do_step` returns it."""
         slave = self.slave
         since = len(slave.messages)
-        status = self._do_step(self._c, ctypes.c_double(time), ctypes.c_double(step), 1)
+        status = self.fmi2DoStep(self.component, ctypes.c_double(time), ctypes.c_double(step), 1)
         if status <= 1:
             slave.time = time + step
             return _OK
