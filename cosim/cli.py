@@ -30,12 +30,12 @@ from typing import Any, Self
 
 from cosim.engine.scenario import list_scenarios, load_scenario
 from cosim.system.dist import build_dist, version
+from cosim.system.parameters import bundled_parameter_sets
 
 from .errors import CosimError, shown
 
 # cosim.run (the master, fmpy, numpy) is imported when a command needs it: `run` first starts the
 # process that draws its pictures, so that it imports matplotlib while this one loads and steps
-_PARAMETERS = Path(__file__).parent / "parameters"  # cosim.run.BUNDLED_PARAMETERS
 # the command's help is plain text (the module's docstring is reST)
 DESCRIPTION = textwrap.fill("Co-simulate the bicycle and rider FMUs (FMI 2.0) on fmpy: run a scenario, sweep "
                             "many cases on Dask, list the bundled scenarios and sweeps, build the FMUs.", 100)
@@ -133,7 +133,7 @@ def create_command_parser(parser: argparse.ArgumentParser) -> None:
     run.add_argument("--ssp", dest="ssp", help="system package (default: the scenario's, in --dist)")
     run.add_argument("--without", dest="without", action="append", metavar="COMPONENT",
                      help="leave a component out, e.g. --without rider (repeatable)")
-    bundled = ", ".join(sorted(p.stem for p in _PARAMETERS.glob("*.ssv")))
+    bundled = ", ".join(bundled_parameter_sets())
     run.add_argument("--parameters", dest="parameters", action="append", metavar="[COMPONENT=]FILE",
                      help="a parameter file (.ssv) for a component (default: every component that "
                           f"has its parameters), or a bundled set by name: {bundled} "

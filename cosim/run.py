@@ -18,13 +18,7 @@ from cosim.pictures.caption import Caption, caption
 from cosim.pictures.roles import roles
 from cosim.results import files as results
 from cosim.system.dist import system_path
-from cosim.system.parameters import (
-    BUNDLED_PARAMETERS,
-    bundled_parameter_sets,
-    parse_parameters,
-    parse_set,
-    set_text,
-)
+from cosim.system.parameters import bicycle_parameter_names, known_sets, parse_parameters, parse_set, set_text
 from cosim.system.ssp import read_ssp
 
 from .errors import CosimError, ResultsError
@@ -304,8 +298,7 @@ def _pictures(result: RunResult, folder: Path, sc: Any, *, plot: bool, animate: 
                 for key, path, options in jobs:
                     if stop is not None and stop():
                         return drawn
-                    drawn[key] = plots.plot_time_histories(result, path, **options) \
-                        if key == "time_histories" else plots.plot_path(result, path, **options)
+                    drawn[key] = plots.PICTURES[key](result, path, **options)
         if page is not None and not (stop is not None and stop()):
             from cosim.pictures import ride_page
 
@@ -352,17 +345,8 @@ def _page_setup(sc: Any, plan: Any, files_given: list[tuple[str, dict[str, dict[
 
 def _parameter_set_label(values: dict[str, Any], files: list[str]) -> str:
     """How the page names the bicycle's parameters: the files given, and the known set they equal, if any."""
-    from bicycle import BenchmarkParameters
-
-    from cosim.pictures.ride_page import bicycle_parameter_names
-    from cosim.system.ssp import read_ssv
-
     names = bicycle_parameter_names()
-    known = [("the benchmark bicycle of Meijaard et al. (2007), Table 1",
-              dict(zip(names, BenchmarkParameters.benchmark().as_tuple())))]
-    known += [(f"the bundled set {name} (Moore 2012)", read_ssv(BUNDLED_PARAMETERS / f"{name}.ssv"))
-              for name in bundled_parameter_sets()]
-    same = [label for label, table in known
+    same = [label for label, table in known_sets()
             if all(n in table and float(table[n]) == float(values[n]) for n in names)]
     given = f"--parameters {', '.join(files)}" if files else "the system's bindings"
     return f"{given}: {' = '.join(same) if same else 'none of the known sets'}"

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import csv
 import json
+import html
 import math
 import re
 from html.parser import HTMLParser
@@ -111,9 +112,9 @@ def test_the_drawn_geometry_is_the_parameters(workdir, bicycle):
         rim, hub = rear_wheel(frame_traces(fig, k))
         assert np.abs(np.linalg.norm(rim - hub, axis=1) - p["rR"]).max() < 1e-9
     page = (workdir / out / "lane-change.html").read_text(encoding="utf-8")
-    label = "the benchmark bicycle of Meijaard et al. (2007)" if bicycle == "benchmark" else \
-        "--parameters browser: the bundled set browser"
-    assert label in page
+    label = "the system's bindings: the benchmark bicycle of Meijaard et al. (2007)" if bicycle == "benchmark" \
+        else "--parameters browser: Batavus Browser, no rider (Moore 2012)"
+    assert html.escape(label) in page
 
 
 def test_each_frame_is_the_csvs(lane_change):
@@ -178,7 +179,7 @@ def test_the_header_and_the_page_size(lane_change):
     for override in ("bicycle.speed_start = 5.0 (scenario lane-change.toml)",
                      "rider.laneOffset = 3.5 (scenario lane-change.toml)"):
         assert override in text
-    assert "the benchmark bicycle of Meijaard et al. (2007), Table 1" in text
+    assert "the system's bindings: the benchmark bicycle of Meijaard et al. (2007)" in text
     assert "251 frames of the 1001 recorded points" in text
     layout = lane_change["figure"]["layout"]
     titles = [layout[f"yaxis{n}"]["title"]["text"] for n in range(2, 7)]

@@ -12,18 +12,15 @@ width: never cut.
 
 from __future__ import annotations
 
-import functools
-import re
 import textwrap
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-__all__ = ["DESCRIPTION_LINES", "Caption", "caption", "known_sets", "wrap"]
+from cosim.system.parameters import bicycle_parameter_names, known_sets
 
-BUNDLED_PARAMETERS = Path(__file__).parents[1] / "parameters"  # cosim.run.BUNDLED_PARAMETERS
-
+__all__ = ["DESCRIPTION_LINES", "Caption", "caption", "wrap"]
 
 @dataclass(frozen=True)
 class Caption:
@@ -78,36 +75,6 @@ def _number(value: Any) -> str:
     if isinstance(value, float):
         return f"{value:.6g}"
     return str(value)
-
-
-@functools.cache
-def known_sets() -> tuple[tuple[str, dict[str, float]], ...]:
-    """The bundled parameter sets (``cosim/parameters/*.ssv``): ``(label, values)``, by their descriptions.
-
-    The first is the benchmark bicycle of Meijaard et al. (2007), Table 1; a bundled set's label is its
-    own description's first clause ("Batavus Browser, no rider (Moore 2012)",
-    "the benchmark bicycle of Meijaard et al. (2007)").
-    """
-    import xml.etree.ElementTree as ET
-
-    from bicycle import BenchmarkParameters
-
-    names = tuple("lambda" if n == "lam" else n for n in BenchmarkParameters.names())  # the FMU's names
-    out = [("the benchmark bicycle of Meijaard et al. (2007)",
-            dict(zip(names, BenchmarkParameters.benchmark().as_tuple())))]
-    for path in sorted(BUNDLED_PARAMETERS.glob("*.ssv")):  # our own files, valid (tests/test_measured.py)
-        root = ET.parse(path).getroot()  # noqa: S314 - the package's own files
-        found = re.match(r"[^:]*:\s*(.*?)\.\s+Benchmark parameters", root.get("description", ""))
-        label = found.group(1) if found else path.stem
-        if "Meijaard" not in label:
-            label += " (Moore 2012)"
-        values = {}
-        for parameter in root.iter("{http://ssp-standard.org/SSP1/SystemStructureParameterValues}Parameter"):
-            for value in parameter:
-                if value.tag.endswith("}Real") and value.get("value") is not None:
-                    values[parameter.get("name", "")] = float(value.get("value", "nan"))
-        out.append((label, values))
-    return tuple(out)
 
 
 def _start_values(model: Any) -> dict[str, Any]:
@@ -186,9 +153,7 @@ def caption(scenario: Any, plan: Any, bindings: Mapping[str, Mapping[str, Any]],
 def _parameter_set(plan: Any, system: Mapping[str, Mapping[str, Any]],
                    files: Sequence[tuple[str, Mapping[str, Any]]]) -> str:
     """The bicycle's parameters by name: the known set they equal (or did before the values set), files."""
-    from bicycle import BenchmarkParameters
-
-    names = tuple("lambda" if n == "lam" else n for n in BenchmarkParameters.names())  # the FMU's names
+    names = bicycle_parameter_names()
     given = ", ".join(Path(label).name for label, _ in files)
     bicycles = [c for c, values in system.items() if all(n in values for n in names)]
     if not bicycles:

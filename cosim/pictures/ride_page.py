@@ -41,9 +41,9 @@ import numpy as np
 
 from cosim.engine.result import RunResult
 from cosim.results.files import write_text_whole
+from cosim.system.parameters import bicycle_parameter_names
 
-__all__ = ["FRAME_INTERVAL", "MAX_FRAMES", "MAX_POINTS", "PageHeader", "bicycle_parameter_names",
-           "bicycle_parameters", "figure",
+__all__ = ["FRAME_INTERVAL", "MAX_FRAMES", "MAX_POINTS", "PageHeader", "bicycle_parameters", "figure",
            "frame_rows", "page_html", "parameter_values", "write_page"]
 
 MAX_FRAMES = 300  # frames of the 3D view, at most
@@ -94,13 +94,6 @@ def parameter_values(fmu: Path, values: Mapping[str, Any]) -> dict[str, Any]:
         except ValueError:
             out[name] = text
     return out | dict(values)
-
-
-def bicycle_parameter_names() -> tuple[str, ...]:
-    """The FMU's names of the 26 benchmark parameters (``lambda`` for the physics package's ``lam``)."""
-    from bicycle import BenchmarkParameters
-
-    return tuple("lambda" if n == "lam" else n for n in BenchmarkParameters.names())
 
 
 def bicycle_parameters(values: Mapping[str, Any]) -> Any:

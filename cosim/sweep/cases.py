@@ -106,14 +106,26 @@ def series_of(result: RunResult) -> dict[str, Any]:
             "values": result.values, "types": [c.type for c in result.info[1:]]}
 
 
-def series_result(series: dict[str, Any], name: str = "") -> RunResult:
-    """The :class:`~cosim.engine.result.RunResult` of a kept series (its times and rows; nothing else)."""
-    result = RunResult(name=name, algorithm="", step=0.0, times=series["times"].tolist(),
-                       rows=series["values"].tolist(), columns=list(series["columns"]))
+def series_result(series: dict[str, Any], name: str = "", *, row: dict[str, Any] | None = None,
+                  step: float = 0.0, algorithm: str = "") -> RunResult:
+    """The :class:`~cosim.engine.result.RunResult` of a kept series (:func:`series_of`).
+
+    Its times, rows and columns (Integer and Boolean columns typed as recorded); with the case's
+    ``row`` how it ended too (status, message, fall, wall time), and the run's ``step`` and
+    ``algorithm``.
+    """
+    times = series["times"].tolist()
+    columns = list(series["columns"])
+    result = RunResult(name=name, algorithm=algorithm, step=step, times=times, columns=columns,
+                       rows=np.asarray(series["values"]).reshape(len(times), len(columns)).tolist())
     types = series.get("types")
     if types:  # Integer and Boolean columns are written as whole numbers
         result.info = [c if c.name == "time" else dataclasses.replace(c, type=kind)
                        for c, kind in zip(column_info({}, result.columns), ["Real", *types])]
+    if row is not None:
+        result.status, result.message = str(row.get("status") or "completed"), str(row.get("message") or "")
+        result.fell, result.fall_time = bool(row.get("fell")), row.get("fall_time")
+        result.wall_time = float(row.get("wall_time") or 0.0)
     return result
 
 

@@ -20,13 +20,12 @@ from typing import Any
 
 import numpy as np
 
-from cosim.engine.result import RunResult
 from cosim.results.files import write_text_whole
 
 from .file import Sweep
 from .report import numbers, speed_lines
 
-__all__ = ["CASE_FRAMES", "MAX_LISTED", "series_result", "write_page"]
+__all__ = ["CASE_FRAMES", "MAX_LISTED", "write_page"]
 
 MAX_LISTED = 5_000  # cases in the page's list, at most (the table has them all)
 CASE_FRAMES = 150  # frames of a case's own page, at most (a sweep may have many)
@@ -47,18 +46,6 @@ table.cases th,table.cases td{border-bottom:1px solid #ddd;padding:0.15em 0.5em;
 table.cases td.command{text-align:left;font-family:monospace;font-size:0.95em}
 table.cases tr:target{background:#fff3b0}
 .fell{color:#c0392b}"""
-
-
-def series_result(row: dict[str, Any], series: dict[str, Any], name: str, step: float,
-                  algorithm: str) -> RunResult:
-    """A case's time series (as the sweep keeps them, :func:`.cases.series_of`) and how it ended."""
-    columns = list(series["columns"])
-    times = [float(t) for t in series["times"]]
-    rows = series["values"].reshape(len(times), len(columns)).tolist()
-    status = str(row.get("status") or "completed")
-    return RunResult(name=name, algorithm=algorithm, step=step, times=times, rows=rows, columns=columns,
-                     status=status, message=str(row.get("message") or ""), fell=bool(row.get("fell")),
-                     fall_time=row.get("fall_time"), wall_time=float(row.get("wall_time") or 0.0))
 
 
 def _hover(sweep: Sweep) -> str:

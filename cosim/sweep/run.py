@@ -23,9 +23,10 @@ from cosim.system.ssp import read_ssp
 from cosim.workdir import run_folder
 
 from . import report
+from .cases import series_result
 from .cluster import Closing, SweepStats, run_cases
 from .file import Case, Sweep, load_sweep
-from .page import CASE_FRAMES, series_result, write_page
+from .page import CASE_FRAMES, write_page
 
 __all__ = ["SweepOutputs", "run_sweep"]
 
@@ -295,8 +296,8 @@ def _case_pages(sw: Sweep, ssp: Path, folder: Path) -> Callable[[dict[str, Any]]
         values = {k.split(".", 1)[1]: v for k, v in row.items()
                   if isinstance(k, str) and k.startswith("bicycle.")}
         params = ride_page.bicycle_parameters(base | values) if base is not None else None
-        result = series_result(row, row["series"], f"{sw.name} case {case}", plan.step,
-                                          plan.algorithm)
+        result = series_result(row["series"], f"{sw.name} case {case}", row=row, step=plan.step,
+                               algorithm=plan.algorithm)
         overrides = [f"{k} = {set_text(row[k])} (the case)" for k in [*sw.axes, *sw.ties] if k in row]
         header = ride_page.PageHeader(scenario=f"{sw.name}, case {case}", description=sw.description,
                                       parameter_set="the system's bindings, the scenario's and the case's "

@@ -1,15 +1,23 @@
-"""The parameters a run is given: the bundled sets (``cosim/parameters``), ``--set``, ``--parameters``."""
+"""The parameters a run is given: the bundled sets (``cosim/parameters``), ``--set``, ``--parameters``.
+
+:func:`known_sets` is the one table of the parameter sets a run's bicycle is named by (in its
+pictures' titles, its summary and its page): the benchmark bicycle of Meijaard et al. (2007),
+Table 1, then each bundled set, labelled by its own description.
+"""
 
 from __future__ import annotations
 
+import functools
 import math
+import re
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 from cosim.errors import CosimError
 
-__all__ = ["BUNDLED_PARAMETERS", "bundled_parameter_sets", "parse_parameters", "parse_set", "set_text"]
+__all__ = ["BUNDLED_PARAMETERS", "bicycle_parameter_names", "bundled_parameter_sets", "known_sets",
+           "parse_parameters", "parse_set", "set_text"]
 
 BUNDLED_PARAMETERS = Path(__file__).parents[1] / "parameters"  # cosim/parameters: the measured bicycles, .ssv
 
@@ -86,3 +94,40 @@ def set_text(value: Any) -> str:
     """A value as ``--set`` writes it (what :func:`parse_set` reads back as ``value``)."""
     return ("true" if value else "false") if isinstance(value, bool) else repr(value) if isinstance(
         value, float) else str(value)
+
+
+def bicycle_parameter_names() -> tuple[str, ...]:
+    """The FMU's names of the 26 benchmark parameters (``lambda`` for the physics package's ``lam``)."""
+    from bicycle import BenchmarkParameters
+
+    return tuple("lambda" if n == "lam" else n for n in BenchmarkParameters.names())
+
+
+@functools.cache
+def known_sets() -> tuple[tuple[str, dict[str, float]], ...]:
+    """The parameter sets a bicycle is named by: ``(label, values)``, one label each.
+
+    The first is the benchmark bicycle of Meijaard et al. (2007), Table 1; a bundled set's label is its
+    own description's first clause ("Batavus Browser, no rider (Moore 2012)").  The bundled files are
+    read with ElementTree, not validated (:func:`cosim.system.ssp.read_ssv` checks them against the XSD,
+    a fifth of a second; they are the package's own, valid: tests/test_measured.py).
+    """
+    import xml.etree.ElementTree as ET
+
+    from bicycle import BenchmarkParameters
+
+    out = [("the benchmark bicycle of Meijaard et al. (2007)",
+            dict(zip(bicycle_parameter_names(), BenchmarkParameters.benchmark().as_tuple())))]
+    for path in sorted(BUNDLED_PARAMETERS.glob("*.ssv")):
+        root = ET.parse(path).getroot()  # noqa: S314 - the package's own files
+        found = re.match(r"[^:]*:\s*(.*?)\.\s+Benchmark parameters", root.get("description", ""))
+        label = found.group(1) if found else path.stem
+        if "Meijaard" not in label:
+            label += " (Moore 2012)"
+        values = {}
+        for parameter in root.iter("{http://ssp-standard.org/SSP1/SystemStructureParameterValues}Parameter"):
+            for value in parameter:
+                if value.tag.endswith("}Real") and value.get("value") is not None:
+                    values[parameter.get("name", "")] = float(value.get("value", "nan"))
+        out.append((label, values))
+    return tuple(out)

@@ -22,65 +22,43 @@ the XML without namespaces, the namespace prefixes must be ``ssd``, ``ssc``,
 The modules: :mod:`.model` (the system read), :mod:`.parse` (XML and
 parameter values), :mod:`.validate` (the one-pass check against the FMUs),
 :mod:`.read` (extract, parse, validate).  Writing lives beside the FMUs'
-builder (``bicycle_fmi.system.write``); :func:`write_ssp` and
-:func:`write_ssv` here call it and raise :class:`~cosim.errors.SspError`.
+builder (``bicycle_fmi.system.write``): :func:`write_ssp` and
+:func:`write_ssv` here are its functions, with its parameters, raising
+:class:`~cosim.errors.SspError` where it raises ``SystemPackageError``.
 """
 
 from __future__ import annotations
 
-from pathlib import Path
-from typing import TYPE_CHECKING, Any
+import functools
+from collections.abc import Callable
+from typing import ParamSpec, TypeVar
 
 from bicycle_fmi.system import write as _write
-from bicycle_fmi.system.ssp import SCHEMA_DIR, Connection, SystemPackageError, Value
+from bicycle_fmi.system.ssp import SCHEMA_DIR, Connection, SystemPackageError
 
 from cosim.errors import SspError
 
 from .model import Component, Connector, System
 from .read import read_ssp, read_ssv
 
-if TYPE_CHECKING:
-    from collections.abc import Iterable, Mapping, Sequence
-
 __all__ = ["SCHEMA_DIR", "Component", "Connection", "Connector", "System", "read_ssp", "read_ssv",
            "write_ssp", "write_ssv"]
 
-
-def _ssp_error(err: SystemPackageError) -> SspError:
-    return SspError(str(err), err.problems)
-
-
-def write_ssp(path: str | Path, components: Mapping[str, str | Path],
-              connections: Iterable[Sequence[str]], parameter_set: Mapping[str, Any] | None = None,
-              bound_to: Iterable[str] | None = None, start_time: float = 0.0, stop_time: float = 10.0,
-              step_size: float = 0.01, description: str | None = None, *,
-              system_name: str = "BicycleRider", parameter_set_name: str = "parameters",
-              more_sets: Sequence[tuple[str, Mapping[str, Any], Iterable[str]]] = ()) -> Path:
-    """Write an SSP 1.0 package (``bicycle_fmi.system.write.write_ssp``, whose parameters it takes).
-
-    Raises
-    ------
-    SspError
-        Listing every problem; nothing is written.
-    """
-    try:
-        return _write.write_ssp(path, components, connections, parameter_set, bound_to, start_time, stop_time,
-                                step_size, description, system_name=system_name,
-                                parameter_set_name=parameter_set_name, more_sets=more_sets)
-    except SystemPackageError as err:
-        raise _ssp_error(err) from None
+_P = ParamSpec("_P")
+_R = TypeVar("_R")
 
 
-def write_ssv(path: str | Path, name: str, values: Mapping[str, Value], *, description: str | None = None,
-              author: str | None = None) -> Path:
-    """Write a stand-alone ``.ssv`` parameter set (``bicycle_fmi.system.write.write_ssv``).
+def _raising_ssp_error(write: Callable[_P, _R]) -> Callable[_P, _R]:
+    """``write`` (a writer of ``bicycle_fmi.system.write``), raising SspError for its SystemPackageError."""
+    @functools.wraps(write)
+    def call(*args: _P.args, **kwargs: _P.kwargs) -> _R:
+        try:
+            return write(*args, **kwargs)
+        except SystemPackageError as err:
+            raise SspError(str(err), err.problems) from None
 
-    Raises
-    ------
-    SspError
-        If a value is of no SSP type, or the result is not valid.
-    """
-    try:
-        return _write.write_ssv(path, name, values, description=description, author=author)
-    except SystemPackageError as err:
-        raise _ssp_error(err) from None
+    return call
+
+
+write_ssp = _raising_ssp_error(_write.write_ssp)
+write_ssv = _raising_ssp_error(_write.write_ssv)
