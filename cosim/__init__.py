@@ -15,6 +15,8 @@ from typing import Any
 
 __all__ = ["run_scenario", "run_sweep"]
 
+# the two are imported when first asked for (start-up time: see above)
+
 
 def __getattr__(name: str) -> Any:
     if name == "run_scenario":

@@ -29,13 +29,15 @@ from pathlib import Path
 from typing import Any, Self
 
 from cosim.engine.scenario import list_scenarios, load_scenario
+from cosim.pictures.painter import Painter
 from cosim.system.dist import build_dist, version
 from cosim.system.parameters import bundled_parameter_sets
 
 from .errors import CosimError, shown
 
-# cosim.run (the master, fmpy, numpy) is imported when a command needs it: `run` first starts the
-# process that draws its pictures, so that it imports matplotlib while this one loads and steps
+# the run (the master, fmpy, numpy) and the sweep (Dask) are imported when a command needs them (start-up
+# time): `run` first starts the process that draws its pictures, so that it imports matplotlib while this
+# one loads and steps; `list` and --help need neither
 # the command's help is plain text (the module's docstring is reST)
 DESCRIPTION = textwrap.fill("Co-simulate the bicycle and rider FMUs (FMI 2.0) on fmpy: run a scenario, sweep "
                             "many cases on Dask, list the bundled scenarios and sweeps, build the FMUs.", 100)
@@ -306,8 +308,6 @@ def _error(err: CosimError) -> int:
 
 
 def _run(args: dict[str, Any]) -> int:
-    from cosim.pictures.painter import Painter
-
     quiet = args.pop("quiet", False)
     painter = Painter() if args.get("plot", True) else None  # before the imports below: it imports matplotlib
     try:

@@ -3,20 +3,24 @@
 from __future__ import annotations
 
 import contextlib
+import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from cosim.engine.columns import units_of
+from cosim.engine.input_file import read_input_file
 from cosim.engine.master import simulate
 from cosim.engine.plan import Connection, prepare
 from cosim.engine.result import RunResult
 from cosim.engine.scenario import load_scenario
 from cosim.pictures import plots
 from cosim.pictures.caption import Caption, caption
+from cosim.pictures.painter import Painter
 from cosim.pictures.roles import roles
 from cosim.results import files as results
+from cosim.results.formats import parse_formats, write_mat, write_parquet
 from cosim.system.dist import system_path
 from cosim.system.parameters import bicycle_parameter_names, known_sets, parse_parameters, parse_set, set_text
 from cosim.system.ssp import read_ssp
@@ -24,7 +28,11 @@ from cosim.system.ssp import read_ssp
 from .errors import CosimError, ResultsError
 from .workdir import run_folder
 
+# the page's module is imported where a run asks for its page (start-up time: 6 ms of a run of 0.3 s;
+# --html)
+
 __all__ = ["Outputs", "run_scenario"]
+
 
 @dataclass(frozen=True)
 class Outputs:
@@ -131,8 +139,6 @@ def run_scenario(scenario: str, *, stop_time: float | None = None, step: float |
         is written first, if it can be, then the error is raised, saying
         whether the summary was written.
     """
-    from cosim.results.formats import parse_formats
-
     formats = parse_formats(format)
     folder = results.check_folder(out)
     sc = load_scenario(scenario)
@@ -142,15 +148,11 @@ def run_scenario(scenario: str, *, stop_time: float | None = None, step: float |
     overrides = parse_set(set)
     table = None
     if input_file is not None:
-        from cosim.engine.input_file import read_input_file
-
         table = read_input_file(Path(input_file))
     summary_path = folder / f"{sc.name}.json"
     with contextlib.ExitStack() as held:
         # matplotlib imported beside the run, in the process that will draw (ended however the run ends)
         if plot and painter is None:
-            from cosim.pictures.painter import Painter
-
             painter = Painter()
         if painter is not None:
             held.enter_context(contextlib.closing(painter))
@@ -213,9 +215,7 @@ def _chosen_outputs(plan: Any, outputs: Sequence[str] | None) -> list[str] | Non
 def _other_formats(err: CosimError | None, result: RunResult, folder: Path, formats: Sequence[str],
                    chosen: list[str] | None) -> list[Path]:
     """The time histories as Parquet and MAT where asked for; after a failure ``err`` says what is written."""
-    from cosim.results import formats as fmt
-
-    writers = {"parquet": fmt.write_parquet, "mat": fmt.write_mat}
+    writers = {"parquet": write_parquet, "mat": write_mat}
     written = []
     for name in formats:
         if name in writers and result.n_rows:
@@ -233,8 +233,6 @@ def _other_formats(err: CosimError | None, result: RunResult, folder: Path, form
 
 def _fmi_log() -> Callable[[str], None]:
     """Where ``--fmi-logging`` writes: one line on stderr per FMI call and per message of an FMU."""
-    import sys
-
     def log(line: str) -> None:
         with contextlib.suppress(OSError, ValueError):  # stderr gone: the run goes on
             sys.stderr.write(line + "\n")

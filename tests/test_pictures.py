@@ -54,8 +54,8 @@ def figures(monkeypatch):
         def close(self) -> None:
             pass
 
-    import cosim.pictures.painter
-    monkeypatch.setattr(cosim.pictures.painter, "Painter", HerePainter)
+    import cosim.run
+    monkeypatch.setattr(cosim.run, "Painter", HerePainter)
     return kept
 
 

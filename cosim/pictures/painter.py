@@ -3,18 +3,25 @@
 ``python -m cosim.pictures.painter FD`` is that process: it imports matplotlib (and
 nothing of the master) at once, draws a figure to load the fonts, then
 draws what the run sends over the socket ``FD`` (:func:`_paint`).
-This module imports only the standard library, so that the command line can
-start the painter before it imports anything else.
+This module imports only the standard library (and :mod:`cosim.errors`), so
+that the command line can start the painter before it imports anything else.
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
+import signal
 import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
+
+from cosim.errors import ResultsError
+
+# what a painter needs is imported where it is used (start-up time): the process, its socket and its
+# connection where one is made (a run without pictures makes none), the pictures (numpy, matplotlib:
+# cosim.pictures.plots) where they are drawn; the command line imports this module first
 
 __all__ = ["Painter"]
 
@@ -84,8 +91,6 @@ class Painter:
         finally:
             self.close()
         if failure is not None:
-            from cosim.errors import ResultsError
-
             raise ResultsError(failure[1]) if failure[0] == "ResultsError" else RuntimeError(failure[1])
         for key, path, options in jobs:
             if key not in drawn:
@@ -96,8 +101,6 @@ class Painter:
 
     def _kill(self, jobs: list[tuple[str, Path, dict[str, Any]]], drawn: dict[str, Path]) -> None:
         """End the painter's group; remove the partial files of the pictures it had not finished."""
-        import signal
-
         if self._process is not None:
             with contextlib.suppress(ProcessLookupError, PermissionError):
                 os.killpg(self._process.pid, signal.SIGKILL)
@@ -128,8 +131,6 @@ def _paint(conn: Any) -> None:
     picture is written whole (``write_whole``) and reported as ``("done", key, path, described)``, a
     failure as ``("failed", key, kind, text)``; ``("end",)`` when every picture is done.
     """
-    import signal
-
     from . import plots
 
     for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):  # the run's to answer: it kills this group

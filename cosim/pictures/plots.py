@@ -20,6 +20,8 @@ from cosim.results.files import write_whole
 from .caption import DESCRIPTION_LINES, Caption, wrap
 from .roles import roles as find_roles
 
+# matplotlib (about a second) and PIL are imported when the first picture is drawn (start-up time: pyplot)
+
 if TYPE_CHECKING:
     import matplotlib.pyplot as plt
 

@@ -38,10 +38,15 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from bicycle import BenchmarkParameters
+from fmpy import read_model_description
 
 from cosim.engine.result import RunResult
 from cosim.results.files import write_text_whole
 from cosim.system.parameters import bicycle_parameter_names
+
+# plotly and the model's kinematics (bicycle.kinematics) are imported where a page is drawn (start-up
+# time: a run without --html needs neither)
 
 __all__ = ["FRAME_INTERVAL", "MAX_FRAMES", "MAX_POINTS", "PageHeader", "bicycle_parameters", "figure",
            "frame_rows", "page_html", "parameter_values", "write_page"]
@@ -83,8 +88,6 @@ class PageHeader:
 # -- the run's values ------------------------------------------------------------------------------------
 def parameter_values(fmu: Path, values: Mapping[str, Any]) -> dict[str, Any]:
     """The parameters of the FMU as a run sets them: the model description's start values, then ``values``."""
-    from fmpy import read_model_description
-
     start = {v.name: v.start for v in read_model_description(str(fmu)).modelVariables
              if v.causality == "parameter" and v.start is not None}
     out: dict[str, Any] = {}
@@ -98,8 +101,6 @@ def parameter_values(fmu: Path, values: Mapping[str, Any]) -> dict[str, Any]:
 
 def bicycle_parameters(values: Mapping[str, Any]) -> Any:
     """The bicycle's 26 benchmark parameters (:class:`bicycle.BenchmarkParameters`) from the FMU's values."""
-    from bicycle import BenchmarkParameters
-
     return BenchmarkParameters.from_dict({n: float(values[n]) for n in bicycle_parameter_names()})
 
 

@@ -33,6 +33,8 @@ from .files import write_whole
 if TYPE_CHECKING:
     from cosim.engine.result import RunResult
 
+# pyarrow and scipy.io are imported where a file of theirs is written (start-up time: most runs write CSV)
+
 __all__ = ["FORMATS", "parse_formats", "write_mat", "write_parquet"]
 
 FORMATS = ("csv", "parquet", "mat")  # --format: the time histories' files, <scenario>.<format>

@@ -25,6 +25,8 @@ from cosim.results.files import write_text_whole
 from .file import Sweep
 from .report import numbers, speed_lines
 
+# plotly is imported where the page is written (start-up time: a sweep without --html needs none)
+
 __all__ = ["CASE_FRAMES", "MAX_LISTED", "write_page"]
 
 MAX_LISTED = 5_000  # cases in the page's list, at most (the table has them all)

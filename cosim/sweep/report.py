@@ -27,18 +27,23 @@
 from __future__ import annotations
 
 import csv
+import json
 import math
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from bicycle import BenchmarkParameters, linear
 
-from cosim.errors import ResultsError
+from cosim.errors import CosimError, ResultsError
 from cosim.pictures.caption import wrap
 from cosim.pictures.plots import pyplot, save
 from cosim.results.files import CsvLines, LineFile, write_text_whole, write_whole
 
 from .file import METRICS, Sweep
+
+# pyarrow and matplotlib are imported where a table or a picture is written (start-up time: a sweep that
+# stops at bad input writes neither)
 
 __all__ = ["METRIC_UNITS", "SIGNED", "SeriesParts", "TableStream", "columns", "numbers", "plot_sweep",
            "read_table_rows", "speed_lines", "write_table", "write_table_parquet"]
@@ -106,8 +111,6 @@ def write_table(sweep: Sweep, rows: list[dict[str, Any]], path: Path) -> Path:
 
 def _schema(names: list[str], types: dict[str, Any], units: dict[str, str], meta: dict[str, str]) -> Any:
     """A pyarrow schema: each field its type and, where it has one, its unit; every unit in the metadata."""
-    import json
-
     import pyarrow as pa
 
     fields = [pa.field(n, types[n], metadata={"unit": units[n]} if units.get(n) else None) for n in names]
@@ -180,7 +183,6 @@ class SeriesParts:
 
     def flush(self) -> list[dict[str, Any]]:
         """Write the buffered series as one part; their rows (without the series)."""
-        import numpy as np
         import pyarrow as pa
         import pyarrow.parquet as pq
 
@@ -258,8 +260,6 @@ def read_table_rows(sweep: Sweep, path: Path) -> dict[int, dict[str, Any]]:
     CosimError
         (exit status 2) No table there, or not this sweep's (one line saying what differs).
     """
-    from cosim.errors import CosimError
-
     label = f"--resume: {path}"
     try:
         text = path.read_text(encoding="utf-8")
@@ -311,8 +311,6 @@ def numbers(rows: list[dict[str, Any]], key: str) -> np.ndarray:
 
 def speed_lines() -> list[tuple[str, float]]:
     """The linear weave and capsize speeds of the benchmark bicycle: ``[(label, speed), ...]``."""
-    from bicycle import BenchmarkParameters, linear
-
     p = BenchmarkParameters.benchmark()
     return [(f"{label} speed {speed:.2f} m/s (linear)", speed)
             for label, speed in (("weave", linear.weave_speed(p)), ("capsize", linear.capsize_speed(p)))]

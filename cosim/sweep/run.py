@@ -28,6 +28,8 @@ from .cluster import Closing, SweepStats, run_cases
 from .file import Case, Sweep, load_sweep
 from .page import CASE_FRAMES, write_page
 
+# plotly is imported where the case pages are written (start-up time: a sweep without --html needs none)
+
 __all__ = ["SweepOutputs", "run_sweep"]
 
 

@@ -38,6 +38,9 @@ from cosim.errors import CosimError
 __all__ = ["DIST", "build_dist", "cache_folder", "cache_root", "find_fmu", "find_system", "system_path",
            "version"]
 
+# the FMUs' builder (bicycle_fmi.builder: pythonfmu, the front's compiler) is imported where the FMUs are
+# built (start-up time; where it cannot be imported, one line says so)
+
 DIST = Path("dist")  # the folder ./dist looked in second, and what build_dist writes by default
 _DISTRIBUTION = "bicycle-fmu"
 

@@ -19,6 +19,10 @@ from cosim.errors import CosimError
 __all__ = ["BUNDLED_PARAMETERS", "bicycle_parameter_names", "bundled_parameter_sets", "known_sets",
            "parse_parameters", "parse_set", "set_text"]
 
+# the readers (the validating one: lxml and the XSD) and the physics package are imported where the sets are
+# read (start-up time: the command line imports this module for the bundled sets' names, and the painter's
+# process through the caption)
+
 BUNDLED_PARAMETERS = Path(__file__).parents[1] / "parameters"  # cosim/parameters: the measured bicycles, .ssv
 
 

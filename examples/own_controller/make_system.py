@@ -25,6 +25,9 @@ import sys
 import tempfile
 from pathlib import Path
 
+from cosim.system.dist import find_fmu
+from cosim.system.ssp import write_ssp
+
 HERE = Path(__file__).resolve().parent
 SENSED = ("roll", "rollRate", "steer", "steerRate")
 
@@ -54,9 +57,6 @@ def build_controller(out: Path) -> Path:
 
 def main(argv: list[str] | None = None) -> int:
     """Build the controller, write the system package and the scenario."""
-    from cosim.system.dist import find_fmu
-    from cosim.system.ssp import write_ssp
-
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--bicycle", type=Path, help="Bicycle.fmu (default: as bicycle-cosim finds it)")
     parser.add_argument("--out", type=Path, default=Path())

@@ -17,6 +17,7 @@ from pathlib import Path
 from bicycle_fmi.system.ssp import SSD_FILE, Value
 
 from cosim.errors import ArchiveError, SspError
+from cosim.fmi.archive import extract
 
 from .model import System
 from .parse import parse_xml, ssv_entries
@@ -73,8 +74,6 @@ def read_ssp(path: str | Path, unzip_dir: str | Path | None = None) -> System:
 
 def _extract(ssp: Path, target: Path) -> None:
     """Extract the package within the limits of :func:`cosim.fmi.archive.extract`; one line if it fails."""
-    from cosim.fmi.archive import extract
-
     if not ssp.is_file():
         msg = f"{ssp.name}: not a file" if ssp.exists() else f"{ssp.name}: not found"
         raise SspError(msg)
