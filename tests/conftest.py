@@ -119,10 +119,10 @@ def energy_drift(params, t_end: float) -> float:
 
 @pytest.fixture(scope="session")
 def host(tmp_path_factory) -> Path:
-    """The project's C host (tests/host/fmi_host.c, :func:`c_host.build_host`), built once per session."""
+    """The project's C host (tests/host/fmi_host.c, :func:`support.c_host.build_host`), built once per session."""
     import os
 
-    from c_host import build_host
+    from support.c_host import build_host
 
     built = build_host(tmp_path_factory.mktemp("host"))
     if built is None:

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from c_host import CASES, clean_env, fmpy_rows, run_host
+from support.c_host import CASES, clean_env, fmpy_rows, run_host
 
 pytestmark = pytest.mark.integration
 

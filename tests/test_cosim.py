@@ -123,8 +123,8 @@ def test_every_call_checked_and_errors_name_the_instance(loaded):
 # -- convergence to the coupled system ---------------------------------------------------------
 @pytest.fixture(scope="module")
 def monolithic():
-    """The same bicycle model and control law in one ODE (tests/closed_loop.py), lane change."""
-    import closed_loop
+    """The same bicycle model and control law in one ODE (tests/support/closed_loop.py), lane change."""
+    from support import closed_loop
     from rider import RiderSettings
     ref = closed_loop.simulate(RiderSettings(maneuver=1, target_speed=5.0, lane_offset=3.5,
                                              maneuver_start=1.0), 5.0, 10.0, dt_output=0.01)

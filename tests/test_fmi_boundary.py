@@ -1,6 +1,6 @@
 """The FMI 2.0 contract at the boundary of both FMUs (the front in fmu_src/fmi/front).
 
-Each scenario of tests/fmi_probe.py runs in a process of its own, through
+Each scenario of tests/support/fmi_probe.py runs in a process of its own, through
 ctypes, so that a crash is seen as the child's exit status; the assertions
 give the exact FMI status expected (0 OK, 1 Warning, 2 Discard, 3 Error,
 4 Fatal) and check that the process survived and the instance went on.
@@ -24,7 +24,7 @@ OK, WARNING, DISCARD, ERROR = 0, 1, 2, 3
 
 
 def probe(fmu: Path, scenario: str, other: Path | None = None) -> dict:
-    args = [sys.executable, str(HERE / "fmi_probe.py"), str(fmu), scenario]
+    args = [sys.executable, str(HERE / "support" / "fmi_probe.py"), str(fmu), scenario]
     if other is not None:
         args.append(str(other))
     done = subprocess.run(args, capture_output=True, text=True, timeout=300, check=False)

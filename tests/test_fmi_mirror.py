@@ -17,14 +17,15 @@ from pathlib import Path
 
 import pytest
 
+from cosim.engine.master import simulate
+from cosim.engine.plan import Connection, prepare
+from cosim.engine.result import RunResult
+from cosim.engine.scenario import load_scenario
+from cosim.fmi.fmu import Exchange, Slave
+
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 import build_fmu  # noqa: E402
-from cosim.engine.master import simulate  # noqa: E402
-from cosim.engine.plan import Connection, prepare  # noqa: E402
-from cosim.engine.result import RunResult  # noqa: E402
-from cosim.fmi.fmu import Exchange, Slave  # noqa: E402
-from cosim.engine.scenario import load_scenario  # noqa: E402
 
 sys.path.remove(str(ROOT))
 

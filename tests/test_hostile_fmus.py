@@ -2,7 +2,7 @@
 
 Each test names its item.  A crash or a hang of the host would be the
 child's (every case runs in a process of its own: the project's C hosts, or
-tests/fmi_probe.py through ctypes, or the command line), seen here as its
+tests/support/fmi_probe.py through ctypes, or the command line), seen here as its
 exit status; each refusal must be one logged line that names the thing.
 """
 
@@ -16,19 +16,21 @@ import zipfile
 from pathlib import Path
 
 import pytest
-from c_host import HERE, clean_env, run_host
+from support.c_host import clean_env, run_host
 from fmpy import read_model_description
 
 pytestmark = pytest.mark.integration
 
 OK, WARNING, DISCARD, ERROR = 0, 1, 2, 3
+HERE = Path(__file__).parent
+SUPPORT = HERE / "support"
 ROOT = HERE.parent
 
 
 def probe(fmu: Path, scenario: str, other: Path | None = None, env: dict[str, str] | None = None) -> dict:
     import json
 
-    args = [sys.executable, str(HERE / "fmi_probe.py"), str(fmu), scenario, *([str(other)] if other else [])]
+    args = [sys.executable, str(SUPPORT / "fmi_probe.py"), str(fmu), scenario, *([str(other)] if other else [])]
     done = subprocess.run(args, capture_output=True, text=True, timeout=300, check=False,
                           env={**os.environ, **(env or {})})
     assert done.returncode == 0, f"the host process ended with {done.returncode}:\n{done.stderr[-3000:]}"
@@ -97,7 +99,7 @@ def test_2_a_missing_slave_module_is_one_line_in_a_python_host(fmus, nosuchmodul
     code = ("import sys; sys.path.insert(0, %r)\n"
             "from fmi_probe import Raw\n"
             "fmu = Raw(%r, %r)\n"
-            "print(fmu.instantiate() is None, fmu.errors())\n") % (str(HERE), str(fmus["Bicycle"]), str(nosuchmodule))
+            "print(fmu.instantiate() is None, fmu.errors())\n") % (str(SUPPORT), str(fmus["Bicycle"]), str(nosuchmodule))
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=False)
     assert done.returncode == 0, done.stderr[-2000:]
     assert done.stdout.startswith("True [")
@@ -118,7 +120,7 @@ def test_3_eight_threads_of_a_c_host_instantiate_at_once(threads_host, fmus, tmp
 def test_3_eight_threads_of_a_python_host_instantiate_at_once(fmus):
     code = f"""
 import sys, threading
-sys.path.insert(0, {str(HERE)!r})
+sys.path.insert(0, {str(SUPPORT)!r})
 from fmi_probe import Raw
 fmus = [Raw({str(fmus['Bicycle'])!r}) for _ in range(4)] + [Raw({str(fmus['Rider'])!r}) for _ in range(4)]
 barrier, results = threading.Barrier(8), []

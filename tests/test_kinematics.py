@@ -27,7 +27,7 @@ from scipy.optimize import brentq, minimize
 from bicycle import kinematics as kin
 from bicycle.parameters import BenchmarkParameters, FrosaliRicciParameters
 
-from paper_kinematics import (
+from support.paper_kinematics import (
     al, alias, ALPHAS, alt, c_, E3, ep, geometry, is_trig_zero, is_zero, lowest_point_of_disc, mu, mut,
     PAPER, paper_points, pitch_grids, pitch_independent, ps, PSI_FINE, PSI_GRID, r1_ind, R1_PRINTED,
     R2_CORRECTED, R2_PRINTED, r3_ind, R3_PRINTED, RNG_SEED, RT_PRINTED, s_, SYM, th, tht, Z,

@@ -12,7 +12,7 @@ import sympy as sm
 from bicycle import kinematics as kin
 from bicycle.eom import Whipple
 
-from paper_kinematics import (
+from support.paper_kinematics import (
     al, c_, chi, chia, ep, mu, PAPER, ps, RNG_SEED, s_, SYM, th,
 )
 

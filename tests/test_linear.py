@@ -7,7 +7,7 @@ import warnings
 
 import numpy as np
 import pytest
-from meijaard_closed_form import canonical_matrices as closed_form
+from support.meijaard_closed_form import canonical_matrices as closed_form
 
 from bicycle import BenchmarkParameters
 from bicycle.parameters import InertiaWarning

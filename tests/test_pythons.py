@@ -7,7 +7,7 @@ nothing else (``env -i``), the project's C host (tests/host/fmi_host.c) runs
 both FMUs, which must say they run on that version, with the same results as
 fmpy on the Python running the tests to 1e-12.  Then fmpy is installed into
 the environment and rides the lane change through both FMUs
-(tests/lane_change_by_hand.py), with the same rows as the Python running the
+(tests/support/lane_change_by_hand.py), with the same rows as the Python running the
 tests gives to 1e-12.
 """
 
@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from c_host import CASES, fmpy_rows, run_host
+from support.c_host import CASES, fmpy_rows, run_host
 
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
@@ -102,7 +102,7 @@ def test_fmpy_on_this_python_rides_the_lane_change_as_here(venv, fmus):
     python = venv[0] / "bin" / "python"
     pip(python, "fmpy")
     dist = fmus["Bicycle"].parent
-    script = str(HERE / "lane_change_by_hand.py")
+    script = str(HERE / "support" / "lane_change_by_hand.py")
     theirs = subprocess.run([str(python), script, str(dist)], capture_output=True, text=True, timeout=600,
                             check=False)
     assert theirs.returncode == 0, theirs.stderr[-3000:]

@@ -1,6 +1,6 @@
 """The rider's control law: its pieces, and the acceptance cases in the monolithic closed loop.
 
-The closed loop (``tests/closed_loop.py``) is the nonlinear bicycle with the
+The closed loop (``tests/support/closed_loop.py``) is the nonlinear bicycle with the
 rider's commands evaluated continuously (scipy DOP853, tight tolerance), and
 its zero-order-hold variant.  Every case uses the benchmark bicycle of
 Meijaard et al. (2007).  The expected values are the requirements of the
@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import scipy.linalg
-from closed_loop import Pulse, fit_circle, simulate, simulate_zoh
+from support.closed_loop import Pulse, fit_circle, simulate, simulate_zoh
 from rider import Commands, Measurements, Rider, RiderSettings
 from rider import lqr as rlqr
 from rider import manoeuvres as rman

@@ -20,7 +20,7 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 from conftest import run_cli as cli
-from ride_page_data import drawn_roll, figure, frame_traces
+from support.ride_page_data import drawn_roll, figure, frame_traces
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "docs" / "scripts"))

@@ -16,7 +16,7 @@ these once per worker:
   freed (or, after fmi2Fatal, abandoned) instead; the next run instantiates.
 
 A reset instance gives the same results, bit for bit, as a fresh one
-(``tests/test_pool.py``: every bundled scenario, a fall, a refused start
+(``tests/test_fmi_pool.py``: every bundled scenario, a fall, a refused start
 value, in any order).
 """
 

@@ -13,7 +13,7 @@ time is set by clicking the page's slider, as a user would.
 
 Needs Debian's ``chromium`` (``apt-get install chromium``) and ``playwright`` from PyPI (a dev
 dependency; its own browsers are never installed: it drives ``/usr/bin/chromium``).
-``tests/test_ride_page_browser.py`` uses :func:`open_page` and :func:`show_time`.
+``tests/test_pictures_ride_page_browser.py`` uses :func:`open_page` and :func:`show_time`.
 """
 
 from __future__ import annotations

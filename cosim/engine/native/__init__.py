@@ -5,7 +5,7 @@ value-reference arrays of each component's :class:`~cosim.fmi.fmu.Exchange`,
 the connections and the disturbances, and takes back the rows recorded.  The
 C loop makes the calls the Python loop of :func:`cosim.engine.master.simulate`
 makes, in the same order with the same arguments: the rows are the same bit
-for bit (``tests/test_native_loop.py``, both algorithms, falls, refused
+for bit (``tests/test_engine_native_loop.py``, both algorithms, falls, refused
 inputs, disturbances, interrupts).  It returns to Python after a chunk of
 steps (before a disturbance switches), after a slice of wall time (so that
 a stop request and the progress are answered), at a Discard (a fall) and at

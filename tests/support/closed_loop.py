@@ -14,7 +14,7 @@ time; both integrators restart at its edges.
 
 Usage::
 
-    python tests/closed_loop.py        # prints a summary of the acceptance cases
+    python tests/support/closed_loop.py        # prints a summary of the acceptance cases
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ from scipy.integrate import solve_ivp
 try:
     import rider  # noqa: F401
 except ImportError:  # the package lives in fmu_src/ (bundled into the Rider FMU)
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "fmu_src"))
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "fmu_src"))
 
 from rider import Measurements, Rider, RiderSettings
 

@@ -1,6 +1,6 @@
 """The lane change through Bicycle.fmu and Rider.fmu on fmpy's FMU2Slave alone (no cosim, no pythonfmu).
 
-    python tests/lane_change_by_hand.py DIST
+    python tests/support/lane_change_by_hand.py DIST
 
 runs 10 s at 10 ms (Gauss-Seidel: the bicycle steps with the rider's torques,
 then the rider with the bicycle's new outputs) and prints one CSV row per

@@ -1,6 +1,6 @@
 """The run's page (``cosim run ... --html``, cosim.pictures.ride_page): what its figure data draws.
 
-What is checked, from the page's own figure data (tests/ride_page_data.py reads it back):
+What is checked, from the page's own figure data (tests/support/ride_page_data.py reads it back):
 
 * the geometry drawn is the parameters' (the benchmark bicycle, Table 1 of Meijaard et al. 2007, and
   Moore's Browser from its .ssv file): wheel radii, wheelbase, trail, head angle to 1e-9, the wheels
@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import run_cli as cli
-from ride_page_data import decode, drawn_roll, figure, frame_traces, points, rear_wheel
+from support.ride_page_data import decode, drawn_roll, figure, frame_traces, points, rear_wheel
 
 from bicycle import BenchmarkParameters
 from bicycle import kinematics as kin

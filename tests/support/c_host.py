@@ -14,7 +14,7 @@ from pathlib import Path
 
 from fmpy import read_model_description
 
-HERE = Path(__file__).parent
+TESTS = Path(__file__).resolve().parents[1]  # its host/ holds the C hosts
 CASES = {  # FMU: (outputs, start values)
     "Bicycle": (["roll", "steer", "x", "y", "yaw", "speed", "kineticEnergy"],
                 {"roll_start": 0.05, "speed_start": 4.0}),
@@ -32,7 +32,7 @@ def build_host(folder: Path) -> Path | None:
     import fmpy
     out = folder / "fmi_host"
     subprocess.run([cc, "-std=c99", "-D_POSIX_C_SOURCE=200809L", "-Wall", "-Wextra", "-Werror",
-                    f"-I{Path(fmpy.__file__).parent / 'c-code'}", str(HERE / "host" / "fmi_host.c"),
+                    f"-I{Path(fmpy.__file__).parent / 'c-code'}", str(TESTS / "host" / "fmi_host.c"),
                     "-o", str(out), "-ldl"], check=True)
     return out
 

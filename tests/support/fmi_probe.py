@@ -1,6 +1,6 @@
 """Call an FMU's FMI 2.0 functions directly through ctypes, as a careless or hostile host would.
 
-``python tests/fmi_probe.py FMU SCENARIO`` runs one scenario in its own
+``python tests/support/fmi_probe.py FMU SCENARIO`` runs one scenario in its own
 process (a crash is then the child's, seen by the test as its exit status)
 and prints a JSON object of what it observed: the statuses returned and the
 messages logged.  The scenarios are the functions named ``scenario_*`` below;

@@ -1,7 +1,7 @@
 """Reading a run's page (cosim.pictures.ride_page) back: its figure, each frame's traces, what the drawing shows.
 
-Shared by tests/test_ride_page.py (the page's data) and tests/test_ride_page_browser.py (what Chromium
-holds after the slider moved).  The drawn roll is computed from the drawn points alone (the rear wheel's
+Shared by tests/test_pictures_ride_page.py (the page's data) and tests/test_pictures_ride_page_browser.py
+(what Chromium holds after the slider moved).  The drawn roll is computed from the drawn points alone (the rear wheel's
 circle, its hub and the rear contact), never from numbers the page's code wrote for the purpose.
 """
 
