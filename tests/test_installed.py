@@ -154,6 +154,10 @@ def test_the_wheel_carries_the_native_kernels_and_they_load_without_make(release
         names = archive.namelist()
     assert set(KERNELS) <= set(names)
     assert "-py3-none-linux_" in wheel.name, "binaries inside: a platform wheel, for any Python 3"
+    # every module and data file of the master, in its groups (pyproject.toml lists the packages by hand)
+    master = {p.relative_to(ROOT).as_posix() for p in (ROOT / "cosim").rglob("*")
+              if p.is_file() and p.suffix in (".py", ".c", ".toml", ".ssv")}
+    assert len(master) > 60 and sorted(master - set(names)) == []
     venv, _ = installed
     script = """
 import logging
