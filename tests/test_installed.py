@@ -32,16 +32,26 @@ from cosim.errors import CosimError
 ROOT = Path(__file__).resolve().parents[1]
 BUILT = ("Bicycle.fmu", "Rider.fmu", "BicycleRider.ssp", "BicycleRider-slalom.ssp", "BicycleRider-steady-turn.ssp",
          "BicycleRider-slow-balance.ssp")
-# never part of what pip installs from a checkout: caches, builds, environments, git
-NOT_SOURCES = {".git", ".venv", "dist", "results", "build", ".pytest_cache", ".ruff_cache", "__pycache__",
-               ".peer-venv", "cross-check"}
+# never part of what pip installs from a checkout: caches, environments, git, anywhere; and the checkout's
+# own outputs at its top (a package may have the name of one: cosim/results)
+NOT_SOURCES = {".git", ".venv", ".pytest_cache", ".ruff_cache", "__pycache__", ".peer-venv"}
+OUTPUTS = {"dist", "results", "build", "cross-check"}
 VERSION = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["version"]
 # the three native kernels, where their packages load them from (tests/test_native*.py load them in a checkout)
 KERNELS = ("bicycle/native/_kernel.so", "rider/native/_rider_kernel.so", "cosim/engine/native/_loop.so")
 
 
-def _not_sources(_folder: str, names: list[str]) -> set[str]:
-    return {n for n in names if n in NOT_SOURCES or n.endswith((".egg-info", ".pyc")) or ".so" in n}
+def _not_sources(folder: str, names: list[str]) -> set[str]:
+    """Which of ``names``, in the checkout's ``folder``, are no sources (shutil.copytree's ignore)."""
+    top = Path(folder).resolve() == ROOT
+    return {n for n in names if n in NOT_SOURCES or (top and n in OUTPUTS) or n.endswith((".egg-info", ".pyc"))
+            or ".so" in n}
+
+
+def _source(path: Path) -> bool:
+    """Whether a file of the checkout is a source (none of the folders it is in is left out)."""
+    parts = path.relative_to(ROOT).parts
+    return not any(_not_sources(str(ROOT.joinpath(*parts[:i])), [part]) for i, part in enumerate(parts))
 
 
 def _environment(**extra: str) -> dict[str, str]:
@@ -140,7 +150,7 @@ def test_the_sdist_holds_the_sources_the_docs_the_examples_and_the_tests(release
     required = {"LICENSE", "README.md", "pyproject.toml", "setup.py", "build_fmu.py", "Makefile"}
     for folder in ("examples", "docs", "tests", "derivation", "fmu_src", "cosim"):  # what the checkout holds
         required |= {p.relative_to(ROOT).as_posix() for p in (ROOT / folder).rglob("*")
-                     if p.is_file() and not _not_sources("", list(p.relative_to(ROOT).parts))}
+                     if p.is_file() and _source(p)}
     assert sorted(required - names) == []
     assert not [n for n in names if n.endswith((".pyc", ".so")) or "__pycache__" in n]
     assert "License-Expression: BSD-3-Clause" in meta and "License-File: LICENSE" in meta, meta
