@@ -32,9 +32,9 @@ from cosim.errors import CosimError, ResultsError
 if TYPE_CHECKING:
     from cosim.engine.result import RunResult
 
-__all__ = ["CsvLines", "CsvStream", "LineFile", "check_folder", "check_names", "csv_text", "file_name_problem",
-           "hold",
-           "summary", "write_csv", "write_summary", "write_text_whole", "write_whole"]
+__all__ = ["CsvLines", "CsvStream", "LineFile", "check_folder", "check_names", "csv_text",
+           "file_name_problem", "hold", "summary", "write_csv", "write_summary", "write_text_whole",
+           "write_whole"]
 
 
 def check_folder(folder: str | Path) -> Path:
@@ -316,8 +316,9 @@ def _last(result: RunResult, column: str) -> float | None:
 def summary(result: RunResult, description: str = "", ran: dict[str, Any] | None = None) -> dict[str, Any]:
     """The run in a few numbers: did it fall, how far did it lean, where did it end.
 
-    ``ran``: what the run did, beside the scenario's description (:meth:`cosim.pictures.caption.Caption.as_dict`:
-    its start speed, parameter set and the values set), kept as ``ran``.
+    ``ran``: what the run did, beside the scenario's description
+    (:meth:`cosim.pictures.caption.Caption.as_dict`: its start speed, parameter set and the values set),
+    kept as ``ran``.
     """
     roll = result.series("bicycle.roll") if "bicycle.roll" in result.columns else None
     max_roll = float(abs(roll).max()) if roll is not None and len(roll) else None

@@ -28,6 +28,7 @@ import numpy as np
 
 from cosim.engine.columns import ColumnInfo, column_info
 from cosim.errors import CosimError
+
 from .files import write_whole
 
 if TYPE_CHECKING:
