@@ -12,22 +12,16 @@ from __future__ import annotations
 import gc
 import math
 import os
-import sys
 from pathlib import Path
 
 import pytest
+from bicycle_fmi import builder
 
 from cosim.engine.master import simulate
 from cosim.engine.plan import Connection, prepare
 from cosim.engine.result import RunResult
 from cosim.engine.scenario import load_scenario
 from cosim.fmi.fmu import Exchange, Slave
-
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-import build_fmu  # noqa: E402
-
-sys.path.remove(str(ROOT))
 
 
 @pytest.fixture
@@ -36,8 +30,8 @@ def mirror_off(monkeypatch):
 
 
 def _lane_change(fmus: dict[str, Path], stop: float = 3.0) -> RunResult:
-    connections = [Connection("bicycle", n, "rider", n) for n in build_fmu.SENSED]
-    connections += [Connection("rider", n, "bicycle", n) for n in build_fmu.DRIVEN]
+    connections = [Connection("bicycle", n, "rider", n) for n in builder.SENSED]
+    connections += [Connection("rider", n, "bicycle", n) for n in builder.DRIVEN]
     plan = prepare(load_scenario("lane-change"), {"bicycle": fmus["Bicycle"], "rider": fmus["Rider"]},
                           connections, {}, stop_time=stop, step=0.01)
     return simulate(plan)
@@ -89,7 +83,7 @@ def test_calls_into_python_per_communication_step(fmus, monkeypatch, mirror):
         slave.exit_initialization()
         counter = _Counter(_python_slave("Bicycle"))
         outputs = [v.name for v in slave.model.modelVariables if v.causality == "output"]
-        exchange = Exchange(slave, outputs, list(build_fmu.DRIVEN))
+        exchange = Exchange(slave, outputs, list(builder.DRIVEN))
         for k in range(20):
             exchange.write([0.1, 0.0])
             assert exchange.step(k * 0.01, 0.01).status == "ok"

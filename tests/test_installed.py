@@ -24,6 +24,7 @@ import tomllib
 import zipfile
 from pathlib import Path
 
+import native_kernels
 import pytest
 
 from cosim.system import dist
@@ -37,8 +38,8 @@ BUILT = ("Bicycle.fmu", "Rider.fmu", "BicycleRider.ssp", "BicycleRider-slalom.ss
 NOT_SOURCES = {".git", ".venv", ".pytest_cache", ".ruff_cache", "__pycache__", ".peer-venv"}
 OUTPUTS = {"dist", "results", "build", "cross-check"}
 VERSION = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["version"]
-# the three native kernels, where their packages load them from (tests/test_native*.py load them in a checkout)
-KERNELS = ("bicycle/native/_kernel.so", "rider/native/_rider_kernel.so", "cosim/engine/native/_loop.so")
+# the native kernels, where their packages load them from (tests/test_native*.py load them in a checkout)
+KERNELS = tuple(f"{package.replace('.', '/')}/{kernel.name}" for package, kernel in native_kernels.KERNELS.items())
 
 
 def _not_sources(folder: str, names: list[str]) -> set[str]:
@@ -178,7 +179,7 @@ from cosim.engine import native as loop
 p = BenchmarkParameters.benchmark()
 print(model.whipple(p).backend, native.unavailable_reason() or "-", rider_native.unavailable_reason() or "-",
       loop.unavailable_reason() or "-")
-print(native._path)
+print(native._library.path)
 print(rider_native.LIBRARY)
 print(loop.LIBRARY)
 """

@@ -151,8 +151,9 @@ def test_python_path_is_chosen_with_one_line_when_the_kernel_is_missing(tmp_path
     script = textwrap.dedent("""
         import logging, sys
         logging.basicConfig(level=logging.INFO, stream=sys.stdout, format="%(message)s")
+        import dataclasses
         from bicycle import native
-        native.LIBRARY = native.LIBRARY.with_name("missing.so")
+        native._library.kernel = dataclasses.replace(native.KERNEL, name="missing.so")
         from bicycle import BenchmarkParameters, model
         p = BenchmarkParameters.benchmark()
         print(model.whipple(p).backend, model.whipple(p.replace(w=1.1)).backend)

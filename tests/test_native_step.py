@@ -12,11 +12,11 @@ from __future__ import annotations
 
 import gc
 import math
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from bicycle_fmi import builder
 
 from cosim.engine.master import simulate
 from cosim.engine.plan import Connection, prepare
@@ -25,13 +25,7 @@ from cosim.engine.scenario import load_scenario
 from cosim.errors import FmuCallError
 from cosim.fmi.fmu import Exchange, Slave
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-import build_fmu  # noqa: E402
-
-sys.path.remove(str(ROOT))
-
-SENSED, DRIVEN = list(build_fmu.SENSED), list(build_fmu.DRIVEN)
+SENSED, DRIVEN = list(builder.SENSED), list(builder.DRIVEN)
 
 
 @pytest.fixture(params=["native", "forwarded"])

@@ -1,7 +1,8 @@
 """Build the project's FMUs with pythonfmu, and the system package that connects them.
 
-The code behind ``python build_fmu.py`` (a checkout) and ``bicycle-cosim
-build`` (an installed package): :func:`build_all` writes ``Bicycle.fmu``,
+The code behind ``python -m bicycle_fmi.builder`` (:mod:`.command`; in a
+checkout also ``python build_fmu.py``) and ``bicycle-cosim build``:
+:func:`build_all` writes ``Bicycle.fmu``,
 ``Rider.fmu``, ``BicycleRider.ssp`` and the other systems of
 :data:`SYSTEMS` into a folder.  Each SSP package (SSP 1.0) holds both FMUs
 as the components ``bicycle`` and ``rider``, all connections, one parameter
@@ -16,8 +17,10 @@ folder, which the model imports under a private module name (see
 ``needsExecutionTool="false"`` and FMU-state support, never with
 interpolated inputs.  Their linux64 binary is the project's FMI front
 (``front/``), compiled here with the system C compiler (:mod:`.front`), in
-front of pythonfmu's binary; the bundled physics package carries its native
-kernel (``bicycle/native/_kernel.so``), compiled here too.
+front of pythonfmu's binary; each bundled package carries its native
+kernels (``native_kernels.KERNELS``: ``bicycle/native/_kernel.so``,
+``rider/native/_rider_kernel.so``), compiled here too, with the kernels'
+helper beside them as ``_kernels.py`` (``native_kernels``' own file).
 
 Where the sources come from (:data:`SOURCES`, :func:`package_folder`): the
 FMUs' scripts, models, slave base class and the front from this package's
@@ -37,9 +40,11 @@ import shutil
 import sys
 import tempfile
 import zipfile
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+import native_kernels
 from pythonfmu import FmuBuilder
 
 from . import documentation, front, reproducible
@@ -52,8 +57,8 @@ HERE = Path(__file__).resolve().parent
 SOURCES = HERE.parent
 # the checkout the sources are in (None when installed): its pyproject and last commit
 CHECKOUT = SOURCES.parent.parent if (SOURCES.parent.parent / "pyproject.toml").is_file() else None
-# never bundled: caches and the host's own kernels
-_IGNORED = ("__pycache__", "*.pyc", "_kernel.so*", "_rider_kernel.so*")
+# never bundled: caches (and the host's own kernels, :func:`_ignored`)
+_CACHES = ("__pycache__", "*.pyc")
 
 
 @dataclass(frozen=True)
@@ -112,23 +117,35 @@ def package_folder(name: str) -> Path:
     return Path(importlib.import_module(name).__file__).resolve().parent
 
 
-def _package_files(folder: Path) -> list[Path]:
-    """The files of a package that an FMU bundles (what :func:`_copy_package` copies)."""
+def _kernels(name: str) -> dict[Path, native_kernels.Kernel]:
+    """The native kernels of the package ``name``, by their folder relative to it."""
+    return {Path(*package.split(".")[1:]): importlib.import_module(package).KERNEL
+            for package in native_kernels.KERNELS if package.split(".")[0] == name}
+
+
+def _ignored(name: str) -> tuple[str, ...]:
+    """What an FMU never takes of the package ``name``: caches, the host's kernels (and temporaries)."""
+    return (*_CACHES, *(f"{kernel.name}*" for kernel in _kernels(name).values()))
+
+
+def _package_files(name: str) -> list[Path]:
+    """The files of the package ``name`` that an FMU bundles (what :func:`_copy_package` copies)."""
+    folder, ignored = package_folder(name), _ignored(name)
     return sorted(p for p in folder.rglob("*") if p.is_file() and not any(
-        fnmatch.fnmatch(part, pattern) for part in p.relative_to(folder).parts for pattern in _IGNORED))
+        fnmatch.fnmatch(part, pattern) for part in p.relative_to(folder).parts for pattern in ignored))
 
 
 def _copy_package(name: str, dest: Path) -> Path:
+    """Copy the package into ``dest``, with its kernels compiled for this FMU and their helper beside them.
+
+    The helper (``native_kernels``) goes in as each kernel's ``_kernels.py``, where the package imports it
+    relatively: the FMU imports no module of the project by its global name.
+    """
     target = dest / name
-    shutil.copytree(package_folder(name), target, ignore=shutil.ignore_patterns(*_IGNORED))
-    if name == "bicycle":  # its native kernel, compiled for this FMU
-        from bicycle import native
-
-        native.build(target / "native" / "_kernel.so")
-    if name == "rider":  # the control law's native step, compiled for this FMU
-        from rider import native as rider_native
-
-        rider_native.build(target / "native" / "_rider_kernel.so")
+    shutil.copytree(package_folder(name), target, ignore=shutil.ignore_patterns(*_ignored(name)))
+    for folder, kernel in _kernels(name).items():
+        kernel.build(target / folder / kernel.name)
+        shutil.copy2(native_kernels.__file__, target / folder / "_kernels.py")
     return target
 
 
@@ -245,11 +262,48 @@ def write_system(out: Path, bicycle: Path, rider: Path, name: str = "BicycleRide
     return reproducible.write_zip(ssp, reproducible.read_zip(ssp), reproducible.build_time(CHECKOUT), stored)
 
 
-def build_all(out: Path) -> dict[str, Path]:
-    """Both FMUs and the system packages (:data:`SYSTEMS`); returns name -> path."""
-    built = {name: build(spec, out) for name, spec in FMUS.items()}
-    for name in SYSTEMS:
-        built[name] = write_system(out, built["Bicycle"], built["Rider"], name)
+def build_all(dist: str | Path = "dist", only: Sequence[str] | None = None, cross_check: Path | None = None,
+              fmucheck: str | None = None) -> dict[str, Path]:
+    """Build the FMUs and the system packages into ``dist``; returns name -> path of everything written.
+
+    Parameters
+    ----------
+    dist : str or Path
+        The folder to write into (created).
+    only : sequence of str, optional
+        Build only these FMUs (names of :data:`FMUS`), and no system package.  None: both FMUs and
+        every system package of :data:`SYSTEMS`.
+    cross_check : Path, optional
+        Also write the FMUs built as an FMI cross-check submission under this folder
+        (:func:`.cross_check.write_cross_check`); its folders are returned as ``"<name> cross-check"``.
+    fmucheck : str, optional
+        The FMU Compliance Checker the cross-check runs.  None: ``$FMUCHECK``, else ``fmuCheck`` or
+        ``fmuCheck.linux64`` on PATH; without one the ``_cc`` log and results are left out and the
+        ReadMe says so.
+
+    Raises
+    ------
+    ValueError
+        ``only`` names no FMU of :data:`FMUS`.
+    """
+    dist = Path(dist)
+    unknown = [name for name in only or () if name not in FMUS]
+    if unknown:
+        msg = f"only = {unknown[0]!r}: not an FMU of this project (one of {', '.join(FMUS)})"
+        raise ValueError(msg)
+    built = {name: build(FMUS[name], dist) for name in (only or FMUS)}
+    if not only:
+        for name in SYSTEMS:
+            built[name] = write_system(dist, built["Bicycle"], built["Rider"], name)
+    if cross_check is not None:
+        from . import cross_check as submission  # numpy and fmpy: only where a cross-check is written
+
+        checker = (fmucheck or os.environ.get("FMUCHECK") or shutil.which("fmuCheck")
+                   or shutil.which("fmuCheck.linux64"))
+        fmus = {name: built[name] for name in FMUS if name in built}
+        version = reproducible.package_version(CHECKOUT)
+        folders = submission.write_cross_check(Path(cross_check), fmus, version, checker)
+        built.update({f"{name} cross-check": folder for name, folder in folders.items()})
     return built
 
 
@@ -262,7 +316,8 @@ def _source_files() -> dict[str, Path]:
         files.update({f"fmi/{name}": SOURCES / name for name in spec.fmi_files})
         for name in spec.packages:
             folder = package_folder(name)
-            files.update({f"{name}/{p.relative_to(folder).as_posix()}": p for p in _package_files(folder)})
+            files.update({f"{name}/{p.relative_to(folder).as_posix()}": p for p in _package_files(name)})
+    files["native_kernels/__init__.py"] = Path(native_kernels.__file__)
     return files
 
 

@@ -17,8 +17,8 @@ enter Python.
 The shared library ``_rider_kernel.so`` is built next to the sources with
 the system C compiler (:func:`build`, or ``python -m rider.native``; a
 wheel carries it there), else compiled once into the per-user cache on
-first use (``bicycle.native.shared_library``, one line on stderr).  The
-package imports its parent relatively only, so that it works under another
+first use (:mod:`native_kernels`, one line on stderr).  The package imports
+its parent and the helper relatively only, so that it works under another
 package name (the Rider FMU loads the rider package as ``rider_fmu__rider``).
 """
 
@@ -41,19 +41,14 @@ from ..schedule import (  # noqa: TID252
     coupling_problem,
     grid_problem,
 )
+from ._kernels import KERNELS, KernelError, Library
 
 __all__ = ["KernelError", "NativeRider", "RiderStruct", "Schedule", "build", "gain_schedule", "library",
            "unavailable_reason"]
 
 HERE = Path(__file__).resolve().parent
-# LIBRARY_NAME, SOURCES, CFLAGS and LIBS are literals: setup.py reads them without importing the package
-LIBRARY_NAME = "_rider_kernel.so"
-LIBRARY = HERE / LIBRARY_NAME
-SOURCES = ("rider_kernel.c", "gain_schedule.c")
-CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-ffp-contract=off", "-fvisibility=default",
-          "-Wall", "-Wextra", "-Werror")
-LIBS = ("-lm",)
-WHAT = "the native rider kernel"
+KERNEL = KERNELS["rider.native"].at(HERE)  # its library's name, sources and flags
+LIBRARY = KERNEL.library
 VERSION = 2
 N_MEASUREMENTS = 8
 N_OUTPUTS = 7
@@ -65,10 +60,6 @@ OUTPUT_NAMES = ("steer_torque", "drive_torque", "roll_reference", "heading_refer
 OK, MEASUREMENT, STEP, OUTPUT, STATE, RIDER, SCHEDULE, NO_TURN, NO_LQR = range(9)
 
 _MEASUREMENT_NAMES = ("x", "y", "yaw", "roll", "roll_rate", "steer", "steer_rate", "speed")
-
-
-class KernelError(RuntimeError):
-    """The native rider kernel cannot be built or loaded."""
 
 
 _D = ctypes.c_double
@@ -95,36 +86,8 @@ class RiderStruct(ctypes.Structure):
     )
 
 
-def build(out: Path | None = None) -> Path:
-    """Compile the kernel with ``$CC`` (default ``cc``) into ``out`` (default: ``_rider_kernel.so`` here).
-
-    Parameters
-    ----------
-    out : Path or None
-        The shared library to write (replaced atomically).
-
-    Returns
-    -------
-    Path
-        The library written.
-
-    Raises
-    ------
-    KernelError
-        No compiler, or the compilation failed (with the compiler's messages).
-    """
-    # building only (the FMU builder, make): the physics package's compiler, which an FMU never imports
-    from bicycle.native.shared_library import CompileError, compile_library
-
-    try:
-        out = LIBRARY if out is None else Path(out)
-        return compile_library([HERE / s for s in SOURCES], out, CFLAGS, LIBS, WHAT)
-    except CompileError as err:
-        raise KernelError(str(err)) from None
-
-
-_library: ctypes.CDLL | None = None
-_reason = ""
+# build(out=None): compile the kernel into out, by default LIBRARY (make, python -m rider.native)
+build = KERNEL.build
 
 
 def _bind(lib: ctypes.CDLL) -> ctypes.CDLL:
@@ -140,35 +103,14 @@ def _bind(lib: ctypes.CDLL) -> ctypes.CDLL:
     lib.rk_gain_schedule.argtypes = [p, d, p, ctypes.c_long, p, d, p, p, p, ctypes.POINTER(ctypes.c_long)]
     for name in ("rk_commands", "rk_derivatives", "rk_advance", "rk_step", "rk_gain_schedule"):
         getattr(lib, name).restype = ctypes.c_int
-    if lib.rk_version() != VERSION or lib.rk_sizeof_rider() != ctypes.sizeof(RiderStruct):
-        msg = "it is of another version of the kernel: rebuild it (python -m rider.native)"
-        raise KernelError(msg)
     return lib
 
 
-def library() -> ctypes.CDLL | None:
-    """The loaded kernel, or None (see :func:`unavailable_reason`)."""
-    global _library, _reason  # noqa: PLW0603 - loaded once per process
-    if _library is None and not _reason:
-        path, why = LIBRARY, ""
-        if not LIBRARY.is_file():  # never in an FMU (its builder compiles it there): an install without it
-            from bicycle.native.shared_library import locate
-
-            path, why = locate(LIBRARY, [HERE / s for s in SOURCES], CFLAGS, LIBS, WHAT)
-        if path is None:
-            _reason = why
-        else:
-            try:
-                _library = _bind(ctypes.CDLL(str(path)))
-            except (OSError, KernelError, AttributeError) as err:
-                _reason = f"{path} cannot be loaded: {err}"
-    return _library
-
-
-def unavailable_reason() -> str:
-    """Why the native kernel is not available ('' if it is)."""
-    library()
-    return _reason
+# the kernel in this process: LIBRARY, else the per-user cache's copy, compiled there on first use;
+# library() is the loaded kernel or None, unavailable_reason() why it is None ('' if it is not)
+_library = Library(KERNEL, _bind, {"rk_version": VERSION, "rk_sizeof_rider": ctypes.sizeof(RiderStruct)})
+library = _library.load
+unavailable_reason = _library.why_not
 
 
 def _doubles(values: Sequence[float]) -> ctypes.Array:
