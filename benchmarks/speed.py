@@ -17,7 +17,7 @@ of repeated runs (other load on the machine only adds time) of:
 5. memory: RSS per further Bicycle.fmu instance, and over 200
    instantiate/free cycles;
 6. goal 3 of issue #20: the master's lane-change stepping (the C loop of
-   ``cosim.native``, and the Python loop) against a C host stepping the same
+   ``cosim.engine.native``, and the Python loop) against a C host stepping the same
    two FMUs (``benchmarks/pair_host.c``, built here with the system
    compiler; its last row must equal the master's bit for bit), in time
    (least of interleaved rounds) and in instructions per communication step
@@ -174,9 +174,9 @@ def exchange_steps(path: Path, inputs: list[str], starts: dict[str, float], valu
 
     ``values``: the inputs of each step (taken in turn).
     """
-    from cosim.fmu import Exchange, Slave
+    from cosim.fmi.fmu import Exchange, Slave
 
-    with Slave(path, path.stem) as slave:
+    with Slave.from_fmu(path, path.stem) as slave:
         slave.setup(0.0, stop_time=1e9)
         if starts:
             slave.set(starts)
@@ -191,12 +191,13 @@ def exchange_steps(path: Path, inputs: list[str], starts: dict[str, float], valu
 
 def each_fmu(bicycle: Path, rider: Path) -> dict[str, float]:
     """Seconds per 1000 master steps of each FMU alone, with the inputs of a lane change's first 10 s."""
-    from cosim import master
-    from cosim.scenario import load_scenario
+    from cosim.engine.master import simulate
+    from cosim.engine.plan import Connection, prepare
+    from cosim.engine.scenario import load_scenario
 
-    run = master.simulate(master.prepare(
+    run = simulate(prepare(
         load_scenario("lane-change"), {"bicycle": bicycle, "rider": rider},
-        [master.Connection(*c) for c in PAIR_CONNECTIONS], {}, stop_time=10.0, step=0.01))
+        [Connection(*c) for c in PAIR_CONNECTIONS], {}, stop_time=10.0, step=0.01))
     column = {c: i for i, c in enumerate(run.columns)}
     driven = [[row[column[f"rider.{n}"]] for n in builder.DRIVEN] for row in run.rows]
     sensed = [[row[column[f"bicycle.{n}"]] for n in builder.SENSED] for row in run.rows]
@@ -272,22 +273,23 @@ def hand_loop(a: Path, b: Path, h: float = 0.01) -> float:
 
 def master_run(fmus: dict[str, Path], connections: list[tuple[str, str, str, str]],
                scenario: str = "straight-push", h: float = 0.01) -> float:
-    """Seconds of stepping (not instantiation) of 10 s of a system through cosim.master.
+    """Seconds of stepping (not instantiation) of 10 s of a system through cosim.engine.master.
 
     The bundled ``scenario``'s parameters and disturbances are used only if
     its components are the system's.
     """
     import dataclasses
 
-    from cosim import master
-    from cosim.scenario import load_scenario
+    from cosim.engine.master import simulate
+    from cosim.engine.plan import Connection, prepare
+    from cosim.engine.scenario import load_scenario
 
     sc = load_scenario(scenario)
     if set(sc.parameters) - set(fmus) or any(d.component not in fmus for d in sc.disturbances):
         sc = dataclasses.replace(sc, parameters={}, disturbances=())
-    plan = master.prepare(sc, fmus, [master.Connection(*c) for c in connections], {}, stop_time=10.0,
+    plan = prepare(sc, fmus, [Connection(*c) for c in connections], {}, stop_time=10.0,
                           step=h)
-    result = master.simulate(plan)
+    result = simulate(plan)
     assert result.status == "completed", result.message
     return result.step_time
 
@@ -335,12 +337,13 @@ def _host_spec(folder: Path, bicycle: Path, rider: Path) -> tuple[Path, list[flo
     """The C host's spec for the lane change (benchmarks/pair_host.c), and the master's last row."""
     from fmpy import extract as unzip
 
-    from cosim import master
-    from cosim.scenario import load_scenario
+    from cosim.engine.master import simulate
+    from cosim.engine.plan import Connection, prepare
+    from cosim.engine.scenario import load_scenario
 
-    plan = master.prepare(load_scenario("lane-change"), {"bicycle": bicycle, "rider": rider},
-                          [master.Connection(*c) for c in PAIR_CONNECTIONS], {}, stop_time=10.0, step=0.01)
-    reference = master.simulate(plan)
+    plan = prepare(load_scenario("lane-change"), {"bicycle": bicycle, "rider": rider},
+                          [Connection(*c) for c in PAIR_CONNECTIONS], {}, stop_time=10.0, step=0.01)
+    reference = simulate(plan)
     lines, outputs = [], {}
     for i, (name, path) in enumerate((("bicycle", bicycle), ("rider", rider))):
         md = read_model_description(str(path))

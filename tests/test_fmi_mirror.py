@@ -16,9 +16,12 @@ from pathlib import Path
 
 import pytest
 from bicycle_fmi import builder
-from cosim import master
-from cosim.fmu import Exchange, Slave
-from cosim.scenario import load_scenario
+
+from cosim.engine.master import simulate
+from cosim.engine.plan import Connection, prepare
+from cosim.engine.result import RunResult
+from cosim.engine.scenario import load_scenario
+from cosim.fmi.fmu import Exchange, Slave
 
 
 @pytest.fixture
@@ -26,12 +29,12 @@ def mirror_off(monkeypatch):
     monkeypatch.setenv("BICYCLE_FMU_MIRROR", "off")
 
 
-def _lane_change(fmus: dict[str, Path], stop: float = 3.0) -> master.RunResult:
-    connections = [master.Connection("bicycle", n, "rider", n) for n in builder.SENSED]
-    connections += [master.Connection("rider", n, "bicycle", n) for n in builder.DRIVEN]
-    plan = master.prepare(load_scenario("lane-change"), {"bicycle": fmus["Bicycle"], "rider": fmus["Rider"]},
+def _lane_change(fmus: dict[str, Path], stop: float = 3.0) -> RunResult:
+    connections = [Connection("bicycle", n, "rider", n) for n in builder.SENSED]
+    connections += [Connection("rider", n, "bicycle", n) for n in builder.DRIVEN]
+    plan = prepare(load_scenario("lane-change"), {"bicycle": fmus["Bicycle"], "rider": fmus["Rider"]},
                           connections, {}, stop_time=stop, step=0.01)
-    return master.simulate(plan)
+    return simulate(plan)
 
 
 def test_a_co_simulation_is_the_same_bit_for_bit_with_and_without_the_mirror(fmus, monkeypatch):
@@ -75,7 +78,7 @@ def test_calls_into_python_per_communication_step(fmus, monkeypatch, mirror):
     if mirror == "on":
         monkeypatch.setenv("BICYCLE_FMU_NATIVE_STEP", "off")
     gc.collect()
-    with Slave(fmus["Bicycle"], "counted") as slave:
+    with Slave.from_fmu(fmus["Bicycle"], "counted") as slave:
         slave.setup(0.0, stop_time=10.0)
         slave.exit_initialization()
         counter = _Counter(_python_slave("Bicycle"))
@@ -94,7 +97,7 @@ def test_calls_into_python_per_communication_step(fmus, monkeypatch, mirror):
 
 
 def _bicycle(fmus: dict[str, Path], name: str) -> Slave:
-    slave = Slave(fmus["Bicycle"], name)
+    slave = Slave.from_fmu(fmus["Bicycle"], name)
     slave.setup(0.0, stop_time=10.0)
     slave.exit_initialization()
     return slave
@@ -137,7 +140,7 @@ def test_an_fmu_state_taken_after_a_set_includes_the_input(fmus):
 def test_a_feedthrough_output_after_a_set_input_is_the_slaves_answer(fmus, monkeypatch):
     """The rider's torque depends directly on its inputs: read after a set, it uses the new input."""
     def torques() -> list[float]:
-        with Slave(fmus["Rider"], "r") as r:
+        with Slave.from_fmu(fmus["Rider"], "r") as r:
             r.setup(0.0, stop_time=10.0)
             r.exit_initialization()
             out = []

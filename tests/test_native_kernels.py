@@ -31,7 +31,7 @@ from pathlib import Path
 import native_kernels
 import pytest
 
-from cosim import native as loop
+from cosim.engine import native as loop
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -122,7 +122,7 @@ def test_a_library_of_another_version_is_not_loaded(tmp_path):
                                    ctypes.PyDLL)
     assert older.load() is None
     assert older.why_not() == (f"{tmp_path / '_loop.so'} cannot be loaded: it is of another version of the "
-                               "stepping loop: rebuild it (make, or python -m cosim.native)")
+                               "stepping loop: rebuild it (make, or python -m cosim.engine.native)")
 
 
 # -- one list of kernels ------------------------------------------------------------------------------
@@ -213,11 +213,12 @@ def test_the_checks_find_a_kernel_left_out_or_a_stale_one(pyproject):
     package_dir = pyproject["tool"]["setuptools"]["package-dir"]
     expected = _expected_libraries(package_dir)
     makefile = (ROOT / "Makefile").read_text()
-    without_loop = makefile.replace("\t$(PY) -m cosim.native\n", "\t$(PY) -m cosim.loop\n")
-    assert makefile_problems(without_loop, expected) == ["cosim.native: $(LOOP) is not made by $(PY) -m cosim.native"]
-    stale = makefile.replace("LOOP := cosim/native/_loop.so", "LOOP := cosim/engine/native/_loop.so")
-    assert makefile_problems(stale, expected) == ["LOOP := cosim/engine/native/_loop.so: no kernel of the list",
-                                                  "cosim.native: no variable := cosim/native/_loop.so"]
+    without_loop = makefile.replace("\t$(PY) -m cosim.engine.native\n", "\t$(PY) -m cosim.loop\n")
+    assert makefile_problems(without_loop, expected) == [
+        "cosim.engine.native: $(LOOP) is not made by $(PY) -m cosim.engine.native"]
+    stale = makefile.replace("LOOP := cosim/engine/native/_loop.so", "LOOP := cosim/native/_loop.so")
+    assert makefile_problems(stale, expected) == ["LOOP := cosim/native/_loop.so: no kernel of the list",
+                                                  "cosim.engine.native: no variable := cosim/engine/native/_loop.so"]
     untested = makefile.replace("$(KERNEL) $(RIDER_KERNEL) $(LOOP) browser", "$(KERNEL) $(LOOP) browser", 1)
     assert makefile_problems(untested, expected) == ["rider.native: make test does not build $(RIDER_KERNEL)"]
     unpackaged = {**pyproject, "tool": {"setuptools": {**pyproject["tool"]["setuptools"], "packages": ["bicycle"],

@@ -17,10 +17,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 from bicycle_fmi import builder
-from cosim import master
+
+from cosim.engine.master import simulate
+from cosim.engine.plan import Connection, prepare
+from cosim.engine.result import RunResult
+from cosim.engine.scenario import load_scenario
 from cosim.errors import FmuCallError
-from cosim.fmu import Exchange, Slave
-from cosim.scenario import load_scenario
+from cosim.fmi.fmu import Exchange, Slave
 
 SENSED, DRIVEN = list(builder.SENSED), list(builder.DRIVEN)
 
@@ -46,16 +49,16 @@ def _steps_into_python(slave_class: str) -> list[int]:
     return count
 
 
-def _lane_change(fmus: dict[str, Path], stop: float = 4.0, algorithm: str | None = None) -> master.RunResult:
-    connections = [master.Connection("bicycle", n, "rider", n) for n in SENSED]
-    connections += [master.Connection("rider", n, "bicycle", n) for n in DRIVEN]
+def _lane_change(fmus: dict[str, Path], stop: float = 4.0, algorithm: str | None = None) -> RunResult:
+    connections = [Connection("bicycle", n, "rider", n) for n in SENSED]
+    connections += [Connection("rider", n, "bicycle", n) for n in DRIVEN]
     scenario = load_scenario("lane-change")
     if algorithm is not None:
         import dataclasses
         scenario = dataclasses.replace(scenario, algorithm=algorithm)
-    plan = master.prepare(scenario, {"bicycle": fmus["Bicycle"], "rider": fmus["Rider"]}, connections, {},
+    plan = prepare(scenario, {"bicycle": fmus["Bicycle"], "rider": fmus["Rider"]}, connections, {},
                           stop_time=stop, step=0.01)
-    return master.simulate(plan)
+    return simulate(plan)
 
 
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
@@ -71,7 +74,7 @@ def test_the_lane_change_is_the_same_bit_for_bit_with_and_without_native_steps(f
 @pytest.mark.parametrize("model", ["Bicycle", "Rider"])
 def test_no_step_reaches_python_with_native_steps(fmus, way, model):
     gc.collect()
-    with Slave(fmus[model], "counted") as slave:
+    with Slave.from_fmu(fmus[model], "counted") as slave:
         slave.setup(0.0, stop_time=10.0)
         slave.exit_initialization()
         count = _steps_into_python(model)
@@ -88,7 +91,7 @@ def test_no_step_reaches_python_with_native_steps(fmus, way, model):
 def test_python_backend_offers_no_native_step(fmus, monkeypatch):
     monkeypatch.setenv("BICYCLE_BACKEND", "python")
     gc.collect()
-    with Slave(fmus["Bicycle"], "py") as slave:
+    with Slave.from_fmu(fmus["Bicycle"], "py") as slave:
         slave.setup(0.0, stop_time=10.0)
         slave.exit_initialization()
         count = _steps_into_python("Bicycle")
@@ -98,7 +101,7 @@ def test_python_backend_offers_no_native_step(fmus, monkeypatch):
 
 
 def _bicycle(fmus: dict[str, Path], name: str, **starts: float) -> Slave:
-    slave = Slave(fmus["Bicycle"], name)
+    slave = Slave.from_fmu(fmus["Bicycle"], name)
     slave.setup(0.0, stop_time=10.0)
     if starts:
         slave.set(starts)
@@ -191,7 +194,7 @@ def test_the_lane_change_in_python_agrees_with_the_native_one(fmus, monkeypatch)
 def test_a_rider_state_restores_in_the_other_path(fmus, monkeypatch, saved_in, restored_in):
     def rider(backend: str) -> Slave:
         monkeypatch.setenv("BICYCLE_BACKEND", backend)
-        r = Slave(fmus["Rider"], backend)
+        r = Slave.from_fmu(fmus["Rider"], backend)
         r.setup(0.0, stop_time=10.0)
         r.set({"maneuver": 1, "targetSpeed": 6.0})
         r.exit_initialization()
@@ -236,14 +239,14 @@ def test_after_fmi2reset_the_instance_steps_as_a_fresh_one_natively(fmus, way, m
         slave.exit_initialization()
 
     gc.collect()
-    with Slave(fmus[model], "reset") as s:
+    with Slave.from_fmu(fmus[model], "reset") as s:
         initialize(s)
         ride(s)
         s._fmu.reset()  # noqa: SLF001 - fmi2Reset, which cosim's Slave does not offer
         initialize(s)
         count = _steps_into_python(model)
         again = ride(s)
-    with Slave(fmus[model], "fresh") as f:
+    with Slave.from_fmu(fmus[model], "fresh") as f:
         initialize(f)
         assert ride(f) == again
     assert count[0] == (0 if way == "native" else 20)

@@ -1,4 +1,4 @@
-"""The sweep's page (``cosim sweep ... --html``, cosim.sweep_page): the map, each case's command and metrics.
+"""The sweep's page (``cosim sweep ... --html``, cosim.sweep.page): the map, each case's command and metrics.
 
 What is checked: the page holds the map (a heat map of the sweep's metric over its two grid axes, each
 cell knowing its case) and one row per case with its values, status, metrics and the command that runs it
@@ -20,7 +20,7 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 from conftest import run_cli as cli
-from ride_page_data import drawn_roll, figure, frame_traces
+from support.ride_page_data import drawn_roll, figure, frame_traces
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "docs" / "scripts"))

@@ -2,7 +2,7 @@
 
 The three kernels are C compiled into shared libraries loaded with ctypes:
 ``bicycle.native`` (the equations and the integrator), ``rider.native``
-(the control law's step) and ``cosim.native`` (the master's stepping loop).
+(the control law's step) and ``cosim.engine.native`` (the master's stepping loop).
 :data:`KERNELS` lists them with how each is compiled (its library's name,
 sources, flags): the one table that ``setup.py`` reads, that each package
 takes its :class:`Kernel` from, and that the Makefile and
@@ -207,7 +207,7 @@ KERNELS = {kernel.package: kernel for kernel in (
            ("-lm",), "the native kernel"),
     Kernel("rider.native", "_rider_kernel.so", ("rider_kernel.c", "gain_schedule.c"), _MODEL_FLAGS, ("-lm",),
            "the native rider kernel"),
-    Kernel("cosim.native", "_loop.so", ("loop.c",),
+    Kernel("cosim.engine.native", "_loop.so", ("loop.c",),
            ("-std=c99", "-O2", "-fPIC", "-shared", "-ffp-contract=off", "-Wall", "-Wextra", "-Werror"), (),
            "the stepping loop"),
 )}
