@@ -63,9 +63,13 @@ __all__ = ["simulate"]
 
 
 def _feedthrough_order(slaves: dict[str, Slave]) -> list[str]:
-    """Components without direct feedthrough first (stable in the system's order)."""
+    """Components without direct feedthrough first (stable in the system's order).
+
+    An output feeds through where it depends on an input (a dependency on a continuous state does
+    not: the Bicycle's outputs are its states' functions).
+    """
     def feeds_through(slave: Slave) -> bool:
-        return any(u.dependencies for u in slave.model.outputs)
+        return any(d.causality == "input" for u in slave.model.outputs for d in u.dependencies)
     return sorted(slaves, key=lambda n: feeds_through(slaves[n]))
 
 
