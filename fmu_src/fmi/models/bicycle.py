@@ -437,8 +437,8 @@ class Bicycle(FmiSlave):
                 "simulator": None if self._sim is None else self._sim.get_state()}
 
     def state_time(self, state: Any) -> float | None:
-        """The simulator's time, or the start time before initialization."""
-        if not isinstance(state, dict):
+        """The simulator's time, or the start time before initialization (Model Exchange: the front's)."""
+        if not isinstance(state, dict) or self.model_exchange:
             return None
         simulator = state.get("simulator")
         time = simulator.get("t") if isinstance(simulator, dict) else state.get("start_time")
