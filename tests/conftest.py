@@ -123,3 +123,16 @@ def host(tmp_path_factory) -> Path:
     if built is None:
         pytest.skip(f"no C compiler ({os.environ.get('CC', 'cc')}) to build the test host")
     return built
+
+
+@pytest.fixture(scope="session")
+def me_host(tmp_path_factory) -> Path:
+    """The project's C host of Model Exchange (tests/host/me_host.c), built once per session."""
+    import os
+
+    from support.c_host import build_host
+
+    built = build_host(tmp_path_factory.mktemp("me_host"), "me_host")
+    if built is None:
+        pytest.skip(f"no C compiler ({os.environ.get('CC', 'cc')}) to build the test host")
+    return built

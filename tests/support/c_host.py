@@ -1,4 +1,5 @@
-"""The project's own C host (tests/host/fmi_host.c): building it and running an FMU in it.
+"""The project's own C hosts (tests/host/fmi_host.c, and me_host.c for Model Exchange): building them and
+running an FMU in them.
 
 The host loads the FMU's binary from the extracted archive with nothing set up
 for Python (no LD_PRELOAD, no PYTHONPATH, no virtual environment unless a
@@ -24,16 +25,16 @@ CASES = {  # FMU: (outputs, start values)
 STOP, STEP = 10.0, 0.01
 
 
-def build_host(folder: Path) -> Path | None:
-    """fmi_host compiled into ``folder`` (None: no C compiler)."""
+def build_host(folder: Path, name: str = "fmi_host") -> Path | None:
+    """The host ``tests/host/<name>.c`` compiled into ``folder`` (None: no C compiler)."""
     cc = os.environ.get("CC", "cc")
     if shutil.which(cc) is None:
         return None
     import fmpy
-    out = folder / "fmi_host"
+    out = folder / name
     subprocess.run([cc, "-std=c99", "-D_POSIX_C_SOURCE=200809L", "-Wall", "-Wextra", "-Werror",
-                    f"-I{Path(fmpy.__file__).parent / 'c-code'}", str(TESTS / "host" / "fmi_host.c"),
-                    "-o", str(out), "-ldl"], check=True)
+                    f"-I{Path(fmpy.__file__).parent / 'c-code'}", str(TESTS / "host" / f"{name}.c"),
+                    "-o", str(out), "-ldl", "-lm"], check=True)
     return out
 
 
@@ -78,3 +79,21 @@ def run_host(host: Path, name: str, fmu: Path, folder: Path, env: dict[str, str]
         capture_output=True, text=True, env=env, timeout=1200, check=False)
 
 
+
+
+def run_me_host(host: Path, fmu: Path, folder: Path, outputs: list[str], starts: dict[str, float], stop: float,
+                step: float, env: dict[str, str] | None = None,
+                wrapper: tuple[str, ...] = ()) -> subprocess.CompletedProcess:
+    """tests/host/me_host.c on ``fmu`` (extracted in ``folder``): RK4 of ``step`` to ``stop`` or the end it asks for.
+
+    ``outputs`` are printed in order (a Boolean one as 0 or 1); the last line says when it stopped.
+    """
+    md = read_model_description(str(fmu))
+    variables = {v.name: v for v in md.modelVariables}
+    columns = ",".join(("b" if variables[n].type == "Boolean" else "") + str(variables[n].valueReference)
+                       for n in outputs)
+    return subprocess.run(
+        [*wrapper, str(host), str(folder), md.modelExchange.modelIdentifier, md.guid,
+         str(md.numberOfContinuousStates), str(md.numberOfEventIndicators), repr(stop), repr(step), columns,
+         ",".join(f"{variables[k].valueReference}={v!r}" for k, v in starts.items())],
+        capture_output=True, text=True, env=clean_env() if env is None else env, timeout=1200, check=False)
