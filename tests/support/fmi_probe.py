@@ -25,6 +25,7 @@ from fmpy.fmi2 import (
     fmi2CallbackFreeMemoryTYPE,
     fmi2CallbackFunctions,
     fmi2CallbackLoggerTYPE,
+    fmi2EventInfo,
 )
 
 OK, WARNING, DISCARD, ERROR, FATAL = range(5)
@@ -78,6 +79,15 @@ class Raw:
         f.fmi2GetRealStatus.argtypes = [c_void_p, c_int, POINTER(c_double)]
         f.fmi2GetBooleanStatus.argtypes = [c_void_p, c_int, POINTER(c_int)]
         f.fmi2SetDebugLogging.argtypes = [c_void_p, c_int, c_size_t, POINTER(c_char_p)]
+        # Model Exchange
+        for name in ("fmi2EnterEventMode", "fmi2EnterContinuousTimeMode"):
+            getattr(f, name).argtypes = [c_void_p]
+        f.fmi2NewDiscreteStates.argtypes = [c_void_p, POINTER(fmi2EventInfo)]
+        f.fmi2CompletedIntegratorStep.argtypes = [c_void_p, c_int, POINTER(c_int), POINTER(c_int)]
+        f.fmi2SetTime.argtypes = [c_void_p, c_double]
+        for name in ("fmi2SetContinuousStates", "fmi2GetContinuousStates", "fmi2GetDerivatives",
+                     "fmi2GetEventIndicators", "fmi2GetNominalsOfContinuousStates"):
+            getattr(f, name).argtypes = [c_void_p, POINTER(c_double), c_size_t]
 
     def _log(self, _env: object, _name: bytes, status: int, category: bytes, message: bytes) -> None:
         self.messages.append((status, (category or b"").decode(), (message or b"").decode()))
@@ -136,6 +146,25 @@ class Raw:
 
     def errors(self, since: int = 0) -> list[str]:
         return [m for status, _, m in self.messages[since:] if status >= ERROR]
+
+    # -- Model Exchange ------------------------------------------------------------------------
+    def vector(self, c: int, function: str, n: int) -> tuple[int, list[float]]:
+        """fmi2GetContinuousStates, fmi2GetDerivatives, ... of ``n`` values."""
+        out = (c_double * max(n, 1))()
+        return getattr(self.lib, function)(c, out, n), out[:n]
+
+    def set_states(self, c: int, x: list[float], n: int | None = None) -> int:
+        return self.lib.fmi2SetContinuousStates(c, (c_double * max(len(x), 1))(*x), len(x) if n is None else n)
+
+    def new_discrete_states(self, c: int) -> tuple[int, dict]:
+        info = fmi2EventInfo()
+        status = self.lib.fmi2NewDiscreteStates(c, byref(info))
+        return status, {"needed": info.newDiscreteStatesNeeded, "terminate": info.terminateSimulation}
+
+    def completed_step(self, c: int) -> tuple[int, int, int]:
+        enter, terminate = c_int(-1), c_int(-1)
+        status = self.lib.fmi2CompletedIntegratorStep(c, 1, byref(enter), byref(terminate))
+        return status, enter.value, terminate.value
 
 
 def _started(fmu: Raw, **values: float) -> int:
@@ -532,6 +561,150 @@ def scenario_huge_steps(fmu: Raw) -> dict:
                         "last_successful_time": out.value}
         fmu.lib.fmi2FreeInstance(c)
     return result
+
+
+# -- 9. Model Exchange -------------------------------------------------------------------------
+N_STATES, N_INDICATORS = 10, 3
+
+
+def _me_started(fmu: Raw, **values: float) -> int:
+    """A Model Exchange instance initialized, its first event iteration done, in Continuous-Time Mode."""
+    c = fmu.instantiate(kind=MODEL_EXCHANGE)
+    assert c, fmu.messages
+    statuses = fmu.initialize(c, **values)
+    statuses += [fmu.new_discrete_states(c)[0], fmu.lib.fmi2EnterContinuousTimeMode(c)]
+    assert statuses == [OK] * len(statuses), (statuses, fmu.messages)
+    return c
+
+
+def _call(fmu: Raw, call: object) -> dict:
+    """The status of a call and the errors it logged."""
+    since = len(fmu.messages)
+    status = call()
+    return {"status": status, "errors": fmu.errors(since)}
+
+
+def scenario_me_calling_sequence(fmu: Raw) -> dict:
+    r: dict = {}
+    c = fmu.instantiate(kind=MODEL_EXCHANGE)
+    r["derivatives_instantiated"] = _call(fmu, lambda: fmu.vector(c, "fmi2GetDerivatives", N_STATES)[0])
+    r["nominals"] = fmu.vector(c, "fmi2GetNominalsOfContinuousStates", N_STATES)
+    r["do_step"] = _call(fmu, lambda: fmu.step(c, 0.0, 0.01))
+    r["status_kind"] = _call(fmu, lambda: fmu.lib.fmi2GetRealStatus(c, LAST_SUCCESSFUL_TIME, byref(c_double())))
+    fmu.lib.fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0)
+    fmu.lib.fmi2EnterInitializationMode(c)
+    fmu.set(c, "roll_start", 0.2)
+    fmu.set(c, "speed_start", 4.0)
+    r["states_initialization"] = fmu.vector(c, "fmi2GetContinuousStates", N_STATES)
+    r["indicators_initialization"] = fmu.vector(c, "fmi2GetEventIndicators", N_INDICATORS)
+    r["roll_initialization"] = fmu.get(c, "roll")
+    r["exit"] = fmu.lib.fmi2ExitInitializationMode(c)
+    r["states_event"] = _call(fmu, lambda: fmu.set_states(c, [0.0] * N_STATES))
+    r["completed_event"] = _call(fmu, lambda: fmu.completed_step(c)[0])
+    r["new_discrete_states"] = fmu.new_discrete_states(c)
+    r["enter_continuous"] = fmu.lib.fmi2EnterContinuousTimeMode(c)
+    r["new_discrete_continuous"] = _call(fmu, lambda: fmu.new_discrete_states(c)[0])
+    r["parameter_continuous"] = _call(fmu, lambda: fmu.set(c, "mB", 90.0))
+    r["wrong_nx"] = _call(fmu, lambda: fmu.vector(c, "fmi2GetDerivatives", 3)[0])
+    r["wrong_ni"] = _call(fmu, lambda: fmu.vector(c, "fmi2GetEventIndicators", 2)[0])
+    before = fmu.vector(c, "fmi2GetContinuousStates", N_STATES)[1]
+    r["non_finite_state"] = _call(fmu, lambda: fmu.set_states(c, [*before[:3], math.nan, *before[4:]]))
+    r["states_kept"] = fmu.vector(c, "fmi2GetContinuousStates", N_STATES)[1] == before
+    r["input_beyond_bounds"] = _call(fmu, lambda: fmu.set(c, "steerTorque", 1e9))
+    r["input_kept"] = fmu.get(c, "steerTorque")
+    r["input"] = fmu.set(c, "steerTorque", 2.0)
+    r["derivatives"] = fmu.vector(c, "fmi2GetDerivatives", N_STATES)
+    r["der_roll_rate"] = fmu.get(c, "der(rollRate)")
+    r["completed"] = fmu.completed_step(c)
+    r["terminate"] = fmu.lib.fmi2Terminate(c)
+    r["derivatives_terminated"] = fmu.vector(c, "fmi2GetDerivatives", N_STATES)[0]
+    r["set_time_terminated"] = _call(fmu, lambda: fmu.lib.fmi2SetTime(c, 1.0))
+    cs = fmu.instantiate()
+    r["derivatives_of_cs"] = _call(fmu, lambda: fmu.vector(cs, "fmi2GetDerivatives", N_STATES)[0])
+    r["enter_event_of_cs"] = _call(fmu, lambda: fmu.lib.fmi2EnterEventMode(cs))
+    return r
+
+
+def scenario_me_fall_is_a_state_event(fmu: Raw) -> dict:
+    r: dict = {}
+    c = _me_started(fmu, rollLimit=0.5, roll_start=0.3, speed_start=2.0)
+    r["fallen_before"] = fmu.get(c, "fallen")
+    x = fmu.vector(c, "fmi2GetContinuousStates", N_STATES)[1]
+    fmu.lib.fmi2SetTime(c, 0.75)
+    fmu.set_states(c, [*x[:3], 0.55, *x[4:]])  # a host's step over the roll limit
+    r["indicators"] = fmu.vector(c, "fmi2GetEventIndicators", N_INDICATORS)
+    r["completed"] = fmu.completed_step(c)
+    r["enter_event"] = fmu.lib.fmi2EnterEventMode(c)
+    since = len(fmu.messages)
+    r["new_discrete_states"] = fmu.new_discrete_states(c)
+    r["logged"] = [(status, m) for status, _, m in fmu.messages[since:]]
+    r["fallen"] = fmu.get(c, "fallen")
+    r["again"] = fmu.new_discrete_states(c)
+    r["enter_continuous"] = fmu.lib.fmi2EnterContinuousTimeMode(c)  # fmuCheck does this before it stops
+    r["completed_after"] = fmu.completed_step(c)
+    r["states_after"] = _call(fmu, lambda: fmu.set_states(c, x))
+    r["time_after"] = _call(fmu, lambda: fmu.lib.fmi2SetTime(c, 0.76))
+    r["time_same"] = fmu.lib.fmi2SetTime(c, 0.75)
+    r["roll"] = fmu.get(c, "roll")
+    r["terminate"] = fmu.lib.fmi2Terminate(c)
+    return r
+
+
+def scenario_me_state_roundtrip(fmu: Raw) -> dict:
+    r: dict = {}
+    c = _me_started(fmu, roll_start=0.1, speed_start=4.0)
+    x = fmu.vector(c, "fmi2GetContinuousStates", N_STATES)[1]
+    moved = [*x[:3], 0.25, *x[4:]]
+    fmu.lib.fmi2SetTime(c, 0.5)
+    fmu.set_states(c, moved)
+    status, s = fmu.get_state(c)
+    r["get"] = status
+    r["serialize"], data = fmu.serialize(c, s)
+    fmu.set_states(c, x)
+    fmu.lib.fmi2SetTime(c, 0.9)
+    r["set"] = fmu.lib.fmi2SetFMUstate(c, s)
+    r["restored"] = fmu.vector(c, "fmi2GetContinuousStates", N_STATES)[1] == moved
+    r["roll"] = fmu.get(c, "roll")
+    fmu.set_states(c, x)
+    r["deserialize"], s2 = fmu.deserialize(c, data)
+    r["set_deserialized"] = fmu.lib.fmi2SetFMUstate(c, s2)
+    r["restored_deserialized"] = fmu.vector(c, "fmi2GetContinuousStates", N_STATES)[1] == moved
+    cs = _started(fmu)
+    since = len(fmu.messages)
+    r["into_cs"] = fmu.deserialize(cs, data)[0]
+    r["into_cs_errors"] = fmu.errors(since)
+    _, cs_state = fmu.get_state(cs)
+    _, cs_data = fmu.serialize(cs, cs_state)
+    since = len(fmu.messages)
+    r["cs_into_me"] = fmu.deserialize(c, cs_data)[0]
+    r["cs_into_me_errors"] = fmu.errors(since)
+    return r
+
+
+def scenario_me_initialized(fmu: Raw) -> dict:
+    """Instantiate for Model Exchange and initialize (the environment may forbid it); a co-simulation after."""
+    c = fmu.instantiate(kind=MODEL_EXCHANGE)
+    r: dict = {"instantiated": c is not None}
+    if c is not None:
+        r["exit"] = fmu.initialize(c)[-1]
+    r["errors"] = fmu.errors()
+    cs = fmu.instantiate()
+    r["co_simulation"] = fmu.initialize(cs)[-1] if cs is not None else None
+    return r
+
+
+def scenario_me_reset(fmu: Raw) -> dict:
+    r: dict = {}
+    c = _me_started(fmu, roll_start=0.1)
+    r["states_first"] = fmu.vector(c, "fmi2GetContinuousStates", N_STATES)[1]
+    moved = [v + 0.01 for v in r["states_first"]]
+    fmu.set_states(c, moved)
+    r["states_moved"] = fmu.vector(c, "fmi2GetContinuousStates", N_STATES)[1]
+    r["reset"] = fmu.lib.fmi2Reset(c)
+    r["again"] = fmu.initialize(c, roll_start=0.1)
+    r["again"] += [fmu.new_discrete_states(c)[0], fmu.lib.fmi2EnterContinuousTimeMode(c)]
+    r["states_after_reset"] = fmu.vector(c, "fmi2GetContinuousStates", N_STATES)[1]
+    return r
 
 
 def main() -> int:
