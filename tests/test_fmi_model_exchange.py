@@ -121,7 +121,7 @@ def test_the_fall_is_a_state_event_that_ends_the_simulation(fmu):
     r = probe(fmu, "me_fall_is_a_state_event")
     assert r["fallen_before"] == [0, 0]
     assert r["indicators"][1][0] == pytest.approx(0.5 - 0.55)  # rollLimit - |roll| < 0: stepped over it
-    assert r["completed"] == [0, 1, 0]  # the host is told to enter Event Mode there
+    assert r["completed"] == [0, 0, 0]  # no step event: the zero is the host's to find (here: the sign)
     assert r["new_discrete_states"] == [0, {"needed": 0, "terminate": 1}]
     (status, message), = r["logged"]
     assert status == 0 and message.startswith("fmi2NewDiscreteStates: the bicycle fell: |roll| reached "
@@ -299,8 +299,8 @@ def test_no_call_of_an_integrator_reaches_python(fmu, extracted):
         instance.getEventIndicators(z, 3)
         instance.getReal(outputs + derivatives)
         instance.getBoolean([vr["fallen"]])
-        enter, _ = instance.completedIntegratorStep()
-        if enter:
+        instance.completedIntegratorStep()
+        if min(z) <= 0.0:  # a change of sign: the state event
             instance.enterEventMode()
             fell = instance.newDiscreteStates()[1]
             instance.enterContinuousTimeMode()

@@ -3,10 +3,10 @@
  * Continuous-Time Mode, the continuous states, their derivatives and nominals, the event
  * indicators.  Once initialized, the front holds the states and answers from the slave's native
  * equations (equations.c) without entering Python; in Initialization Mode the states are the
- * slave's outputs.  Where an event indicator reaches zero (a state event), fmi2NewDiscreteStates
- * sets the offer's terminal Boolean and asks for terminateSimulation; a host that stepped past
- * the zero without locating it is told to enter Event Mode by fmi2CompletedIntegratorStep.  Once
- * ended, the states and the time cannot be moved on.
+ * slave's outputs.  Where an event indicator reaches zero (a state event, which the host finds),
+ * fmi2NewDiscreteStates sets the offer's terminal Boolean and asks for terminateSimulation, as does
+ * every fmi2CompletedIntegratorStep after it.  Once ended, the states and the time cannot be moved
+ * on.
  */
 #include "front.h"
 
@@ -75,15 +75,10 @@ fmi2Status fmi2CompletedIntegratorStep(fmi2Component cv, fmi2Boolean noSetFMUSta
     BEGIN(CompletedIntegratorStep, MASK_CompletedIntegratorStep);
     NOT_NULL(enterEventMode);
     NOT_NULL(terminateSimulation);
+    /* no step events: the zeros of the event indicators are the host's to find (a host that keeps its
+       own flag of a step event asked for, as OMSimulator 3.0 does, would enter Event Mode for ever) */
     *enterEventMode = fmi2False;
     *terminateSimulation = c->ended ? fmi2True : fmi2False;
-    if (c->ended) return fmi2OK;
-    double z[FRONT_INDICATOR_SLOTS];
-    if (FRONT_N_EVENT_INDICATORS && event_indicators(c, c->x, z, "fmi2CompletedIntegratorStep") != fmi2OK)
-        return fmi2Error;
-    for (size_t i = 0; i < FRONT_N_EVENT_INDICATORS; i++) {
-        if (z[i] <= 0.0) *enterEventMode = fmi2True; /* a zero the host stepped over: the event is here */
-    }
     return fmi2OK;
 }
 
