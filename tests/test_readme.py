@@ -14,18 +14,21 @@ ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text(encoding="utf-8")
 
 sys.path.insert(0, str(ROOT / "docs" / "scripts"))
-from interface_table import markdown_table  # noqa: E402
+from interface_table import blocks  # noqa: E402
 
 
 @pytest.mark.integration
 def test_interface_tables_match_the_fmus(fmus):
     interface = (ROOT / "docs" / "interface.md").read_text(encoding="utf-8")
     for name, fmu in fmus.items():
-        block = re.search(rf"<!-- interface:{name} -->\n(.*?)<!-- /interface:{name} -->", interface, re.S)
-        assert block, f"docs/interface.md has no interface table for {name}"
-        assert block.group(1) == markdown_table(fmu), (
-            f"docs/interface.md's {name} table is stale: python docs/scripts/interface_table.py "
-            f"dist/{name}.fmu --update docs/interface.md")
+        tables = blocks(fmu)
+        assert ("states" in tables) == (name == "Bicycle")  # Model Exchange: the Bicycle only
+        for kind, table in tables.items():
+            block = re.search(rf"<!-- {kind}:{name} -->\n(.*?)<!-- /{kind}:{name} -->", interface, re.S)
+            assert block, f"docs/interface.md has no {kind} table for {name}"
+            assert block.group(1) == table, (
+                f"docs/interface.md's {name} {kind} table is stale: python docs/scripts/interface_table.py "
+                f"dist/{name}.fmu --update docs/interface.md")
         assert "docs/interface.md" in README
 
 

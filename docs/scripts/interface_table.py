@@ -4,10 +4,13 @@ Usage::
 
     python docs/scripts/interface_table.py dist/Bicycle.fmu [dist/Rider.fmu ...] [--update docs/interface.md]
 
-prints one table per FMU (name, causality, unit, meaning, default), or with
+prints one table per FMU (name, causality, unit, meaning, default) and, for
+an FMU with Model Exchange, the table of its continuous states (state,
+derivative, units, nominal, what the derivative depends on), or with
 ``--update`` rewrites the file's blocks between ``<!-- interface:NAME -->``
-and ``<!-- /interface:NAME -->``.  ``tests/test_readme.py`` checks that
-docs/interface.md holds exactly what this writes for freshly built FMUs.
+and ``<!-- /interface:NAME -->`` (and ``<!-- states:NAME -->`` ...).
+``tests/test_readme.py`` checks that docs/interface.md holds exactly what
+this writes for freshly built FMUs.
 """
 
 from __future__ import annotations
@@ -38,17 +41,38 @@ def markdown_table(fmu: Path) -> str:
     return "\n".join(rows) + "\n"
 
 
+def states_table(fmu: Path) -> str | None:
+    """The table of the continuous states of Model Exchange (None: the FMU has no Model Exchange)."""
+    md = read_model_description(str(fmu))
+    if md.modelExchange is None:
+        return None
+    rows = ["| # | state | unit | derivative | unit | nominal | the derivative depends on |",
+            "|---|---|---|---|---|---|---|"]
+    for i, unknown in enumerate(md.derivatives, start=1):
+        derivative, state = unknown.variable, unknown.variable.derivative
+        depends = ", ".join(f"`{d.name}`" for d in unknown.dependencies)
+        rows.append(f"| {i} | `{state.name}` | {state.unit or ''} | `{derivative.name}` | {derivative.unit or ''} "
+                    f"| {state.nominal or 1.0} | {depends} |")
+    return "\n".join(rows) + "\n"
+
+
+def blocks(fmu: Path) -> dict[str, str]:
+    """The marked blocks for one FMU: ``interface`` and, with Model Exchange, ``states``."""
+    states = states_table(fmu)
+    return {"interface": markdown_table(fmu), **({"states": states} if states is not None else {})}
+
+
 def update(readme: Path, fmus: list[Path]) -> None:
     """Rewrite the marked blocks of the Markdown file ``readme``."""
     text = readme.read_text(encoding="utf-8")
     for fmu in fmus:
         name = read_model_description(str(fmu)).modelName
-        pattern = re.compile(rf"(<!-- interface:{name} -->\n).*?(<!-- /interface:{name} -->)", re.DOTALL)
-        if not pattern.search(text):
-            msg = f"{readme}: no block <!-- interface:{name} --> ... <!-- /interface:{name} -->"
-            raise SystemExit(msg)
-        table = markdown_table(fmu)
-        text = pattern.sub(lambda m, table=table: m.group(1) + table + m.group(2), text)
+        for kind, table in blocks(fmu).items():
+            pattern = re.compile(rf"(<!-- {kind}:{name} -->\n).*?(<!-- /{kind}:{name} -->)", re.DOTALL)
+            if not pattern.search(text):
+                msg = f"{readme}: no block <!-- {kind}:{name} --> ... <!-- /{kind}:{name} -->"
+                raise SystemExit(msg)
+            text = pattern.sub(lambda m, table=table: m.group(1) + table + m.group(2), text)
     readme.write_text(text, encoding="utf-8")
 
 
@@ -62,7 +86,7 @@ def main(argv: list[str] | None = None) -> int:
         update(args.update, args.fmus)
     else:
         for fmu in args.fmus:
-            print(markdown_table(fmu))
+            print("\n".join(blocks(fmu).values()))
     return 0
 
 

@@ -179,8 +179,8 @@ be <b>CPython 3.9&ndash;3.13</b> with its shared libpython, and have <b>numpy</b
 package is bundled in the FMU's resources. If none is usable, <code>fmi2Instantiate</code> returns NULL
 after one logged message listing every candidate with its reason and the fix for the nearest miss. No
 <code>LD_PRELOAD</code> or <code>PYTHONPATH</code> is needed. The win64 binary is pythonfmu's own,
-unchanged (a Python with numpy and pythonfmu on <code>PATH</code>, none of the front's checks, untested);
-there is no macOS binary.</p>"""
+unchanged (a Python with numpy and pythonfmu on <code>PATH</code>, none of the front's checks, untested,
+co-simulation only); there is no macOS binary.</p>"""
 
 _BAD_INPUT = """<p><b>Bad input never crashes and never passes silently.</b> Invalid parameters or start
 values, or values outside their declared min/max: <code>fmi2ExitInitializationMode</code> returns
@@ -212,9 +212,25 @@ wheel turns across the frame (|steer| = &pi;/2, where the rolling constraints ap
 singularity), the step stops at that instant (located to 1e-9 s), <code>fallen</code> becomes true, the
 outputs hold the state there, the log says why and when (&ldquo;... at t = 3.413255217 s&rdquo;), and
 <code>fmi2DoStep</code> returns <code>fmi2Discard</code> with <code>fmi2Terminated</code> true
-(<code>fmi2LastSuccessfulTime</code> is the fall instant). Inputs beyond their physical bounds (declared
-min/max) are refused at the step that receives them, naming the input, with the state kept.</p>"""
+(<code>fmi2LastSuccessfulTime</code> is the fall instant). The third fall event is the rolling constraints
+becoming singular (the front wheel folding under). Inputs beyond their physical bounds (declared
+min/max) are refused at the step that receives them, naming the input, with the state kept. In Model
+Exchange the falls are the three event indicators: at the zero the host's integrator locates,
+<code>fmi2NewDiscreteStates</code> sets <code>fallen</code>, logs which event and when, and asks for
+<code>terminateSimulation</code>; the states and the time cannot be moved on after it. Inputs beyond their
+bounds are refused by <code>fmi2SetReal</code> there.</p>"""
         + _BAD_INPUT,
+        "interfaces": """<p><b>Co-simulation</b> (<code>fmi2DoStep</code>, the FMU's own integrator) and
+<b>Model Exchange</b> (the host's integrator) in one binary. The project's master, libcosim, fmpy and
+fmusim take co-simulation unless told otherwise (fmpy <code>fmi_type="ModelExchange"</code>, fmusim
+<code>--interface-type me</code>); OMSimulator with the FMU alone and PyFMI's <code>load_fmu</code> take
+Model Exchange first. In Model Exchange the continuous states below are outputs of the same name; the FMI
+front evaluates the native kernel's equations for them, its derivatives, outputs and event indicators,
+without Python (the Python backend has no Model Exchange). With CVode at a tolerance of 1e-12 (and the
+FMU's <code>tolerance</code> at 1e-12), a Model Exchange run gives the co-simulation run's roll, steer and
+speed to 1e-6 and its fall time to 1e-8 s (docs/interface.md).</p>
+<p>Event indicators: 1 <code>rollLimit - |roll|</code>; 2 <code>&pi;/2 - |steer|</code>; 3 the
+singularity measure of the rolling constraints less 0.02 (docs/falls.md).</p>""",
         "verification": """<ul>
 <li>Canonical matrices of the linearized nonlinear model equal Meijaard's published M, C1, K0, K2 to about
 1e-14 relative; Table 2 eigenvalues to 1e-10; weave and capsize speeds to 1e-9 m/s:
@@ -229,6 +245,9 @@ the exact one: <code>python -m pytest tests/test_seed_derivation.py tests/test_s
 5 and 3 m/s; energy conserved to 1e-7 over 10 s; 1, 10 and 100 ms communication steps agree to the
 tolerance; state restore repeats a step bit for bit:
 <code>python -m pytest tests/test_bicycle_fmu.py</code>.</li>
+<li>Model Exchange: its calling sequence, the fall as a state event, the project's C host integrating it
+as scipy's DOP853 does, fmpy's CVode against the co-simulation run:
+<code>python -m pytest tests/test_fmi_model_exchange.py</code>.</li>
 <li>The eigenvalue plot (weave and capsize speeds): <code>python examples/eigenvalues.py</code>; the
 stability plot: <code>python docs/scripts/stability_plot.py --out results/stability.png</code>.</li>
 </ul>""",
@@ -250,6 +269,9 @@ roll and steer positive to the left; connect its inputs <code>x, y, yaw, roll, r
 steerRate, speed</code> to the bicycle's outputs of the same names and its outputs
 <code>steerTorque, driveTorque</code> to the bicycle's inputs. The bicycle's pitch is solved from its
 holonomic constraint and is not needed here.</p>""",
+        "interfaces": """<p><b>Co-simulation</b> only: the speed loop's integral is an internal state
+that advances in <code>fmi2DoStep</code> with the measurements held over the step, a sampled controller,
+which Model Exchange (inputs that change continuously) cannot state.</p>""",
         "fall": """<p><b>At a fall</b> of the bicycle it is the bicycle that ends the run
 (<code>fmi2Discard</code>, terminated); the rider has no fall of its own and keeps answering for the last
 inputs it received.</p>""" + _BAD_INPUT,
@@ -327,6 +349,20 @@ def _number_cell(value: str | None, css: str) -> str:
     return f'<td class="{css}" data-value="{exact}" title="{exact}">{html.escape(readable(str(value)))}</td>'
 
 
+def _states_table(md: object) -> str:
+    """The continuous states of Model Exchange as a table ("" without Model Exchange)."""
+    if md.modelExchange is None:
+        return ""
+    rows = "".join(
+        f"<tr><td>{i}</td><td><code>{html.escape(u.variable.derivative.name)}</code></td>"
+        f"<td>{html.escape(u.variable.derivative.unit or '')}</td><td><code>{html.escape(u.variable.name)}"
+        f"</code></td><td>{html.escape(u.variable.unit or '')}</td></tr>"
+        for i, u in enumerate(md.derivatives, start=1))
+    return (f"<p>{md.numberOfContinuousStates} continuous states, {md.numberOfEventIndicators} event "
+            'indicators:</p><table id="states"><thead><tr><th>#</th><th>state</th><th>unit</th>'
+            f"<th>derivative</th><th>unit</th></tr></thead><tbody>{rows}</tbody></table>")
+
+
 def index_html(name: str, fmu: Path) -> str:
     """The page ``documentation/index.html`` of the FMU ``fmu`` (its model description read from it)."""
     from fmpy import read_model_description
@@ -348,7 +384,9 @@ def index_html(name: str, fmu: Path) -> str:
             ("license", md.license), ("generation tool", md.generationTool),
             ("generated", md.generationDateAndTime),
             ("default experiment", f"{experiment.startTime} to {experiment.stopTime} s, "
-                                   f"communication step {experiment.stepSize} s")]
+                                   f"communication step {experiment.stepSize} s, tolerance "
+                                   f"{experiment.tolerance}"),
+            ("interfaces", "co-simulation" + (", Model Exchange" if md.modelExchange else ""))]
     drawing = bicycle_svg() if name == "Bicycle" else ""
     body = [
         "<!DOCTYPE html>", '<html lang="en">', "<head>", '<meta charset="utf-8">',
@@ -368,6 +406,7 @@ def index_html(name: str, fmu: Path) -> str:
         '<table id="interface"><thead><tr><th>name</th><th>causality</th><th>variability</th><th>type</th>'
         "<th>unit</th><th>min</th><th>max</th><th>start</th><th>meaning</th></tr></thead><tbody>",
         *rows, "</tbody></table>",
+        "<h2>Interfaces</h2>", text["interfaces"], _states_table(md),
         "<h2>At a fall and on bad input</h2>", text["fall"],
         "<h2>Run-time needs</h2>", _RUNTIME,
         "<h2>Verification</h2>",
