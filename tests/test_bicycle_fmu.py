@@ -213,6 +213,24 @@ def test_outputs_consistent_after_initialization(fmu):
     assert out["fallen"] is False
 
 
+def test_state_derivatives_in_co_simulation_are_the_kinematics(fmu, backend):
+    """der(...) (Model Exchange's, readable in co-simulation too): the rates of the state's outputs."""
+    derivatives = [f"der({n})" for n in STATES]
+    with start(fmu, roll_start=0.2, steerRate_start=0.5, speed_start=4.0) as s:
+        run(s, 0.5, 0.01)
+        s.set({"steerTorque": 1.5})  # the accelerations follow the input set
+        der = dict(zip(STATES, s.get(derivatives)))
+        out = dict(zip(OUTPUTS, s.get(OUTPUTS)))
+        s.set({"steerTorque": 0.0})
+        unforced = dict(zip(STATES, s.get(derivatives)))
+    for name, rate in (("roll", "rollRate"), ("steer", "steerRate"), ("rearWheelAngle", "rearWheelRate")):
+        assert der[name] == out[rate], name  # the same number: a state's rate is another state
+    assert der["yaw"] == pytest.approx(out["yawRate"], rel=1e-14)
+    assert der["x"] == pytest.approx(out["speed"] * math.cos(out["yaw"]), rel=1e-14)
+    assert der["y"] == pytest.approx(out["speed"] * math.sin(out["yaw"]), rel=1e-14)
+    assert der["steerRate"] != unforced["steerRate"] and der["roll"] == unforced["roll"]
+
+
 @pytest.mark.parametrize(("speed", "t_end"), [(5.0, 10.0), (3.0, 3.0)])
 def test_small_perturbation_follows_linear_theory(fmu, speed, t_end, backend):
     """Roll rate 1e-4 rad/s: self-stable at 5 m/s, weave-unstable at 3 m/s."""
