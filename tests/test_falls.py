@@ -18,9 +18,9 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from bicycle import BenchmarkParameters, model
-from bicycle.eom import PitchError
 from bicycle.integrator import step_budget
-from bicycle.simulator import SINGULARITY_LIMIT, STEER_LIMIT, Simulator
+from bicycle.simulator import Simulator
+from support.fall_event import fall_event
 
 H = 0.01
 HORIZON = 6.0
@@ -120,15 +120,8 @@ def test_fall_times_agree_with_scipy_dop853_with_the_same_event(roll, speed, lam
     rhs = model.reduced_rhs(wh)
     start = model.initial_state(p, roll=roll, speed=speed)
 
-    def event(_t, y):
-        g = min(limit - abs(y[3]), STEER_LIMIT - abs(y[4]))
-        try:
-            return min(g, wh.singularity_measure(y[3], y[4]) - SINGULARITY_LIMIT)
-        except PitchError:
-            return g
-    event.terminal = True
     ref = solve_ivp(rhs, (0.0, HORIZON), model.to_reduced(start), method="DOP853", rtol=1e-12, atol=1e-12,
-                    events=event)
+                    events=fall_event(wh, limit))
     assert ref.status == 1 and len(ref.t_events[0]) == 1
     assert sim.time == pytest.approx(ref.t_events[0][0], abs=1e-6)
     assert np.allclose(sim._solver.y, ref.y_events[0][0], atol=1e-5)  # noqa: SLF001

@@ -22,6 +22,7 @@ from cosim.engine.plan import Connection, prepare
 from cosim.engine.result import RunResult
 from cosim.engine.scenario import load_scenario
 from cosim.fmi.fmu import Exchange, Slave
+from support.slave_calls import Counter, python_slave
 
 
 @pytest.fixture
@@ -47,26 +48,7 @@ def test_a_co_simulation_is_the_same_bit_for_bit_with_and_without_the_mirror(fmu
     assert with_mirror.rows == without.rows  # every value of every step, exactly
 
 
-def _python_slave(kind: str) -> object:
-    found = [o for o in gc.get_objects() if type(o).__name__ == kind and hasattr(type(o), "do_step")]
-    assert found, f"no {kind} slave in this process"
-    return max(found, key=lambda o: o.guid.time)  # the newest: pythonfmu gives each slave a uuid1
-
-
-class _Counter:
-    """Counts the calls pythonfmu's binary makes on a slave (the instance attributes shadow the methods)."""
-
-    NAMES = ("get_real", "get_boolean", "get_integer", "set_real", "do_step")
-
-    def __init__(self, slave: object) -> None:
-        self.calls = dict.fromkeys(self.NAMES, 0)
-        for name in self.NAMES:
-            method = getattr(slave, name)
-
-            def counted(*args, _method=method, _name=name):
-                self.calls[_name] += 1
-                return _method(*args)
-            setattr(slave, name, counted)
+MASTER_CALLS = ("get_real", "get_boolean", "get_integer", "set_real", "do_step")
 
 
 @pytest.mark.parametrize("mirror", ["native", "on", "off"])
@@ -81,7 +63,7 @@ def test_calls_into_python_per_communication_step(fmus, monkeypatch, mirror):
     with Slave.from_fmu(fmus["Bicycle"], "counted") as slave:
         slave.setup(0.0, stop_time=10.0)
         slave.exit_initialization()
-        counter = _Counter(_python_slave("Bicycle"))
+        counter = Counter(python_slave("Bicycle"), MASTER_CALLS)
         outputs = [v.name for v in slave.model.modelVariables if v.causality == "output"]
         exchange = Exchange(slave, outputs, list(builder.DRIVEN))
         for k in range(20):
@@ -89,9 +71,9 @@ def test_calls_into_python_per_communication_step(fmus, monkeypatch, mirror):
             assert exchange.step(k * 0.01, 0.01).status == "ok"
             values = exchange.read()
         assert len(values) == len(outputs)
-    expected = {"native": dict.fromkeys(_Counter.NAMES, 0),
-                "on": dict.fromkeys(_Counter.NAMES, 0) | {"do_step": 20},
-                "off": dict.fromkeys(_Counter.NAMES, 0) | {"do_step": 20, "set_real": 20, "get_real": 20,
+    expected = {"native": counter.none(),
+                "on": counter.none() | {"do_step": 20},
+                "off": counter.none() | {"do_step": 20, "set_real": 20, "get_real": 20,
                                                           "get_boolean": 20}}
     assert counter.calls == expected[mirror]
 

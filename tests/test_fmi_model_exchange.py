@@ -14,7 +14,6 @@
 
 from __future__ import annotations
 
-import gc
 import json
 import math
 import os
@@ -32,10 +31,11 @@ from fmpy.fmi2 import FMU2Model
 from fmpy.validation import validate_fmu
 from scipy.integrate import solve_ivp
 from support.c_host import run_me_host
+from support.fall_event import fall_event
+from support.slave_calls import Counter, python_slave
 
 from bicycle import BenchmarkParameters, model
-from bicycle.eom import PitchError
-from bicycle.simulator import SINGULARITY_LIMIT, STEER_LIMIT, state_outputs
+from bicycle.simulator import state_outputs
 from cosim.fmi.fmu import Slave
 
 pytestmark = pytest.mark.integration
@@ -149,17 +149,9 @@ def _dop853(roll: float, speed: float, limit: float, lam: float | None, stop: fl
     if lam is not None:
         p = p.__class__(**{**p.to_dict(), "lam": lam})
     wh = model.whipple(p, "python")
-
-    def event(_t, y):
-        g = min(limit - abs(y[3]), STEER_LIMIT - abs(y[4]))
-        try:
-            return min(g, wh.singularity_measure(y[3], y[4]) - SINGULARITY_LIMIT)
-        except PitchError:
-            return g
-    event.terminal = True
     start = model.to_reduced(model.initial_state(p, roll=roll, speed=speed))
     ref = solve_ivp(model.reduced_rhs(wh), (0.0, stop), start, method="DOP853", rtol=1e-12, atol=1e-12,
-                    events=event, dense_output=True)
+                    events=fall_event(wh, limit), dense_output=True)
     fall = ref.t_events[0][0] if len(ref.t_events[0]) else None
     return wh, ref.sol, fall
 
@@ -250,28 +242,9 @@ def test_fmpy_cvode_gives_the_co_simulation_run(fmu, roll, speed, lam):
 
 
 # -- no Python per call ----------------------------------------------------------------------------------
-class _Counter:
-    """Counts the calls the front's bridge makes on a slave (the instance attributes shadow the methods)."""
-
-    NAMES = ("get_real", "get_boolean", "get_integer", "get_string", "set_real", "set_integer", "set_boolean",
-             "set_string", "do_step", "setup_experiment", "enter_initialization_mode",
-             "exit_initialization_mode", "terminate", "restart", "_get_fmu_state", "_set_fmu_state")
-
-    def __init__(self, slave: object) -> None:
-        self.calls = dict.fromkeys(self.NAMES, 0)
-        for name in self.NAMES:
-            method = getattr(slave, name)
-
-            def counted(*args, _method=method, _name=name):
-                self.calls[_name] += 1
-                return _method(*args)
-            setattr(slave, name, counted)
-
-
 def test_no_call_of_an_integrator_reaches_python(fmu, extracted):
     md = read_model_description(str(fmu))
     vr = {v.name: v.valueReference for v in md.modelVariables}
-    gc.collect()
     instance = FMU2Model(guid=md.guid, unzipDirectory=str(extracted), modelIdentifier="Bicycle",
                          instanceName="counted")
     instance.instantiate()
@@ -281,8 +254,7 @@ def test_no_call_of_an_integrator_reaches_python(fmu, extracted):
     instance.exitInitializationMode()
     instance.newDiscreteStates()
     instance.enterContinuousTimeMode()
-    found = [o for o in gc.get_objects() if type(o).__name__ == "Bicycle" and hasattr(type(o), "do_step")]
-    counter = _Counter(max(found, key=lambda o: o.guid.time))  # the newest: pythonfmu gives each a uuid1
+    counter = Counter(python_slave("Bicycle"))
     outputs = [vr[v.name] for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
     derivatives = [vr[f"der({n})"] for n in STATES]
     from ctypes import c_double
@@ -305,7 +277,7 @@ def test_no_call_of_an_integrator_reaches_python(fmu, extracted):
             fell = instance.newDiscreteStates()[1]
             instance.enterContinuousTimeMode()
     fallen = instance.getBoolean([vr["fallen"]])[0]
-    assert counter.calls == dict.fromkeys(_Counter.NAMES, 0)  # the front answered every call
+    assert counter.calls == counter.none()  # the front answered every call
     assert fell and fallen and 0.0 < t < 2.0
     instance.terminate()
     instance.freeInstance()

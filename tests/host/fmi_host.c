@@ -17,36 +17,7 @@
 #include <string.h>
 
 #include "fmi2Functions.h"
-
-static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status, fmi2String category,
-                   fmi2String message, ...)
-{
-    (void)env;
-    char text[4096];
-    va_list args;
-    va_start(args, message);
-    vsnprintf(text, sizeof text, message, args);
-    va_end(args);
-    fprintf(stderr, "[%s] %d %s: %s\n", name ? name : "", (int)status, category ? category : "", text);
-}
-
-/* file:// URI of `path` (RFC 8089/3986): every byte but unreserved ones and '/' percent-encoded */
-static void file_uri(const char *path, char *uri, size_t size)
-{
-    static const char hex[] = "0123456789ABCDEF";
-    size_t j = (size_t)snprintf(uri, size, "file://");
-    for (const unsigned char *p = (const unsigned char *)path; *p && j + 4 < size; p++) {
-        if ((*p >= 'a' && *p <= 'z') || (*p >= 'A' && *p <= 'Z') || (*p >= '0' && *p <= '9') ||
-            strchr("-._~/", *p)) {
-            uri[j++] = (char)*p;
-        } else {
-            uri[j++] = '%';
-            uri[j++] = hex[*p >> 4];
-            uri[j++] = hex[*p & 15];
-        }
-    }
-    uri[j] = '\0';
-}
+#include "host.h"
 
 #define LOAD(F) F##TYPE *F = (F##TYPE *)dlsym(lib, #F); if (!F) { fprintf(stderr, "no %s\n", #F); return 3; }
 #define CHECK(call) do { fmi2Status s_ = (call); if (s_ > fmi2Warning) { \
@@ -75,24 +46,13 @@ int main(int argc, char **argv)
     double start_value[256];
     size_t n_out = parse_vrs(argv[6], out, 256), n_start = 0;
     if (argc > 7) {
-        char *copy = strdup(argv[7]), *save = NULL;
-        for (char *p = strtok_r(copy, ",", &save); p && n_start < 256; p = strtok_r(NULL, ",", &save)) {
-            char *eq = strchr(p, '=');
-            if (!eq) return 2;
-            start_vr[n_start] = (fmi2ValueReference)strtoul(p, NULL, 10);
-            start_value[n_start++] = atof(eq + 1);
-        }
-        free(copy);
+        long given = parse_starts(argv[7], start_vr, start_value, 256);
+        if (given < 0) return 2;
+        n_start = (size_t)given;
     }
-    char path[4096], uri[13000], resources[4200];
-    snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", dir, id);
-    snprintf(resources, sizeof resources, "%s/resources", dir);
-    file_uri(resources, uri, sizeof uri);
-    void *lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
-    if (!lib) {
-        fprintf(stderr, "cannot load %s: %s\n", path, dlerror());
-        return 3;
-    }
+    char uri[13000];
+    void *lib = open_fmu(dir, id, uri, sizeof uri);
+    if (!lib) return 3;
     LOAD(fmi2Instantiate) LOAD(fmi2FreeInstance) LOAD(fmi2SetupExperiment) LOAD(fmi2EnterInitializationMode)
     LOAD(fmi2ExitInitializationMode) LOAD(fmi2Terminate) LOAD(fmi2DoStep) LOAD(fmi2GetReal) LOAD(fmi2SetReal)
     fmi2CallbackFunctions callbacks = {logger, calloc, free, NULL, NULL};
