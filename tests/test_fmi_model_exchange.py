@@ -138,6 +138,9 @@ def test_an_fmu_state_restores_the_continuous_states_and_keeps_to_its_interface(
     r = probe(fmu, "me_state_roundtrip")
     assert [r[k] for k in ("get", "serialize", "set", "deserialize", "set_deserialized")] == [0] * 5
     assert r["restored"] and r["restored_deserialized"] and r["roll"] == [0, 0.25]
+    # into a new instance still in Initialization Mode: it goes on from the state, in Continuous-Time Mode
+    assert r["into_fresh"] == [0, 0] and r["fresh_roll"] == [0, 0.25] and r["fresh_states"]
+    assert r["fresh_derivatives"] == 0
     assert r["into_cs"] == 3 and "a state of a Model Exchange instance" in r["into_cs_errors"][0]
     assert r["cs_into_me"] == 3 and "a state of a co-simulation instance" in r["cs_into_me_errors"][0]
 

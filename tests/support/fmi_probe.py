@@ -669,6 +669,14 @@ def scenario_me_state_roundtrip(fmu: Raw) -> dict:
     r["deserialize"], s2 = fmu.deserialize(c, data)
     r["set_deserialized"] = fmu.lib.fmi2SetFMUstate(c, s2)
     r["restored_deserialized"] = fmu.vector(c, "fmi2GetContinuousStates", N_STATES)[1] == moved
+    fresh = fmu.instantiate(kind=MODEL_EXCHANGE)  # still in Initialization Mode
+    fmu.lib.fmi2SetupExperiment(fresh, 0, 0.0, 0.0, 0, 0.0)
+    fmu.lib.fmi2EnterInitializationMode(fresh)
+    status, s3 = fmu.deserialize(fresh, data)
+    r["into_fresh"] = [status, fmu.lib.fmi2SetFMUstate(fresh, s3)]
+    r["fresh_roll"] = fmu.get(fresh, "roll")
+    r["fresh_states"] = fmu.vector(fresh, "fmi2GetContinuousStates", N_STATES)[1] == moved
+    r["fresh_derivatives"] = fmu.vector(fresh, "fmi2GetDerivatives", N_STATES)[0]
     cs = _started(fmu)
     since = len(fmu.messages)
     r["into_cs"] = fmu.deserialize(cs, data)[0]

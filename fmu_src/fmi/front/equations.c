@@ -53,6 +53,20 @@ const native_equations *equations_offer(component *c, const char **why)
     return &c->offer;
 }
 
+/* The values the front answers itself: the equations' outputs, the states, their derivatives, the
+   terminal Boolean. */
+static void claim(component *c, const native_equations *e)
+{
+    memset(c->owned, 0, sizeof c->owned);
+    const uint32_t *outputs = (const uint32_t *)(uintptr_t)e->output_refs;
+    for (uint64_t i = 0; i < e->n_outputs; i++) c->owned[outputs[i]] = 1;
+    for (size_t i = 0; i < FRONT_N_STATES; i++) {
+        c->owned[FRONT_STATE_REFS[i]] = c->owned[FRONT_DERIVATIVE_REFS[i]] = 1;
+    }
+    c->owned[e->terminal_ref] = 1;
+    c->evaluated = 0;
+}
+
 int start_continuous(component *c, const char *function)
 {
     const char *why;
@@ -62,17 +76,22 @@ int start_continuous(component *c, const char *function)
                   e ? "the slave published no states" : why);
         return 0;
     }
-    memset(c->owned, 0, sizeof c->owned);
-    const uint32_t *outputs = (const uint32_t *)(uintptr_t)e->output_refs;
-    for (uint64_t i = 0; i < e->n_outputs; i++) c->owned[outputs[i]] = 1;
-    for (size_t i = 0; i < FRONT_N_STATES; i++) {
-        c->x[i] = c->mirrored[FRONT_STATE_REFS[i]];
-        c->owned[FRONT_STATE_REFS[i]] = c->owned[FRONT_DERIVATIVE_REFS[i]] = 1;
-    }
-    c->owned[e->terminal_ref] = 1;
+    claim(c, e);
+    for (size_t i = 0; i < FRONT_N_STATES; i++) c->x[i] = c->mirrored[FRONT_STATE_REFS[i]];
     c->continuous = 1;
-    c->evaluated = 0;
     c->ended = 0;
+    return 1;
+}
+
+int restore_continuous(component *c, const char *function)
+{
+    const char *why;
+    const native_equations *e = equations_offer(c, &why);
+    if (!e) {
+        front_log(c, fmi2Error, "%s: %s: the state's Model Exchange cannot go on", function, why);
+        return 0;
+    }
+    claim(c, e);
     return 1;
 }
 

@@ -62,7 +62,7 @@
  *                       [calls, equations, log, text]
  *   equations.c         Model Exchange's values: the slave's native equations at the front's
  *                       states, the inputs' bounds, the end of the simulation  [log, text]
- *   states.c            FMU states  [bridge, calls, log, text, values]
+ *   states.c            FMU states  [bridge, calls, equations, log, text, values]
  *   step.c              fmi2DoStep (and the slave's native step), fmi2CancelStep
  *                       [calls, log, text, values]
  *   python.c            starting Python, its C API, running bridge.py  [python_find]
@@ -400,6 +400,9 @@ FRONT_HIDDEN const native_equations *equations_offer(component *c, const char **
 /* After fmi2ExitInitializationMode: the states from the slave's outputs, the values the equations
    give; 0 (logged) if the slave offers no usable equations. */
 FRONT_HIDDEN int start_continuous(component *c, const char *function);
+/* After an FMU state of an initialized Model Exchange instance is set: the values the front answers
+   itself, again from the slave's offer; 0 (logged) if there is none. */
+FRONT_HIDDEN int restore_continuous(component *c, const char *function);
 /* The derivatives and outputs at c->x into c->computed (once per states and inputs); logged. */
 FRONT_HIDDEN fmi2Status evaluate(component *c, const char *function);
 /* The event indicators at x (z of FRONT_N_EVENT_INDICATORS); logged. */

@@ -101,6 +101,7 @@ fmi2Status fmi2SetFMUstate(fmi2Component cv, fmi2FMUstate FMUstate)
         c->end_time = s->end_time;
         memcpy(c->x, s->x, sizeof c->x);
         c->evaluated = 0;
+        if (c->continuous && !restore_continuous(c, "fmi2SetFMUstate")) st = fmi2Error;
     }
     return st;
 }
