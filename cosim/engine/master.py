@@ -66,10 +66,11 @@ def _feedthrough_order(slaves: dict[str, Slave]) -> list[str]:
     """Components without direct feedthrough first (stable in the system's order).
 
     An output feeds through where it depends on an input (a dependency on a continuous state does
-    not: the Bicycle's outputs are its states' functions).
+    not: the Bicycle's outputs are its states' functions); one that declares no dependencies is
+    taken as not feeding through, as the master always has.
     """
     def feeds_through(slave: Slave) -> bool:
-        return any(d.causality == "input" for u in slave.model.outputs for d in u.dependencies)
+        return any(d.causality == "input" for u in slave.model.outputs for d in u.dependencies or ())
     return sorted(slaves, key=lambda n: feeds_through(slaves[n]))
 
 

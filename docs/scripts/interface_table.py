@@ -51,8 +51,8 @@ def states_table(fmu: Path) -> str | None:
     for i, unknown in enumerate(md.derivatives, start=1):
         derivative, state = unknown.variable, unknown.variable.derivative
         depends = ", ".join(f"`{d.name}`" for d in unknown.dependencies)
-        rows.append(f"| {i} | `{state.name}` | {state.unit or ''} | `{derivative.name}` | {derivative.unit or ''} "
-                    f"| {state.nominal or 1.0} | {depends} |")
+        rows.append(f"| {i} | `{state.name}` | {state.unit or ''} | `{derivative.name}` | "
+                    f"{derivative.unit or ''} | {state.nominal or 1.0} | {depends} |")
     return "\n".join(rows) + "\n"
 
 
