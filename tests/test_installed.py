@@ -188,7 +188,9 @@ def test_installed_package_builds_its_fmus_once_and_runs(installed, first_run, t
     assert status == 0, err
     assert (work / "results" / "lane-change.csv").is_file()
     assert '"status": "completed"' in (work / "results" / "lane-change.json").read_text()
-    (folder,) = (cache / "bicycle-fmu").iterdir()  # one folder, no temporary one, no kernel compiled
+    # the FMUs in one folder (no temporary one, no kernel compiled); code/: one place of each FMU's Python code
+    (folder,) = [f for f in (cache / "bicycle-fmu").iterdir() if f.name != "code"]
+    assert len(list((cache / "bicycle-fmu" / "code").iterdir())) == 2
     assert folder.name.startswith(f"{VERSION}-")
     assert f"building the FMUs into {folder} (once)" in err
     assert "not available" not in err and "steps in Python" not in err

@@ -16,10 +16,19 @@ Only the standard library, and what Python 3.9 runs.
 
 from __future__ import annotations
 
+import builtins
+import contextlib
+import hashlib
 import importlib
+import importlib.machinery
 import importlib.util
+import os
+import shutil
 import sys
+import tempfile
 import threading
+import time
+import weakref
 from pathlib import Path
 from types import ModuleType
 from typing import Any
@@ -40,10 +49,11 @@ class RefusalError(Exception):
 
 
 def _where(exc: BaseException) -> str:
-    """`` (file, line N)`` of the innermost frame of ``exc``'s traceback, or ''."""
+    """`` (file, line N)`` of the innermost frame of ``exc``'s traceback outside this module, or ''."""
     import traceback  # only for a failure: it costs 15 ms to import
 
-    frames = traceback.extract_tb(exc.__traceback__)
+    here = _where.__code__.co_filename  # this module's frames (a build's import) say nothing
+    frames = [f for f in traceback.extract_tb(exc.__traceback__) if f.filename != here]
     if not frames:
         return ""
     return f" ({Path(frames[-1].filename).name}, line {frames[-1].lineno})"
@@ -61,7 +71,10 @@ def describe(exc: BaseException) -> str:
     if isinstance(exc, ImportError) and exc.name:
         top = exc.name.split(".")[0]
         python = sys.executable or "python"
-        if top == "numpy":
+        code = code_of(top)
+        if code is not None:
+            text += f". {exc.name[len(code.prefix):]} is not in the FMU's code ({code.folder})"
+        elif top == "numpy":
             text += f". numpy is missing in the running interpreter ({python}): {python} -m pip install numpy"
         elif top != "pythonfmu":
             text += f". The FMU needs only numpy besides what it carries; {top!r} is not there"
@@ -80,41 +93,245 @@ def _drain(slave: Any, log: Log) -> None:
     del queue[:]
 
 
-def _lean_pythonfmu(resources: str) -> None:
-    """Make ``import pythonfmu.<module>`` work without running pythonfmu's ``__init__``.
+# -- each build's code: one immutable place, imported under names private to the build ----------------------
+#
+# Every file of an FMU's resources folder is hashed (the build's digest); the files are copied once per user
+# into ``<cache>/code/<digest>/`` (made beside it and renamed into place, never changed after), and imported
+# from there as ``<slave module>__<digest>`` and the names below it.  So the copies of one build share
+# their modules, two builds never share any, nothing is imported from a folder that a copy owns (and
+# may remove), and nothing of the FMU becomes the process's ``pythonfmu``, ``bicycle`` or ``rider``.
+# Where no place can be made, a copy's code is imported from its own folder under a name of its own
+# and forgotten with its last instance.
 
-    That ``__init__`` imports pythonfmu's builder (argparse, zipfile, inspect, ...), which a slave
-    never needs.  The package is made from the copy the FMU carries, with its ``__init__`` run only
-    when something asks for a name it defines (PEP 562).
-    """
-    folder = Path(resources) / "pythonfmu"
-    init = folder / "__init__.py"
-    loaded = sys.modules.get("pythonfmu")
-    if loaded is not None:
-        path = getattr(loaded, "__path__", None)
-        if getattr(loaded, "__bicycle_fmu_lean__", False) and path is not None and str(folder) not in path:
-            path.insert(0, str(folder))  # this FMU's copy first: an earlier FMU's folder may be gone
-        return
-    if not init.is_file():
-        return  # the interpreter's own pythonfmu, imported as usual
-    spec = importlib.util.spec_from_file_location("pythonfmu", init, submodule_search_locations=[str(folder)])
-    package = importlib.util.module_from_spec(spec)
-    done: list[bool] = []
+CODE_FORMAT = "1"  # part of every digest: a change to how code is placed or imported gives new names
+_MARK = ".bicycle-fmu-code"  # written last into a complete place: its digest
+_UNUSED_DAYS = 30  # a place no process has used for this long goes when another is made
+_real_import = builtins.__import__
+_digests: dict[str, tuple[tuple, str]] = {}  # resources folder -> (its files' sizes and times, digest)
+_KNOWN_FOLDERS = 8  # the digests kept: a run extracts into a new folder each time
 
-    def __getattr__(name: str) -> Any:  # noqa: N807 - PEP 562
-        if not done:
-            done.append(True)
-            del package.__getattr__
-            spec.loader.exec_module(package)
+
+def _files(folder: Path) -> list[tuple[str, Path]]:
+    """The files of ``folder``, sorted by their names relative to it; bytecode caches left out."""
+    found = []
+    for top, dirs, names in os.walk(folder):
+        dirs[:] = [d for d in dirs if d != "__pycache__"]
+        here = Path(top)
+        found.extend(((here / n).relative_to(folder).as_posix(), here / n) for n in names
+                     if (here / n).is_file())
+    return sorted(found)
+
+
+def _hashed(files: list[tuple[str, Path]], copy_to: Path | None = None) -> str:
+    """The digest of ``files`` (names and contents), copying each into ``copy_to`` on the way."""
+    digest = hashlib.sha256(CODE_FORMAT.encode())
+    for name, path in files:
+        data = path.read_bytes()
+        for part in (name.encode(), data):
+            digest.update(len(part).to_bytes(8, "little"))
+            digest.update(part)
+        if copy_to is not None:
+            target = copy_to / name
+            target.parent.mkdir(parents=True, exist_ok=True)
+            target.write_bytes(data)
+    return digest.hexdigest()[:32]
+
+
+def _digest(folder: Path) -> str:
+    """The digest of the resources ``folder``, hashed again only where a file's size or time changed."""
+    files = _files(folder)
+    stats = ((name, path.stat()) for name, path in files)
+    signature = tuple((name, st.st_size, st.st_mtime_ns) for name, st in stats)
+    known = _digests.pop(str(folder), None)
+    digest = known[1] if known is not None and known[0] == signature else _hashed(files)
+    _digests[str(folder)] = (signature, digest)
+    while len(_digests) > _KNOWN_FOLDERS:
+        del _digests[next(iter(_digests))]
+    return digest
+
+
+def _cache_root() -> Path:
+    """``$XDG_CACHE_HOME/bicycle-fmu``, or ``~/.cache/bicycle-fmu`` (where native_kernels keeps kernels)."""
+    base = os.environ.get("XDG_CACHE_HOME", "")
+    return (Path(base) if base and Path(base).is_absolute() else Path.home() / ".cache") / "bicycle-fmu"
+
+
+def _complete(place: Path, digest: str) -> bool:
+    """Whether ``place`` is this user's complete copy of the build ``digest``."""
+    mark = place / _MARK
+    try:
+        if hasattr(os, "getuid") and place.stat().st_uid != os.getuid():
+            return False
+        return mark.is_file() and mark.read_text(encoding="ascii") == digest
+    except (OSError, UnicodeDecodeError):
+        return False
+
+
+def _place(folder: Path, digest: str) -> tuple[Path | None, str]:
+    """The build's place (made from ``folder`` where it is missing), or None and why there is none."""
+    try:
+        place = _cache_root() / "code" / digest
+        if _complete(place, digest):
+            return place, ""
+        place.parent.mkdir(parents=True, exist_ok=True)
+        if os.path.lexists(place):  # not a complete place of this user's: out of the way
+            place.rename(place.with_name(f".{digest}.bad.{os.getpid()}"))
+        made = Path(tempfile.mkdtemp(prefix=f".{digest}.", dir=str(place.parent)))
         try:
-            return package.__dict__[name]
-        except KeyError:
-            msg = f"module 'pythonfmu' has no attribute {name!r}"
-            raise AttributeError(msg) from None
+            if _hashed(_files(folder), made) != digest:
+                return None, f"{folder} changed while it was copied"
+            (made / _MARK).write_text(digest, encoding="ascii")
+            try:
+                made.rename(place)
+            except OSError:
+                if not _complete(place, digest):  # else another process was first
+                    raise
+        finally:
+            shutil.rmtree(made, ignore_errors=True)
+        _prune(place)
+    except (OSError, RuntimeError) as err:  # RuntimeError: no home folder
+        where = getattr(err, "filename", None)
+        return None, f"{getattr(err, 'strerror', None) or err}{f': {where}' if where else ''}"
+    return (place, "") if _complete(place, digest) else (None, f"{place} is not complete")
 
-    package.__getattr__ = __getattr__
-    package.__bicycle_fmu_lean__ = True  # the other FMUs' fronts know it by this
-    sys.modules["pythonfmu"] = package
+
+def _prune(made: Path) -> None:
+    """Remove this user's places that no process has used for _UNUSED_DAYS (and leftovers of failed ones)."""
+    old = time.time() - _UNUSED_DAYS * 86400
+    for place in made.parent.iterdir():
+        try:
+            mark = place if place.name.startswith(".") else place / _MARK  # a leftover: by its own time
+            if place != made and place.stat().st_uid == os.getuid() and mark.stat().st_mtime < old:
+                shutil.rmtree(place, ignore_errors=True)
+        except OSError:
+            continue
+
+
+class _Source(importlib.machinery.SourceFileLoader):
+    """A module of a build, run with the build's builtins (its own ``__import__``)."""
+
+    def __init__(self, fullname: str, path: str, code: Code) -> None:
+        super().__init__(fullname, path)
+        self.code = code
+
+    def exec_module(self, module: ModuleType) -> None:
+        module.__builtins__ = self.code.builtins
+        super().exec_module(module)
+
+
+class _LeanPackage(_Source):
+    """pythonfmu's package without running its ``__init__`` until a name it defines is asked for (PEP 562).
+
+    That ``__init__`` imports pythonfmu's builder (argparse, zipfile, inspect, ...), which a slave never
+    needs; the slave imports pythonfmu's modules (``pythonfmu.fmi2slave``, ...) only.
+    """
+
+    def exec_module(self, module: ModuleType) -> None:
+        module.__builtins__ = self.code.builtins
+
+        def __getattr__(name: str) -> Any:  # noqa: N807 - PEP 562
+            del module.__getattr__
+            _Source.exec_module(self, module)
+            try:
+                return module.__dict__[name]
+            except KeyError:
+                msg = f"module {module.__name__!r} has no attribute {name!r}"
+                raise AttributeError(msg) from None
+
+        module.__getattr__ = __getattr__
+
+
+class Code:
+    """One build's code in this process: imported from ``folder`` under the private name ``root``.
+
+    A finder (``sys.meta_path``) of ``root`` and the names below it.  Each of those modules runs with
+    builtins whose ``__import__`` gives, for a top-level name the build carries (``pythonfmu``,
+    ``bicycle``, ``bicycle_fmu_fmi``, the script, ...), the build's own module: the code imports as it
+    always has, and never the process's modules of those names, nor another build's.
+    """
+
+    def __init__(self, root: str, folder: Path, shared: bool) -> None:
+        self.root, self.folder, self.shared = root, folder, shared
+        self.prefix = root + "."
+        self.tops = frozenset(p.name.removesuffix(".py") for p in folder.iterdir()
+                              if p.suffix == ".py" or (p / "__init__.py").is_file())
+        self.builtins = dict(vars(builtins), __import__=self._import)
+        self.alive = 0  # slaves made of this code and not yet freed
+        package = ModuleType(root, f"The Python code of one FMU build, imported from {folder}")
+        package.__path__ = [str(folder)]
+        package.__spec__ = importlib.machinery.ModuleSpec(root, None, is_package=True)
+        package.__spec__.submodule_search_locations = package.__path__
+        package.__fmu_code__ = self  # the other fronts of this process find the build by it
+        sys.modules[root] = package
+        sys.meta_path.insert(0, self)
+
+    def _import(self, name: str, globals: Any = None, locals: Any = None, fromlist: Any = (),  # noqa: A002
+                level: int = 0) -> ModuleType:
+        top = name.partition(".")[0]
+        if level or top not in self.tops:
+            return _real_import(name, globals, locals, fromlist, level)
+        module = _real_import(self.prefix + name, globals, locals, fromlist, 0)
+        return module if fromlist else sys.modules[self.prefix + top]
+
+    def find_spec(self, fullname: str, path: Any = None, target: Any = None) -> Any:  # noqa: ARG002
+        """The spec of a module of this build (None for any other name)."""
+        if not fullname.startswith(self.prefix):
+            return None
+        base = self.folder.joinpath(*fullname[len(self.prefix):].split("."))
+        if (base / "__init__.py").is_file():
+            file, locations = base / "__init__.py", [str(base)]
+        elif base.with_name(base.name + ".py").is_file():
+            file, locations = base.with_name(base.name + ".py"), None
+        else:
+            return None
+        kind = _LeanPackage if fullname == self.prefix + "pythonfmu" else _Source
+        loader = kind(fullname, str(file), self)
+        return importlib.util.spec_from_file_location(fullname, str(file), loader=loader,
+                                                      submodule_search_locations=locations)
+
+    def keep(self, slave: Any) -> None:
+        """Count ``slave`` among this code's; a copy's own code is forgotten with the last of them."""
+        self.alive += 1
+        weakref.finalize(slave, self._release).atexit = False
+
+    def _release(self) -> None:
+        with _lock:
+            self.alive -= 1
+            if self.alive == 0 and not self.shared:
+                self.forget()
+
+    def forget(self) -> None:
+        """Drop every module of this code from the process."""
+        for name in [n for n in sys.modules if n == self.root or n.startswith(self.prefix)]:
+            del sys.modules[name]
+        if self in sys.meta_path:
+            sys.meta_path.remove(self)
+
+
+def code_of(module: Any) -> Code | None:
+    """The build whose code ``module`` (a module, or a module's name) is, or None."""
+    name = module if isinstance(module, str) else getattr(module, "__name__", "")
+    return getattr(sys.modules.get(name.partition(".")[0]), "__fmu_code__", None)
+
+
+def _code(resources: str, module_name: str, log: Log) -> Code:
+    """The code of the FMU whose resources folder is ``resources``: its build's, made once per process."""
+    folder = Path(resources)
+    digest = _digest(folder)
+    place, why = _place(folder, digest)
+    root = f"{module_name}__{digest[:12]}"
+    if place is None:  # this copy's own code, under a name of its own
+        root += "_" + hashlib.sha256(str(folder).encode()).hexdigest()[:8]
+    known = code_of(root)
+    if known is not None:
+        return known
+    if place is None:
+        log.append((WARNING, "logStatusWarning", f"the FMU's Python code is imported from {folder} itself, "
+                    f"not from the per-user cache ({why}): another copy of it imports its own"))
+    else:
+        with contextlib.suppress(OSError):
+            os.utime(place / _MARK)  # in use: not pruned
+    return Code(root, place or folder, shared=place is not None)
 
 
 def _slave_class(module: ModuleType, model: str) -> type:
@@ -167,30 +384,11 @@ def _checked_resources(resources: str, module_name: str) -> None:
         raise RefusalError(problem)
 
 
-def _forget_orphans(module_name: str) -> None:
-    """Forget this FMU's modules where the folder they were imported from is gone.
-
-    A host may extract an FMU, run it, remove the folder and extract it again elsewhere (a run per
-    folder): modules kept from the first folder would then look for their files (a native kernel, a
-    module imported lazily) where nothing is.  Instances made before keep the modules they have.
-    """
-    loaded = sys.modules.get(module_name)
-    origin = getattr(loaded, "__file__", None)
-    if loaded is None or (origin and Path(origin).is_file()):
-        return
-    prefixes = (module_name + "_", module_name + ".")
-    for name in [n for n in sys.modules if n == module_name or n.startswith(prefixes)]:
-        del sys.modules[name]
-
-
-def _new_slave(resources: str, name: str, visible: bool, module_name: str, model: str) -> Any:
+def _new_slave(resources: str, name: str, visible: bool, module_name: str, model: str, log: Log) -> Any:
     _checked_resources(resources, module_name)
-    _forget_orphans(module_name)
-    if resources not in sys.path:
-        sys.path.insert(0, resources)
-    _lean_pythonfmu(resources)
+    code = _code(resources, module_name, log)
     try:
-        module = importlib.import_module(module_name)
+        module = importlib.import_module(f"{code.prefix}{module_name}")
     except Exception as exc:  # noqa: BLE001 - every failure is one line
         msg = f"cannot import the slave module {module_name!r}: {describe(exc)}"
         raise RefusalError(msg) from None
@@ -201,8 +399,8 @@ def _new_slave(resources: str, name: str, visible: bool, module_name: str, model
     except Exception as exc:  # noqa: BLE001
         msg = f"the slave {model} could not be created: {describe(exc)}"
         raise RefusalError(msg) from None
+    code.keep(slave)
     return slave
-
 
 def _keep_pristine(slave: Any) -> None:
     """Let a slave that can (``keep_pristine``, ``restart``) be reset without being made again."""
@@ -216,7 +414,7 @@ def start(resources: str, name: str, visible: bool, module_name: str, model: str
     log: Log = []
     try:
         with _lock:
-            slave = _new_slave(resources, name, visible, module_name, model)
+            slave = _new_slave(resources, name, visible, module_name, model, log)
     except RefusalError as exc:
         log.append((ERROR, "logStatusError", str(exc)))
         return None, log
@@ -243,6 +441,9 @@ def reset(slave: Any) -> tuple[Any, Log]:
             fresh = type(slave)(instance_name=slave.instance_name, resources=slave.resources,
                                 visible=slave.visible)
             _keep_pristine(fresh)
+            code = code_of(type(slave).__module__)
+            if code is not None:
+                code.keep(fresh)
     except Exception as exc:  # noqa: BLE001
         log.append((FATAL, "logStatusFatal",
                     f"fmi2Reset: the slave could not be created again: {describe(exc)}"))

@@ -177,7 +177,7 @@ class Rider(FmiSlave):
             return self.control.native.NativeRider(settings, canonical, params.g, self._measurements(start))
         import importlib
 
-        linear = importlib.import_module(f"{PHYSICS}.linear")
+        linear = importlib.import_module(f"{phys.__name__}.linear")
         return ctrl.Rider(settings, linear.canonical_matrices(params), params.g, self._measurements(start))
 
     def _commands(self, rider: Any, t: float, values: dict[str, float]) -> dict[str, float]:

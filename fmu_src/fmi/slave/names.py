@@ -60,24 +60,24 @@ def fmi_message(message: str, names: Iterable[str] = ()) -> str:
 
 def load_package(resources: str | None, package: str, alias: str, fallback: Path,
                  submodules: Iterable[str] = ()) -> ModuleType:
-    """Import the bundled ``package`` (and ``submodules``) under the private name ``alias``.
+    """Import the bundled ``package`` (and ``submodules``) under a private name.
 
-    Looks in the FMU's resources folder, then in ``fallback`` (the source
-    tree, for the build); the package must use relative imports only.
-    Where it is imported already (another instance, perhaps of another copy
-    of the FMU, whose folder may be gone since), this instance's folder is
-    put first on its ``__path__``, so that the submodules it imports later
-    (lazily) are found.
+    Inside an FMU the front imports this module below the private name of
+    the FMU's build (``fmu_src/fmi/front/bridge.py``): the package is the
+    build's own copy, below that name too.  Elsewhere (pythonfmu's builder
+    makes a slave to write the model description) it is imported as
+    ``alias`` from the resources folder, else from ``fallback`` (the staging
+    folder); the package must use relative imports only.
     """
-    folders = [Path(resources) / package] if resources else []
-    if alias in sys.modules:
-        module = sys.modules[alias]
-        path = getattr(module, "__path__", None)
-        here = folders[0] if folders else None
-        if path is not None and here is not None and (here / "__init__.py").is_file() \
-                and str(here) not in path:
-            path.insert(0, str(here))
+    root = __name__.partition(".")[0]
+    if getattr(sys.modules.get(root), "__fmu_code__", None) is not None:
+        module = importlib.import_module(f"{root}.{package}")
+        for sub in submodules:
+            importlib.import_module(f"{root}.{package}.{sub}")
         return module
+    if alias in sys.modules:
+        return sys.modules[alias]
+    folders = [Path(resources) / package] if resources else []
     folders.append(fallback / package)
     for folder in folders:
         init = folder / "__init__.py"
@@ -92,7 +92,6 @@ def load_package(resources: str | None, package: str, alias: str, fallback: Path
             return module
     msg = f"the {package} package is missing from {[str(f) for f in folders]}"
     raise ImportError(msg)
-
 
 
 def dedupe_sys_path(resources: str | None) -> None:
