@@ -162,17 +162,30 @@ def build(spec: FmuSpec, out: Path) -> Path:
             (package / name).parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(SOURCES / name, package / name)
         files.append(package)
-        fmu = FmuBuilder.build_FMU(
-            script, dest=out / f"{spec.name}.fmu", project_files=files,
-            needsExecutionTool=False, canGetAndSetFMUstate=True, canSerializeFMUstate=True,
-            canInterpolateInputs=False)
+        path, imported = list(sys.path), set(sys.modules)
+        try:
+            fmu = FmuBuilder.build_FMU(
+                script, dest=out / f"{spec.name}.fmu", project_files=files,
+                needsExecutionTool=False, canGetAndSetFMUstate=True, canSerializeFMUstate=True,
+                canInterpolateInputs=False)
+        finally:
+            sys.path[:] = path  # pythonfmu leaves the staging folder on it
+    _forget_removed(imported)
     finish(Path(fmu), spec)
-    # pythonfmu leaves the script and its modules imported from the staging
-    # folder; drop them so that another build in this process starts clean
-    for module in list(sys.modules):
-        if module == Path(spec.script).stem or module.split(".")[0] == spec.fmi_package:
-            del sys.modules[module]
     return Path(fmu)
+
+
+def _forget_removed(imported: set[str]) -> None:
+    """Forget the modules imported since ``imported`` whose files are gone (the build's temporary folders).
+
+    pythonfmu leaves the script, the FMU's packages and their private names (``bicycle_fmu__bicycle``)
+    imported from the staging folder and its own; another build, or an FMU run, in this process would
+    find them there.
+    """
+    for name in set(sys.modules) - imported:
+        file = getattr(sys.modules[name], "__file__", None)
+        if file and not Path(file).exists():
+            del sys.modules[name]
 
 
 def finish(fmu: Path, spec: FmuSpec) -> Path:
