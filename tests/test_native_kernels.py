@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import ctypes
 import dataclasses
+import hashlib
 import importlib
 import os
 import re
@@ -62,7 +63,8 @@ def test_compiled_into_the_cache_once_with_one_line(tmp_path, cache, capsys):
     assert capsys.readouterr().err == (f"compiling the stepping loop into {path} (once; {beside} is not built) "
                                        "...\n")
     assert ctypes.PyDLL(str(path)).cl_version() == loop.VERSION
-    assert sorted(p.name for p in path.parent.iterdir()) == ["_loop.so"]  # no temporary left
+    assert sorted(p.name for p in path.parent.iterdir()) == ["_loop.so", "_loop.so.sha256"]  # no temporary
+    assert (path.parent / "_loop.so.sha256").read_text() == hashlib.sha256(path.read_bytes()).hexdigest() + "\n"
     assert _locate(beside) == (path, "")
     assert capsys.readouterr().err == "", "the second time: found, not compiled"
     assert not beside.exists()
@@ -110,6 +112,51 @@ def test_a_library_in_the_cache_is_loaded_by_the_package(tmp_path):
     assert backend == "native" and path.startswith(str(tmp_path / "cache" / "bicycle-fmu" / "native"))
     (line,) = done.stderr.splitlines()
     assert line.startswith(f"compiling the native kernel into {path} (once; ") and "missing.so is not built" in line
+
+
+# what a cached library may be: cut short, garbage, another file than the one compiled, or of an older cache
+DAMAGES = {
+    "truncated": (lambda data: data[: len(data) // 2], "its headers end beyond its {n} bytes (cut short)"),
+    "garbage": (lambda data: b"garbage" * 100, "no ELF header (700 bytes)"),
+    "another": (lambda data: data.replace(b"bk_", b"xx_", 1), "its SHA-256 is not the one written beside it "
+                "(missing.so.sha256)"),
+}
+PHYSICS = textwrap.dedent("""
+    import dataclasses, sys
+    from bicycle import native
+    native._library.kernel = dataclasses.replace(native.KERNEL, name=sys.argv[1])  # not beside the sources
+    from bicycle import BenchmarkParameters, model
+    print(model.whipple(BenchmarkParameters.benchmark()).backend, native._library.path)
+""")
+
+
+@pytest.mark.parametrize("damage", DAMAGES)
+def test_a_damaged_library_in_the_cache_is_compiled_again_or_passed_over_with_one_line(tmp_path, damage):
+    """Planted where the cache keeps the physics kernel: never loaded (a cut library kills with SIGBUS)."""
+    env = {"XDG_CACHE_HOME": str(tmp_path / "cache"), "PATH": "/usr/bin:/bin"}
+
+    def run(**more: str) -> subprocess.CompletedProcess:
+        return subprocess.run([sys.executable, "-c", PHYSICS, "missing.so"], capture_output=True,
+                              text=True, timeout=300, check=False, env={**env, **more})
+
+    first = run()
+    assert first.returncode == 0, first.stderr
+    path = Path(first.stdout.split()[1])
+    change, said = DAMAGES[damage]
+    path.write_bytes(change(path.read_bytes()))
+    said = said.format(n=path.stat().st_size)
+    again = run()
+    assert again.returncode == 0, again.stderr  # no signal
+    assert again.stdout.split() == ["native", str(path)]
+    assert again.stderr.splitlines() == [f"compiling the native kernel into {path} (once; {path} is damaged: "
+                                         f"{said}) ..."]
+    path.write_bytes(change(path.read_bytes()))
+    without = run(PATH=str(tmp_path))  # no cc on it
+    assert without.returncode == 0, without.stderr
+    assert without.stdout.split()[0] == "python"
+    (line,) = without.stderr.splitlines()
+    assert line.startswith("bicycle: the native kernel is not available, using the Python path: "
+                           f"{path} is damaged: ")
 
 
 def test_a_library_of_another_version_is_not_loaded(tmp_path):

@@ -15,11 +15,14 @@ A kernel is compiled by :meth:`Kernel.build` (``make``, ``python -m
    checkout and the FMU builder in an FMU);
 2. else in the per-user cache, ``$XDG_CACHE_HOME/bicycle-fmu/native/<digest>/``
    (``~/.cache`` where that is unset, empty or relative), ``<digest>`` a
-   hash of the sources, the flags, the compiler's name and the machine;
-3. else it is compiled into that cache, once, with one line on stderr
-   saying so and where; where that cannot be (no C compiler, a failed
-   compilation), the reason, and the package runs its Python path saying
-   why.
+   hash of the sources, the flags, the compiler's name and the machine,
+   once it is checked (:func:`damage`: its ELF headers and segments all in
+   the file, its SHA-256 the one written beside it at compilation): a
+   truncated library would kill the process that maps it (SIGBUS);
+3. else (or where the cached one is damaged) it is compiled into that
+   cache, once, with one line on stderr saying so, where and why; where
+   that cannot be (no C compiler, a failed compilation), the reason, and
+   the package runs its Python path saying why.
 
 A :class:`Library` loads a kernel once per process and keeps why it could
 not.  Standard library only, and no import of the project: ``setup.py``
@@ -35,6 +38,7 @@ import hashlib
 import os
 import platform
 import shutil
+import struct
 import subprocess
 import sys
 from collections.abc import Callable, Mapping, Sequence
@@ -43,7 +47,7 @@ from pathlib import Path
 from typing import Any
 
 __all__ = ["KERNELS", "CompileError", "Kernel", "KernelError", "Library", "cache_root", "cached_path",
-           "compile_library", "compiler", "locate"]
+           "compile_library", "compiler", "damage", "elf_problem", "locate"]
 
 
 class KernelError(RuntimeError):
@@ -141,20 +145,78 @@ def locate(library: Path, sources: Sequence[Path], cflags: Sequence[str], libs: 
     if library.is_file():
         return library, ""
     cached = cached_path(library.name, sources, cflags, libs)
+    why = f"{library} is not built"
     if cached.is_file():
-        return cached, ""
+        damaged = damage(cached)
+        if not damaged:
+            return cached, ""
+        why = f"{cached} is damaged: {damaged}"
     cc = compiler()
     if shutil.which(cc) is None:
-        return None, (f"{library} is not built, and there is no C compiler (CC={cc!r}) to compile it into "
-                      f"{cached.parent}")
-    sys.stderr.write(f"compiling {what} into {cached} (once; {library} is not built) ...\n")
+        return None, f"{why}, and there is no C compiler (CC={cc!r}) to compile it into {cached.parent}"
+    sys.stderr.write(f"compiling {what} into {cached} (once; {why}) ...\n")
     sys.stderr.flush()
     try:
         compile_library(sources, cached, cflags, libs, what)
+        _write_digest(cached)
     except (CompileError, OSError) as err:
         said = [line for line in str(err).splitlines() if line.strip()]
-        return None, f"{library} is not built, and compiling it into {cached.parent} failed: {said[-1]}"
+        return None, f"{why}, and compiling it into {cached.parent} failed: {said[-1]}"
     return cached, ""
+
+
+def _digest_file(library: Path) -> Path:
+    return library.with_name(f"{library.name}.sha256")
+
+
+def _write_digest(library: Path) -> None:
+    """Write the SHA-256 of ``library`` beside it (replaced atomically)."""
+    target = _digest_file(library)
+    tmp = target.with_name(f"{target.name}.{os.getpid()}.tmp")
+    tmp.write_text(hashlib.sha256(library.read_bytes()).hexdigest() + "\n", encoding="ascii")
+    tmp.replace(target)
+
+
+def damage(library: Path) -> str:
+    """Why the cached ``library`` must not be loaded, or '' where it is whole.
+
+    Whole: an ELF file whose headers and segments are all in it
+    (:func:`elf_problem`), with the SHA-256 written beside it
+    (``<name>.sha256``) when it was compiled.
+    """
+    try:
+        data = library.read_bytes()
+    except OSError as err:
+        return f"it cannot be read ({err.strerror})"
+    problem = elf_problem(data)
+    if problem:
+        return problem
+    try:
+        written = _digest_file(library).read_text(encoding="ascii").strip()
+    except (OSError, UnicodeDecodeError):
+        return f"no digest beside it ({_digest_file(library).name})"
+    if hashlib.sha256(data).hexdigest() != written:
+        return f"its SHA-256 is not the one written beside it ({_digest_file(library).name})"
+    return ""
+
+
+def elf_problem(data: bytes) -> str:
+    """Why ``data`` is no whole ELF file (no ELF header, headers or segments beyond its end), or ''."""
+    if len(data) < 64 or data[:4] != b"\x7fELF" or data[4] not in (1, 2) or data[5] not in (1, 2):
+        return f"no ELF header ({len(data)} bytes)"
+    wide, order = data[4] == 2, "<" if data[5] == 1 else ">"
+    # e_phoff, e_shoff; e_phentsize, e_phnum, e_shentsize, e_shnum (ELF64 and ELF32 layouts)
+    phoff, shoff = struct.unpack_from(order + ("QQ" if wide else "II"), data, 0x20 if wide else 0x1C)
+    phsize, phnum, shsize, shnum = struct.unpack_from(order + "HHHH", data, 0x36 if wide else 0x2A)
+    if phoff + phsize * phnum > len(data) or shoff + shsize * shnum > len(data):
+        return f"its headers end beyond its {len(data)} bytes (cut short)"
+    for k in range(phnum):
+        at = phoff + k * phsize
+        kind, offset, size = (struct.unpack_from(order + "I4xQ16xQ", data, at) if wide
+                              else struct.unpack_from(order + "II8xI", data, at))
+        if kind == 1 and offset + size > len(data):  # PT_LOAD
+            return f"a segment ends at byte {offset + size}, beyond its {len(data)} bytes (cut short)"
+    return ""
 
 
 @dataclass(frozen=True)
