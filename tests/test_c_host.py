@@ -78,7 +78,7 @@ def test_no_invalid_memory_access_under_valgrind(host, extracted):
     if shutil.which("valgrind") is None:
         pytest.skip("valgrind is not installed")
     name, fmu, folder = extracted
-    done = run_host(host, name, fmu, folder, clean_env(PYTHONMALLOC="malloc"), stop=0.2,
+    done = run_host(host, name, fmu, folder, clean_env(), stop=0.2,
                     wrapper=("valgrind", "-q", "--undef-value-errors=no", "--error-exitcode=9",
                              f"--suppressions={HERE / 'host' / 'valgrind.supp'}"))
     assert done.returncode == 0, done.stderr[-5000:]

@@ -67,8 +67,10 @@ def pythons(tmp_path_factory) -> dict[str, Path]:
                 Py_ENABLE_SHARED=0, MULTIARCH="")
     (static / "_static_sysconfigdata.py").write_text(f"build_time_vars = {data!r}\n")
     real = Path(sys.base_prefix) / "bin" / f"python{VERSION}"
+    # (the probe's -E would hide PYTHONPATH from it: this Python reads its environment whatever it is told)
     (static / "python3").write_text(textwrap.dedent(f"""\
         #!/bin/sh
+        [ "$1" = -E ] && shift
         PYTHONPATH={static} _PYTHON_SYSCONFIGDATA_NAME=_static_sysconfigdata exec {real} "$@"
         """))
     (static / "python3").chmod(0o755)
@@ -186,7 +188,7 @@ def test_nothing_usable_but_a_python_without_shared_libpython(host, bicycle, pyt
 @pytest.mark.parametrize(("value", "reason"), [
     ("/bin/true", "not a Python 3 that runs"),
     ("/bin/sh", "not a Python 3 that runs"),
-    ("/tmp", "not an executable file"),
+    ("/tmp", "a directory, not an executable file"),
     ("/nonexistent/python3", "not found"),
 ])
 def test_the_named_python_that_is_no_python(host, bicycle, value, reason):

@@ -8,13 +8,16 @@
  * Initialization Mode.  It loads the binary, instantiates, initializes, steps to STOP printing one
  * CSV row per communication point (time first, %.17g), frees, instantiates and initializes again,
  * frees, unloads the binary and exits 0.  Messages the FMU logs go to stderr (all of them, loggingOn
- * true, where FMI_HOST_LOGGING is set).  Exit status: 2 usage, 3 loading, 4 an FMI call failed.
+ * true, where FMI_HOST_LOGGING is set).  Where FMI_HOST_RETRY is set, a NULL from fmi2Instantiate is
+ * followed by a second try after unloading and loading the binary again, its time on stderr
+ * ("second try: NULL after S s").  Exit status: 2 usage, 3 loading, 4 an FMI call failed.
  */
 #include <dlfcn.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #include "fmi2Functions.h"
 
@@ -103,6 +106,17 @@ int main(int argc, char **argv)
                                           logging && *logging ? fmi2True : fmi2False);
         if (!c) {
             fprintf(stderr, "fmi2Instantiate returned NULL\n");
+            if (getenv("FMI_HOST_RETRY")) {
+                dlclose(lib);
+                lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+                fmi2InstantiateTYPE *again = lib ? (fmi2InstantiateTYPE *)dlsym(lib, "fmi2Instantiate") : NULL;
+                struct timespec t0, t1;
+                clock_gettime(CLOCK_MONOTONIC, &t0);
+                c = again ? again("host", fmi2CoSimulation, guid, uri, &callbacks, fmi2False, fmi2False) : NULL;
+                clock_gettime(CLOCK_MONOTONIC, &t1);
+                fprintf(stderr, "second try: %s after %.3f s\n", c ? "an instance" : "NULL",
+                        (double)(t1.tv_sec - t0.tv_sec) + 1e-9 * (double)(t1.tv_nsec - t0.tv_nsec));
+            }
             return 3;
         }
         CHECK(fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2True, stop));

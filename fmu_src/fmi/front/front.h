@@ -44,7 +44,7 @@
  * (tests/test_front_calls.py reads both from the compiled files):
  *   calls.c             the check that opens every call (begin) and the status that closes it
  *                       (finish, worst), the states' names, the registry of instances  [log]
- *   text.c              is_file, is_dir, append, real_text  []
+ *   text.c              is_file, is_dir, read_regular, append, real_text  []
  *   log.c               the messages to the host: categories, front_log, host_log,
  *                       bridge_logger  []
  *   calling_sequence.c  fmi2Instantiate, fmi2FreeInstance, fmi2SetDebugLogging,
@@ -277,9 +277,10 @@ FRONT_HIDDEN void bridge_logger(fmi2ComponentEnvironment env, fmi2String name, f
 /* -- python.c, python_find.c, bridge.c ----------------------------------------------------- */
 
 typedef struct {
-    char exe[PATH_MAX];  /* the interpreter (its sys.executable: a virtual environment's own) */
-    char lib[PATH_MAX];  /* its shared libpython */
-    char version[32];    /* e.g. 3.12.1 */
+    char exe[PATH_MAX];      /* the interpreter (its sys.executable: a virtual environment's own) */
+    char lib[PATH_MAX];      /* its shared libpython */
+    char version[32];        /* e.g. 3.12.1 */
+    char home[2 * PATH_MAX]; /* its sys.base_prefix (":" and sys.base_exec_prefix where that differs) */
 } python_choice;
 
 FRONT_HIDDEN int find_python(python_choice *choice, char *problem, size_t size);
@@ -310,6 +311,9 @@ FRONT_HIDDEN fmi2Status forwarded(component *c, uint64_t before, fmi2Status brid
 
 FRONT_HIDDEN int is_file(const char *path);
 FRONT_HIDDEN int is_dir(const char *path);
+/* Up to size - 1 bytes of the regular file `path` into `buf`, NUL-terminated: their number, or -1 if it
+   is no regular file or cannot be read (opened without blocking: a FIFO is refused, not waited on). */
+FRONT_HIDDEN long read_regular(const char *path, char *buf, size_t size);
 FRONT_HIDDEN void append(char *buffer, size_t size, const char *format, ...)
     __attribute__((format(printf, 3, 4)));
 /* The shortest text that reads back as `v` (like Python's repr), in `buf` of REAL_TEXT bytes. */

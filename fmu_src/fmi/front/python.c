@@ -3,12 +3,14 @@
  *
  * In a Python host the running interpreter is used, whatever its version from 3.9 to 3.13.
  * Elsewhere the front loads the libpython of the Python it found into the global symbol scope,
- * starts it once per process with that Python's own executable as the program name (so that it
- * finds its own standard library and, for a virtual environment, its site-packages), without
- * signal handlers (the host's signals stay the host's), and keeps it until the process ends
- * (extension modules such as numpy cannot be initialized twice in one process).  Either way the
- * C API is bound by name (python_api.h) and the bridge's Python half (bridge.py, compiled into
- * this binary as FRONT_BRIDGE_SOURCE) is run once, under a private name.
+ * starts it once per process with that Python's own executable as the program name and its
+ * base prefix as the home (so that it finds its own standard library and, for a virtual
+ * environment, its site-packages), without reading the environment's PYTHON* variables (one
+ * naming another Python's home or modules would stop it), without signal handlers (the host's
+ * signals stay the host's), and keeps it until the process ends (extension modules such as numpy
+ * cannot be initialized twice in one process).  Either way the C API is bound by name
+ * (python_api.h) and the bridge's Python half (bridge.py, compiled into this binary as
+ * FRONT_BRIDGE_SOURCE) is run once, under a private name.
  */
 #include "front.h"
 
@@ -83,12 +85,25 @@ static int start_found(const python_choice *choice)
                  api.Py_GetVersion(), choice->exe, choice->version);
         return 0;
     }
-    wchar_t *program = api.Py_DecodeLocale(choice->exe, NULL);
-    if (!program) {
-        snprintf(python_problem, sizeof python_problem, "cannot decode the path %s", choice->exe);
+    /* PyConfig is not in the stable ABI: the legacy flag, which Py_InitializeEx still reads in 3.9 to
+       3.13, keeps the environment's PYTHONHOME, PYTHONPATH, PYTHONSTARTUP, ... out (python -E) */
+    int *ignore_environment = NULL;
+    *(void **)&ignore_environment = dlsym(handle, "Py_IgnoreEnvironmentFlag");
+    if (!ignore_environment) {
+        snprintf(python_problem, sizeof python_problem, "%s is not a CPython 3.%d to 3.%d: it has no "
+                 "Py_IgnoreEnvironmentFlag", choice->lib, FRONT_PYTHON_MIN_MINOR, FRONT_PYTHON_MAX_MINOR);
         return 0;
     }
-    api.Py_SetProgramName(program); /* kept: Python refers to it as long as it runs */
+    *ignore_environment = 1;
+    wchar_t *program = api.Py_DecodeLocale(choice->exe, NULL);
+    wchar_t *home = choice->home[0] ? api.Py_DecodeLocale(choice->home, NULL) : NULL;
+    if (!program || (choice->home[0] && !home)) {
+        snprintf(python_problem, sizeof python_problem, "cannot decode the path %s", program ? choice->home :
+                 choice->exe);
+        return 0;
+    }
+    api.Py_SetProgramName(program); /* both kept: Python refers to them as long as it runs */
+    if (home) api.Py_SetPythonHome(home);
     api.Py_InitializeEx(0);         /* no signal handlers */
     if (!api.Py_IsInitialized()) {
         snprintf(python_problem, sizeof python_problem, "starting Python %s (%s) failed", choice->version,

@@ -26,6 +26,7 @@ typedef int PyGILState_STATE; /* an enum in CPython: int-sized */
     X(Py_IsInitialized, int, (void)) \
     X(Py_InitializeEx, void, (int)) \
     X(Py_SetProgramName, void, (const wchar_t *)) \
+    X(Py_SetPythonHome, void, (const wchar_t *)) \
     X(Py_DecodeLocale, wchar_t *, (const char *, size_t *)) \
     X(Py_GetVersion, const char *, (void)) \
     X(PyEval_SaveThread, void *, (void)) \

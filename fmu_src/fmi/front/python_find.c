@@ -9,11 +9,14 @@
  *      runs the version pyenv selects, and where that fails the shim's pyenv root's
  *      versions/<newest first>/bin/python3 are tried next;
  *   4. the Python that built the FMU (never required).
- * Each candidate is probed by running it once (python -c, 20-30 milliseconds, nothing imported
- * but sysconfig): it names its real executable, version, the folder of its libpython and whether
- * numpy can be found.  A virtual environment whose base libpython and numpy are where a CPython
- * build's venv keeps them is taken without running it.  Every candidate passed over gets its reason, and the message for "none
- * found" ends with the fix for the nearest miss.
+ * Each candidate is probed by running it once (python -E -c, 20-30 milliseconds, nothing imported
+ * but sysconfig, PYTHON* variables ignored as by the interpreter the front starts): it names its real
+ * executable, version, prefixes, the folder of its libpython and whether numpy can be found.  A
+ * probe has PROBE_SECONDS, the whole search PROBE_BUDGET_SECONDS (a candidate that hangs costs no
+ * more); what is not a regular executable file is not run.  A virtual environment whose base
+ * libpython and numpy are where a CPython build's venv keeps them is taken without running it.
+ * Every candidate passed over gets its reason, and the message for "none found" ends with the fix
+ * for the nearest miss.
  */
 #include "front.h"
 
@@ -35,12 +38,15 @@
 extern char **environ;
 
 #define MAX_CANDIDATES 48
-#define PROBE_SECONDS 10
-#define PROBE_MARK "bicycle-fmu-probe 1"
+#define PROBE_SECONDS 2.0         /* a Python answers in well under 0.1 s */
+#define PROBE_BUDGET_SECONDS 6.0  /* all probes of one search together */
+#define PROBE_MARK "bicycle-fmu-probe 2"
 
-/* runs on any Python 3; prints one field a line */
+/* runs on any Python 3; prints one field a line (not looking in the current folder, as the front's
+   interpreter does not) */
 static const char PROBE_CODE[] =
     "import sys\n"
+    "sys.path[:] = [p for p in sys.path if p not in ('', '.')]\n"
     "try:\n"
     "    import sysconfig; v = sysconfig.get_config_var\n"
     "except Exception:\n"
@@ -52,10 +58,10 @@ static const char PROBE_CODE[] =
     "f = lambda x: '' if x is None else str(x).replace('\\n', ' ')\n"
     "sys.stdout.write('\\n'.join(['" PROBE_MARK "', f(sys.executable), sys.implementation.name,\n"
     "    '%d.%d.%d' % sys.version_info[:3], f(v('LIBDIR')), f(v('INSTSONAME')), f(v('LDLIBRARY')),\n"
-    "    f(v('MULTIARCH')), f(sys.base_prefix), str(n), '']))\n";
+    "    f(v('MULTIARCH')), f(sys.base_prefix), f(sys.base_exec_prefix), str(n), '']))\n";
 
 enum { F_MARK, F_EXECUTABLE, F_IMPLEMENTATION, F_VERSION, F_LIBDIR, F_INSTSONAME, F_LDLIBRARY, F_MULTIARCH,
-       F_BASE_PREFIX, F_NUMPY, N_FIELDS };
+       F_BASE_PREFIX, F_BASE_EXEC_PREFIX, F_NUMPY, N_FIELDS };
 
 /* how near a candidate came: the fix for the nearest miss ends the message */
 enum { MISS_NONE, MISS_NOT_PYTHON, MISS_VERSION, MISS_SHARED, MISS_NUMPY };
@@ -82,10 +88,29 @@ typedef struct {
 
 /* -- candidates ---------------------------------------------------------------------------- */
 
-static int executable_file(const char *path)
+/* Why `path` cannot be run as a program, or NULL where it is a regular executable file: anything
+   else is neither run nor read (a FIFO would block the reader, a directory fail). */
+static const char *not_runnable(const char *path)
 {
     struct stat st;
-    return stat(path, &st) == 0 && S_ISREG(st.st_mode) && access(path, X_OK) == 0;
+    if (stat(path, &st) != 0) return "not found";
+    if (S_ISDIR(st.st_mode)) return "a directory, not an executable file";
+    if (S_ISFIFO(st.st_mode)) return "a FIFO, not an executable file";
+    if (!S_ISREG(st.st_mode)) return "not a regular file";
+    if (access(path, X_OK) != 0) return "not executable (no permission to run it)";
+    return NULL;
+}
+
+static int executable_file(const char *path)
+{
+    return not_runnable(path) == NULL;
+}
+
+/* Whether something (a file, a folder, a link) is at `path`. */
+static int exists(const char *path)
+{
+    struct stat st;
+    return lstat(path, &st) == 0;
 }
 
 /* Whether `path` is the interpreter of a virtual environment (pyvenv.cfg beside it or one up):
@@ -142,12 +167,8 @@ static void add(candidates *cs, const char *label, const char *path)
 static void pyenv_root_of(const char *path, char *root, size_t size)
 {
     root[0] = '\0';
-    FILE *f = fopen(path, "r");
-    if (!f) return;
     char text[2048];
-    size_t n = fread(text, 1, sizeof text - 1, f);
-    fclose(f);
-    text[n] = '\0';
+    if (read_regular(path, text, sizeof text) < 0) return;
     if (strncmp(text, "#!", 2) != 0 || !strstr(text, "pyenv")) return;
     const char *p = strstr(text, "PYENV_ROOT=\"");
     if (!p) return;
@@ -217,12 +238,12 @@ static void gather(candidates *cs, int *only_chosen)
     const char *p = getenv("PATH");
     while (p && *p) {
         size_t len = strcspn(p, ":");
-        if (len > 0 && len < PATH_MAX - 16) {
+        if (len > 0 && len < PATH_MAX - 16) { /* anything by these names: what is no program is named */
             snprintf(path, sizeof path, "%.*s/python3", (int)len, p);
-            if (executable_file(path)) add(cs, path, path);
+            if (exists(path)) add(cs, path, path);
             for (int minor = FRONT_PYTHON_MAX_MINOR; minor >= FRONT_PYTHON_MIN_MINOR; minor--) {
                 snprintf(path, sizeof path, "%.*s/python3.%d", (int)len, p, minor);
-                if (executable_file(path)) add(cs, path, path);
+                if (exists(path)) add(cs, path, path);
             }
         }
         p += len;
@@ -239,9 +260,10 @@ static double now(void)
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
-/* Run `exe -c PROBE_CODE`; its stdout in `out`, the end of its stderr in `err`; 0 if it ran. */
-static int run_probe(const char *exe, char *out, size_t out_size, char *err, size_t err_size, char *why,
-                     size_t why_size)
+/* Run `exe -E -c PROBE_CODE` until `deadline` at the latest (then its process group is killed); its
+   stdout in `out`, the end of its stderr in `err`; 0 if it ran. */
+static int run_probe(const char *exe, double deadline, char *out, size_t out_size, char *err, size_t err_size,
+                     char *why, size_t why_size)
 {
     int o[2], e[2];
     out[0] = err[0] = '\0';
@@ -262,10 +284,18 @@ static int run_probe(const char *exe, char *out, size_t out_size, char *err, siz
     posix_spawn_file_actions_adddup2(&actions, e[1], 2);
     posix_spawn_file_actions_addclose(&actions, o[0]);
     posix_spawn_file_actions_addclose(&actions, e[0]);
-    char *const argv[] = {(char *)exe, "-c", (char *)PROBE_CODE, NULL};
+    posix_spawnattr_t attributes; /* a process group of its own: whatever it starts is killed with it */
+    posix_spawnattr_init(&attributes);
+    sigset_t none;
+    sigemptyset(&none);
+    posix_spawnattr_setsigmask(&attributes, &none);
+    posix_spawnattr_setpgroup(&attributes, 0);
+    posix_spawnattr_setflags(&attributes, POSIX_SPAWN_SETPGROUP | POSIX_SPAWN_SETSIGMASK);
+    char *const argv[] = {(char *)exe, "-E", "-c", (char *)PROBE_CODE, NULL};
     pid_t pid;
-    int spawned = posix_spawn(&pid, exe, &actions, NULL, argv, environ);
+    int spawned = posix_spawn(&pid, exe, &actions, &attributes, argv, environ);
     posix_spawn_file_actions_destroy(&actions);
+    posix_spawnattr_destroy(&attributes);
     close(o[1]);
     close(e[1]);
     if (spawned != 0) {
@@ -274,13 +304,15 @@ static int run_probe(const char *exe, char *out, size_t out_size, char *err, siz
         snprintf(why, why_size, "cannot run it (%s)", strerror(spawned));
         return -1;
     }
+    double started = now();
     size_t n_out = 0, n_err = 0;
     int open_fds = 2;
-    double deadline = now() + PROBE_SECONDS;
     struct pollfd fds[2] = {{o[0], POLLIN, 0}, {e[0], POLLIN, 0}};
     while (open_fds > 0) {
         int left = (int)((deadline - now()) * 1000.0);
-        if (left <= 0 || poll(fds, 2, left) <= 0) break;
+        int ready = left > 0 ? poll(fds, 2, left) : 0;
+        if (ready < 0 && errno == EINTR) continue;
+        if (ready <= 0) break;
         for (int i = 0; i < 2; i++) {
             if (fds[i].fd < 0 || !(fds[i].revents & (POLLIN | POLLHUP | POLLERR))) continue;
             char chunk[1024];
@@ -312,9 +344,9 @@ static int run_probe(const char *exe, char *out, size_t out_size, char *err, siz
         pid_t done = waitpid(pid, &status, WNOHANG);
         if (done == pid || (done < 0 && errno != EINTR)) break;
         if (now() > deadline) {
-            kill(pid, SIGKILL);
+            kill(-pid, SIGKILL);
             waitpid(pid, &status, 0);
-            snprintf(why, why_size, "did not answer the probe within %d s", PROBE_SECONDS);
+            snprintf(why, why_size, "did not answer the probe within %.1f s", now() - started);
             return -1;
         }
         struct timespec pause = {0, 1000000};
@@ -362,17 +394,16 @@ static int quick_venv(const char *path, python_choice *choice)
         *slash = '\0';
     }
     snprintf(cfg, sizeof cfg, "%s/pyvenv.cfg", root);
-    FILE *f = fopen(cfg, "r");
-    if (!f) return 0;
-    char line[PATH_MAX + 64], home[PATH_MAX] = "", version[32] = "";
-    while (fgets(line, sizeof line, f)) {
+    char text[4 * PATH_MAX], home[PATH_MAX] = "", version[32] = "";
+    if (read_regular(cfg, text, sizeof text) < 0) return 0;
+    char *save = NULL;
+    for (char *line = strtok_r(text, "\n", &save); line; line = strtok_r(NULL, "\n", &save)) {
         char key[32], value[PATH_MAX];
         if (sscanf(line, " %31[a-z_] = %4095[^\r\n]", key, value) != 2) continue;
         if (strcmp(key, "home") == 0) snprintf(home, sizeof home, "%s", value);
         else if (strcmp(key, "version_info") == 0 || (strcmp(key, "version") == 0 && !version[0]))
             snprintf(version, sizeof version, "%s", value);
     }
-    fclose(f);
     int major = 0, minor = 0;
     if (!home[0] || sscanf(version, "%d.%d", &major, &minor) != 2 || major != 3 ||
         minor < FRONT_PYTHON_MIN_MINOR || minor > FRONT_PYTHON_MAX_MINOR)
@@ -380,25 +411,34 @@ static int quick_venv(const char *path, python_choice *choice)
     char lib[2 * PATH_MAX], numpy[2 * PATH_MAX];
     snprintf(lib, sizeof lib, "%s/../lib/libpython3.%d.so.1.0", home, minor);
     snprintf(numpy, sizeof numpy, "%s/lib/python3.%d/site-packages/numpy/__init__.py", root, minor);
-    if (!is_file(lib) || !is_file(numpy) || !realpath(lib, choice->lib)) return 0;
+    char base[PATH_MAX + 8];
+    snprintf(base, sizeof base, "%s/..", home); /* home is the base interpreter's folder, <prefix>/bin */
+    if (!is_file(lib) || !is_file(numpy) || !realpath(lib, choice->lib) || !realpath(base, choice->home))
+        return 0;
     snprintf(choice->exe, sizeof choice->exe, "%s", path);
     snprintf(choice->version, sizeof choice->version, "%s", version);
     return 1;
 }
 
-/* Probe one candidate: 1 if usable (exe, lib, version set), else 0 with `why` and `m` set. */
-static int probe(const char *path, python_choice *choice, miss *m, char *why, size_t why_size)
+/* Probe one candidate, running it until `deadline` at the latest: 1 if usable (choice set), else 0
+   with `why` and `m` set. */
+static int probe(const char *path, double deadline, python_choice *choice, miss *m, char *why, size_t why_size)
 {
     m->rank = MISS_NONE;
     m->exe[0] = m->version[0] = '\0';
-    if (!executable_file(path)) {
-        struct stat st;
-        snprintf(why, why_size, "%s", stat(path, &st) != 0 ? "not found" : "not an executable file");
+    const char *not_a_program = not_runnable(path);
+    if (not_a_program) {
+        snprintf(why, why_size, "%s", not_a_program);
         return 0;
     }
     if (in_venv(path) && quick_venv(path, choice)) return 1;
+    if (now() >= deadline) {
+        snprintf(why, why_size, "not run: the search had spent its %.0f s on the candidates before",
+                 PROBE_BUDGET_SECONDS);
+        return 0;
+    }
     char out[8 * PATH_MAX], err[512];
-    if (run_probe(path, out, sizeof out, err, sizeof err, why, why_size) != 0) {
+    if (run_probe(path, deadline, out, sizeof out, err, sizeof err, why, why_size) != 0) {
         m->rank = MISS_NOT_PYTHON;
         return 0;
     }
@@ -460,12 +500,16 @@ static int probe(const char *path, python_choice *choice, miss *m, char *why, si
         return 0;
     }
     if (strcmp(field[F_NUMPY], "1") != 0) {
-        snprintf(why, why_size, "CPython %s without numpy", field[F_VERSION]);
+        const char *path_set = getenv("PYTHONPATH");
+        snprintf(why, why_size, "CPython %s without numpy%s", field[F_VERSION], path_set && *path_set ?
+                 " (PYTHONPATH is not read: the FMU's Python starts without the PYTHON* variables)" : "");
         m->rank = MISS_NUMPY;
         return 0;
     }
     snprintf(choice->exe, sizeof choice->exe, "%s", m->exe);
     snprintf(choice->version, sizeof choice->version, "%s", field[F_VERSION]);
+    if (strcmp(base, field[F_BASE_EXEC_PREFIX]) == 0) snprintf(choice->home, sizeof choice->home, "%s", base);
+    else snprintf(choice->home, sizeof choice->home, "%s:%s", base, field[F_BASE_EXEC_PREFIX]);
     return 1;
 }
 
@@ -510,6 +554,7 @@ int find_python(python_choice *choice, char *problem, size_t size)
     miss nearest = {MISS_NONE, "", ""};
     int found = 0;
     int built_added = only_chosen; /* the building Python: the last candidate, after any a shim added */
+    double budget_end = now() + PROBE_BUDGET_SECONDS;
     for (int i = 0; looked && !found; i++) {
         if (i == cs->n && !built_added) {
             built_added = 1;
@@ -520,7 +565,8 @@ int find_python(python_choice *choice, char *problem, size_t size)
         if (i >= cs->n) break;
         char why[PATH_MAX + 256], root[PATH_MAX];
         miss m;
-        if (probe(cs->list[i].path, choice, &m, why, sizeof why)) {
+        double deadline = now() + PROBE_SECONDS;
+        if (probe(cs->list[i].path, deadline < budget_end ? deadline : budget_end, choice, &m, why, sizeof why)) {
             found = 1;
             break;
         }

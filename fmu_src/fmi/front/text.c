@@ -1,16 +1,19 @@
 /*
  * text.c - the front's small helpers of text and files, used across it: whether a path is a
- * file or a folder, appending to a message in a fixed buffer, and the shortest text of a Real
- * that reads back as it (real_text, for messages that name a value).  It calls no other file.
+ * file or a folder, reading a small regular file without blocking on anything else, appending to
+ * a message in a fixed buffer, and the shortest text of a Real that reads back as it (real_text,
+ * for messages that name a value).  It calls no other file.
  */
 #include "front.h"
 
+#include <fcntl.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 int is_file(const char *path)
 {
@@ -22,6 +25,21 @@ int is_dir(const char *path)
 {
     struct stat st;
     return stat(path, &st) == 0 && S_ISDIR(st.st_mode);
+}
+
+long read_regular(const char *path, char *buf, size_t size)
+{
+    int fd = open(path, O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+    if (fd < 0) return -1;
+    struct stat st;
+    long n = -1;
+    if (fstat(fd, &st) == 0 && S_ISREG(st.st_mode)) {
+        ssize_t got = read(fd, buf, size - 1);
+        n = got < 0 ? -1 : (long)got;
+        buf[n < 0 ? 0 : n] = '\0';
+    }
+    close(fd);
+    return n;
 }
 
 void append(char *buffer, size_t size, const char *format, ...)
