@@ -142,3 +142,44 @@ def test_a_build_in_process_leaves_no_modules_of_its_folders(tmp_path):
                           check=False)
     assert done.returncode == 0, done.stderr[-3000:]
     assert done.stdout.splitlines()[-1] == "[] True"
+
+
+UNLOADED = r"""
+import json, shutil, sys
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+
+fmu = sys.argv[1]
+md = read_model_description(fmu)
+mapped = []
+for k in range(12):  # as fmpy.simulate_fmu does: a new folder each time, the library unloaded at the end
+    folder = extract(fmu)
+    s = FMU2Slave(guid=md.guid, unzipDirectory=folder, modelIdentifier=md.coSimulation.modelIdentifier,
+                  instanceName="again")
+    s.instantiate()
+    s.setupExperiment(startTime=0.0)
+    s.enterInitializationMode()
+    s.exitInitializationMode()
+    s.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.01)
+    s.terminate()
+    s.freeInstance()
+    shutil.rmtree(folder)
+    with open("/proc/self/maps") as maps:
+        mapped.append(sum("/binaries/linux64/" in line for line in maps))
+codes = sorted({m.split(".")[0] for m in sys.modules if m.split(".")[0].startswith(("bicycle_fmu", "rider_fmu"))})
+print(json.dumps({"mapped": mapped, "bridges": len(sys._bicycle_fmu_bridges), "codes": codes}))
+"""
+
+
+@pytest.mark.parametrize("model", ["Bicycle", "Rider"])
+def test_a_copy_freed_is_unloaded_and_the_next_compiles_nothing_again(fmus, model):
+    """fmpy unloads the library at fmi2FreeInstance: nothing of it stays mapped, one bridge and one code kept."""
+    if not Path("/proc/self/maps").is_file():
+        pytest.skip("no /proc/self/maps to read the mapped libraries from")
+    done = subprocess.run([sys.executable, "-c", UNLOADED, str(fmus[model])], capture_output=True, text=True,
+                          timeout=300, check=False)
+    assert done.returncode == 0, done.stderr[-3000:]
+    seen = json.loads(done.stdout.splitlines()[-1])
+    assert seen["mapped"] == [0] * 12
+    assert seen["bridges"] == 1
+    assert len(seen["codes"]) == 1, seen["codes"]

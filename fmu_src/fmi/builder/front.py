@@ -20,6 +20,7 @@ pythonfmu wrote them.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import shutil
@@ -46,7 +47,8 @@ PLATFORM = "linux64"
 # -Wno-format-truncation: messages are cut to their fixed-size buffers on purpose
 CFLAGS = ("-std=c99", "-O2", "-g", "-fPIC", "-shared", "-fvisibility=hidden",
           "-Wall", "-Wextra", "-Werror", "-Wno-format-truncation")
-LDFLAGS = ("-Wl,-z,nodelete", "-ldl", "-lpthread", "-lm")
+# the front may be unloaded (dlclose): nothing of the process refers to it then (python.c)
+LDFLAGS = ("-ldl", "-lpthread", "-lm")
 
 _TYPES = {"Real": "T_REAL", "Integer": "T_INTEGER", "Boolean": "T_BOOLEAN", "String": "T_STRING",
           "Enumeration": "T_INTEGER"}
@@ -136,6 +138,7 @@ def model_files(model_description: bytes, python: str | None = None,
         f"#define FRONT_GUID {_c_string(root.get('guid'))}",
         f"#define FRONT_SLAVE_MODULE {_c_string(slave_module)}",
         f"#define FRONT_BUILD_PYTHON {_c_string(python)}",
+        f"#define FRONT_BRIDGE_DIGEST {_c_string(hashlib.sha256(BRIDGE.read_bytes()).hexdigest()[:16])}",
         f"#define FRONT_SLOTS {slots}u",
         f"#define FRONT_N_VARIABLES {len(variables)}u",
         f"#define FRONT_N_CATEGORIES {len(names)}u",

@@ -10,7 +10,10 @@
  * signals stay the host's), and keeps it until the process ends (extension modules such as numpy
  * cannot be initialized twice in one process).  Either way the C API is bound by name
  * (python_api.h) and the bridge's Python half (bridge.py, compiled into this binary as
- * FRONT_BRIDGE_SOURCE) is run once, under a private name.
+ * FRONT_BRIDGE_SOURCE) is run once per process, under a private name, and kept in the interpreter
+ * (sys._bicycle_fmu_bridges): the host may unload this library and load it again, and nothing
+ * of it is run or kept twice.  A front that found no Python stays loaded, with its verdict, so
+ * that the host's next try does not search again.
  */
 #include "front.h"
 
@@ -116,9 +119,37 @@ static int start_found(const python_choice *choice)
     return 1;
 }
 
-/* Run bridge.py once: its namespace is python_bridge (needs the GIL). */
+/* sys._bicycle_fmu_bridges (made where missing): the bridges' namespaces, by model and text (new reference). */
+static PyObject *bridges(void)
+{
+    PyObject *sys = api.PyImport_ImportModule("sys");
+    PyObject *registry = sys ? api.PyObject_GetAttrString(sys, "_bicycle_fmu_bridges") : NULL;
+    if (sys && !registry) {
+        api.PyErr_Clear();
+        registry = api.PyDict_New();
+        if (registry && api.PyObject_SetAttrString(sys, "_bicycle_fmu_bridges", registry) != 0) {
+            api.Py_DecRef(registry);
+            registry = NULL;
+        }
+    }
+    if (sys) api.Py_DecRef(sys);
+    if (!registry) api.PyErr_Clear();
+    return registry;
+}
+
+/* Run bridge.py, or take its namespace from an earlier load of this FMU's library: python_bridge (needs the GIL). */
 static int start_bridge(void)
 {
+    static const char key[] = FRONT_MODEL_IDENTIFIER " " FRONT_BRIDGE_DIGEST;
+    PyObject *registry = bridges();
+    PyObject *known = registry ? api.PyDict_GetItemString(registry, key) : NULL; /* borrowed */
+    if (known) {
+        api.Py_IncRef(known);
+        api.Py_DecRef(registry);
+        python_bridge = known;
+        python_none = api.PyDict_GetItemString(known, "NONE");
+        return python_none != NULL;
+    }
     PyObject *code = api.Py_CompileString(FRONT_BRIDGE_SOURCE, "<" FRONT_MODEL_IDENTIFIER " front: bridge.py>",
                                           PY_FILE_INPUT);
     PyObject *globals = code ? api.PyDict_New() : NULL;
@@ -140,16 +171,28 @@ static int start_bridge(void)
         snprintf(python_problem, sizeof python_problem, "the front's bridge does not run in Python %.8s: %s",
                  api.Py_GetVersion(), bytes ? api.PyBytes_AsString(bytes) : "(no message)");
         api.PyErr_Clear();
-        PyObject *objects[] = {bytes, text, type, value, trace, globals};
+        PyObject *objects[] = {bytes, text, type, value, trace, globals, registry};
         for (size_t i = 0; i < sizeof objects / sizeof objects[0]; i++) {
             if (objects[i]) api.Py_DecRef(objects[i]);
         }
         return 0;
     }
     api.Py_DecRef(result);
+    if (registry) {
+        if (api.PyDict_SetItemString(registry, key, globals) != 0) api.PyErr_Clear();
+        api.Py_DecRef(registry);
+    }
     python_bridge = globals; /* kept until the process ends */
     python_none = api.PyDict_GetItemString(globals, "NONE");
     return python_none != NULL;
+}
+
+/* Keep this library loaded whatever the host unloads (the verdict that no Python can run is kept). */
+static void stay_loaded(void)
+{
+    Dl_info self;
+    if (dladdr((void *)&python_lock, &self) && self.dli_fname)
+        dlopen(self.dli_fname, RTLD_NOW | RTLD_NOLOAD | RTLD_NODELETE);
 }
 
 int ensure_python(void)
@@ -179,6 +222,7 @@ int ensure_python(void)
         }
     }
     if (!python_ready && !python_problem[0]) snprintf(python_problem, sizeof python_problem, "Python could not be started");
+    if (!python_ready) stay_loaded();
     int ready = python_ready;
     pthread_mutex_unlock(&python_lock);
     return ready;

@@ -39,6 +39,8 @@ typedef int PyGILState_STATE; /* an enum in CPython: int-sized */
     X(PyDict_SetItemString, int, (PyObject *, const char *, PyObject *)) \
     X(PyDict_GetItemString, PyObject *, (PyObject *, const char *)) \
     X(PyObject_GetAttrString, PyObject *, (PyObject *, const char *)) \
+    X(PyObject_SetAttrString, int, (PyObject *, const char *, PyObject *)) \
+    X(PyImport_ImportModule, PyObject *, (const char *)) \
     X(PyObject_CallObject, PyObject *, (PyObject *, PyObject *)) \
     X(PyTuple_New, PyObject *, (Py_ssize_t)) \
     X(PyTuple_SetItem, int, (PyObject *, Py_ssize_t, PyObject *)) \
