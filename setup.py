@@ -2,7 +2,7 @@
 
 ``build_py`` compiles each kernel of ``native_kernels.KERNELS``
 (``bicycle/native/_kernel.so``, ``rider/native/_rider_kernel.so``,
-``cosim/native/_loop.so``) with the system C compiler into the build
+``cosim/engine/native/_loop.so``) with the system C compiler into the build
 folder, beside its copied sources, where its package loads it; the wheel is
 then tagged for this platform (``py3-none-<platform>``: the libraries are
 loaded with ctypes, so one wheel serves every Python 3).  The list, how each

@@ -30,13 +30,16 @@ from typing import Any, Self
 
 from bicycle_fmi.builder import command as builder_command
 
-from .dist import build_dist, version
-from .errors import CosimError, shown
-from .scenario import list_scenarios, load_scenario
+from cosim.engine.scenario import list_scenarios, load_scenario
+from cosim.pictures.painter import Painter
+from cosim.system.dist import build_dist, version
+from cosim.system.parameters import bundled_parameter_sets
 
-# cosim.run (the master, fmpy, numpy) is imported when a command needs it: `run` first starts the
-# process that draws its pictures, so that it imports matplotlib while this one loads and steps
-_PARAMETERS = Path(__file__).parent / "parameters"  # cosim.run.BUNDLED_PARAMETERS
+from .errors import CosimError, shown
+
+# the run (the master, fmpy, numpy) and the sweep (Dask) are imported when a command needs them (start-up
+# time): `run` first starts the process that draws its pictures, so that it imports matplotlib while this
+# one loads and steps; `list` and --help need neither
 # the command's help is plain text (the module's docstring is reST)
 DESCRIPTION = textwrap.fill("Co-simulate the bicycle and rider FMUs (FMI 2.0) on fmpy: run a scenario, sweep "
                             "many cases on Dask, list the bundled scenarios and sweeps, build the FMUs.", 100)
@@ -134,7 +137,7 @@ def create_command_parser(parser: argparse.ArgumentParser) -> None:
     run.add_argument("--ssp", dest="ssp", help="system package (default: the scenario's, in --dist)")
     run.add_argument("--without", dest="without", action="append", metavar="COMPONENT",
                      help="leave a component out, e.g. --without rider (repeatable)")
-    bundled = ", ".join(sorted(p.stem for p in _PARAMETERS.glob("*.ssv")))
+    bundled = ", ".join(bundled_parameter_sets())
     run.add_argument("--parameters", dest="parameters", action="append", metavar="[COMPONENT=]FILE",
                      help="a parameter file (.ssv) for a component (default: every component that "
                           f"has its parameters), or a bundled set by name: {bundled} "
@@ -227,7 +230,7 @@ def _note(line: str) -> None:
 
 
 def _sweep(args: dict[str, Any]) -> int:
-    from .run import run_sweep
+    from cosim.sweep.run import run_sweep
 
     quiet = args.pop("quiet", False)
     with _Interrupts() as interrupts:
@@ -284,14 +287,14 @@ class _Interrupts:
 
     def __enter__(self) -> Self:
         for sig in _SIGNAL_EXIT:
-            self._previous[sig] = signal.signal(sig, self._handle)
+            self._previous[sig] = signal.signal(sig, self._note)
         return self
 
     def __exit__(self, *_exc: object) -> None:
         for sig, handler in self._previous.items():
             signal.signal(sig, handler)
 
-    def _handle(self, signum: int, _frame: object) -> None:
+    def _note(self, signum: int, _frame: object) -> None:
         sig = signal.Signals(signum)
         if self.received is None:
             self.received = sig
@@ -309,8 +312,6 @@ def _error(err: CosimError) -> int:
 
 
 def _run(args: dict[str, Any]) -> int:
-    from .painter import Painter
-
     quiet = args.pop("quiet", False)
     painter = Painter() if args.get("plot", True) else None  # before the imports below: it imports matplotlib
     try:
@@ -347,7 +348,7 @@ def _run(args: dict[str, Any]) -> int:
 def _list() -> int:
     for name in list_scenarios():
         _say(f"{name:16s} {load_scenario(name).description}")
-    from .sweep import list_sweeps, load_sweep
+    from cosim.sweep.file import list_sweeps, load_sweep
 
     for name in list_sweeps():
         _say(f"{name:16s} (sweep) {load_sweep(name).description}")

@@ -12,9 +12,11 @@ import numpy as np
 import pytest
 from conftest import run_cli as cli
 
-from cosim.master import Connection, prepare, simulate
-from cosim.scenario import load_scenario, parse_scenario
-from cosim.ssp import read_ssp
+from cosim.engine.master import simulate
+
+from cosim.engine.plan import Connection, prepare
+from cosim.engine.scenario import load_scenario, parse_scenario
+from cosim.system.ssp import read_ssp
 
 pytestmark = pytest.mark.integration
 
@@ -121,8 +123,8 @@ def test_every_call_checked_and_errors_name_the_instance(loaded):
 # -- convergence to the coupled system ---------------------------------------------------------
 @pytest.fixture(scope="module")
 def monolithic():
-    """The same bicycle model and control law in one ODE (tests/closed_loop.py), lane change."""
-    import closed_loop
+    """The same bicycle model and control law in one ODE (tests/support/closed_loop.py), lane change."""
+    from support import closed_loop
     from rider import RiderSettings
     ref = closed_loop.simulate(RiderSettings(maneuver=1, target_speed=5.0, lane_offset=3.5,
                                              maneuver_start=1.0), 5.0, 10.0, dt_output=0.01)
@@ -146,7 +148,7 @@ def test_cosimulation_converges_to_the_coupled_system(loaded, monolithic):
 @pytest.mark.slow
 def test_jacobi_agrees_with_libcosim(loaded, system):
     pytest.importorskip("libcosimpy")
-    from cosim.libcosim_run import run_with_libcosim
+    from cosim.engine.libcosim import run_with_libcosim
     sc = load_scenario("lane-change")
     ours = ride(loaded, sc, algorithm="jacobi", step=0.01)
     outputs = {c: sorted({v for (a, v, _, _) in loaded.connections if a == c}) for c in ("bicycle", "rider")}
@@ -277,14 +279,14 @@ def test_communication_points_are_the_decimal_start_plus_k_steps_rounded_once():
     import random
     from decimal import Decimal
 
-    from cosim.master import _Clock
+    from cosim.engine.clock import Clock
 
     rng = random.Random(8)
     cases = [(0.0, 0.01, 1000), (0.3, 0.1, 50), (-2.5, 0.003, 3000), (1e15, 1.0, 20), (12.345678, 1e-4, 500)]
     cases += [(round(rng.uniform(-50.0, 50.0), rng.randint(0, 9)), round(rng.uniform(1e-4, 1.0), rng.randint(2, 12)),
                200) for _ in range(100)]
     for start, h, n in cases:
-        clock = _Clock(start, h)
+        clock = Clock(start, h)
         got = [clock.t(k) for k in range(n + 1)]
         d_start, d_h = Decimal(repr(start)), Decimal(repr(h))
         assert got == [float(d_start + k * d_h) for k in range(n + 1)], (start, h)
@@ -307,7 +309,7 @@ def test_the_shipped_packages_bind_the_values_their_scenarios_set(fmus, tmp_path
 def test_libcosim_rides_the_shipped_package_unchanged_as_the_master_does(loaded, system):
     """No initial values given to libcosim: what it rides is what the package binds (the lane change)."""
     pytest.importorskip("libcosimpy")
-    from cosim.libcosim_run import run_with_libcosim
+    from cosim.engine.libcosim import run_with_libcosim
     ours = ride(loaded, "lane-change", algorithm="jacobi", step=0.01)
     outputs = {c: sorted({v for (a, v, _, _) in loaded.connections if a == c}) for c in ("bicycle", "rider")}
     times, theirs = run_with_libcosim(system, 10.0, 0.01, outputs)

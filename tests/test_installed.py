@@ -7,7 +7,7 @@ from an empty folder with an empty per-user cache, as a user who never saw
 the repository would: import the library (the native kernels load, no make),
 run ``bicycle-cosim`` (``--version``, ``--help`` in plain text, ``run``,
 ``build``) and every example of the sdist.  The quick ones check the lookup
-order of ``cosim.dist`` and that two runs building into the cache at once do
+order of ``cosim.system.dist`` and that two runs building into the cache at once do
 not trip over each other.
 """
 
@@ -27,22 +27,32 @@ from pathlib import Path
 import native_kernels
 import pytest
 
-from cosim import dist
+from cosim.system import dist
 from cosim.errors import CosimError
 
 ROOT = Path(__file__).resolve().parents[1]
 BUILT = ("Bicycle.fmu", "Rider.fmu", "BicycleRider.ssp", "BicycleRider-slalom.ssp", "BicycleRider-steady-turn.ssp",
          "BicycleRider-slow-balance.ssp")
-# never part of what pip installs from a checkout: caches, builds, environments, git
-NOT_SOURCES = {".git", ".venv", "dist", "results", "build", ".pytest_cache", ".ruff_cache", "__pycache__",
-               ".peer-venv", "cross-check"}
+# never part of what pip installs from a checkout: caches, environments, git, anywhere; and the checkout's
+# own outputs at its top (a package may have the name of one: cosim/results)
+NOT_SOURCES = {".git", ".venv", ".pytest_cache", ".ruff_cache", "__pycache__", ".peer-venv"}
+OUTPUTS = {"dist", "results", "build", "cross-check"}
 VERSION = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["version"]
 # the native kernels, where their packages load them from (tests/test_native*.py load them in a checkout)
 KERNELS = tuple(f"{package.replace('.', '/')}/{kernel.name}" for package, kernel in native_kernels.KERNELS.items())
 
 
-def _not_sources(_folder: str, names: list[str]) -> set[str]:
-    return {n for n in names if n in NOT_SOURCES or n.endswith((".egg-info", ".pyc")) or ".so" in n}
+def _not_sources(folder: str, names: list[str]) -> set[str]:
+    """Which of ``names``, in the checkout's ``folder``, are no sources (shutil.copytree's ignore)."""
+    top = Path(folder).resolve() == ROOT
+    return {n for n in names if n in NOT_SOURCES or (top and n in OUTPUTS) or n.endswith((".egg-info", ".pyc"))
+            or ".so" in n}
+
+
+def _source(path: Path) -> bool:
+    """Whether a file of the checkout is a source (none of the folders it is in is left out)."""
+    parts = path.relative_to(ROOT).parts
+    return not any(_not_sources(str(ROOT.joinpath(*parts[:i])), [part]) for i, part in enumerate(parts))
 
 
 def _environment(**extra: str) -> dict[str, str]:
@@ -141,7 +151,7 @@ def test_the_sdist_holds_the_sources_the_docs_the_examples_and_the_tests(release
     required = {"LICENSE", "README.md", "pyproject.toml", "setup.py", "build_fmu.py", "Makefile"}
     for folder in ("examples", "docs", "tests", "derivation", "fmu_src", "cosim"):  # what the checkout holds
         required |= {p.relative_to(ROOT).as_posix() for p in (ROOT / folder).rglob("*")
-                     if p.is_file() and not _not_sources("", list(p.relative_to(ROOT).parts))}
+                     if p.is_file() and _source(p)}
     assert sorted(required - names) == []
     assert not [n for n in names if n.endswith((".pyc", ".so")) or "__pycache__" in n]
     assert "License-Expression: BSD-3-Clause" in meta and "License-File: LICENSE" in meta, meta
@@ -155,13 +165,17 @@ def test_the_wheel_carries_the_native_kernels_and_they_load_without_make(release
         names = archive.namelist()
     assert set(KERNELS) <= set(names)
     assert "-py3-none-linux_" in wheel.name, "binaries inside: a platform wheel, for any Python 3"
+    # every module and data file of the master, in its groups (pyproject.toml lists the packages by hand)
+    master = {p.relative_to(ROOT).as_posix() for p in (ROOT / "cosim").rglob("*")
+              if p.is_file() and p.suffix in (".py", ".c", ".toml", ".ssv")}
+    assert len(master) > 60 and sorted(master - set(names)) == []
     venv, _ = installed
     script = """
 import logging
 logging.basicConfig(level=logging.INFO, format="%(name)s: %(message)s")
 from bicycle import BenchmarkParameters, model, native
 from rider import native as rider_native
-from cosim import native as loop
+from cosim.engine import native as loop
 p = BenchmarkParameters.benchmark()
 print(model.whipple(p).backend, native.unavailable_reason() or "-", rider_native.unavailable_reason() or "-",
       loop.unavailable_reason() or "-")
