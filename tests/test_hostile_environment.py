@@ -16,7 +16,7 @@ import zipfile
 from pathlib import Path
 
 import pytest
-from c_host import clean_env, run_host
+from support.c_host import clean_env, run_host
 
 pytestmark = pytest.mark.integration
 
