@@ -256,7 +256,8 @@ def test_a_scenarios_system_is_found_next_to_its_file(tmp_path, system):
         done = cli("run", str(toml), "--out", str(elsewhere / name), cwd=elsewhere, env=env)
         assert done.returncode == 0, done.stderr
         assert (elsewhere / name / f"{name}.csv").is_file()
-    assert not (cache / "bicycle-fmu").exists(), "nothing was built into the cache"
+    # no FMU built into the cache (code/ holds the FMUs' Python code, which their front places there)
+    assert [p.name for p in (cache / "bicycle-fmu").glob("*") if p.name != "code"] == [], "nothing built"
     missing = project / "missing.toml"
     missing.write_text(lane_change.replace('system = "BicycleRider.ssp"', 'system = "systems/Nope.ssp"'))
     done = cli("run", str(missing), cwd=elsewhere, env=env)

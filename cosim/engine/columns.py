@@ -115,10 +115,13 @@ def column_info(models: dict[str, Any], columns: Iterable[str]) -> list[ColumnIn
         table = found.setdefault(component, {v.name: v for v in model.modelVariables})
         var = table.get(variable)
         out.append(ColumnInfo(column) if var is None else _variable_info(column, model, var))
-    if len(_KNOWN) >= 16:
-        _KNOWN.clear()
+    while len(_KNOWN) >= _KEPT:
+        del _KNOWN[next(iter(_KNOWN))]
     _KNOWN[key] = (list(models.values()), tuple(out))  # the models kept alive: their ids stay theirs
     return out
 
 
+# the last sets of models and columns: a sweep's cases ask again and again; a process that runs scenario
+# after scenario keeps no more than these
+_KEPT = 2
 _KNOWN: dict[tuple[Any, ...], tuple[list[Any], tuple[ColumnInfo, ...]]] = {}
