@@ -318,7 +318,7 @@ def _run(args: dict[str, Any]) -> int:
         from .run import run_scenario
 
         with _Interrupts() as interrupts:
-            result, files = run_scenario(**args, progress=None if quiet else _progress(),
+            result, files = run_scenario(**args, keep_rows=False, progress=None if quiet else _progress(),
                                          stop=interrupts.reason, painter=painter,
                                          notes=None if quiet else _note)
     finally:

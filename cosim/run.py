@@ -54,7 +54,7 @@ def run_scenario(scenario: str, *, stop_time: float | None = None, step: float |
                  parameters: Sequence[str] | None = None, plot: bool = True, html: bool = False,
                  format: Sequence[str] | None = None,  # noqa: A002 - the option's name
                  outputs: Sequence[str] | None = None, input_file: str | Path | None = None,
-                 fmi_logging: bool = False,
+                 fmi_logging: bool = False, keep_rows: bool = True,
                  progress: Callable[[float], None] | None = None,
                  stop: Callable[[], str | None] | None = None, painter: Any = None,
                  notes: Callable[[str], None] | None = None,
@@ -107,6 +107,11 @@ def run_scenario(scenario: str, *, stop_time: float | None = None, step: float |
     fmi_logging : bool
         Write every FMI call and every message the FMUs log (all their categories) to stderr, as
         FMPy's ``--fmi-logging``; the run then steps in Python.
+    keep_rows : bool
+        Return the run's rows in its result (``result.series``).  False (the command line): the rows
+        are held only while a picture, the page or a Parquet or MAT file needs them, and not at all
+        for the CSV alone (streamed), so that the run's memory does not grow with its length; the
+        summary is made from running values either way.
     progress : callable, optional
         Called with the fraction done after each step.
     stop : callable, optional
@@ -169,9 +174,10 @@ def run_scenario(scenario: str, *, stop_time: float | None = None, step: float |
             stream = (results.CsvStream(folder / f"{sc.name}.csv", columns=chosen) if "csv" in formats
                       else None)
             call_log = _fmi_log() if fmi_logging else None
+            needed = keep_rows or plot or animate or html or any(f != "csv" for f in formats)
             try:
                 result = simulate(plan, progress=progress, stop=stop, sink=stream, work_dir=work,
-                                  fmi_log=call_log)
+                                  fmi_log=call_log, keep_rows=needed)
             except CosimError as err:
                 partial = err.result
                 if partial is not None:
@@ -191,6 +197,8 @@ def run_scenario(scenario: str, *, stop_time: float | None = None, step: float |
                  "units": units_of(plan.models)}
         pictures = _pictures(result, folder, sc, plot=plot, animate=animate, page=page, stop=stop,
                              painter=painter, looks=looks, notes=notes)
+    if not keep_rows:
+        result.drop_rows()
     return result, Outputs(csv=stream.path if stream is not None else None, summary=summary,
                            files=tuple(written), **pictures)
 

@@ -46,8 +46,6 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from cosim.errors import CosimError, FmuCallError
 from cosim.fmi.fmu import Exchange, Slave
 from cosim.fmi.pool import Pool
@@ -167,7 +165,7 @@ class _Run:
 def simulate(plan: Plan, progress: Callable[[float], None] | None = None, *,
              stop: Callable[[], str | None] | None = None, sink: Any = None,
              work_dir: Path | None = None, pool: Pool | None = None, as_array: bool = False,
-             fmi_log: Callable[[str], None] | None = None) -> RunResult:
+             fmi_log: Callable[[str], None] | None = None, keep_rows: bool = True) -> RunResult:
     """Run the plan; see the module docstring.
 
     Parameters
@@ -197,6 +195,9 @@ def simulate(plan: Plan, progress: Callable[[float], None] | None = None, *,
         Receives a line for every FMI call and every message of an FMU (``--fmi-logging``, see
         :class:`cosim.fmi.fmu.Slave`); the steps are then taken in Python (the C loop logs nothing).
         Not with ``pool``.
+    keep_rows : bool
+        Keep every row in the result (False: only its running values, what the summary reads; the
+        rows go to ``sink`` only, and the run's memory does not grow with its length).
 
     Raises
     ------
@@ -207,7 +208,8 @@ def simulate(plan: Plan, progress: Callable[[float], None] | None = None, *,
         Whatever ``sink`` raises (e.g. :class:`~cosim.errors.ResultsError`
         on a full disk), with ``result`` attached as for an FMI failure.
     """
-    result = RunResult(name=plan.name, algorithm=plan.algorithm, step=plan.step, as_array=as_array)
+    result = RunResult(name=plan.name, algorithm=plan.algorithm, step=plan.step, as_array=as_array,
+                       kept=keep_rows)
     run = _Run(plan, work_dir, stop, pool, fmi_log)
     wall = time.perf_counter()
     result.last_step = communication_points(plan.start_time, plan.stop_time, plan.step)[1]
@@ -311,11 +313,7 @@ def _record(result: RunResult, run: _Run, plan: Plan, t: float, sink: Any = None
         row += values
     if plan.disturbances:
         row += [d.value(t, 0.0) for d in plan.disturbances]
-    result.times.append(t)
-    if result.as_array:
-        result.blocks.append(np.array([row], dtype=float).reshape(1, len(row)))
-    else:
-        result.rows.append(row)
+    result.record([t], [row])
     if sink is not None:
         sink.row(t, row)
 
@@ -378,16 +376,12 @@ def _native_steps(stepper: Any, run: _Run, plan: Plan, result: RunResult, sink: 
     switch = clock.next_switch(k, n_full, disturbances) if disturbances else None
     after = [d.value(clock.t(switch), 0.0) for d in disturbances] if switch is not None else now
     count = (n_full if switch is None else switch) - k
-    outcome, times, rows = stepper.steps(k, count, now, -1 if switch is None else switch, after,
-                                         result.as_array)
-    result.times += times
-    if result.as_array:
-        result.blocks.append(rows)
-    else:
-        result.rows += rows
+    as_array = result.as_array or not result.kept  # rows not kept: not a Python float made for each value
+    outcome, times, rows = stepper.steps(k, count, now, -1 if switch is None else switch, after, as_array)
+    result.record(times, rows)
     if sink is not None:
         for t_row, row in zip(times, rows):
-            sink.row(t_row, row)
+            sink.row(t_row, row.tolist() if as_array else row)
     k += len(times)
     for slave in run.slaves.values():  # as the Python loop leaves them: the end of the last step
         slave.time = clock.t(k - 1) + plan.step if k > 0 else slave.time

@@ -309,37 +309,31 @@ def csv_text(result: RunResult) -> str:
     return buffer.getvalue()
 
 
-def _last(result: RunResult, column: str) -> float | None:
-    return float(result.series(column)[-1]) if column in result.columns and result.rows else None
-
-
 def summary(result: RunResult, description: str = "", ran: dict[str, Any] | None = None) -> dict[str, Any]:
     """The run in a few numbers: did it fall, how far did it lean, where did it end.
 
     ``ran``: what the run did, beside the scenario's description
     (:meth:`cosim.pictures.caption.Caption.as_dict`: its start speed, parameter set and the values set),
-    kept as ``ran``.
+    kept as ``ran``.  Read from the result's running values: the rows need not be kept.
     """
-    roll = result.series("bicycle.roll") if "bicycle.roll" in result.columns else None
-    max_roll = float(abs(roll).max()) if roll is not None and len(roll) else None
     data: dict[str, Any] = {
         "scenario": result.name,
         "description": description,
         **({"ran": ran} if ran is not None else {}),
         "algorithm": result.algorithm,
         "step": result.step,
-        "start_time": result.times[0] if result.times else None,
-        "end_time": result.times[-1] if result.times else None,
+        "start_time": result.first_time,
+        "end_time": result.last_time,
         "status": result.status,
         "message": result.message,
         "last_step": result.last_step,  # None: every step was the full step
         "fell": result.fell,
         "fall_time": result.fall_time,
-        "max_abs_roll": max_roll,
-        "final_position": [_last(result, "bicycle.x"), _last(result, "bicycle.y")],
-        "final_yaw": _last(result, "bicycle.yaw"),
-        "final_speed": _last(result, "bicycle.speed"),
-        "communication_steps": max(0, len(result.times) - 1),
+        "max_abs_roll": result.peak("bicycle.roll"),
+        "final_position": [result.final("bicycle.x"), result.final("bicycle.y")],
+        "final_yaw": result.final("bicycle.yaw"),
+        "final_speed": result.final("bicycle.speed"),
+        "communication_steps": max(0, result.n_rows - 1),
         "wall_time": result.wall_time,
         "warnings": list(dict.fromkeys(f"{c}: {text}" for c, status, text in result.log
                                        if status != "ok")),  # each once, in order
