@@ -641,24 +641,96 @@ def test_libcosim_run_validates_the_package_first(run_with_libcosim, pair_ssp, t
 
 
 def test_libcosim_runs_the_real_rider_when_built(run_with_libcosim, fmus, bicycle_fmu, tmp_path):
-    if "Rider" not in fmus:
-        pytest.skip("build_fmu.py builds no Rider.fmu yet")
+    """In the test process, after the other libcosim tests (their executions destroyed as they end)."""
     path = write_ssp(tmp_path / "BicycleRider.ssp", {"bicycle": bicycle_fmu, "rider": fmus["Rider"]},
                      CONNECTIONS, benchmark(), ["bicycle", "rider"], 0.0, 1.0, 0.01)
-    read_ssp(path, tmp_path / "x")
-    # libcosim in a process of its own, as a libcosim user runs it. In a test worker that had run hundreds
-    # of other tests before (FMU copies of every kind loaded in that process), libcosim aborted in step()
-    # in about one suite run in five, never when run alone: an open defect of that shared-process case
-    script = ("import json, sys, numpy as np\n"
-              "from cosim.engine.libcosim import run_with_libcosim\n"
-              "t, got = run_with_libcosim(sys.argv[1], 1.0, None, {'bicycle': ['roll', 'steerTorque'], "
-              "'rider': ['steerTorque', 'driveTorque']})\n"
-              "print(json.dumps({'t': [float(x) for x in t], "
-              "'torque': [float(x) for x in got['rider.steerTorque']]}))\n")
-    assert run_with_libcosim is not None  # libcosimpy is installed (the fixture skips where it is not)
-    done = subprocess.run([sys.executable, "-c", script, str(path)], capture_output=True, text=True,
+    t, got = run_with_libcosim(path, 1.0, None, {"bicycle": ["roll", "steerTorque"],
+                                                 "rider": ["steerTorque", "driveTorque"]})
+    assert len(t) == 101
+    assert np.all(np.isfinite(got["rider.steerTorque"]))
+    np.testing.assert_array_equal(got["bicycle.steerTorque"][1:], got["rider.steerTorque"][:-1])
+
+
+@pytest.fixture(scope="module")
+def real_ssp(fmus, tmp_path_factory) -> Path:
+    """Both of the project's FMUs, the lane change's values bound (as dist/BicycleRider.ssp)."""
+    from bicycle_fmi import builder
+
+    folder = tmp_path_factory.mktemp("real")
+    return builder.write_system(folder, fmus["Bicycle"], fmus["Rider"])
+
+
+TWICE = """
+import sys
+from libcosimpy.CosimExecution import CosimExecution
+from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+log_output_level(CosimLogLevel.ERROR)
+ex = CosimExecution.from_ssp_file(sys.argv[1])
+ex = CosimExecution.from_ssp_file(sys.argv[1])  # the first one destroyed, and its FMUs' folders
+print(ex.step(100), ex.status().current_time)
+"""
+
+
+def test_libcosim_makes_the_package_twice_under_one_name_and_steps(run_with_libcosim, real_ssp):
+    """libcosim's own loader, as its users write it: the second execution's FMUs run on their own code."""
+    done = subprocess.run([sys.executable, "-c", TWICE, str(real_ssp)], capture_output=True, text=True,
+                          timeout=300, check=False)
+    assert done.returncode == 0, done.stderr[-3000:]  # an abort: -6
+    assert done.stdout.split() == ["True", "1000000000"]
+
+
+OLD_ORDER = """
+import gc, sys
+from cosim.errors import CosimError
+import cosim.engine.libcosim as libcosim
+
+held = []
+try:  # the unknown names of test_libcosim_run_reports_every_unknown_name, its error (and frames) kept
+    libcosim.run_with_libcosim(sys.argv[1], 0.1, 0.01, {"bicycle": ["rol"]})
+except CosimError as err:
+    held.append(err)
+made = libcosim._execution
+
+def made_then_collected(*args):
+    execution = made(*args)
+    held.clear()
+    gc.collect()  # between the second execution's creation and its initialization
+    return execution
+
+libcosim._execution = made_then_collected
+t, got = libcosim.run_with_libcosim(sys.argv[1], 1.0, None, {"rider": ["steerTorque"]})
+print(len(t), got["rider.steerTorque"][-1] == got["rider.steerTorque"][-1])
+"""
+
+
+def test_libcosim_after_a_refused_run_and_a_collection_before_initialization(run_with_libcosim, real_ssp):
+    """The order that aborted the test process: a refused run's execution collected while the next starts."""
+    done = subprocess.run([sys.executable, "-c", OLD_ORDER, str(real_ssp)], capture_output=True, text=True,
                           timeout=300, check=False)
     assert done.returncode == 0, done.stderr[-3000:]
-    got = json.loads(done.stdout.splitlines()[-1])
-    assert len(got["t"]) == 101
-    assert np.all(np.isfinite(got["torque"]))
+    assert done.stdout.split() == ["101", "True"]
+
+
+REFUSED = """
+import sys
+from cosim.errors import CosimError
+from cosim.engine.libcosim import run_with_libcosim
+try:
+    run_with_libcosim(sys.argv[1], 0.1, 0.01, {"rider": ["steerTorque"]},
+                      {"rider": {"targetSpeed": -1.0, "maneuver": 9}, "bicycle": {"roll_start": 2.0}})
+except CosimError as err:
+    print(err)
+"""
+
+
+def test_libcosim_is_not_given_values_the_fmus_would_refuse_in_its_initialization(run_with_libcosim, real_ssp):
+    """An fmi2Error in libcosim's initialization ends its process: such values are refused before, all at once."""
+    done = subprocess.run([sys.executable, "-c", REFUSED, str(real_ssp)], capture_output=True, text=True,
+                          timeout=300, check=False)
+    assert done.returncode == 0, done.stderr[-3000:]
+    lines = done.stdout.splitlines()
+    assert [line.split(":", 2)[1].strip() for line in lines] == [
+        "the initial value rider.targetSpeed = -1.0", "the initial value rider.maneuver = 9",
+        "the initial value bicycle.roll_start = 2.0"]
+    assert all("an FMU error in its initialization aborts it" in line for line in lines)
+    assert "outside the declared min" in lines[0] and "outside the declared" in lines[1]

@@ -9,6 +9,13 @@ master in Jacobi mode.
 libcosimpy reports failure as booleans (and with ``assert``, which ``-O``
 removes); every status is checked here and turned into a
 :class:`~cosim.errors.CosimError` with libcosim's last error message.
+libcosim 0.11 (libcosimpy 0.0.6) initializes the FMUs in threads of its own
+that catch nothing: an FMU that refuses a value in its initialization
+(fmi2Error, say a ``targetSpeed`` of -1) ends the process (``terminate called
+after throwing an instance of 'cosim::error'``).  So the initial values and
+the package's bindings are checked against the FMUs' declared types and
+ranges first (:func:`cosim.engine.plan.value_problem`), every problem at once;
+the execution is destroyed on every way out, not when the collector finds it.
 libcosimpy is a development dependency: nothing else in ``cosim`` imports
 this module.
 """
@@ -29,7 +36,10 @@ from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
 from libcosimpy.CosimObserver import CosimObserver
 
 from cosim.errors import CosimError
+from cosim.fmi.fmu import read_model
 from cosim.system.ssp import read_ssp
+
+from .plan import value_problem
 
 if TYPE_CHECKING:
     from collections.abc import Mapping, Sequence
@@ -79,6 +89,33 @@ def _execution(ssp: Path, step_ns: int | None) -> Any:
         msg = f"libcosim: cannot load {ssp.name}: {_last_error()}"
         raise CosimError(msg)
     return execution
+
+
+def _release(*objects: Any) -> None:
+    """Destroy libcosimpy's C objects now (libcosimpy does it in ``__del__``, when the object is collected).
+
+    A traceback that holds a frame of :func:`run_with_libcosim` (``pytest.raises``, a notebook's last
+    error) would keep the execution and its FMU instances alive until an arbitrary later collection.
+    """
+    for obj in objects:
+        pointer = f"_{type(obj).__name__}__ptr"
+        if obj is not None and getattr(obj, pointer, None) is not None:
+            obj.__del__()  # cosim_execution_destroy, cosim_observer_destroy
+            setattr(obj, pointer, None)  # its __del__ at collection then does nothing
+
+
+def _value_problems(ssp: str, models: Mapping[str, Any], values: Mapping[str, Mapping[str, Any]],
+                    what: str) -> list[str]:
+    """Every value of ``values`` that an FMU would refuse in its initialization (type, declared range)."""
+    problems = []
+    for component, table in values.items():
+        variables = {v.name: v for v in models[component].modelVariables} if component in models else {}
+        for name, value in table.items():
+            checked = value_problem(variables[name], value) if name in variables else (value,)
+            if isinstance(checked, str):
+                problems.append(f"libcosim: {what} {component}.{name} = {value!r}: {checked} (libcosim would "
+                                f"end the process: an FMU error in its initialization aborts it; {ssp})")
+    return problems
 
 
 def _samples(observer: Any, index: int, reference: int, kind: Any, n: int,
@@ -145,8 +182,13 @@ def run_with_libcosim(ssp_path: str | Path, stop_time: float, step_size: float |
     scratch = Path(tempfile.mkdtemp(prefix="libcosim_ssp_"))
     try:
         system = read_ssp(ssp, scratch)
+        models = {name: read_model(path, name) for name, path in system.fmus.items()}
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
+    problems = _value_problems(ssp.name, models, system.parameters, "the binding of")
+    problems += _value_problems(ssp.name, models, initial_values or {}, "the initial value")
+    if problems:
+        raise CosimError("\n".join(problems))
     step = system.step_size if step_size is None else step_size
     if step is None:
         msg = f"libcosim: {ssp.name} gives no step size, and none was given"
@@ -161,6 +203,17 @@ def run_with_libcosim(ssp_path: str | Path, stop_time: float, step_size: float |
     # without a step size libcosim takes the package's osp:FixedStepAlgorithm itself; the
     # check of the end time below then confirms that it read the step read_ssp read
     execution = _execution(ssp, None if step_size is None else step_ns)
+    observer = CosimObserver.create_time_series()
+    try:
+        return _run(execution, observer, ssp, system, n, step, step_ns, variables, initial_values or {})
+    finally:
+        _release(execution, observer)
+
+
+def _run(execution: Any, observer: Any, ssp: Path, system: Any, n: int, step: float, step_ns: int,
+         variables: Mapping[str, Sequence[str]],
+         initial_values: Mapping[str, Mapping[str, Any]]) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """:func:`run_with_libcosim` once the execution is made: names checked, values set, stepped, read."""
     index = {info.name.decode(): info.index for info in execution.slave_infos()}
     described = {name: {v.name.decode(): v for v in execution.slave_variables(i)}
                  for name, i in index.items()}
@@ -182,7 +235,7 @@ def run_with_libcosim(ssp_path: str | Path, stop_time: float, step_size: float |
                                 "only real and integer variables can be recorded")
             else:
                 wanted.append((label, index[component], var))
-    for component, values in (initial_values or {}).items():
+    for component, values in initial_values.items():
         if component not in described:
             problems.append(f"libcosim: initial values for {component!r}: no such component")
             continue
@@ -191,11 +244,10 @@ def run_with_libcosim(ssp_path: str | Path, stop_time: float, step_size: float |
     if problems:
         raise CosimError("\n".join(problems))
 
-    for component, values in (initial_values or {}).items():
+    for component, values in initial_values.items():
         for name, value in values.items():
             _set_initial(execution, index[component], described[component][name], value,
                          f"{component}.{name}")
-    observer = CosimObserver.create_time_series()
     _check(execution.add_observer(observer), "adding the time-series observer")
     for label, i, var in wanted:
         _check(observer.start_time_series(i, var.reference, CosimVariableType(var.type)),
@@ -221,5 +273,4 @@ def run_with_libcosim(ssp_path: str | Path, stop_time: float, step_size: float |
         results[label] = np.asarray(values)
     if times is None:
         times = system.start_time + np.arange(n + 1) * step
-    del observer, execution
     return times, results
