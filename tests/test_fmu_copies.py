@@ -10,6 +10,7 @@ the same FMU alone in a fresh process, bit for bit.
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 import zipfile
@@ -34,7 +35,7 @@ slaves, rows = {}, {}
 def instantiate(name, folder):
     s = FMU2Slave(guid=md.guid, unzipDirectory=folder, modelIdentifier=md.coSimulation.modelIdentifier,
                   instanceName=name)
-    s.instantiate()
+    s.instantiate(loggingOn=True)  # fmpy prints what the FMU logs
     slaves[name] = (s, folder)
 
 def run(names, starts):  # the instances initialized, then stepped in turn
@@ -81,14 +82,15 @@ def extract(fmu: Path, folder: Path) -> Path:
     return folder
 
 
-def child(fmu: Path, plan: list, folders: dict[str, Path]) -> dict:
+def child(fmu: Path, plan: list, folders: dict[str, Path], **env: str) -> dict:
     """Run ``plan`` (folder letters replaced by the folders, start values by the model's) in a new process."""
     steps = [[*(str(folders[x]) if x in folders else x for x in step)] for step in plan]
     steps = [[*s, STARTS[fmu.stem]] if s[0] == "run" else s for s in steps]
     done = subprocess.run([sys.executable, "-c", CHILD, str(fmu), json.dumps(steps)], capture_output=True,
-                          text=True, timeout=300, check=False)
+                          text=True, timeout=300, check=False, env={**os.environ, **env})
     assert done.returncode == 0, done.stderr[-3000:]
-    return json.loads(done.stdout.splitlines()[-1])
+    *logged, last = done.stdout.splitlines()
+    return {**json.loads(last), "logged": logged}
 
 
 @pytest.fixture(scope="module")
@@ -112,6 +114,19 @@ def test_two_copies_each_run_as_if_alone(fmus, alone, tmp_path, model, order):
     # the FMU's packages and its pythonfmu are its own, under private names; its folders are not on sys.path
     assert not {"pythonfmu", "bicycle", "rider", "bicycle_fmu", "rider_fmu"} & set(seen["modules"])
     assert not [p for p in seen["path"] if p.startswith(str(tmp_path))]
+
+
+def test_without_the_per_user_cache_each_copy_runs_on_its_own_folder_and_is_forgotten_with_it(fmus, alone,
+                                                                                             tmp_path):
+    """Where the code cannot be placed (XDG_CACHE_HOME under a file), each copy imports its own, one warning."""
+    fmu = fmus["Rider"]
+    folders = {x: extract(fmu, tmp_path / x) for x in "AB"}
+    seen = child(fmu, ORDERS["after"], folders, XDG_CACHE_HOME="/dev/null/cache")
+    assert seen["rows"]["two"] == alone["Rider"]
+    codes = [m for m in seen["modules"] if m.startswith("rider_fmu__")]
+    assert len(codes) == 1 and len(codes[0].rsplit("_", 1)[1]) == 8, "the first copy's code, forgotten"
+    warned = [line for line in seen["logged"] if "not from the per-user cache" in line]
+    assert len(warned) == 2, seen["logged"]  # one line for each copy
 
 
 def test_two_builds_of_the_bicycle_each_run_their_own(fmus, tmp_path):

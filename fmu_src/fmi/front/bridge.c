@@ -165,6 +165,10 @@ static void free_instance(fmi2Component c)
 {
     py_slave *s = c;
     ENTER;
+    PY.Py_IncRef(s->slave);
+    PyObject *items[1] = {s->slave};
+    PyObject *r = run(s->callbacks, s->name, "free", tuple(1, items));
+    if (r) PY.Py_DecRef(r);
     PY.Py_DecRef(s->slave);
     if (s->strings) PY.Py_DecRef(s->strings);
     LEAVE;

@@ -3,7 +3,7 @@
 The builder compiles this file's text into the FMU's binary (``front_model.c``);
 the front (``bridge.c``) runs it once per process in whatever CPython from 3.9
 to 3.13 it started or found running, under a private name, and calls
-:func:`start`, :func:`call`, :func:`reset` and :func:`state_time`.  It does
+:func:`start`, :func:`call`, :func:`reset`, :func:`free` and :func:`state_time`.  It does
 what pythonfmu's own binary did, without its defects: the slave module is
 imported once (not the script executed again for every instance), one lock
 makes the first instantiations of concurrent threads wait for each other,
@@ -28,7 +28,6 @@ import sys
 import tempfile
 import threading
 import time
-import weakref
 from pathlib import Path
 from types import ModuleType
 from typing import Any
@@ -289,16 +288,15 @@ class Code:
         return importlib.util.spec_from_file_location(fullname, str(file), loader=loader,
                                                       submodule_search_locations=locations)
 
-    def keep(self, slave: Any) -> None:
-        """Count ``slave`` among this code's; a copy's own code is forgotten with the last of them."""
+    def keep(self) -> None:
+        """Count one more slave of this code."""
         self.alive += 1
-        weakref.finalize(slave, self._release).atexit = False
 
-    def _release(self) -> None:
-        with _lock:
-            self.alive -= 1
-            if self.alive == 0 and not self.shared:
-                self.forget()
+    def release(self) -> None:
+        """Count one slave less (freed, or replaced at a reset); a copy's own code goes with its last."""
+        self.alive -= 1
+        if self.alive == 0 and not self.shared:
+            self.forget()
 
     def forget(self) -> None:
         """Drop every module of this code from the process."""
@@ -399,7 +397,7 @@ def _new_slave(resources: str, name: str, visible: bool, module_name: str, model
     except Exception as exc:  # noqa: BLE001
         msg = f"the slave {model} could not be created: {describe(exc)}"
         raise RefusalError(msg) from None
-    code.keep(slave)
+    code.keep()
     return slave
 
 def _keep_pristine(slave: Any) -> None:
@@ -440,16 +438,22 @@ def reset(slave: Any) -> tuple[Any, Log]:
         else:
             fresh = type(slave)(instance_name=slave.instance_name, resources=slave.resources,
                                 visible=slave.visible)
-            _keep_pristine(fresh)
-            code = code_of(type(slave).__module__)
-            if code is not None:
-                code.keep(fresh)
+            _keep_pristine(fresh)  # in the old one's place: its code's count stays
     except Exception as exc:  # noqa: BLE001
         log.append((FATAL, "logStatusFatal",
                     f"fmi2Reset: the slave could not be created again: {describe(exc)}"))
         return None, log
     _drain(fresh, log)
     return fresh, log
+
+
+def free(slave: Any) -> tuple[None, Log]:
+    """fmi2FreeInstance: ``slave`` is no longer one of its code's (the front then drops its reference)."""
+    with _lock:
+        code = code_of(type(slave).__module__)
+        if code is not None:
+            code.release()
+    return None, []
 
 
 def _interrupt_again(exc: BaseException) -> None:
