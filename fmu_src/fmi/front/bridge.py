@@ -4,12 +4,14 @@ The builder compiles this file's text into the FMU's binary (``front_model.c``);
 the front (``bridge.c``) runs it once per process in whatever CPython from 3.9
 to 3.13 it started or found running, under a private name, and calls
 :func:`start`, :func:`call`, :func:`reset`, :func:`free` and :func:`state_time`.  It does
-what pythonfmu's own binary did, without its defects: the slave module is
-imported once (not the script executed again for every instance), one lock
-makes the first instantiations of concurrent threads wait for each other,
-every exception becomes one log line that names what failed and how to fix
-it (a missing numpy names the interpreter and the pip command), and
-pythonfmu's builder is never imported at run time.
+what pythonfmu's own binary did, without its defects: each build's code is
+imported once per process, from one place of its own and under names of its
+own (:class:`Code`; not the script executed again for every instance, nor
+from a folder a copy owns), one lock makes the first instantiations of
+concurrent threads wait for each other, every exception becomes one log line
+that names what failed and how to fix it (a missing numpy names the
+interpreter and the pip command), and pythonfmu's builder is never imported
+at run time.
 
 Only the standard library, and what Python 3.9 runs.
 """

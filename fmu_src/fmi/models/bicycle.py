@@ -52,7 +52,7 @@ from ..slave import (
 
 __all__ = ["Bicycle"]
 
-PHYSICS = "bicycle_fmu__bicycle"
+PHYSICS = "bicycle_fmu__bicycle"  # the physics' name while the builder writes the model description
 
 # References to the globals of every execution of bicycle_fmu.py (see there).
 SCRIPT_GLOBALS: list[dict[str, Any]] = []

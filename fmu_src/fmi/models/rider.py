@@ -36,6 +36,7 @@ from ..slave import (
 
 __all__ = ["Rider"]
 
+# the packages' names while the builder writes the model description (inside the FMU: the build's own)
 PHYSICS = "rider_fmu__bicycle"
 CONTROL = "rider_fmu__rider"
 

@@ -19,7 +19,7 @@ the system C compiler (:func:`build`, or ``python -m rider.native``; a
 wheel carries it there), else compiled once into the per-user cache on
 first use (:mod:`native_kernels`, one line on stderr).  The package imports
 its parent and the helper relatively only, so that it works under another
-package name (the Rider FMU loads the rider package as ``rider_fmu__rider``).
+package name (inside the Rider FMU it is ``rider_fmu__<digest>.rider``).
 """
 
 from __future__ import annotations
