@@ -57,6 +57,17 @@ def fmus(tmp_path_factory) -> dict[str, Path]:
 
 
 @pytest.fixture(scope="session")
+def extracted_bicycle(fmus, tmp_path_factory) -> tuple[Path, Path]:
+    """Bicycle.fmu and the folder it is extracted into, for the C hosts (tests/support/c_host.py)."""
+    import zipfile
+
+    folder = tmp_path_factory.mktemp("Bicycle")
+    with zipfile.ZipFile(fmus["Bicycle"]) as z:
+        z.extractall(folder)
+    return fmus["Bicycle"], folder
+
+
+@pytest.fixture(scope="session")
 def system(fmus) -> Path:
     """dist/BicycleRider.ssp, written by the builder next to the fresh FMUs."""
     from bicycle_fmi import builder

@@ -12,7 +12,6 @@ Each case runs the project's C host (tests/host/fmi_host.c) under
 from __future__ import annotations
 
 import os
-import zipfile
 from pathlib import Path
 
 import pytest
@@ -24,11 +23,8 @@ LIMIT = ("timeout", "15")  # seconds: the host must have answered by then
 
 
 @pytest.fixture(scope="module")
-def bicycle(fmus, tmp_path_factory) -> tuple[Path, Path]:
-    folder = tmp_path_factory.mktemp("Bicycle")
-    with zipfile.ZipFile(fmus["Bicycle"]) as z:
-        z.extractall(folder)
-    return fmus["Bicycle"], folder
+def bicycle(extracted_bicycle) -> tuple[Path, Path]:
+    return extracted_bicycle
 
 
 @pytest.fixture(scope="module")

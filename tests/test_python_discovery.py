@@ -22,7 +22,6 @@ import subprocess
 import sys
 import sysconfig
 import textwrap
-import zipfile
 from pathlib import Path
 
 import pytest
@@ -44,11 +43,8 @@ def host(host) -> Path:  # noqa: ANN001 - conftest's host, where these cases hav
 
 
 @pytest.fixture(scope="module")
-def bicycle(fmus, tmp_path_factory) -> tuple[Path, Path]:
-    folder = tmp_path_factory.mktemp("Bicycle")
-    with zipfile.ZipFile(fmus["Bicycle"]) as z:
-        z.extractall(folder)
-    return fmus["Bicycle"], folder
+def bicycle(extracted_bicycle) -> tuple[Path, Path]:
+    return extracted_bicycle
 
 
 @pytest.fixture(scope="module")
