@@ -20,7 +20,6 @@ import os
 import shutil
 import subprocess
 import sys
-import zipfile
 from pathlib import Path
 
 import fmpy
@@ -52,11 +51,8 @@ def fmu(fmus) -> Path:
 
 
 @pytest.fixture(scope="module")
-def extracted(fmu, tmp_path_factory) -> Path:
-    folder = tmp_path_factory.mktemp("me")
-    with zipfile.ZipFile(fmu) as z:
-        z.extractall(folder)
-    return folder
+def extracted(extracted_bicycle) -> Path:
+    return extracted_bicycle[1]
 
 
 def probe(fmu: Path, scenario: str, **env: str) -> dict:

@@ -62,11 +62,13 @@ static long parse_starts(const char *text, fmi2ValueReference *vr, double *value
     return n;
 }
 
-/* The binary of the FMU extracted in `dir` (NULL: said on stderr), and its resources' URI */
-static void *open_fmu(const char *dir, const char *id, char *uri, size_t size)
+/* The binary of the FMU extracted in `dir` (NULL: said on stderr), its path (of PATH_SIZE bytes) and its
+   resources' URI (of `size` bytes) */
+#define PATH_SIZE 4096
+static void *open_fmu(const char *dir, const char *id, char *path, char *uri, size_t size)
 {
-    char path[4096], resources[4200];
-    snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", dir, id);
+    char resources[PATH_SIZE + 16];
+    snprintf(path, PATH_SIZE, "%s/binaries/linux64/%s.so", dir, id);
     snprintf(resources, sizeof resources, "%s/resources", dir);
     file_uri(resources, uri, size);
     void *lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);

@@ -211,8 +211,8 @@ int main(int argc, char **argv)
         if (given < 0) return 2;
         n_start = (size_t)given;
     }
-    char uri[13000];
-    void *lib = open_fmu(dir, id, uri, sizeof uri);
+    char path[PATH_SIZE], uri[13000];
+    void *lib = open_fmu(dir, id, path, uri, sizeof uri);
     if (!lib) return 3;
     LOAD(fmi2Instantiate) LOAD(fmi2FreeInstance) LOAD(fmi2SetupExperiment) LOAD(fmi2EnterInitializationMode)
     LOAD(fmi2ExitInitializationMode) LOAD(fmi2Terminate) LOAD(fmi2GetReal) LOAD(fmi2GetBoolean) LOAD(fmi2SetReal)

@@ -3,12 +3,17 @@
  *
  * In a Python host the running interpreter is used, whatever its version from 3.9 to 3.13.
  * Elsewhere the front loads the libpython of the Python it found into the global symbol scope,
- * starts it once per process with that Python's own executable as the program name (so that it
- * finds its own standard library and, for a virtual environment, its site-packages), without
- * signal handlers (the host's signals stay the host's), and keeps it until the process ends
- * (extension modules such as numpy cannot be initialized twice in one process).  Either way the
- * C API is bound by name (python_api.h) and the bridge's Python half (bridge.py, compiled into
- * this binary as FRONT_BRIDGE_SOURCE) is run once, under a private name.
+ * starts it once per process with that Python's own executable as the program name and its
+ * base prefix as the home (so that it finds its own standard library and, for a virtual
+ * environment, its site-packages), without reading the environment's PYTHON* variables (one
+ * naming another Python's home or modules would stop it), without signal handlers (the host's
+ * signals stay the host's), and keeps it until the process ends (extension modules such as numpy
+ * cannot be initialized twice in one process).  Either way the C API is bound by name
+ * (python_api.h) and the bridge's Python half (bridge.py, compiled into this binary as
+ * FRONT_BRIDGE_SOURCE) is run once per process, under a private name, and kept in the interpreter
+ * (sys._bicycle_fmu_bridges): the host may unload this library and load it again, and nothing
+ * of it is run or kept twice.  A front that found no Python stays loaded, with its verdict, so
+ * that the host's next try does not search again.
  */
 #include "front.h"
 
@@ -83,12 +88,25 @@ static int start_found(const python_choice *choice)
                  api.Py_GetVersion(), choice->exe, choice->version);
         return 0;
     }
-    wchar_t *program = api.Py_DecodeLocale(choice->exe, NULL);
-    if (!program) {
-        snprintf(python_problem, sizeof python_problem, "cannot decode the path %s", choice->exe);
+    /* PyConfig is not in the stable ABI: the legacy flag, which Py_InitializeEx still reads in 3.9 to
+       3.13, keeps the environment's PYTHONHOME, PYTHONPATH, PYTHONSTARTUP, ... out (python -E) */
+    int *ignore_environment = NULL;
+    *(void **)&ignore_environment = dlsym(handle, "Py_IgnoreEnvironmentFlag");
+    if (!ignore_environment) {
+        snprintf(python_problem, sizeof python_problem, "%s is not a CPython 3.%d to 3.%d: it has no "
+                 "Py_IgnoreEnvironmentFlag", choice->lib, FRONT_PYTHON_MIN_MINOR, FRONT_PYTHON_MAX_MINOR);
         return 0;
     }
-    api.Py_SetProgramName(program); /* kept: Python refers to it as long as it runs */
+    *ignore_environment = 1;
+    wchar_t *program = api.Py_DecodeLocale(choice->exe, NULL);
+    wchar_t *home = choice->home[0] ? api.Py_DecodeLocale(choice->home, NULL) : NULL;
+    if (!program || (choice->home[0] && !home)) {
+        snprintf(python_problem, sizeof python_problem, "cannot decode the path %s", program ? choice->home :
+                 choice->exe);
+        return 0;
+    }
+    api.Py_SetProgramName(program); /* both kept: Python refers to them as long as it runs */
+    if (home) api.Py_SetPythonHome(home);
     api.Py_InitializeEx(0);         /* no signal handlers */
     if (!api.Py_IsInitialized()) {
         snprintf(python_problem, sizeof python_problem, "starting Python %s (%s) failed", choice->version,
@@ -101,9 +119,37 @@ static int start_found(const python_choice *choice)
     return 1;
 }
 
-/* Run bridge.py once: its namespace is python_bridge (needs the GIL). */
+/* sys._bicycle_fmu_bridges (made where missing): the bridges' namespaces, by model and text (new reference). */
+static PyObject *bridges(void)
+{
+    PyObject *sys = api.PyImport_ImportModule("sys");
+    PyObject *registry = sys ? api.PyObject_GetAttrString(sys, "_bicycle_fmu_bridges") : NULL;
+    if (sys && !registry) {
+        api.PyErr_Clear();
+        registry = api.PyDict_New();
+        if (registry && api.PyObject_SetAttrString(sys, "_bicycle_fmu_bridges", registry) != 0) {
+            api.Py_DecRef(registry);
+            registry = NULL;
+        }
+    }
+    if (sys) api.Py_DecRef(sys);
+    if (!registry) api.PyErr_Clear();
+    return registry;
+}
+
+/* Run bridge.py, or take its namespace from an earlier load of this FMU's library: python_bridge (needs the GIL). */
 static int start_bridge(void)
 {
+    static const char key[] = FRONT_MODEL_IDENTIFIER " " FRONT_BRIDGE_DIGEST;
+    PyObject *registry = bridges();
+    PyObject *known = registry ? api.PyDict_GetItemString(registry, key) : NULL; /* borrowed */
+    if (known) {
+        api.Py_IncRef(known);
+        api.Py_DecRef(registry);
+        python_bridge = known;
+        python_none = api.PyDict_GetItemString(known, "NONE");
+        return python_none != NULL;
+    }
     PyObject *code = api.Py_CompileString(FRONT_BRIDGE_SOURCE, "<" FRONT_MODEL_IDENTIFIER " front: bridge.py>",
                                           PY_FILE_INPUT);
     PyObject *globals = code ? api.PyDict_New() : NULL;
@@ -125,16 +171,28 @@ static int start_bridge(void)
         snprintf(python_problem, sizeof python_problem, "the front's bridge does not run in Python %.8s: %s",
                  api.Py_GetVersion(), bytes ? api.PyBytes_AsString(bytes) : "(no message)");
         api.PyErr_Clear();
-        PyObject *objects[] = {bytes, text, type, value, trace, globals};
+        PyObject *objects[] = {bytes, text, type, value, trace, globals, registry};
         for (size_t i = 0; i < sizeof objects / sizeof objects[0]; i++) {
             if (objects[i]) api.Py_DecRef(objects[i]);
         }
         return 0;
     }
     api.Py_DecRef(result);
+    if (registry) {
+        if (api.PyDict_SetItemString(registry, key, globals) != 0) api.PyErr_Clear();
+        api.Py_DecRef(registry);
+    }
     python_bridge = globals; /* kept until the process ends */
     python_none = api.PyDict_GetItemString(globals, "NONE");
     return python_none != NULL;
+}
+
+/* Keep this library loaded whatever the host unloads (the verdict that no Python can run is kept). */
+static void stay_loaded(void)
+{
+    Dl_info self;
+    if (dladdr((void *)&python_lock, &self) && self.dli_fname)
+        dlopen(self.dli_fname, RTLD_NOW | RTLD_NOLOAD | RTLD_NODELETE);
 }
 
 int ensure_python(void)
@@ -164,6 +222,7 @@ int ensure_python(void)
         }
     }
     if (!python_ready && !python_problem[0]) snprintf(python_problem, sizeof python_problem, "Python could not be started");
+    if (!python_ready) stay_loaded();
     int ready = python_ready;
     pthread_mutex_unlock(&python_lock);
     return ready;

@@ -36,6 +36,7 @@ from ..slave import (
 
 __all__ = ["Rider"]
 
+# the packages' names while the builder writes the model description (inside the FMU: the build's own)
 PHYSICS = "rider_fmu__bicycle"
 CONTROL = "rider_fmu__rider"
 
@@ -177,7 +178,7 @@ class Rider(FmiSlave):
             return self.control.native.NativeRider(settings, canonical, params.g, self._measurements(start))
         import importlib
 
-        linear = importlib.import_module(f"{PHYSICS}.linear")
+        linear = importlib.import_module(f"{phys.__name__}.linear")
         return ctrl.Rider(settings, linear.canonical_matrices(params), params.g, self._measurements(start))
 
     def _commands(self, rider: Any, t: float, values: dict[str, float]) -> dict[str, float]:
