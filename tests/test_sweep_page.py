@@ -89,7 +89,7 @@ def test_the_map_and_every_case(swept):
         assert row["command"] in listed["text"]
         assert row["status"] in listed["text"]
         page_link, series_link = listed["links"]
-        assert page_link == f"four/case-{case}.html" and (folder / page_link).is_file()
+        assert page_link == f"./four/case-{case}.html" and (folder / page_link).is_file()
         assert case in set(pq.read_table(folder / series_link, columns=["case"]).column("case").to_pylist())
     start = page.index("Plotly.newPlot(")
     decoder = json.JSONDecoder()

@@ -30,7 +30,6 @@ says how many frames there are, and what is not drawn (a coordinate the run did 
 from __future__ import annotations
 
 import base64
-import html
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -44,6 +43,8 @@ from fmpy import read_model_description
 from cosim.engine.result import RunResult
 from cosim.results.files import write_text_whole
 from cosim.system.parameters import bicycle_parameter_names
+
+from .page_text import html_text, link
 
 # plotly and the model's kinematics (bicycle.kinematics) are imported where a page is drawn (start-up
 # time: a run without --html needs neither)
@@ -568,16 +569,16 @@ def _header_html(result: RunResult, header: PageHeader, notes: list[str]) -> str
     status = _status(result)
     css = ("status-fell" if result.fell else "status-completed" if result.status == "completed"
            else "status-other")
-    rows = [("status", f'<span class="{css}">{html.escape(status)}</span>'),
-            ("parameter set", html.escape(header.parameter_set or "the system's")),
-            ("overrides", "<br>".join(html.escape(o) for o in header.overrides) or "none"),
-            ("run", html.escape(", ".join([f"{result.algorithm}", f"step {result.step:g} s",
-                                           *header.options]))),
+    rows = [("status", f'<span class="{css}">{html_text(status)}</span>'),
+            ("parameter set", html_text(header.parameter_set or "the system's")),
+            ("overrides", "<br>".join(html_text(o) for o in header.overrides) or "none"),
+            ("run", html_text(", ".join([f"{result.algorithm}", f"step {result.step:g} s",
+                                         *header.options]))),
             ("wall time", f"{result.wall_time:.2f} s")]
-    title = html.escape(header.scenario) + (f": {html.escape(header.description)}" if header.description
-                                            else "")
+    title = html_text(header.scenario) + (f": {html_text(header.description)}" if header.description
+                                          else "")
     table = "".join(f"<tr><th>{k}</th><td>{v}</td></tr>" for k, v in rows)
-    items = "".join(f"<li>{html.escape(n)}</li>" for n in notes)
+    items = "".join(f"<li>{html_text(n)}</li>" for n in notes)
     return f'<h1>{title}</h1>\n<table class="run">{table}</table>\n<ul class="notes">{items}</ul>'
 
 
@@ -597,8 +598,8 @@ def page_html(result: RunResult, params: Any, header: PageHeader, *, max_frames:
                       div_id=DIV_ID, post_script=BUTTONS, default_height=f"{fig['layout']['height']}px",
                       config={"displaylogo": False, "responsive": True})
     if isinstance(plotlyjs, str) and plotlyjs != "plotly.min.js":
-        div = div.replace('src="plotly.min.js"', f'src="{html.escape(plotlyjs)}"')
-    title = html.escape(f"{header.scenario}: {_status(result)}")
+        div = div.replace('src="plotly.min.js"', f'src="{link(plotlyjs)}"')
+    title = html_text(f"{header.scenario}: {_status(result)}")
     return (f'<!DOCTYPE html>\n<html lang="en">\n<head>\n<meta charset="utf-8">\n<title>{title}</title>\n'
             f"<style>{_CSS}</style>\n</head>\n<body>\n{_header_html(result, header, notes)}\n{div}\n"
             "</body>\n</html>\n")

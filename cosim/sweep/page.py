@@ -13,13 +13,13 @@ time histories; the case pages share one ``plotly.min.js`` in that folder).
 
 from __future__ import annotations
 
-import html
 import math
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from cosim.pictures.page_text import html_text, link, plotly_text
 from cosim.results.files import write_text_whole
 
 from .file import Sweep
@@ -51,8 +51,9 @@ table.cases tr:target{background:#fff3b0}
 
 
 def _hover(sweep: Sweep) -> str:
-    parts = [f"{axis} %{{customdata[{i + 1}]}}" for i, axis in enumerate(sweep.axes)]
-    return "case %{customdata[0]}<br>" + "<br>".join(parts) + f"<br>{sweep.metric} %{{z}}<extra></extra>"
+    parts = [f"{plotly_text(axis)} %{{customdata[{i + 1}]}}" for i, axis in enumerate(sweep.axes)]
+    return ("case %{customdata[0]}<br>" + "<br>".join(parts) + f"<br>{plotly_text(sweep.metric)} %{{z}}"
+            "<extra></extra>")
 
 
 def _map(sweep: Sweep, rows: list[dict[str, Any]]) -> dict[str, Any] | None:
@@ -66,19 +67,19 @@ def _map(sweep: Sweep, rows: list[dict[str, Any]]) -> dict[str, Any] | None:
     data: list[dict[str, Any]] = []
     shapes: list[dict[str, Any]] = []
     layout: dict[str, Any] = {"height": 520, "margin": {"l": 70, "r": 20, "t": 40, "b": 60},
-                              "title": {"text": html.escape(sweep.description or sweep.name)},
-                              "xaxis": {"title": {"text": axes[0]}}, "hovermode": "closest",
+                              "title": {"text": plotly_text(sweep.description or sweep.name)},
+                              "xaxis": {"title": {"text": plotly_text(axes[0])}}, "hovermode": "closest",
                               "paper_bgcolor": "white", "plot_bgcolor": "white"}
     if len(axes) == 1:
         x = numbers(rows, axes[0])
         data.append({"type": "scatter", "mode": "lines+markers", "name": metric, "x": x.tolist(),
                      "y": values.tolist(), "customdata": cases,
-                     "hovertemplate": f"case %{{customdata}}<br>{axes[0]} %{{x}}<br>{metric} %{{y}}"
-                                      "<extra></extra>"})
-        layout["yaxis"] = {"title": {"text": metric}}
+                     "hovertemplate": f"case %{{customdata}}<br>{plotly_text(axes[0])} %{{x}}<br>"
+                                      f"{plotly_text(metric)} %{{y}}<extra></extra>"})
+        layout["yaxis"] = {"title": {"text": plotly_text(metric)}}
     else:
         x, y = numbers(rows, axes[0]), numbers(rows, axes[1])
-        layout["yaxis"] = {"title": {"text": axes[1]}}
+        layout["yaxis"] = {"title": {"text": plotly_text(axes[1])}}
         label = "fell (1) or stayed up (0)" if metric == "fell" else metric
         colours = "RdYlGn_r" if metric == "fell" else "Viridis"
         if all(v is not None for v in sweep.axes.values()):
@@ -91,13 +92,14 @@ def _map(sweep: Sweep, rows: list[dict[str, Any]]) -> dict[str, Any] | None:
                 which[i][j] = [case, float(xi), float(yi)]
             data.append({"type": "heatmap", "x": xs.tolist(), "y": ys.tolist(),
                          "z": [[None if math.isnan(v) else v for v in line] for line in grid],
-                         "customdata": which, "colorscale": colours, "colorbar": {"title": {"text": label}},
+                         "customdata": which, "colorscale": colours,
+                         "colorbar": {"title": {"text": plotly_text(label)}},
                          "hovertemplate": _hover(sweep)})
         else:
             data.append({"type": "scatter", "mode": "markers", "x": x.tolist(), "y": y.tolist(),
                          "customdata": [[c, float(a), float(b)] for c, a, b in zip(cases, x, y)],
                          "marker": {"color": values.tolist(), "colorscale": colours, "size": 9,
-                                    "colorbar": {"title": {"text": label}}},
+                                    "colorbar": {"title": {"text": plotly_text(label)}}},
                          "hovertemplate": _hover(sweep).replace("%{z}", "%{marker.color}")})
     if sweep.lines:
         vertical = axes[0].endswith("speed_start")
@@ -119,13 +121,13 @@ def _cell(value: Any, unit: str = "") -> str:
         return "yes" if value else "no"
     if isinstance(value, float):
         return f"{value:.4g}" + (f" {unit}" if unit else "")
-    return html.escape(str(value))
+    return html_text(value)
 
 
 def _list(sweep: Sweep, rows: list[dict[str, Any]], pages: dict[int, str], series: dict[int, str]) -> str:
     """The cases as an HTML table (at most MAX_LISTED rows), each row anchored ``case-<n>``."""
     names = [*sweep.axes, *sweep.ties]
-    head = "".join(f"<th>{html.escape(n)}</th>" for n in ["case", *names, "status"])
+    head = "".join(f"<th>{html_text(n)}</th>" for n in ["case", *names, "status"])
     head += "".join(f"<th>{n}{f' [{u}]' if u else ''}</th>" for n, u in _METRICS) + "<th>command</th>"
     if pages or series:
         head += "<th>series</th>"
@@ -135,13 +137,13 @@ def _list(sweep: Sweep, rows: list[dict[str, Any]], pages: dict[int, str], serie
         cells = [str(case), *(_cell(row.get(n)) for n in names), _cell(row.get("status"))]
         cells += [_cell(row.get(n)) for n, _ in _METRICS]
         tds = "".join(f"<td>{c}</td>" for c in cells)
-        tds += f'<td class="command">{html.escape(str(row.get("command", "")))}</td>'
+        tds += f'<td class="command">{html_text(row.get("command", ""))}</td>'
         if pages or series:
             links = []
             if case in pages:
-                links.append(f'<a href="{html.escape(pages[case])}">page</a>')
+                links.append(f'<a href="{link(pages[case])}">page</a>')
             if case in series:
-                links.append(f'<a href="{html.escape(series[case])}">parquet</a>')
+                links.append(f'<a href="{link(series[case])}">parquet</a>')
             tds += f"<td>{' '.join(links)}</td>"
         css = ' class="fell"' if row.get("fell") else ""
         body.append(f'<tr id="case-{case}"{css}>{tds}</tr>')
@@ -179,16 +181,16 @@ def write_page(sweep: Sweep, rows: list[dict[str, Any]], path: Path, summary: di
                            default_height="520px")
         script = "<p>Hover a case for its values; click it for its row below.</p>"
     statuses = ", ".join(f"{n} {s}" for s, n in sorted(summary.get("statuses", {}).items()))
-    facts = [("scenario", html.escape(str(sweep.scenario_ref))),
+    facts = [("scenario", html_text(sweep.scenario_ref)),
              ("cases", f"{summary.get('finished', len(rows))} of {summary.get('cases', len(rows))} finished "
-                       f"({html.escape(statuses or 'none')}); {summary.get('fell', 0)} fell"),
-             ("status", html.escape(str(summary.get("status", "")))),
+                       f"({html_text(statuses or 'none')}); {summary.get('fell', 0)} fell"),
+             ("status", html_text(summary.get("status", ""))),
              ("wall time", f"{float(summary.get('wall_time') or 0.0):.1f} s on "
-                           f"{html.escape(str(summary.get('scheduler', '')))}")]
+                           f"{html_text(summary.get('scheduler', ''))}")]
     table = "".join(f"<tr><th>{k}</th><td>{v}</td></tr>" for k, v in facts)
-    title = html.escape(sweep.name) + (f": {html.escape(sweep.description)}" if sweep.description else "")
+    title = html_text(sweep.name) + (f": {html_text(sweep.description)}" if sweep.description else "")
     text = (f'<!DOCTYPE html>\n<html lang="en">\n<head>\n<meta charset="utf-8">\n<title>'
-            f"{html.escape(sweep.name)}</title>\n<style>{_CSS}</style>\n</head>\n<body>\n<h1>{title}</h1>\n"
+            f"{html_text(sweep.name)}</title>\n<style>{_CSS}</style>\n</head>\n<body>\n<h1>{title}</h1>\n"
             f'<table class="run">{table}</table>\n{script}\n{plot}\n<h2>Cases</h2>\n'
             f"{_list(sweep, rows, pages or {}, series or {})}\n</body>\n</html>\n")
     return write_text_whole(Path(path), text)

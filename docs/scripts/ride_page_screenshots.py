@@ -70,10 +70,13 @@ class Visit:
 
 
 @contextlib.contextmanager
-def open_page(path: Path, width: int = 1500, height: int = 1250, div: str = "ride") -> Iterator[Visit]:
+def open_page(path: Path, width: int = 1500, height: int = 1250, div: str = "ride",
+              calls: list[str] | None = None) -> Iterator[Visit]:
     """Open the page ``path`` in headless Chromium, offline, with a fresh profile; wait for its figure.
 
-    ``div``: the figure's element (``ride`` on a run's page, ``sweep`` on a sweep's).
+    ``div``: the figure's element (``ride`` on a run's page, ``sweep`` on a sweep's).  ``calls``: where
+    every call of ``__hit(x)`` by a script of any page of the visit, and every dialog it opens
+    (``alert``, ...), is recorded (a test's payloads call it, so that a script run is seen).
     """
     from playwright.sync_api import sync_playwright
 
@@ -82,8 +85,12 @@ def open_page(path: Path, width: int = 1500, height: int = 1250, div: str = "rid
             profile, executable_path=chromium(), args=FLAGS, headless=True, offline=True,
             viewport={"width": width, "height": height})
         try:
+            if calls is not None:
+                context.expose_binding("__hit", lambda _source, *args: calls.append(" ".join(map(str, args))))
             page = context.new_page()
             visit = Visit(page)
+            if calls is not None:
+                page.on("dialog", lambda dialog: (calls.append(f"dialog: {dialog.message}"), dialog.dismiss()))
             page.on("request", lambda request: visit.requests.append(request.url))
             page.on("console", lambda message: visit.errors.append(f"console: {message.text}")
                     if message.type == "error" else None)
