@@ -241,6 +241,9 @@ def _sweep(args: dict[str, Any]) -> int:
         print(f"sweep interrupted by {interrupts.received.name}: {len(rows)} cases finished, "
               f"in {files.table}", file=sys.stderr)
         return _SIGNAL_EXIT[interrupts.received]
+    if files.removed and not quiet:
+        _note(f"{files.table.stem}: removed {', '.join(files.removed)}: an earlier run's (this run did not "
+              "write them)")
     _say(f"{len(rows)} cases: {fell} fell, {failed} failed (see their status and message)")
     _say(f"results: {files.table}  {files.parquet}  {files.summary}")
     if files.series:

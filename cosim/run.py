@@ -142,8 +142,7 @@ def run_scenario(scenario: str, *, stop_time: float | None = None, step: float |
     formats = parse_formats(format)
     folder = results.check_folder(out)
     sc = load_scenario(scenario)
-    results.check_names(folder, sc.name, [".csv", ".json", "_time.png", "_path.png", ".gif", ".html",
-                                          ".parquet", ".mat"])
+    results.check_names(folder, sc.name, list(RESULT_SUFFIXES))
     files_given = parse_parameters(parameters)
     overrides = parse_set(set)
     table = None
@@ -163,36 +162,87 @@ def run_scenario(scenario: str, *, stop_time: float | None = None, step: float |
                            overrides=overrides, without=tuple(without or ()), parameter_files=files_given,
                            input_table=table)
             chosen = _chosen_outputs(plan, outputs)
-            page = _page_setup(sc, plan, files_given, overrides, without) if html else None
             ran = caption(sc, plan, system.parameters, files_given, overrides)
+            page = _page_setup(sc, plan, files_given, overrides, without, ran.description) if html else None
             held.enter_context(results.hold(folder))
+            results.remove_partials(folder)  # a killed run's (their writers are gone: the folder is ours)
+            _one_set(folder, sc.name, _planned(sc.name, formats, plot=plot, html=html, animate=animate),
+                     notes, "does not write")
             stream = (results.CsvStream(folder / f"{sc.name}.csv", columns=chosen) if "csv" in formats
                       else None)
             call_log = _fmi_log() if fmi_logging else None
+            result = None
             try:
                 result = simulate(plan, progress=progress, stop=stop, sink=stream, work_dir=work,
                                   fmi_log=call_log)
+                if stream is not None:
+                    stream.close()  # the last rows written (a failure raises here)
             except CosimError as err:
+                if stream is not None:
+                    with contextlib.suppress(CosimError):
+                        stream.close()
+                if err.result is None and result is not None:  # the CSV's last rows failed
+                    result.status, result.message = "error", str(err)
+                    err.result = result
                 partial = err.result
                 if partial is not None:
                     _tell_warnings(partial, notes)
+                kept = [stream.path] if stream is not None and stream.path.exists() else []
                 if partial is not None and partial.n_rows:
-                    _summary_after(err, partial, summary_path, sc.description, ran)
-                    _other_formats(err, partial, folder, formats, chosen)
+                    kept += _other_formats(err, partial, folder, formats, chosen)
+                    if _summary_after(err, partial, summary_path, ran, kept):
+                        kept.append(summary_path)
+                removed = results.remove_files(folder, [n for n in _names(sc.name)
+                                                        if folder / n not in kept])
+                if removed:
+                    err.also(f"{', '.join(removed)}: an earlier run's, removed (this run did not write them)")
                 raise
-            finally:
-                if stream is not None:
-                    stream.close()
         _tell_warnings(result, notes)
-        summary = results.write_summary(result, summary_path, sc.description, ran=ran.as_dict())
         written = [stream.path] if stream is not None else []
         written += _other_formats(None, result, folder, formats, chosen)
+        entries = [stream.entry()] if stream is not None else []
+        entries += [results.file_entry(path) for path in written[len(entries):]]
+        summary = results.write_summary(result, summary_path, ran.description, ran=ran.as_dict(),
+                                        files=entries)
         looks = {"title": ran, "roles": roles(result.columns, plan.connections),
                  "units": units_of(plan.models)}
         pictures = _pictures(result, folder, sc, plot=plot, animate=animate, page=page, stop=stop,
                              painter=painter, looks=looks, notes=notes)
+        drawn = [path for path in pictures.values() if path is not None]
+        if drawn:  # the summary again, with the pictures
+            summary = results.write_summary(result, summary_path, ran.description, ran=ran.as_dict(),
+                                            files=entries + [results.file_entry(path) for path in drawn])
+        _one_set(folder, sc.name, [p.name for p in (*written, summary, *drawn)], notes, "did not write")
     return result, Outputs(csv=stream.path if stream is not None else None, summary=summary,
                            files=tuple(written), **pictures)
+
+
+# the files a run writes, each named after its scenario (the first five: written by every run that asks)
+RESULT_SUFFIXES = (".csv", ".json", "_time.png", "_path.png", ".gif", ".html", ".parquet", ".mat")
+
+
+def _names(name: str) -> list[str]:
+    """Every file a run of the scenario ``name`` may write."""
+    return [name + suffix for suffix in RESULT_SUFFIXES]
+
+
+def _planned(name: str, formats: Sequence[str], *, plot: bool, html: bool, animate: bool) -> list[str]:
+    """The files this run means to write (the JSON always)."""
+    wanted = {".json"} | {f".{f}" for f in formats}
+    wanted |= {"_time.png", "_path.png"} if plot else set()
+    wanted |= ({".html"} if html else set()) | ({".gif"} if animate else set())
+    return [name + suffix for suffix in RESULT_SUFFIXES if suffix in wanted]
+
+
+def _one_set(folder: Path, name: str, kept: Sequence[str], notes: Callable[[str], None] | None,
+             tense: str) -> None:
+    """One run's files are one set: the files of an earlier run named after ``name`` not in ``kept``, removed.
+
+    Said in one line to ``notes`` (``tense``: "does not write" before the run, "did not write" after it).
+    """
+    removed = results.remove_files(folder, [n for n in _names(name) if n not in kept])
+    if removed and notes is not None:
+        notes(f"{name}: removed {', '.join(removed)} from {folder}: an earlier run's (this run {tense} them)")
 
 
 def _chosen_outputs(plan: Any, outputs: Sequence[str] | None) -> list[str] | None:
@@ -258,16 +308,20 @@ def _tell_warnings(result: RunResult, notes: Callable[[str], None] | None) -> No
         notes(f"warning: {', '.join(components)}: {text}")
 
 
-def _summary_after(err: CosimError, partial: RunResult, path: Path, description: str,
-                   ran: Caption | None = None) -> None:
-    """The summary of a failed run's results so far, and what became of it added to ``err``'s line."""
+def _summary_after(err: CosimError, partial: RunResult, path: Path, ran: Caption, kept: list[Path]) -> bool:
+    """The summary of a failed run's results so far (listing ``kept``); what became of it added to ``err``.
+
+    True if it was written.
+    """
     try:
-        results.write_summary(partial, path, description, ran=ran.as_dict() if ran is not None else None)
-    except ResultsError as failed:
+        results.write_summary(partial, path, ran.description, ran=ran.as_dict(),
+                              files=[results.file_entry(p) for p in kept])
+    except (ResultsError, OSError) as failed:
         err.also(str(failed))
-    else:
-        if isinstance(err, ResultsError):
-            err.also(f"the summary of the rows written is in {path}")
+        return False
+    if isinstance(err, ResultsError):
+        err.also(f"the summary of the rows written is in {path}")
+    return True
 
 
 def _pictures(result: RunResult, folder: Path, sc: Any, *, plot: bool, animate: bool,
@@ -312,8 +366,11 @@ def _pictures(result: RunResult, folder: Path, sc: Any, *, plot: bool, animate: 
 
 
 def _page_setup(sc: Any, plan: Any, files_given: list[tuple[str, dict[str, dict[str, Any]]]],
-                overrides: dict[str, dict[str, Any]], without: Sequence[str] | None) -> tuple[Any, Any]:
+                overrides: dict[str, dict[str, Any]], without: Sequence[str] | None,
+                description: str) -> tuple[Any, Any]:
     """The run page's bicycle (its parameters as the run sets them; None without a bicycle) and header.
+
+    ``description``: the scenario's, with the values the run used (:func:`cosim.pictures.caption.caption`).
 
     Read while the run's FMUs are extracted (the FMU's own start values are the parameters no binding
     or override sets).
@@ -336,7 +393,7 @@ def _page_setup(sc: Any, plan: Any, files_given: list[tuple[str, dict[str, dict[
                for component, table in overrides.items() for name, value in table.items()]
     options = [f"from t = {plan.start_time:g} to {plan.stop_time:g} s"]
     options += [f"without {name}" for name in sorted(set(sc.without) | set(without or ()))]
-    header = ride_page.PageHeader(scenario=sc.name, description=sc.description, parameter_set=label,
+    header = ride_page.PageHeader(scenario=sc.name, description=description, parameter_set=label,
                                   overrides=listed, options=options)
     return params, header
 

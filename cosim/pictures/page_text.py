@@ -1,4 +1,4 @@
-"""Every text that reaches a page, escaped once for the place it goes.
+r"""Every text that reaches a page, escaped once for the place it goes.
 
 A run's page (:mod:`cosim.pictures.ride_page`) and a sweep's (:mod:`cosim.sweep.page`) show texts of the
 user's: scenario and sweep names (file names), descriptions, the values set, parameter files, the FMUs'
@@ -14,7 +14,7 @@ messages.  Each goes into the page through one of these, by where it goes:
   and nothing else is (``html_text``'s ``&quot;`` would be shown as written), and ``%{`` as
   ``%&#123;`` (kept out of its hover templates);
 * JSON inside ``<script>``: the figure goes into the page through ``plotly.io.to_html``, whose JSON
-  writes ``<``, ``>`` and ``/`` as ``\\u`` escapes (no ``</script>`` can end the script early) and
+  writes ``<``, ``>`` and ``/`` as ``\u`` escapes (no ``</script>`` can end the script early) and
   every character beyond ASCII escaped (U+2028 and U+2029 included): ``tests/test_page_text.py``
   checks it with the rest, on a list of payloads in headless Chromium.
 """

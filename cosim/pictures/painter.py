@@ -1,8 +1,9 @@
 """The process that draws a run's two pictures while the run steps (:class:`Painter`).
 
-``python -m cosim.pictures.painter FD`` is that process: it imports matplotlib (and
-nothing of the master) at once, draws a figure to load the fonts, then
-draws what the run sends over the socket ``FD`` (:func:`_paint`).
+``python -m cosim.pictures.painter FD PID`` is that process: it imports matplotlib
+(and nothing of the master) at once, draws a figure to load the fonts, then
+draws what the run sends over the socket ``FD`` (:func:`_paint`); it ends
+with the run ``PID`` (a killed run's painter writes nothing after it).
 This module imports only the standard library (and :mod:`cosim.errors`), so
 that the command line can start the painter before it imports anything else.
 """
@@ -46,7 +47,7 @@ class Painter:
         ours, theirs = socket.socketpair()
         try:  # a session of its own: the run ends it (a Ctrl-C of the terminal reaches the run only)
             self._process: Any = subprocess.Popen(  # noqa: S603 - this interpreter, this package
-                [sys.executable, "-m", "cosim.pictures.painter", str(theirs.fileno())],
+                [sys.executable, "-m", "cosim.pictures.painter", str(theirs.fileno()), str(os.getpid())],
                 pass_fds=[theirs.fileno()],
                 stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                 start_new_session=True)
@@ -124,7 +125,21 @@ class Painter:
         self._conn.close()
 
 
-def _paint(conn: Any) -> None:
+def _end_with(parent: int) -> None:
+    """End this process when its parent ``parent`` (the run, or the painter) ends (``PR_SET_PDEATHSIG``).
+
+    A killed run's painter must not write a picture into the folder after it: the next run's files are
+    the only ones there (the folder's partial files are the next run's to remove).
+    """
+    import ctypes
+
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    if os.getppid() != parent:  # it ended before that: end now
+        os._exit(0)
+
+
+def _paint(conn: Any, run: int) -> None:
     """The painter's process: import matplotlib, then draw what comes (all but the last picture in forks).
 
     Signals are the run's to answer (the run kills this process's group to stop the drawing).  Each
@@ -133,6 +148,8 @@ def _paint(conn: Any) -> None:
     """
     from . import plots
 
+    _end_with(run)
+    painter = os.getpid()
     for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):  # the run's to answer: it kills this group
         signal.signal(sig, signal.SIG_IGN)
     plt = plots.pyplot()
@@ -157,6 +174,7 @@ def _paint(conn: Any) -> None:
 
     for i, (key, path, options) in enumerate(jobs):
         if i < len(jobs) - 1 and (pid := os.fork()) == 0:  # a child draws this one beside the others
+            _end_with(painter)
             one(key, path, options)
             os._exit(0)
         elif i < len(jobs) - 1:
@@ -175,4 +193,4 @@ if __name__ == "__main__":
     without_current_folder()
     from multiprocessing.connection import Connection
 
-    _paint(Connection(int(sys.argv[1])))
+    _paint(Connection(int(sys.argv[1])), int(sys.argv[2]))

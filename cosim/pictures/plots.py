@@ -67,7 +67,7 @@ def describe(fig: Any, dpi: float) -> dict[str, Any]:
 
 def save(fig: Any, path: Path, dpi: float) -> Path:
     """Save a figure as PNG, whole or not at all (``results.files.write_whole``); note it in ``DRAWN``."""
-    write_whole(Path(path), lambda temporary: fig.savefig(temporary, dpi=dpi, format="png"))
+    write_whole(Path(path), lambda file: fig.savefig(file, dpi=dpi, format="png"))
     DRAWN[Path(path).name] = describe(fig, dpi)
     return path
 
@@ -355,8 +355,8 @@ def animate(result: RunResult, path: Path, fps: int = 15, max_frames: int = 240,
             images.append(frame(i).quantize(palette=palette, dither=Image.Dither.NONE))
             if stop is not None and stop():
                 raise Stopped
-        write_whole(Path(path), lambda temporary: images[0].save(
-            temporary, format="GIF", save_all=True, append_images=images[1:], duration=round(1000 / fps),
+        write_whole(Path(path), lambda file: images[0].save(
+            file, format="GIF", save_all=True, append_images=images[1:], duration=round(1000 / fps),
             loop=0, optimize=False))
         DRAWN[Path(path).name] = {**describe(fig, fig.dpi), "title": text, "frames": n}
     finally:

@@ -4,13 +4,17 @@ The CSV follows the FMI cross-check conventions: a header of quoted names,
 ``"time"`` first, then ``"component.variable"`` columns, one row per
 communication point, full double precision.
 
-Nothing half-written is left: a table grows by whole lines only
-(:class:`LineFile`: each line one ``write`` of all its bytes, and a write
-that fails, e.g. on a full disk, is cut back to the last complete line and
-raises :class:`~cosim.errors.ResultsError` naming the file); a whole file
-(the JSON summary, a picture) is written beside its place and renamed into
-it when complete (:func:`write_whole`).  One run at a time writes into a
-results folder (:func:`hold`).
+Every file is written one way: a new file beside its place, never an
+existing one and never through a link (:func:`new_file`), renamed over it.
+A table is renamed into place at once and grows by whole lines only
+(:class:`LineFile`: the lines appended by a process of their own, so that a
+killed run leaves whole lines; a write that fails, e.g. on a full disk, is
+cut back to the last complete line and raises
+:class:`~cosim.errors.ResultsError` naming the file); a whole file (the JSON
+summary, a picture) is renamed into place when complete (:func:`write_whole`).
+A file being written is locked, so that the next run can tell a killed
+run's partial file and remove it (:func:`remove_partials`).  One run at a
+time writes into a results folder (:func:`hold`).
 """
 
 from __future__ import annotations
@@ -18,23 +22,28 @@ from __future__ import annotations
 import contextlib
 import csv
 import fcntl
+import hashlib
 import io
 import json
 import math
 import os
+import re
+import select
+import stat
+import sys
 import tempfile
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, TextIO
+from typing import TYPE_CHECKING, Any, BinaryIO, TextIO
 
 from cosim.errors import CosimError, ResultsError
 
 if TYPE_CHECKING:
     from cosim.engine.result import RunResult
 
-__all__ = ["CsvLines", "CsvStream", "LineFile", "check_folder", "check_names", "csv_text",
-           "file_name_problem", "hold", "summary", "write_csv", "write_summary", "write_text_whole",
-           "write_whole"]
+__all__ = ["CsvLines", "CsvStream", "LineFile", "check_folder", "check_names", "csv_text", "file_entry",
+           "file_name_problem", "hold", "new_file", "remove_files", "remove_partials", "summary", "write_csv",
+           "write_summary", "write_text_whole", "write_whole"]
 
 
 def check_folder(folder: str | Path) -> Path:
@@ -47,6 +56,7 @@ def check_folder(folder: str | Path) -> Path:
             raise CosimError(msg)
         folder.mkdir(parents=True, exist_ok=True)
         with tempfile.NamedTemporaryFile(dir=folder, prefix=".write-check-") as probe:
+            fcntl.flock(probe.fileno(), fcntl.LOCK_EX)  # a probe left by a kill is removed (remove_partials)
             probe.write(b"x")
             probe.flush()
             os.fsync(probe.fileno())
@@ -115,83 +125,251 @@ def check_names(folder: Path, name: str, suffixes: list[str]) -> None:
 
 
 class LineFile:
-    """A file that grows by whole lines only.
+    """A file that grows by whole lines only, a new file in its place (never written through a link).
 
-    Each line is written with one ``write`` of all its bytes (repeated only
-    for what a short write left), straight to the file: no buffer can hold
-    part of a line when the process is killed.  A write that fails (a full
-    disk, a quota) cuts the file back to its last complete line and raises
-    :class:`~cosim.errors.ResultsError`; the file then takes no more lines.
+    The file is made beside ``path`` and renamed over it (:func:`new_file`), so that what was there,
+    a link included, is replaced, never written through.  Its lines are appended by a process of
+    their own (:mod:`cosim.results.line_writer`): a ``write`` into a file is cut at a page boundary
+    when the writer is killed while the kernel holds it there, which no order of writes avoids in the
+    killed process; the line writer, in a session of its own, appends only whole lines, and those
+    the run sent whole before it was killed.  Where that process cannot be started, the lines are
+    written here, each with one ``write``.  A write that fails (a full disk, a quota) cuts the file
+    back to its last complete line and raises :class:`~cosim.errors.ResultsError` (at that line, or
+    at one of the next); the file then takes no more lines.
 
     Parameters
     ----------
     path : Path
         The file.
     append : bool
-        Continue an existing file (its last line must be complete) instead
+        Continue an existing file (its last line must be complete; a link there is refused) instead
         of starting it anew.
     """
 
     def __init__(self, path: Path, *, append: bool = False) -> None:
         self.path = path
-        flags = os.O_WRONLY | os.O_CREAT | os.O_CLOEXEC | (os.O_APPEND if append else os.O_TRUNC)
         try:
-            self._fd: int | None = os.open(path, flags, 0o666)
-            self.size = os.lseek(self._fd, 0, os.SEEK_END)
+            if append:
+                fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_NOFOLLOW | os.O_CLOEXEC)
+            else:
+                fd, temporary = new_file(path)
+                temporary.replace(path)  # the new file in its place: a link there is replaced
+            self.size = os.lseek(fd, 0, os.SEEK_END)
         except OSError as err:
-            raise ResultsError(f"{path}: cannot write ({err.strerror or err})") from None
-        self.lines = 0
+            raise ResultsError(f"{path}: cannot write ({_reason(err)})") from None
+        self._fd: int | None = fd
+        self.lines = 0  # the lines of the file (sent to it, or held by it once it failed)
         self.failure: str | None = None  # why the file takes no more lines
+        self._writer = _LineWriter.start(fd)
 
     def write(self, text: str) -> None:
         """Append one line (``text`` ends with its newline)."""
-        if self._fd is None:
+        if self.failure is not None or self._fd is None:
             raise ResultsError(f"{self.path}: {self.failure or 'closed'}")
-        data = memoryview(text.encode("utf-8"))
-        done = 0
-        try:
-            while done < len(data):
-                written = os.write(self._fd, data[done:])
-                if written <= 0:
-                    raise OSError(28, os.strerror(28))  # noqa: TRY301 - handled as a failed write
-                done += written
-        except OSError as err:
-            self._cut(err.strerror or str(err))
-            raise ResultsError(f"{self.path}: cannot write ({self.failure})") from None
+        data = text.encode("utf-8")
+        if self._writer is not None:
+            if not self._writer.send(data):
+                self._failed(self._writer.outcome())
+            self.lines += 1
+            return
+        done, err = _append(self._fd, data)
+        if err is not None:
+            with contextlib.suppress(OSError):
+                os.ftruncate(self._fd, self.size)
+            self._failed((self.lines, _reason(err)))
         self.size += done
         self.lines += 1
 
-    def _cut(self, reason: str) -> None:
-        """Back to the last complete line; no more lines."""
-        self.failure = reason
-        with contextlib.suppress(OSError):
-            os.ftruncate(self._fd, self.size)
+    def _failed(self, outcome: tuple[int, str | None]) -> None:
+        """The file takes no more lines; raise, saying why (the lines it holds in ``lines``)."""
+        held, reason = outcome
+        self.lines = held
+        self.failure = reason or "the process writing it ended"
         self.close()
+        raise ResultsError(f"{self.path}: cannot write ({self.failure})")
 
     def close(self) -> None:
-        """Close the file (idempotent)."""
+        """Close the file (idempotent); a failure of the last lines raises :class:`ResultsError`."""
+        writer, self._writer = self._writer, None
         if self._fd is not None:
             fd, self._fd = self._fd, None
             with contextlib.suppress(OSError):
                 os.close(fd)
+        if writer is not None:
+            held, reason = writer.finish()
+            if reason is not None and self.failure is None:
+                self._failed((held, reason))
 
 
-def write_whole(path: Path, write: Callable[[Path], Any]) -> Path:
-    """Make ``path`` whole or not at all: ``write(temporary)`` beside it, then rename it into place.
+def _reason(err: OSError) -> str:
+    return err.strerror or str(err)
+
+
+def _append(fd: int, data: bytes) -> tuple[int, OSError | None]:
+    """Write all of ``data`` (repeated for what a short write left); (bytes written, the error or None)."""
+    view = memoryview(data)
+    done = 0
+    while done < len(view):
+        try:
+            written = os.write(fd, view[done:])
+        except OSError as err:
+            return done, err
+        if written <= 0:
+            return done, OSError(28, os.strerror(28))
+        done += written
+    return done, None
+
+
+class _LineWriter:
+    """The process that appends a :class:`LineFile`'s lines (:mod:`cosim.results.line_writer`)."""
+
+    def __init__(self, process: Any, data: int, status: int) -> None:
+        self.process, self.data, self.status = process, data, status
+        self._poll = select.poll()
+        self._poll.register(status, select.POLLIN)
+        self._told: tuple[int, str | None] | None = None
+
+    @classmethod
+    def start(cls, fd: int) -> _LineWriter | None:
+        """The writer of the file open at ``fd`` (appending at its end), or None where none can start."""
+        import subprocess  # noqa: PLC0415 - where a table is written (start-up time)
+
+        if not sys.executable:
+            return None
+        data_r, data_w = os.pipe()
+        status_r, status_w = os.pipe()
+        script = str(Path(__file__).with_name("line_writer.py"))
+        try:
+            process = subprocess.Popen(  # noqa: S603 - this interpreter, the project's own script
+                [sys.executable, "-I", "-S", script, str(data_r), str(status_w), str(fd), str(os.getpid())],
+                pass_fds=(data_r, status_w, fd), stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL, start_new_session=True)
+        except OSError:
+            for end in (data_r, data_w, status_r, status_w):
+                os.close(end)
+            return None
+        os.close(data_r)
+        os.close(status_w)
+        return cls(process, data_w, status_r)
+
+    def send(self, data: bytes) -> bool:
+        """Hand one line over; False if the writer failed (or ended)."""
+        if self._poll.poll(0):
+            return False
+        try:
+            _, err = _append(self.data, data)
+        except BrokenPipeError:
+            return False
+        return err is None
+
+    def outcome(self) -> tuple[int, str | None]:
+        """What the writer told: (the lines the file holds, why it failed or None); waits for it."""
+        if self._told is None:
+            text = b""
+            with contextlib.suppress(OSError):
+                while chunk := os.read(self.status, 4096):
+                    text += chunk
+            words = text.decode("utf-8", "replace").split(" ", 4)
+            if words[:1] == ["done"] and len(words) >= 2:
+                self._told = (int(words[1]), None)
+            elif words[:1] == ["failed"] and len(words) >= 5:
+                self._told = (int(words[1]), words[4].strip())
+            else:
+                self._told = (0, "the process writing it ended")
+        return self._told
+
+    def finish(self) -> tuple[int, str | None]:
+        """The pipe closed, the writer waited for: (lines written, why it failed or None)."""
+        with contextlib.suppress(OSError):
+            os.close(self.data)
+        told = self.outcome()
+        with contextlib.suppress(OSError):
+            os.close(self.status)
+        self.process.wait()
+        return told
+
+
+# the name of a file being written (new_file): ".<stem>.<pid>.partial<suffix>", a suffix of the results'
+_PARTIAL = re.compile(r"\..+\.[0-9]+\.partial\.(csv|json|png|gif|html|parquet|mat|js)")
+_PROBE = re.compile(r"\.write-check-[A-Za-z0-9_]{8}")  # check_folder's probe (tempfile's 8 characters)
+
+
+def new_file(path: Path) -> tuple[int, Path]:
+    """A new, empty file beside ``path`` (``.<stem>.<pid>.partial<suffix>``), locked while it is open.
+
+    Made with ``O_EXCL | O_NOFOLLOW``: never an existing file, never through a link; a leftover of that
+    name (this pid's, so its writer is gone) is removed first.  The lock (``flock``) tells
+    :func:`remove_partials` that its writer is alive.  Returns the open descriptor and the file's path.
+    """
+    temporary = path.with_name(f".{path.stem[:200]}.{os.getpid()}.partial{path.suffix}")
+    flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW | os.O_CLOEXEC
+    try:
+        fd = os.open(temporary, flags, 0o666)
+    except FileExistsError:
+        temporary.unlink()  # a link or a file of an earlier process of this pid: not followed
+        fd = os.open(temporary, flags, 0o666)
+    fcntl.flock(fd, fcntl.LOCK_EX)
+    return fd, temporary
+
+
+def remove_partials(folder: Path) -> list[str]:
+    """Remove the partial files in ``folder`` whose writer is gone; their names.
+
+    A partial file (:func:`new_file`, a probe of :func:`check_folder`) is locked by its writer while
+    it is open, so one that can be locked here has no writer left (a killed run's): removed, if it is
+    a regular file of this user with the name of a results file's partial file.  Any other file is
+    left alone, as is one whose lock is held (a writer still at work).
+    """
+    removed = []
+    try:
+        entries = list(os.scandir(folder))
+    except OSError:
+        return removed
+    for entry in entries:
+        if not (_PARTIAL.fullmatch(entry.name) or _PROBE.fullmatch(entry.name)):
+            continue
+        try:
+            fd = os.open(entry.path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC)
+        except OSError:
+            continue
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            mine, there = os.fstat(fd), os.lstat(entry.path)
+            if (stat.S_ISREG(mine.st_mode) and mine.st_uid == os.geteuid()
+                    and (mine.st_dev, mine.st_ino) == (there.st_dev, there.st_ino)):
+                Path(entry.path).unlink()
+                removed.append(entry.name)
+        except OSError:
+            pass
+        finally:
+            os.close(fd)
+    return removed
+
+
+def write_whole(path: Path, write: Callable[[BinaryIO], Any]) -> Path:
+    """Make ``path`` whole or not at all: ``write(file)`` into a new file beside it, renamed into place.
+
+    ``file`` is the new file (:func:`new_file`: never an existing file or a link), open for writing in
+    binary; the rename replaces what was at ``path`` (a link too: never written through).
 
     Raises
     ------
     ResultsError
         If writing fails (a full disk, ...): ``path`` is then as it was.
     """
-    temporary = path.with_name(f".{path.stem[:200]}.{os.getpid()}.partial{path.suffix}")  # the same suffix
     try:
-        write(temporary)
-        temporary.replace(path)
+        fd, temporary = new_file(path)
+    except OSError as err:
+        raise ResultsError(f"{path}: not written ({_reason(err)})") from None
+    try:
+        with os.fdopen(fd, "wb") as file:
+            write(file)
+            file.flush()
+            temporary.replace(path)  # before the file (and its lock) is closed
     except OSError as err:
         with contextlib.suppress(OSError):
             temporary.unlink()
-        raise ResultsError(f"{path}: not written ({err.strerror or err})") from None
+        raise ResultsError(f"{path}: not written ({_reason(err)})") from None
     except BaseException:
         with contextlib.suppress(OSError):
             temporary.unlink()
@@ -201,7 +379,37 @@ def write_whole(path: Path, write: Callable[[Path], Any]) -> Path:
 
 def write_text_whole(path: Path, text: str) -> Path:
     """:func:`write_whole` of a text (UTF-8); returns ``path``."""
-    return write_whole(path, lambda temporary: temporary.write_text(text, encoding="utf-8"))
+    data = text.encode("utf-8")
+    return write_whole(path, lambda file: file.write(data))
+
+
+def file_entry(path: Path) -> dict[str, Any]:
+    """A file as a summary lists it: its name, size in bytes and SHA-256 (read back from the file)."""
+    digest = hashlib.sha256()
+    size = 0
+    with path.open("rb") as f:
+        while chunk := f.read(1 << 20):
+            digest.update(chunk)
+            size += len(chunk)
+    return {"name": path.name, "size": size, "sha256": digest.hexdigest()}
+
+
+def remove_files(folder: Path, names: Iterable[str]) -> list[str]:
+    """Remove the files ``names`` in ``folder`` that are there (regular files or links); their names.
+
+    The files of an earlier run a run does not write (:func:`cosim.run.run_scenario`: one run's files
+    are one set).  A folder of such a name is left alone.
+    """
+    removed = []
+    for name in names:
+        path = folder / name
+        try:
+            if path.is_symlink() or path.is_file():
+                path.unlink()
+                removed.append(name)
+        except OSError:
+            continue
+    return removed
 
 
 class CsvLines:
@@ -223,11 +431,13 @@ class CsvStream:
     """The CSV written as the run goes: each row goes to the file whole at its communication point.
 
     A killed run leaves a valid file of complete rows up to the last
-    communication point reached.  The file is made when the header is
-    written (a run refused before it leaves no CSV).  A row that cannot be
-    written (a full disk) is cut off and raises
-    :class:`~cosim.errors.ResultsError`, saying what the file holds.
-    ``close`` ends the file.
+    communication point whose row was handed over (:class:`LineFile`).  The
+    file is made when the header is written (a run refused before it leaves
+    no CSV), a new file in its place.  A row that cannot be written (a full
+    disk) is cut off and raises :class:`~cosim.errors.ResultsError`, saying
+    what the file holds (at that row, or at one of the next: the rows go to
+    the file beside the run).  ``close`` ends the file, and raises that error
+    if the last rows failed.
     """
 
     def __init__(self, path: Path, file: TextIO | None = None, columns: list[str] | None = None) -> None:
@@ -239,7 +449,10 @@ class CsvStream:
         self._line = CsvLines()
         self.rows = 0
         self.last_time: float | None = None
+        self._times: list[float] = []  # of the rows handed over, for what a failure says
         self._whole: list[int] = []  # the fields written as whole numbers (Integer, Boolean)
+        self._digest = hashlib.sha256()
+        self._size = 0
 
     def _write(self, line: str, t: float | None = None) -> None:
         if self._text is not None:
@@ -250,11 +463,25 @@ class CsvStream:
         try:
             self._file.write(line)
         except ResultsError:
-            at = f" at t = {t!r} s" if t is not None else ""
-            held = (f"it holds the header and the {self.rows} complete rows to t = {self.last_time!r} s"
-                    if self.rows else "it holds no complete row")
-            msg = f"{self.path}: cannot write the row{at} ({self._file.failure}); {held}"
-            raise ResultsError(msg) from None
+            self._failed(t)
+        data = line.encode("utf-8")
+        self._digest.update(data)
+        self._size += len(data)
+
+    def _failed(self, t: float | None = None) -> None:
+        """Raise what the file holds after a failed write (its lines counted by the LineFile)."""
+        lines = self._file.lines if self._file is not None else 0
+        failure = self._file.failure if self._file is not None else "not opened"
+        held = max(0, lines - 1)  # rows, the header aside
+        if held < len(self._times):
+            t = self._times[held]
+        at = f" at t = {t!r} s" if t is not None else ""
+        self.rows = held
+        self.last_time = self._times[held - 1] if held else None
+        told = (f"it holds the header and the {held} complete rows to t = {self.last_time!r} s" if held
+                else "it holds no complete row")
+        msg = f"{self.path}: cannot write the row{at} ({failure}); {told}"
+        raise ResultsError(msg) from None
 
     def header(self, columns: list[str], types: list[str] | None = None) -> None:
         """The header row: ``"time"``, then the columns; ``types``: each column's FMI type.
@@ -277,6 +504,7 @@ class CsvStream:
         for j in self._whole:
             if math.isfinite(fields[j]):
                 fields[j] = int(fields[j])
+        self._times.append(float(t))
         self._write(self._line(fields), t)
         self.rows += 1
         self.last_time = float(t)
@@ -288,18 +516,23 @@ class CsvStream:
             self.row(t, values)
 
     def close(self) -> Path:
-        """Close the file; returns its path."""
+        """Close the file (idempotent); returns its path.  Raises if its last rows could not be written."""
         if self._file is not None:
-            self._file.close()
+            try:
+                self._file.close()
+            except ResultsError:
+                self._failed()
         return self.path
+
+    def entry(self) -> dict[str, Any]:
+        """The file as the summary lists it (:func:`file_entry`), from what was written (after ``close``)."""
+        return {"name": self.path.name, "size": self._size, "sha256": self._digest.hexdigest()}
 
 
 def write_csv(result: RunResult, path: Path) -> Path:
-    """Write the time histories; returns ``path``."""
+    """Write the time histories, whole or not at all; returns ``path``."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    stream = CsvStream(path)
-    stream.write(result)
-    return stream.close()
+    return write_text_whole(path, csv_text(result))
 
 
 def csv_text(result: RunResult) -> str:
@@ -313,12 +546,14 @@ def _last(result: RunResult, column: str) -> float | None:
     return float(result.series(column)[-1]) if column in result.columns and result.rows else None
 
 
-def summary(result: RunResult, description: str = "", ran: dict[str, Any] | None = None) -> dict[str, Any]:
+def summary(result: RunResult, description: str = "", ran: dict[str, Any] | None = None,
+            files: list[dict[str, Any]] | None = None) -> dict[str, Any]:
     """The run in a few numbers: did it fall, how far did it lean, where did it end.
 
     ``ran``: what the run did, beside the scenario's description
     (:meth:`cosim.pictures.caption.Caption.as_dict`: its start speed, parameter set and the values set),
-    kept as ``ran``.
+    kept as ``ran``.  ``files``: the run's other files (:func:`file_entry`: name, size, SHA-256), kept as
+    ``files``: the summary belongs to them, and to no other file of that name.
     """
     roll = result.series("bicycle.roll") if "bicycle.roll" in result.columns else None
     max_roll = float(abs(roll).max()) if roll is not None and len(roll) else None
@@ -343,6 +578,7 @@ def summary(result: RunResult, description: str = "", ran: dict[str, Any] | None
         "wall_time": result.wall_time,
         "warnings": list(dict.fromkeys(f"{c}: {text}" for c, status, text in result.log
                                        if status != "ok")),  # each once, in order
+        **({"files": files} if files is not None else {}),
     }
     data = {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in data.items()}
     # every column of the time histories: FMI type, unit, display unit, description (cosim.engine.columns)
@@ -351,8 +587,8 @@ def summary(result: RunResult, description: str = "", ran: dict[str, Any] | None
 
 
 def write_summary(result: RunResult, path: Path, description: str = "",
-                  ran: dict[str, Any] | None = None) -> Path:
+                  ran: dict[str, Any] | None = None, files: list[dict[str, Any]] | None = None) -> Path:
     """Write :func:`summary` as JSON, whole or not at all (:func:`write_whole`); returns ``path``."""
-    text = json.dumps(summary(result, description, ran), indent=2) + "\n"
+    text = json.dumps(summary(result, description, ran, files), indent=2) + "\n"
     path.parent.mkdir(parents=True, exist_ok=True)
     return write_text_whole(path, text)

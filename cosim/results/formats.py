@@ -88,7 +88,7 @@ def write_parquet(result: RunResult, path: Path, columns: list[str] | None = Non
                                          "columns": json.dumps([c.as_dict() for c in info]),
                                          "scenario": result.name})
     table = pa.Table.from_arrays(arrays, schema=schema)
-    return write_whole(path, lambda temporary: pq.write_table(table, temporary))
+    return write_whole(path, lambda file: pq.write_table(table, file))
 
 
 def _char_matrix(texts: list[str]) -> np.ndarray:
@@ -126,4 +126,4 @@ def write_mat(result: RunResult, path: Path, columns: list[str] | None = None) -
         "data_1": np.array([[data[0, 0], data[-1, 0]]]),
         "data_2": np.ascontiguousarray(data.T),
     }
-    return write_whole(path, lambda temporary: scipy.io.savemat(temporary, content, format="4"))
+    return write_whole(path, lambda file: scipy.io.savemat(file, content, format="4"))

@@ -155,7 +155,7 @@ def write_table_parquet(sweep: Sweep, rows: list[dict[str, Any]], path: Path, un
     types["wall_time"] = pa.float64()
     schema = _schema(names, types, {**units, **METRIC_UNITS}, {"sweep": sweep.name})
     table = pa.Table.from_pydict(data, schema=schema)
-    return write_whole(path, lambda temporary: pq.write_table(table, temporary))
+    return write_whole(path, lambda file: pq.write_table(table, file))
 
 
 class SeriesParts:
@@ -219,7 +219,7 @@ class SeriesParts:
         table = pa.Table.from_arrays(arrays, schema=schema)
         self.folder.mkdir(parents=True, exist_ok=True)
         path = self.folder / f"series-{min(r['case'] for r in rows)}.parquet"
-        write_whole(path, lambda temporary: pq.write_table(table, temporary))
+        write_whole(path, lambda file: pq.write_table(table, file))
         self.files.append(path)
         return rows
 

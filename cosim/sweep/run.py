@@ -16,7 +16,15 @@ from cosim.engine.plan import Connection, prepare
 from cosim.errors import CosimError, ResultsError, ScenarioError
 from cosim.fmi.fmu import read_model
 from cosim.pictures import ride_page
-from cosim.results.files import check_folder, check_names, hold, write_text_whole
+from cosim.results.files import (
+    check_folder,
+    check_names,
+    file_entry,
+    hold,
+    remove_files,
+    remove_partials,
+    write_text_whole,
+)
 from cosim.system.dist import system_path
 from cosim.system.parameters import parse_set, set_text
 from cosim.system.ssp import read_ssp
@@ -43,6 +51,7 @@ class SweepOutputs:
     series: list[Path]
     page: Path | None = None  # the sweep's page (--html)
     parquet: Path | None = None
+    removed: tuple[str, ...] = ()  # files of an earlier run of the sweep it did not write, removed
 
 
 @dataclass(frozen=True)
@@ -141,9 +150,14 @@ def _results(job: _Job, closing: Closing) -> tuple[list[dict[str, Any]], SweepOu
     n_cases = sw.count()
     table_path, series_folder = folder / f"{sw.name}.csv", folder / sw.name
     stats = SweepStats()
+    if series_folder.is_symlink() or (series_folder.exists() and not series_folder.is_dir()):
+        msg = (f"{series_folder}: not a folder (a link, or a file): a sweep's series and pages go into a "
+               "folder of that name; remove it, or give another --out")
+        raise CosimError(msg)
     case_page = _case_pages(sw, job.ssp, series_folder) if job.html and keep_series else None
     rows: list[dict[str, Any]] = []
     with hold(folder):
+        removed = _earlier_files(job, series_folder)
         earlier = _resumed(sw, table_path, series_folder, keep_series) if job.resume else {}
         parts = report.SeriesParts(series_folder, job.units) if keep_series else None
         written: list[dict[str, Any]] = list(earlier.values())  # the rows in the table
@@ -203,9 +217,43 @@ def _results(job: _Job, closing: Closing) -> tuple[list[dict[str, Any]], SweepOu
                       for part, cases in report.SeriesParts.cases_in(series_folder).items()
                       for case in cases} if keep_series else {}
             page = write_page(sw, rows, folder / f"{sw.name}.html", facts, pages=pages, series=series)
+        unmade = [f"{sw.name}{s}" for s, made in ((".png", picture), (".html", page)) if made is None]
+        removed += tuple(remove_files(folder, unmade))
+        facts["files"] = _files(folder, sw.name, series_folder)  # the summary again: its files with it
+        write_text_whole(summary, json.dumps(facts, indent=2) + "\n")
     return rows, SweepOutputs(table=table.path, summary=summary, picture=picture,
                               series=list(parts.files) if parts is not None else [], page=page,
-                              parquet=parquet)
+                              parquet=parquet, removed=removed)
+
+
+def _earlier_files(job: _Job, series: Path) -> tuple[str, ...]:
+    """Before the cases run: the files of an earlier run of the sweep that this one does not write, removed.
+
+    One run's files are one set; a killed run's partial files go too.  Returns the names removed.
+
+    Without ``--resume`` every series part and case page of an earlier run goes (its parts, cut where
+    its cases finished, would add to this run's); with it, :func:`_resumed` keeps those of its rows.
+    """
+    name = job.sweep.name
+    remove_partials(job.folder)
+    removed = remove_files(job.folder, [] if job.html else [f"{name}.html"])
+    if series.is_dir():
+        remove_partials(series)
+        stale = [] if job.resume else [p.name for p in series.glob("series-*.parquet")]
+        if not (job.html and job.keep_series):
+            stale += [p.name for p in series.glob("case-*.html")] + ["plotly.min.js"]
+        elif not job.resume:
+            stale += [p.name for p in series.glob("case-*.html")]
+        removed += [f"{name}/{n}" for n in remove_files(series, stale)]
+    return tuple(removed)
+
+
+def _files(folder: Path, name: str, series: Path) -> list[dict[str, Any]]:
+    """The sweep's files (:func:`~cosim.results.files.file_entry`), its summary aside."""
+    paths = [folder / f"{name}{s}" for s in (".csv", ".parquet", ".png", ".html")]
+    if series.is_dir():
+        paths += sorted(p for p in series.iterdir() if p.name.startswith(("series-", "case-", "plotly")))
+    return [{**file_entry(p), "name": str(p.relative_to(folder))} for p in paths if p.is_file()]
 
 
 def _sweep_after(err: ResultsError, sw: Sweep, rows: list[dict[str, Any]], table: Path, summary: Path,

@@ -86,11 +86,13 @@ def open_page(path: Path, width: int = 1500, height: int = 1250, div: str = "rid
             viewport={"width": width, "height": height})
         try:
             if calls is not None:
-                context.expose_binding("__hit", lambda _source, *args: calls.append(" ".join(map(str, args))))
+                context.expose_binding("__hit",
+                                       lambda _source, *args: calls.append(" ".join(map(str, args))))
             page = context.new_page()
             visit = Visit(page)
             if calls is not None:
-                page.on("dialog", lambda dialog: (calls.append(f"dialog: {dialog.message}"), dialog.dismiss()))
+                page.on("dialog",
+                        lambda dialog: (calls.append(f"dialog: {dialog.message}"), dialog.dismiss()))
             page.on("request", lambda request: visit.requests.append(request.url))
             page.on("console", lambda message: visit.errors.append(f"console: {message.text}")
                     if message.type == "error" else None)
