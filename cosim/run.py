@@ -208,7 +208,7 @@ def run_scenario(scenario: str, *, stop_time: float | None = None, step: float |
                  "units": units_of(plan.models)}
         pictures = _pictures(result, folder, sc, plot=plot, animate=animate, page=page, stop=stop,
                              painter=painter, looks=looks, notes=notes)
-        drawn = [path for path in pictures.values() if path is not None]
+        drawn = [path for path in pictures.values() if path is not None and path.is_file()]
         if drawn:  # the summary again, with the pictures
             summary = results.write_summary(result, summary_path, ran.description, ran=ran.as_dict(),
                                             files=entries + [results.file_entry(path) for path in drawn])
