@@ -349,8 +349,11 @@ def _run(args: dict[str, Any]) -> int:
 
 
 def _list() -> int:
+    from cosim.pictures.caption import fill_description
+
     for name in list_scenarios():
-        _say(f"{name:16s} {load_scenario(name).description}")
+        sc = load_scenario(name)
+        _say(f"{name:16s} {fill_description(sc.description, sc.parameters, known=())}")
     from cosim.sweep.file import list_sweeps, load_sweep
 
     for name in list_sweeps():

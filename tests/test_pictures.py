@@ -82,20 +82,25 @@ def test_the_titles_and_summary_name_the_speed_the_parameter_set_and_every_overr
     from cosim.engine.scenario import load_scenario
 
     result, files = run_scenario("lane-change", ssp=system, out=tmp_path, parameters=["browser"],
-                                 set=["bicycle.speed_start=3", "rider.targetSpeed=3"], animate=True)
+                                 set=["bicycle.speed_start=3", "rider.targetSpeed=3"], animate=True, html=True)
     assert result.series("bicycle.speed")[0] == 3.0
-    description = load_scenario("lane-change").description
+    assert "{rider.targetSpeed} m/s" in load_scenario("lane-change").description
+    description = "Lane change of 3.5 m to the left at 3 m/s, starting at t = 1 s"  # with the run's values
     for name in ("lane-change_time.png", "lane-change_path.png", "lane-change.gif"):
         title = plots.DRAWN[name]["title"] if name.endswith(".gif") else title_of(figures[name])
         flat = " ".join(title.split())
-        assert " ".join(description.split()) in flat, "the scenario's description kept, whole"
+        assert description in flat, "the scenario's description, with the values the run used, whole"
+        assert "5 m/s" not in flat and "{" not in flat
         assert re.search(r"\b3(\.0*)? m/s", flat), "the speed the run started at"
         assert browser_name() in flat
         assert "bicycle.speed_start = 3" in flat and "rider.targetSpeed = 3" in flat
         assert "\n" in title
         if name in figures:
             assert inside(figures[name], figures[name]._suptitle), "wrapped, inside the picture"  # noqa: SLF001
-    ran = json.loads(files.summary.read_text())["ran"]
+    assert f"<h1>lane-change: {description}</h1>" in files.page.read_text(encoding="utf-8")
+    summary = json.loads(files.summary.read_text())
+    assert summary["description"] == description
+    ran = summary["ran"]
     assert ran["speed_start"] == 3.0
     assert browser_name() in ran["parameter_set"]
     assert any("bicycle.speed_start" in o for o in ran["overrides"])
@@ -110,6 +115,32 @@ def test_a_run_of_the_scenario_as_it_is_names_the_benchmark_and_lists_no_overrid
     title = " ".join(title_of(figures["lane-change_time.png"]).split())
     assert "Meijaard" in title, "the system's own bicycle: the benchmark"
     assert "--set" not in title and "Browser" not in title
+
+
+def test_a_description_of_its_own_numbers_is_told_which_were_set_over_it(system, tmp_path, figures):
+    from cosim.run import run_scenario
+
+    scenario = tmp_path / "fixed.toml"
+    text = (ROOT / "cosim" / "scenarios" / "lane-change.toml").read_text()
+    scenario.write_text(re.sub(r'description = ".*"', 'description = "Lane change at 5 m/s"', text))
+    run_scenario(str(scenario), ssp=system, out=tmp_path / "out", stop_time=1.0,
+                 set=["bicycle.speed_start=3", "rider.targetSpeed=3"])
+    title = " ".join(title_of(figures["fixed_time.png"]).split())
+    assert "Lane change at 5 m/s" in title
+    assert "rider.targetSpeed = 3 (--set, over the scenario's 5)" in title
+    assert "bicycle.speed_start = 3 (--set, over the scenario's 5)" in title
+
+
+def test_a_placeholder_naming_nothing_is_one_line_and_list_fills_the_bundled_ones(workdir):
+    text = (ROOT / "cosim" / "scenarios" / "lane-change.toml").read_text()
+    (workdir / "typo.toml").write_text(re.sub(r'description = ".*"', 'description = "at {rider.targetSped} m/s"',
+                                              text))
+    done = cli("run", "typo.toml", "--no-plots", "--out", "typo", cwd=workdir)
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.count("\n") == 1 and "{rider.targetSped}" in done.stderr and "typo.toml" in done.stderr
+    assert not (workdir / "typo").exists() or not list((workdir / "typo").iterdir())
+    listed = cli("list", cwd=workdir).stdout
+    assert "Lane change of 3.5 m to the left at 5 m/s, starting at t = 1 s" in listed and "{" not in listed
 
 
 def test_a_long_description_is_wrapped_in_the_titles_never_cut(system, tmp_path, figures):
