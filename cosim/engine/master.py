@@ -27,8 +27,10 @@ It talks to the FMUs only through FMI (:mod:`cosim.fmi.fmu`).  One run:
    inputs that are not Reals, by the Python loop (:func:`_step`), the
    reference;
 4. a step that returns Discard with terminated = true (the bicycle fell)
-   ends the run cleanly: the outputs at that moment are recorded and the
-   fall time is read from the FMU's message; any other failed FMI call
+   ends the run cleanly: the outputs at that moment (fmi2LastSuccessfulTime,
+   the fall's time) are recorded, the other components' as they were at the
+   step's start; a component that reached no time beyond it adds no row (the
+   times of the rows always increase); any other failed FMI call
    raises :class:`~cosim.errors.FmuCallError` with the results so far
    attached;
 5. a ``stop`` request (an interrupt) ends the run at the next
@@ -282,7 +284,7 @@ def _step(run: _Run, order: list[str], plan: Plan, t: float, h: float, result: R
                     inputs += [d.value(t, 0.0) for d in driven[name]]
         outcome, out = exchanges[name].cycle(inputs, t, h)
         if out is None:
-            _ended(run, name, outcome, t, plan, result, sink)
+            _ended(run, name, outcome, t, h, plan, result, sink)
             return True
         if jacobi:
             stepped[name] = out
@@ -293,15 +295,31 @@ def _step(run: _Run, order: list[str], plan: Plan, t: float, h: float, result: R
     return False
 
 
-def _ended(run: _Run, name: str, outcome: Any, t: float, plan: Plan, result: RunResult, sink: Any) -> None:
-    """A step of ``name`` from ``t`` was discarded: its outputs then, how the run ended, the last row."""
+def _ended(run: _Run, name: str, outcome: Any, t: float, h: float, plan: Plan, result: RunResult,
+           sink: Any) -> None:
+    """A step of ``name`` from ``t`` was discarded: how the run ended, and the row of the time it reached.
+
+    ``name``'s outputs hold fmi2LastSuccessfulTime (a fall's time); that time gets a row if it lies
+    in the step, after ``t``, with the other components' outputs as they were at ``t`` (held: those that
+    stepped on to ``t + h`` before it hold another time's values).  A component that reached no time
+    beyond ``t`` adds no row: the row at ``t`` is the run's last.
+    """
     run.publish(name)
     result.status = "terminated" if outcome.terminated else "discarded"
     result.message = f"{name}: {outcome.message}"
     fallen = "fallen" in run.outputs[name] and run.output(name, "fallen")
-    t_end = outcome.time if outcome.time is not None else t
+    reached = outcome.time
+    t_end = reached if reached is not None and t < reached <= t + h * (1 + 1e-12) else None
     if fallen:
-        result.fell, result.fall_time = True, t_end
+        result.fell, result.fall_time = True, t_end if t_end is not None else t
+    if t_end is None:
+        return
+    last = result.rows[-1] if result.rows else result.blocks[-1][-1].tolist()
+    at = 0
+    for component, outputs in run.outputs.items():  # the row's order: each component's outputs
+        if component != name:
+            run.values[component] = list(last[at:at + len(outputs)])
+        at += len(outputs)
     _record(result, run, plan, t_end, sink)
 
 
@@ -398,7 +416,7 @@ def _native_steps(stepper: Any, run: _Run, plan: Plan, result: RunResult, sink: 
     slave, t = run.slaves[name], clock.t(k)
     function = native.FUNCTIONS[state.function]
     if outcome == native.DISCARD:
-        _ended(run, name, slave.discarded(), t, plan, result, sink)
+        _ended(run, name, slave.discarded(), t, plan.step, plan, result, sink)
         return k, True
     if function == "fmi2DoStep":
         slave.time = t
