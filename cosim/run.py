@@ -20,7 +20,7 @@ from cosim.pictures.caption import Caption, caption
 from cosim.pictures.painter import Painter
 from cosim.pictures.roles import roles
 from cosim.results import files as results
-from cosim.results.formats import parse_formats, write_mat, write_parquet
+from cosim.results.formats import mat_problems, parse_formats, write_mat, write_parquet
 from cosim.system.dist import system_path
 from cosim.system.parameters import bicycle_parameter_names, known_sets, parse_parameters, parse_set, set_text
 from cosim.system.ssp import read_ssp
@@ -162,6 +162,8 @@ def run_scenario(scenario: str, *, stop_time: float | None = None, step: float |
                            overrides=overrides, without=tuple(without or ()), parameter_files=files_given,
                            input_table=table)
             chosen = _chosen_outputs(plan, outputs)
+            if "mat" in formats and (problems := mat_problems(chosen or _recorded(plan))):
+                raise CosimError("\n".join(problems))
             ran = caption(sc, plan, system.parameters, files_given, overrides)
             page = _page_setup(sc, plan, files_given, overrides, without, ran.description) if html else None
             held.enter_context(results.hold(folder))
@@ -245,14 +247,19 @@ def _one_set(folder: Path, name: str, kept: Sequence[str], notes: Callable[[str]
         notes(f"{name}: removed {', '.join(removed)} from {folder}: an earlier run's (this run {tense} them)")
 
 
+def _recorded(plan: Any) -> list[str]:
+    """The columns a run of ``plan`` records: every component's outputs, then the inputs it sets."""
+    recorded = [f"{c}.{v.name}" for c, model in plan.models.items() for v in model.modelVariables
+                if v.causality == "output"]
+    return recorded + [f"{d.component}.{d.variable}" for d in plan.disturbances]
+
+
 def _chosen_outputs(plan: Any, outputs: Sequence[str] | None) -> list[str] | None:
     """The columns ``--outputs`` names, checked against what the run records (one line per name if not)."""
     if not outputs:
         return None
     names = [n.strip() for item in outputs for n in item.split(",") if n.strip()]
-    recorded = [f"{c}.{v.name}" for c, model in plan.models.items() for v in model.modelVariables
-                if v.causality == "output"]
-    recorded += [f"{d.component}.{d.variable}" for d in plan.disturbances]
+    recorded = _recorded(plan)
     unknown = [n for n in names if n not in recorded]
     if unknown or not names:
         listed = ", ".join(recorded)

@@ -143,6 +143,22 @@ def test_a_placeholder_naming_nothing_is_one_line_and_list_fills_the_bundled_one
     assert "Lane change of 3.5 m to the left at 5 m/s, starting at t = 1 s" in listed and "{" not in listed
 
 
+def test_dollars_and_tex_in_a_description_are_drawn_as_given(workdir, system, tmp_path, figures):
+    from cosim.run import run_scenario
+
+    text = (ROOT / "cosim" / "scenarios" / "lane-change.toml").read_text()
+    given = "costs $$ and $x^2$ or $a_1^2 at 100%"
+    (workdir / "dollars.toml").write_text(re.sub(r'description = ".*"', f'description = "{given}"', text))
+    done = cli("run", "dollars.toml", "--stop-time", "0.5", "--animate", "--out", "dollars", cwd=workdir)
+    assert done.returncode == 0, done.stderr  # drawn in the painter's process and here (the GIF)
+    for name in ("dollars_time.png", "dollars_path.png", "dollars.gif"):
+        assert (workdir / "dollars" / name).stat().st_size > 1000
+    run_scenario(str(workdir / "dollars.toml"), ssp=system, out=tmp_path, stop_time=0.5)
+    fig = figures["dollars_time.png"]
+    assert given in " ".join(title_of(fig).split())
+    assert not fig._suptitle.get_parse_math()  # noqa: SLF001 - drawn as given, not as mathtext
+
+
 def test_a_long_description_is_wrapped_in_the_titles_never_cut(system, tmp_path, figures):
     from cosim.run import run_scenario
 

@@ -39,13 +39,17 @@ def pyplot() -> Any:
 
     (Importing matplotlib takes about a second; a run that stops at bad input never draws.)  The
     pictures are always drawn on Agg, so a ``MPLBACKEND`` of the user's environment (even one
-    matplotlib refuses) does not apply.
+    matplotlib refuses) does not apply.  Every text of every picture (titles, labels, legends, ticks)
+    is drawn as given: matplotlib's mathtext (``$...$``) and TeX are off (a description with ``$$``
+    would otherwise stop the drawing), whatever the user's matplotlibrc says.
     """
     if "matplotlib" not in sys.modules:
         os.environ["MPLBACKEND"] = "Agg"
     import matplotlib as mpl
 
     mpl.use("Agg")
+    mpl.rcParams["text.parse_math"] = False
+    mpl.rcParams["text.usetex"] = False
     import matplotlib.pyplot as plt
 
     return plt

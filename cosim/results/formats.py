@@ -36,7 +36,7 @@ if TYPE_CHECKING:
 
 # pyarrow and scipy.io are imported where a file of theirs is written (start-up time: most runs write CSV)
 
-__all__ = ["FORMATS", "parse_formats", "write_mat", "write_parquet"]
+__all__ = ["FORMATS", "mat_problems", "parse_formats", "write_mat", "write_parquet"]
 
 FORMATS = ("csv", "parquet", "mat")  # --format: the time histories' files, <scenario>.<format>
 
@@ -91,6 +91,28 @@ def write_parquet(result: RunResult, path: Path, columns: list[str] | None = Non
     return write_whole(path, lambda file: pq.write_table(table, file))
 
 
+def mat_problems(names: list[str]) -> list[str]:
+    """Why a MAT file cannot hold the columns ``names`` (one line per column), before the run.
+
+    Dymola's format holds each name as 8-bit characters (MATLAB v4), which scipy writes in Latin-1;
+    a name beyond it (``日本``, ``🚲``) cannot be written as given.
+    """
+    problems = []
+    for name in names:
+        try:
+            name.encode("latin-1")
+        except UnicodeEncodeError as err:
+            problems.append(f"--format mat: column {name!r}: {name[err.start]!r} is not a Latin-1 character, "
+                            "and a MAT result file holds its names in Latin-1 only (leave the column out "
+                            "with --outputs, or write it as csv or parquet)")
+    return problems
+
+
+def _latin1(text: str) -> str:
+    """A description as a MAT file can hold it: what is beyond Latin-1 as '?'."""
+    return text.encode("latin-1", "replace").decode("latin-1")
+
+
 def _char_matrix(texts: list[str]) -> np.ndarray:
     """The transposed character matrix of ``binTrans`` files: one column per text, padded with blanks."""
     width = max(1, *(len(t) for t in texts))
@@ -113,6 +135,9 @@ def write_mat(result: RunResult, path: Path, columns: list[str] | None = None) -
     if not len(data):
         msg = f"{path}: no rows to write"
         raise CosimError(msg)
+    problems = mat_problems([c.name for c in info])
+    if problems:
+        raise CosimError("\n".join(problems))
     n = len(info)
     data_info = np.zeros((4, n), dtype=np.int32)
     data_info[:, 0] = (0, 1, 0, -1)  # time: the abscissa
@@ -121,7 +146,7 @@ def write_mat(result: RunResult, path: Path, columns: list[str] | None = None) -
     content = {
         "Aclass": np.array(["Atrajectory", "1.1        ", "           ", "binTrans   "]),
         "name": _char_matrix([c.name for c in info]),
-        "description": _char_matrix([_mat_description(c) for c in info]),
+        "description": _char_matrix([_latin1(_mat_description(c)) for c in info]),
         "dataInfo": data_info,
         "data_1": np.array([[data[0, 0], data[-1, 0]]]),
         "data_2": np.ascontiguousarray(data.T),

@@ -4,7 +4,8 @@ Co-simulation, FMI 2.0, one output ``u``: the time its outputs hold (so that a r
 took ``u`` from).  From the step that starts at ``discardAt`` on, ``fmi2DoStep`` returns fmi2Discard;
 ``fmi2GetRealStatus(fmi2LastSuccessfulTime)`` is then ``t + reached * h`` (0: the step's start, as a
 component that did not move returns it), and ``fmi2GetBooleanStatus(fmi2Terminated)`` is
-``terminate``.  Not a model of anything: an FMU as a tool of someone else's may behave.
+``terminate``.  Further outputs of any names may be asked for (``outputs``): each is its value
+reference, 4, 5, ...  Not a model of anything: an FMU as a tool of someone else's may behave.
 """
 
 from __future__ import annotations
@@ -47,7 +48,8 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
     Ctl *s = c;
     for (size_t i = 0; i < n; i++) {
         switch (vr[i]) { case 0: v[i] = s->u; break; case 1: v[i] = s->discard_at; break;
-                         case 2: v[i] = s->reached; break; case 3: v[i] = s->terminate; break; default: return fmi2Error; }
+                         case 2: v[i] = s->reached; break; case 3: v[i] = s->terminate; break;
+                         default: if (vr[i] > 99) return fmi2Error; v[i] = (double)vr[i]; }
     }
     return fmi2OK;
 }
@@ -128,14 +130,17 @@ MODEL = """<?xml version="1.0" encoding="UTF-8"?>
         description="fmi2LastSuccessfulTime of a discarded step, as a fraction of it"><Real start="0"/></ScalarVariable>
     <ScalarVariable name="terminate" valueReference="3" causality="parameter" variability="fixed"
         description="fmi2Terminated after a discard (1) or not (0)"><Real start="0"/></ScalarVariable>
-  </ModelVariables>
-  <ModelStructure><Outputs><Unknown index="1"/></Outputs></ModelStructure>
+{more}  </ModelVariables>
+  <ModelStructure><Outputs><Unknown index="1"/>{unknowns}</Outputs></ModelStructure>
 </fmiModelDescription>
+"""
+MORE = """    <ScalarVariable name="{name}" valueReference="{vr}" causality="output" variability="continuous"
+        initial="exact" description="Output {name}"><Real start="{vr}"/></ScalarVariable>
 """
 
 
-def build(folder: Path) -> Path | None:
-    """``Discarding.fmu`` built in ``folder`` (None: no C compiler)."""
+def build(folder: Path, outputs: tuple[str, ...] = ()) -> Path | None:
+    """``Discarding.fmu`` built in ``folder`` (None: no C compiler), with the further ``outputs``."""
     cc = os.environ.get("CC", "cc")
     if shutil.which(cc) is None:
         return None
@@ -149,6 +154,10 @@ def build(folder: Path) -> Path | None:
                     f"-I{Path(fmpy.__file__).parent / 'c-code'}", str(source), "-o", str(library)], check=True)
     fmu = folder / "Discarding.fmu"
     with zipfile.ZipFile(fmu, "w") as z:
-        z.writestr("modelDescription.xml", MODEL)
+        from xml.sax.saxutils import quoteattr
+
+        more = "".join(MORE.format(name=quoteattr(name)[1:-1], vr=4 + k) for k, name in enumerate(outputs))
+        unknowns = "".join(f'<Unknown index="{5 + k}"/>' for k in range(len(outputs)))
+        z.writestr("modelDescription.xml", MODEL.replace("{more}", more).replace("{unknowns}", unknowns))
         z.write(library, "binaries/linux64/Discarding.so")
     return fmu

@@ -1,11 +1,12 @@
-"""A third party's FMU that answers a step with fmi2Discard beside the bicycle (issue 34, item 5).
+"""A third party's FMU beside the bicycle: a Discard (issue 34, item 5), outputs of any names (item 9).
 
 ``ctl`` (tests/support/discarding_fmu.py, built from C) discards the step from t = 0.05 s; its output
 ``u`` is the time its outputs hold.  The bicycle steps first (neither has direct feedthrough: the
 system's order), so that when ``ctl`` discards, the bicycle has already reached t + h.  Whatever time
 ``ctl`` says it reached, the CSV's times increase and each row holds one time's values: no row labelled
 with the step's start holds the bicycle's values of its end.  Both stepping loops (C and Python), both
-orderings, through the command line.
+orderings, through the command line.  Its outputs named ``été``, ``日本``, ``🚲``, ``°C`` go into every
+format that can hold them; a MAT file cannot hold ``日本`` and ``🚲``: one line each, before the run.
 """
 
 from __future__ import annotations
@@ -83,3 +84,43 @@ def test_the_times_increase_and_each_row_holds_one_times_values(system, tmp_path
 def test_a_terminating_discard_at_the_steps_start_ends_the_run_with_its_rows(system, tmp_path):
     _, rows = _run(tmp_path, system, "terminated", algorithm="gauss-seidel", reached=0.0, terminate=1)
     assert [r[0] for r in rows] == [0.0, 0.01, 0.02, 0.03, 0.04, 0.05]
+
+
+NAMES = ("été", "日本", "🚲", "°C")
+
+
+@pytest.fixture(scope="module")
+def named(tmp_path_factory, fmus) -> Path:
+    folder = tmp_path_factory.mktemp("named")
+    fmu = discarding_fmu.build(folder, NAMES)
+    if fmu is None:
+        pytest.skip("no C compiler to build the FMU")
+    return write_ssp(folder / "Named.ssp", {"bicycle": fmus["Bicycle"], "ctl": fmu}, [], stop_time=0.2,
+                     step_size=0.01)
+
+
+def test_outputs_of_any_names_in_every_format_that_holds_them_else_one_line_each(named, tmp_path):
+    (tmp_path / "named.toml").write_text(SCENARIO.format(ssp=named, algorithm="gauss-seidel", reached=0,
+                                                         discard_at=1.0, terminate=0))
+    done = run_cli("run", "named.toml", "--no-plots", "--format", "csv,mat", "--out", "mat", cwd=tmp_path)
+    assert done.returncode == 2, done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 2 and all(line.startswith("error: --format mat: column ") for line in lines)
+    assert "'ctl.日本'" in lines[0] and "'ctl.🚲'" in lines[1] and "Latin-1" in lines[0]
+    assert not (tmp_path / "mat").exists() or not list((tmp_path / "mat").iterdir())  # before the run
+    done = run_cli("run", "named.toml", "--no-plots", "--format", "csv,parquet,mat", "--outputs",
+                   "ctl.été,ctl.°C,bicycle.x", "--out", "mat", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    import DyMat
+    import pandas as pd
+
+    mat = DyMat.DyMatFile(str(tmp_path / "mat" / "named.mat"))
+    assert sorted(mat.names()) == sorted(["ctl.été", "ctl.°C", "bicycle.x"])
+    assert list(mat.data("ctl.°C")) == [7.0] * 21
+    done = run_cli("run", "named.toml", "--no-plots", "--format", "csv,parquet", "--out", "all", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    frame = pd.read_parquet(tmp_path / "all" / "named.parquet")
+    with (tmp_path / "all" / "named.csv").open(encoding="utf-8", newline="") as f:
+        header = next(csv.reader(f))
+    for k, name in enumerate(NAMES):
+        assert f"ctl.{name}" in header and list(frame[f"ctl.{name}"]) == [4.0 + k] * 21
