@@ -212,3 +212,44 @@ def test_non_finite_input_is_refused_and_the_previous_value_stays(fmu):
             s.set({"roll": math.nan})
         assert s.get(OUTPUTS) == before  # outputs not silently NaN
         assert s.do_step(0.1, 0.1).status == "ok"
+
+
+# -- speeds outside the gain table (issue 29, item 6) ----------------------------------------------------------
+@pytest.mark.parametrize(("speed", "said"), [(300.0, "the gains of 12 m/s held above"),
+                                             (-5.0, "negative: riding backwards"),
+                                             (0.5, "the gains of 1 m/s held below")])
+def test_a_start_speed_outside_the_gain_table_is_one_warning_in_the_fmus_log(fmu, speed, said):
+    s = start(fmu, {"speed": speed})
+    try:
+        warnings = [m.text for m in s.messages if m.status == "warning"]
+    finally:
+        s.free()
+    assert len(warnings) == 1, warnings
+    assert f"the start speed (input speed) = {speed:g} m/s lies outside the gain table's speeds" in warnings[0]
+    assert "gainSpeedMin = 1 to gainSpeedMax = 12 m/s" in warnings[0] and said in warnings[0]
+
+
+def test_speeds_in_the_table_say_nothing_and_a_target_beyond_it_is_told():
+    settings = RiderSettings(target_speed=5.0)
+    assert settings.outside_the_gain_table(1.0) == settings.outside_the_gain_table(12.0) == []
+    told = RiderSettings(target_speed=13.0).outside_the_gain_table(5.0)
+    assert told == ["target_speed = 13 m/s lies outside the gain table's speeds, gain_speed_min = 1 to "
+                    "gain_speed_max = 12 m/s (the gains of 12 m/s held above)"]
+
+
+@pytest.mark.parametrize("speed", ["300", "-5"])
+def test_the_command_line_and_the_summary_tell_a_start_speed_outside_the_gain_table(workdir, speed):
+    import json
+
+    from conftest import run_cli
+
+    done = run_cli("run", "lane-change", "--stop-time", "1", "--no-plots", "--out", f"speed{speed}",
+                   "--set", f"bicycle.speed_start={speed}", cwd=workdir)
+    assert done.returncode == 0, done.stderr
+    lines = [line for line in done.stderr.splitlines() if line.startswith("warning: ")]
+    assert len(lines) == 1 and lines[0].startswith("warning: rider: ") and "1 to gainSpeedMax = 12 m/s" in lines[0]
+    summary = json.loads((workdir / f"speed{speed}" / "lane-change.json").read_text())
+    assert summary["warnings"] == [lines[0].removeprefix("warning: ")]
+    logged = run_cli("run", "lane-change", "--stop-time", "0.02", "--no-plots", "--out", f"logged{speed}",
+                     "--set", f"bicycle.speed_start={speed}", "--fmi-logging", cwd=workdir)
+    assert any(line.startswith("rider: [warning]") and "gain table" in line for line in logged.stderr.splitlines())

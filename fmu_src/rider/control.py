@@ -154,6 +154,25 @@ class RiderSettings:
                                           self.lqr_roll_rate_scale, self.lqr_steer_rate_scale))
         return q, 1.0 / (self.lqr_torque_scale * self.lqr_torque_scale)  # type: ignore[return-value]
 
+    def outside_the_gain_table(self, start_speed: float) -> list[str]:
+        """What lies outside the speeds the law is made for: one sentence per speed (none: an empty list).
+
+        The gain table covers gain_speed_min to gain_speed_max; beyond it the gains of its nearest end
+        are used (held), which the balance law was not designed for.  A negative speed is riding
+        backwards.  ``start_speed``: the bicycle's speed at the start (the input ``speed``).
+        """
+        table = (f"the gain table's speeds, gain_speed_min = {self.gain_speed_min:g} to gain_speed_max = "
+                 f"{self.gain_speed_max:g} m/s")
+        notes = []
+        speeds = (("the start speed (input speed)", start_speed), ("target_speed", self.target_speed))
+        for what, speed in speeds:
+            if not self.gain_speed_min <= speed <= self.gain_speed_max:
+                where = ("negative: riding backwards, which the law is not made for" if speed < 0.0 else
+                         f"the gains of {self.gain_speed_min:g} m/s held below" if speed < self.gain_speed_min
+                         else f"the gains of {self.gain_speed_max:g} m/s held above")
+                notes.append(f"{what} = {speed:g} m/s lies outside {table} ({where})")
+        return notes
+
     def speed_grid(self) -> list[float]:
         """Speeds of the gain table [m/s]: min, min + step, ..., max (max always included)."""
         n = math.floor((self.gain_speed_max - self.gain_speed_min) / self.gain_speed_step + 1e-9)

@@ -242,6 +242,9 @@ class Rider(FmiSlave):
             rider.t = self._time
         self._rider = rider
         self._cache = None
+        names = [name for name, *_ in self.control.control.SETTINGS_TABLE]
+        for note in rider.settings.outside_the_gain_table(float(self.values["speed"])):
+            self.log(f"fmi2ExitInitializationMode: {fmi_message(note, names)}", Fmi2Status.warning)
         self._refresh()
 
     def _is_native(self, rider: Any) -> bool:
