@@ -232,6 +232,7 @@ def test_a_start_speed_outside_the_gain_table_is_one_warning_in_the_fmus_log(fmu
 def test_speeds_in_the_table_say_nothing_and_a_target_beyond_it_is_told():
     settings = RiderSettings(target_speed=5.0)
     assert settings.outside_the_gain_table(1.0) == settings.outside_the_gain_table(12.0) == []
+    assert settings.outside_the_gain_table(0.0) == []  # at rest: also a host's that sets no input
     told = RiderSettings(target_speed=13.0).outside_the_gain_table(5.0)
     assert told == ["target_speed = 13 m/s lies outside the gain table's speeds, gain_speed_min = 1 to "
                     "gain_speed_max = 12 m/s (the gains of 12 m/s held above)"]

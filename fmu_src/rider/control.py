@@ -159,14 +159,16 @@ class RiderSettings:
 
         The gain table covers gain_speed_min to gain_speed_max; beyond it the gains of its nearest end
         are used (held), which the balance law was not designed for.  A negative speed is riding
-        backwards.  ``start_speed``: the bicycle's speed at the start (the input ``speed``).
+        backwards.  ``start_speed``: the bicycle's speed at the start (the input ``speed``); 0, at
+        rest, is also the input's start value, the speed of a host that sets no input (a compliance
+        checker): not told.
         """
         table = (f"the gain table's speeds, gain_speed_min = {self.gain_speed_min:g} to gain_speed_max = "
                  f"{self.gain_speed_max:g} m/s")
         notes = []
         speeds = (("the start speed (input speed)", start_speed), ("target_speed", self.target_speed))
         for what, speed in speeds:
-            if not self.gain_speed_min <= speed <= self.gain_speed_max:
+            if not self.gain_speed_min <= speed <= self.gain_speed_max and speed != 0.0:
                 where = ("negative: riding backwards, which the law is not made for" if speed < 0.0 else
                          f"the gains of {self.gain_speed_min:g} m/s held below" if speed < self.gain_speed_min
                          else f"the gains of {self.gain_speed_max:g} m/s held above")
