@@ -9,7 +9,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from cosim.engine.columns import units_of
 from cosim.engine.input_file import read_input_file
 from cosim.engine.master import simulate
 from cosim.engine.plan import Connection, prepare
@@ -19,6 +18,7 @@ from cosim.pictures import plots
 from cosim.pictures.caption import Caption, caption
 from cosim.pictures.painter import Painter
 from cosim.pictures.roles import roles
+from cosim.pictures.units import shown_units
 from cosim.results import files as results
 from cosim.results.formats import mat_problems, parse_formats, write_mat, write_parquet
 from cosim.system.dist import system_path
@@ -207,7 +207,7 @@ def run_scenario(scenario: str, *, stop_time: float | None = None, step: float |
         summary = results.write_summary(result, summary_path, ran.description, ran=ran.as_dict(),
                                         files=entries)
         looks = {"title": ran, "roles": roles(result.columns, plan.connections),
-                 "units": units_of(plan.models)}
+                 "units": shown_units(plan.models)}
         pictures = _pictures(result, folder, sc, plot=plot, animate=animate, page=page, stop=stop,
                              painter=painter, looks=looks, notes=notes)
         drawn = [path for path in pictures.values() if path is not None and path.is_file()]
@@ -361,7 +361,8 @@ def _pictures(result: RunResult, folder: Path, sc: Any, *, plot: bool, animate: 
         if page is not None and not (stop is not None and stop()):
             from cosim.pictures import ride_page
 
-            drawn["page"] = ride_page.write_page(result, folder / f"{name}.html", page[0], page[1])
+            drawn["page"] = ride_page.write_page(result, folder / f"{name}.html", page[0], page[1],
+                                                 units=looks.get("units"))
         if animate and not (stop is not None and stop()):
             if notes is not None:
                 notes(f"drawing the animation ({plots.frame_count(result)} frames) ...")

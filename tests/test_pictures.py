@@ -159,6 +159,60 @@ def test_dollars_and_tex_in_a_description_are_drawn_as_given(workdir, system, tm
     assert not fig._suptitle.get_parse_math()  # noqa: SLF001 - drawn as given, not as mathtext
 
 
+TOKENS = ("bicycle.speed_start = 3 (--set, over the scenario's 5)", "rider.targetSpeed = 3 (--set, over the "
+          "scenario's 5)", "start speed 3 m/s", "3.5 m", "3 m/s", "t = 1 s", "0.05 rad")
+
+
+def test_titles_break_between_tokens_only(system, tmp_path, figures):
+    from cosim.pictures.caption import Caption, wrap
+
+    description = "Lane change of 3.5 m to the left at 3 m/s, starting at t = 1 s; leaning 0.05 rad"
+    caption = Caption("lane-change", description, 3.0, "the benchmark bicycle of Meijaard et al. (2007)",
+                      tuple(TOKENS[:2]))
+    for width in range(20, 101):
+        for text in (caption.wrapped(width), wrap(description, width)):
+            lines = text.splitlines()
+            assert " ".join(" ".join(lines).split()) == " ".join(text.split())
+            for token in TOKENS:
+                if token in " ".join(text.split()) and len(token) <= width:
+                    assert any(token in line for line in lines), (width, token, lines)
+    from cosim.run import run_scenario
+
+    run_scenario("lane-change", ssp=system, out=tmp_path, stop_time=1.0,
+                 set=["bicycle.speed_start=3", "rider.targetSpeed=3"])
+    for name in ("lane-change_time.png", "lane-change_path.png"):
+        lines = title_of(figures[name]).splitlines()
+        for token in ("bicycle.speed_start = 3", "rider.targetSpeed = 3", "3.5 m", "3 m/s", "t = 1 s"):
+            assert any(token in line for line in lines), (token, lines)
+
+
+@pytest.mark.parametrize(("scenario", "args"), [("lane-change", {"set": ["bicycle.speed_start=3",
+                                                                         "rider.targetSpeed=3"]}),
+                                                ("slow-balance", {})])
+def test_the_legends_lie_outside_the_data_and_angles_are_in_degrees(system, tmp_path, figures, scenario, args):
+    from cosim.run import run_scenario
+
+    result, _ = run_scenario(scenario, ssp=system, out=tmp_path, **args)
+    fig = figures[f"{scenario}_time.png"]
+    renderer = fig.canvas.get_renderer()
+    for ax in fig.axes:
+        legend = ax.get_legend()
+        assert legend is not None, ax.get_ylabel()
+        box, data = legend.get_window_extent(renderer), ax.get_window_extent(renderer)
+        assert box.y0 >= data.y1 - 1, f"{ax.get_ylabel()}: the legend hides no curve"
+        assert inside(fig, legend)
+        others = [o.get_window_extent(renderer) for o in fig.axes if o is not ax]
+        assert not any(box.overlaps(o) for o in others), "nor another panel"
+    roll, steer = fig.axes[0], fig.axes[1]
+    assert (roll.get_ylabel(), steer.get_ylabel()) == ("roll [deg]", "steer [deg]")
+    lines = {line.get_label(): line.get_ydata() for line in roll.get_lines() + steer.get_lines()}
+    np.testing.assert_allclose(lines["roll"], np.degrees(result.series("bicycle.roll")), rtol=1e-15, atol=0)
+    np.testing.assert_allclose(lines["steer"], np.degrees(result.series("bicycle.steer")), rtol=1e-15, atol=0)
+    header = (tmp_path / f"{scenario}.csv").read_text().splitlines()[1].split(",")
+    assert float(header[0]) == 0.0  # the files keep radians: the CSV's first roll is the run's, in rad
+    assert result.series("bicycle.roll")[0] == float(header[1 + result.columns.index("bicycle.roll")])
+
+
 def test_a_long_description_is_wrapped_in_the_titles_never_cut(system, tmp_path, figures):
     from cosim.run import run_scenario
 

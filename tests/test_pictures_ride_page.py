@@ -2,6 +2,7 @@
 
 What is checked, from the page's own figure data (tests/support/ride_page_data.py reads it back):
 
+* the time histories' angles in degrees (the FMUs' display unit of rad), the CSV's values;
 * the geometry drawn is the parameters' (the benchmark bicycle, Table 1 of Meijaard et al. 2007, and
   Moore's Browser from its .ssv file): wheel radii, wheelbase, trail, head angle to 1e-9, the wheels
   round at every frame;
@@ -183,7 +184,12 @@ def test_the_header_and_the_page_size(lane_change):
     assert "251 frames of the 1001 recorded points" in text
     layout = lane_change["figure"]["layout"]
     titles = [layout[f"yaxis{n}"]["title"]["text"] for n in range(2, 7)]
-    assert titles == ["roll [rad]", "steer [rad]", "speed [m/s]", "torque [N m]", "lateral error [m]"]
+    assert titles == ["roll [deg]", "steer [deg]", "speed [m/s]", "torque [N m]", "lateral error [m]"]
+    table = lane_change["csv"]
+    drawn = {t["name"]: decode(t["y"]) for t in lane_change["figure"]["data"] if t.get("yaxis") in ("y2", "y3")}
+    for name, column in (("roll", "bicycle.roll"), ("roll reference", "rider.rollReference"),
+                         ("steer", "bicycle.steer")):  # in the FMUs' display unit of rad: deg
+        np.testing.assert_allclose(drawn[name], np.degrees(table[column]), rtol=1e-15, atol=0, err_msg=name)
     assert layout["xaxis6"]["title"]["text"] == "time [s]"
     assert all(layout[f"xaxis{n}"]["ticksuffix"] == " s" for n in range(2, 6)), "a unit on every time axis"
     assert layout["xaxis"]["title"]["text"] == "X [m]" and layout["yaxis"]["title"]["text"] == "Y [m] (left)"

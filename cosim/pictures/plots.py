@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 import os
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -19,6 +19,7 @@ from cosim.results.files import write_whole
 
 from .caption import DESCRIPTION_LINES, Caption, wrap
 from .roles import roles as find_roles
+from .units import Shown
 
 # matplotlib (about a second) and PIL are imported when the first picture is drawn (start-up time: pyplot)
 
@@ -103,53 +104,64 @@ def _lines(text: str) -> int:
     return text.count("\n") + 1
 
 
-def _unit(units: dict[str, str] | None, column: str | None, default: str) -> str:
-    """A column's unit as the FMU declares it (``N.m`` shown ``N m``), else ``default``."""
-    unit = (units or {}).get(column or "", default)
-    return unit.replace(".", " ")
+def _shown(units: Mapping[str, Shown] | None, column: str | None, default: str) -> Shown:
+    """How a column is drawn (:mod:`cosim.pictures.units`: an angle in deg), else in ``default``."""
+    found = (units or {}).get(column or "")
+    return found if found is not None else Shown(default.replace(".", " "))
+
+
+LEGEND_ROW = 0.26  # in, above a panel: its legend, outside the data
 
 
 def plot_time_histories(result: RunResult, path: Path, title: str | Caption = "",
-                        roles: dict[str, str] | None = None, units: dict[str, str] | None = None) -> Path:
+                        roles: dict[str, str] | None = None,
+                        units: Mapping[str, Shown] | None = None) -> Path:
     """Roll, steer, speed and torques against time; returns ``path``.
 
     ``roles``: the columns of the controller's outputs (:func:`cosim.pictures.roles.roles`; None: found by
-    their names among the recorded columns); ``units``: ``component.variable`` -> unit.
+    their names among the recorded columns); ``units``: ``component.variable`` -> how it is drawn
+    (:func:`cosim.pictures.units.shown_units`: angles in deg; None: rad and SI units, as recorded).
+    Each panel's legend is above it, right, outside the data.
     """
     t = result.t
     roles = roles if roles is not None else find_roles(result.columns)
     steer, drive = roles.get("steer_torque"), roles.get("drive_torque")
+    reference = roles.get("roll_reference")
     panels = [
-        ("roll", _unit(units, "bicycle.roll", "rad"),
-         [("bicycle.roll", "roll"), (roles.get("roll_reference"), "roll reference")]),
-        ("steer", _unit(units, "bicycle.steer", "rad"), [("bicycle.steer", "steer")]),
-        ("speed", _unit(units, "bicycle.speed", "m/s"), [("bicycle.speed", "speed")]),
-        ("torque", _unit(units, steer or drive, "N.m"),
+        ("roll", _shown(units, "bicycle.roll", "rad"),
+         [("bicycle.roll", "roll"), (reference, "roll reference")]),
+        ("steer", _shown(units, "bicycle.steer", "rad"), [("bicycle.steer", "steer")]),
+        ("speed", _shown(units, "bicycle.speed", "m/s"), [("bicycle.speed", "speed")]),
+        ("torque", _shown(units, steer or drive, "N.m"),
          [(steer, f"steer torque ({steer})"), (drive, f"drive torque ({drive})")]),
     ]
     plt = pyplot()
     width, height = 8.0, 9.0
     fig, axes = plt.subplots(len(panels), 1, figsize=(width, height), sharex=True)
-    for ax, (quantity, unit, curves) in zip(axes, panels):
+    for ax, (quantity, shown, curves) in zip(axes, panels):
         drawn = False
         for column, name in curves:
             y = _get(result, column)
             if y is not None:
-                ax.plot(t, y, label=name, linestyle="--" if "reference" in name else "-")
+                own = _shown(units, column, shown.unit)  # a curve in its own unit, if it is the panel's
+                ax.plot(t, own(y) if own.unit == shown.unit else shown(y), label=name,
+                        linestyle="--" if "reference" in name else "-")
                 drawn = True
         if not drawn:
             ax.text(0.5, 0.5, "not in this run", transform=ax.transAxes, ha="center", color="grey")
         _mark_fall(ax, result)
-        ax.set_ylabel(f"{quantity} [{unit}]")
+        ax.set_ylabel(f"{quantity} [{shown.unit}]")
         ax.grid(alpha=0.3)
-        if drawn:
-            ax.legend(loc="upper right", fontsize="small")
+        if drawn:  # above the panel, right: it hides no curve
+            ax.legend(loc="lower right", bbox_to_anchor=(1.0, 1.0), ncol=3, fontsize="small", frameon=False,
+                      borderaxespad=0.1, handlelength=1.8, columnspacing=1.2)
     axes[-1].set_xlabel("time [s]")
     text = _title(title or result.name, width)
-    # the title's lines above the panels: fixed margins (tight_layout's), the top one made for the title
-    top = 1.0 - (0.12 + _lines(text) * TITLE_SIZE * 1.3 / 72) / height
+    # the title's lines above the panels: fixed margins, the top one made for the title and a legend row
+    top = 1.0 - (0.12 + _lines(text) * TITLE_SIZE * 1.3 / 72 + LEGEND_ROW) / height
     fig.suptitle(text, fontsize=TITLE_SIZE, y=1.0 - 0.06 / height, va="top")
-    fig.subplots_adjust(left=0.1, right=0.97, bottom=0.06, top=top, hspace=0.12)
+    panel = (top - 0.06) * height / len(panels)  # in, a panel and its share of the gaps
+    fig.subplots_adjust(left=0.1, right=0.97, bottom=0.06, top=top, hspace=LEGEND_ROW / (panel - LEGEND_ROW))
     path.parent.mkdir(parents=True, exist_ok=True)
     save(fig, path, dpi=110)
     plt.close(fig)
@@ -177,7 +189,7 @@ def _frame(xs: list[np.ndarray], ys: list[np.ndarray], aspect: float | None = No
 
 
 def plot_path(result: RunResult, path: Path, title: str | Caption = "",
-              roles: dict[str, str] | None = None, units: dict[str, str] | None = None) -> Path:
+              roles: dict[str, str] | None = None, units: Mapping[str, Shown] | None = None) -> Path:
     """Top view: rear and front contact tracks and the rider's reference path, at equal scales.
 
     The picture's height follows the path: a lane change 50 m long and 3.5 m wide is a wide, low

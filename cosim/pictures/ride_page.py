@@ -12,7 +12,7 @@ header (scenario, parameter set, every override, status, wall time), then one pl
   points and their traces on the ground; the view follows the bicycle;
 * the path from above (rear and front contact, the rider's reference path);
 * the time histories (roll with its reference, steer, speed, torques, lateral
-  error), every axis with its unit, the fall marked;
+  error), every axis with its unit (angles in deg, the FMUs' display unit), the fall marked;
 * a time slider and play/pause; the figure's title gives the current time and
   roll, steer, speed and torques with their units.
 
@@ -45,6 +45,7 @@ from cosim.results.files import write_text_whole
 from cosim.system.parameters import bicycle_parameter_names
 
 from .page_text import html_text, link
+from .units import Shown
 
 # plotly and the model's kinematics (bicycle.kinematics) are imported where a page is drawn (start-up
 # time: a run without --html needs neither)
@@ -253,14 +254,15 @@ def _traces_so_far(contacts: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray
 
 
 # -- the figure -----------------------------------------------------------------------------------------
-_PANELS = (  # (axis title, [(column, legend name, colour)]); a reference is dashed
-    ("roll [rad]", [("bicycle.roll", "roll", "#1f5fa6"),
-                    ("rider.rollReference", "roll reference", "#888888")]),
-    ("steer [rad]", [("bicycle.steer", "steer", "#d9730d")]),
-    ("speed [m/s]", [("bicycle.speed", "speed", "#2e8b57")]),
-    ("torque [N m]", [("rider.steerTorque", "steer torque", "#7b3fa0"),
-                      ("rider.driveTorque", "drive torque", "#8c564b")]),
-    ("lateral error [m]", [("rider.lateralError", "lateral error", "#17868a")]),
+_PANELS = (  # (quantity, its unit where the FMUs declare none, [(column, legend name, colour)]); a reference
+    # is dashed; each panel in the unit the pictures show its first column in (cosim.pictures.units: deg)
+    ("roll", "rad", [("bicycle.roll", "roll", "#1f5fa6"),
+                     ("rider.rollReference", "roll reference", "#888888")]),
+    ("steer", "rad", [("bicycle.steer", "steer", "#d9730d")]),
+    ("speed", "m/s", [("bicycle.speed", "speed", "#2e8b57")]),
+    ("torque", "N m", [("rider.steerTorque", "steer torque", "#7b3fa0"),
+                       ("rider.driveTorque", "drive torque", "#8c564b")]),
+    ("lateral error", "m", [("rider.lateralError", "lateral error", "#17868a")]),
 )
 _NOW = (("roll", "bicycle.roll", "rad"), ("steer", "bicycle.steer", "rad"), ("speed", "bicycle.speed", "m/s"),
         ("steer torque", "rider.steerTorque", "N m"), ("drive torque", "rider.driveTorque", "N m"))
@@ -307,8 +309,10 @@ def _stride(n: int) -> np.ndarray:
 class _Figure:
     """The figure as it is built: traces, the traces each frame updates and their values, the layout."""
 
-    def __init__(self, result: RunResult, rows: np.ndarray, height_px: int) -> None:
+    def __init__(self, result: RunResult, rows: np.ndarray, height_px: int,
+                 units: Mapping[str, Shown] | None = None) -> None:
         self.result, self.rows, self.t = result, rows, result.t
+        self.units = units or {}
         self.rows_2d = _stride(len(self.t))
         self.fell = result.fell and result.fall_time is not None
         self.data: list[dict[str, Any]] = []
@@ -424,13 +428,14 @@ class _Figure:
         """One panel per quantity, with its unit, a cursor at the frame's time and the fall marked."""
         gap, bottom = 0.025, 0.05
         size = (1.0 - bottom - gap * (len(_PANELS) - 1)) / len(_PANELS)
-        for i, (title, curves) in enumerate(_PANELS):
+        for i, (quantity, unit, curves) in enumerate(_PANELS):
             xa, ya = f"x{i + 2}", f"y{i + 2}"
             top = 1.0 - i * (size + gap)
-            self._panel(i, title, curves, (xa, ya, f"legend{i + 3}"), (top - size, top))
+            shown = self.units.get(curves[0][0]) or Shown(unit)
+            self._panel(i, (quantity, shown), curves, (xa, ya, f"legend{i + 3}"), (top - size, top))
 
-    def _panel(self, i: int, title: str, curves: list[tuple[str, str, str]], names: tuple[str, str, str],
-               domain: tuple[float, float]) -> None:
+    def _panel(self, i: int, quantity: tuple[str, Shown], curves: list[tuple[str, str, str]],
+               names: tuple[str, str, str], domain: tuple[float, float]) -> None:
         xa, ya, legend = names
         t, rows_2d = self.t, self.rows_2d
         last = i == len(_PANELS) - 1
@@ -441,7 +446,8 @@ class _Figure:
             self.layout[f"xaxis{xa[1:]}"]["matches"] = "x2"
         self.layout[f"yaxis{ya[1:]}"] = {"domain": list(domain), "anchor": xa, "showgrid": True,
                                          "gridcolor": "#eee", "zerolinecolor": "#ccc",
-                                         "title": {"text": title, "font": {"size": 11}}}
+                                         "title": {"text": f"{quantity[0]} [{quantity[1].unit}]",
+                                                   "font": {"size": 11}}}
         self.layout[legend] = {"x": 1.0, "xanchor": "right", "y": domain[1], "yanchor": "top",
                                "font": {"size": 10}, "bgcolor": "rgba(255,255,255,0.7)", "orientation": "h"}
         if self.fell:
@@ -454,12 +460,14 @@ class _Figure:
                     "text": f"fell at t = {fall:.3f} s", "xref": xa, "yref": f"{ya} domain", "x": fall,
                     "y": 0.0, "xanchor": "right", "yanchor": "bottom", "showarrow": False,
                     "font": {"color": _COLOURS["fall"]}})
-        unit = title[title.index("[") + 1:-1]
+        shown = quantity[1]
+        unit = shown.unit
         values = []
         for column, name, colour in curves:
             series = _column(self.result, column)
             if series is None:
                 continue
+            series = shown(series)
             values.append(series)
             self.add({"type": "scatter", "mode": "lines", "name": name, "xaxis": xa, "yaxis": ya,
                       "legend": legend, "x": _typed(t[rows_2d]), "y": _typed(series[rows_2d]),
@@ -525,7 +533,8 @@ class _Figure:
 
 
 def figure(result: RunResult, params: Any, *, max_frames: int = MAX_FRAMES,
-           height_px: int = 980) -> tuple[dict[str, Any], list[str]]:
+           height_px: int = 980,
+           units: Mapping[str, Shown] | None = None) -> tuple[dict[str, Any], list[str]]:
     """The page's plotly figure (a plain dict) and the notes for the header (frames, what is not drawn).
 
     Parameters
@@ -538,9 +547,12 @@ def figure(result: RunResult, params: Any, *, max_frames: int = MAX_FRAMES,
         Frames of the 3D view, at most.
     height_px : int
         The figure's height in pixels.
+    units : mapping, optional
+        ``component.variable`` -> how the time histories show it (:func:`cosim.pictures.units.shown_units`:
+        angles in deg; None: as recorded).
     """
     rows = frame_rows(result.t, max_frames)
-    fig = _Figure(result, rows, height_px)
+    fig = _Figure(result, rows, height_px, units)
     pose = _pose(result, rows, params) if params is not None else None
     if pose is None:
         fig.notes.append("the run did not record the bicycle's pose (bicycle.x, y, yaw, roll, steer), or "
@@ -583,16 +595,16 @@ def _header_html(result: RunResult, header: PageHeader, notes: list[str]) -> str
 
 
 def page_html(result: RunResult, params: Any, header: PageHeader, *, max_frames: int = MAX_FRAMES,
-              plotlyjs: str | bool = True) -> str:
+              plotlyjs: str | bool = True, units: Mapping[str, Shown] | None = None) -> str:
     """The whole page as text.
 
     ``plotlyjs``: True puts plotly.js into the page (self-contained); a file name
     (``"plotly.min.js"``) refers to a copy beside the page instead (a sweep's
-    pages share one).
+    pages share one).  ``units``: as for :func:`figure`.
     """
     import plotly.io as pio
 
-    fig, notes = figure(result, params, max_frames=max_frames)
+    fig, notes = figure(result, params, max_frames=max_frames, units=units)
     include: str | bool = plotlyjs if plotlyjs is True else "directory"
     div = pio.to_html(fig, include_plotlyjs=include, full_html=False, auto_play=False, validate=False,
                       div_id=DIV_ID, post_script=BUTTONS, default_height=f"{fig['layout']['height']}px",
@@ -606,7 +618,8 @@ def page_html(result: RunResult, params: Any, header: PageHeader, *, max_frames:
 
 
 def write_page(result: RunResult, path: Path, params: Any, header: PageHeader, *,
-               max_frames: int = MAX_FRAMES, plotlyjs: str | bool = True) -> Path:
+               max_frames: int = MAX_FRAMES, plotlyjs: str | bool = True,
+               units: Mapping[str, Shown] | None = None) -> Path:
     """Write the run's page (:func:`page_html`), whole or not at all; returns ``path``."""
     return write_text_whole(Path(path), page_html(result, params, header, max_frames=max_frames,
-                                                  plotlyjs=plotlyjs))
+                                                  plotlyjs=plotlyjs, units=units))

@@ -16,6 +16,7 @@ from cosim.engine.plan import Connection, prepare
 from cosim.errors import CosimError, ResultsError, ScenarioError
 from cosim.fmi.fmu import read_model
 from cosim.pictures import ride_page
+from cosim.pictures.units import shown_units
 from cosim.results.files import (
     check_folder,
     check_names,
@@ -338,6 +339,7 @@ def _case_pages(sw: Sweep, ssp: Path, folder: Path) -> Callable[[dict[str, Any]]
                        system.parameters, stop_time=sw.stop_time, step=sw.step, without=sw.without)
         base = (ride_page.parameter_values(plan.fmus["bicycle"], plan.parameters.get("bicycle", {}))
                 if "bicycle" in plan.fmus else None)
+        shown = shown_units(plan.models)  # angles in deg, as the run's page
     folder.mkdir(parents=True, exist_ok=True)
     write_text_whole(folder / "plotly.min.js", get_plotlyjs())
 
@@ -354,7 +356,7 @@ def _case_pages(sw: Sweep, ssp: Path, folder: Path) -> Callable[[dict[str, Any]]
                                       "values", overrides=overrides,
                                       options=[f"alone: {row.get('command', '')}"])
         ride_page.write_page(result, folder / f"case-{case}.html", params, header,
-                             max_frames=CASE_FRAMES, plotlyjs="plotly.min.js")
+                             max_frames=CASE_FRAMES, plotlyjs="plotly.min.js", units=shown)
         return f"{folder.name}/case-{case}.html"
 
     return write
