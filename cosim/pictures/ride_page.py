@@ -59,6 +59,7 @@ MAX_POINTS = 5_000  # points of each time history, at most (a panel is about a t
 RIM_POINTS = 40  # segments of a wheel's circle
 TRACE_POINTS = 100  # points of a contact's trace so far, at most (then the current point)
 DIV_ID = "ride"
+HISTORIES = (0.58, 0.905)  # the time histories' part of the width; their legends beside them, off the data
 # The only JavaScript of the page besides plotly.js: play and pause call Plotly.animate (plotly's API);
 # an animation interrupted (by pause, the slider, another play) rejects its promise, which is caught here.
 BUTTONS = """var gd = document.getElementById('{plot_id}');
@@ -439,7 +440,7 @@ class _Figure:
         xa, ya, legend = names
         t, rows_2d = self.t, self.rows_2d
         last = i == len(_PANELS) - 1
-        self.layout[f"xaxis{xa[1:]}"] = {"domain": [0.58, 1.0], "anchor": ya, "showgrid": True,
+        self.layout[f"xaxis{xa[1:]}"] = {"domain": list(HISTORIES), "anchor": ya, "showgrid": True,
                                          "gridcolor": "#eee", "ticksuffix": "" if last else " s",
                                          "title": {"text": "time [s]" if last else ""}}
         if i:  # zoom one, zoom all
@@ -448,8 +449,8 @@ class _Figure:
                                          "gridcolor": "#eee", "zerolinecolor": "#ccc",
                                          "title": {"text": f"{quantity[0]} [{quantity[1].unit}]",
                                                    "font": {"size": 11}}}
-        self.layout[legend] = {"x": 1.0, "xanchor": "right", "y": domain[1], "yanchor": "top",
-                               "font": {"size": 10}, "bgcolor": "rgba(255,255,255,0.7)", "orientation": "h"}
+        self.layout[legend] = {"x": HISTORIES[1] + 0.005, "xanchor": "left", "y": domain[1], "yanchor": "top",
+                               "font": {"size": 10}, "bgcolor": "rgba(0,0,0,0)", "itemwidth": 30}  # beside it
         if self.fell:
             fall = self.result.fall_time
             self.layout["shapes"].append({"type": "line", "xref": xa, "yref": f"{ya} domain", "x0": fall,
