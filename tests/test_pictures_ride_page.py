@@ -191,6 +191,9 @@ def test_the_header_and_the_page_size(lane_change):
                          ("steer", "bicycle.steer")):  # in the FMUs' display unit of rad: deg
         np.testing.assert_allclose(drawn[name], np.degrees(table[column]), rtol=1e-15, atol=0, err_msg=name)
     assert layout["xaxis6"]["title"]["text"] == "time [s]"
+    for n in range(2, 7):  # each history's legend beside its panel, off its data
+        legend = layout[f"legend{n + 1}"]
+        assert legend["xanchor"] == "left" and legend["x"] > layout[f"xaxis{n}"]["domain"][1]
     assert all(layout[f"xaxis{n}"]["ticksuffix"] == " s" for n in range(2, 6)), "a unit on every time axis"
     assert layout["xaxis"]["title"]["text"] == "X [m]" and layout["yaxis"]["title"]["text"] == "Y [m] (left)"
     assert [layout["scene"][a]["title"]["text"] for a in ("xaxis", "yaxis", "zaxis")] == \
