@@ -5,7 +5,7 @@ communication step, the ordering (Gauss-Seidel or Jacobi), parameter
 overrides per component, components to leave out, and time-table
 disturbances on unconnected inputs::
 
-    description = "50 N lateral push for 0.1 s at 1 s, riding at 5 m/s"
+    description = "50 N lateral push for 0.1 s at 1 s, riding at {rider.targetSpeed} m/s"
     system = "BicycleRider.ssp"
     stop_time = 10.0
     step = 0.01
@@ -20,6 +20,10 @@ disturbances on unconnected inputs::
     variable = "lateralForce"
     times = [1.0, 1.1]                  # s, increasing
     values = [50.0, 0.0]                # held from each time to the next
+
+``description`` may name values the run uses, ``{component.variable}``: the
+titles, the page and the summary show them as the run used them
+(:func:`cosim.pictures.caption.fill_description`; ``{{`` and ``}}`` are braces).
 
 ``system`` is where the system package comes from: a file name alone
 (``"BicycleRider.ssp"``, ``"MyBike.ssp"``) is looked for next to the
