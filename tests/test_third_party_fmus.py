@@ -61,12 +61,22 @@ def _run(tmp_path: Path, system: Path, name: str, *, algorithm: str, reached: fl
     return rows[0], rows[1:]
 
 
+@pytest.fixture(scope="module")
+def whole() -> dict:
+    """The rides in which ctl never discards, by (ordering, loop)."""
+    return {}
+
+
 @pytest.mark.parametrize("python", [False, True], ids=["C loop", "Python loop"])
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
 @pytest.mark.parametrize("reached", [0.0, 0.5])
-def test_the_times_increase_and_each_row_holds_one_times_values(system, tmp_path, algorithm, reached, python):
-    header, full = _run(tmp_path, system, "whole", algorithm=algorithm, reached=0.0, discard_at=1.0,
-                        python=python)
+def test_the_times_increase_and_each_row_holds_one_times_values(system, tmp_path, algorithm, reached, python,
+                                                                whole):
+    key = (algorithm, python)
+    if key not in whole:  # the reference of each loop and ordering, once
+        whole[key] = _run(tmp_path, system, "whole", algorithm=algorithm, reached=0.0, discard_at=1.0,
+                          python=python)
+    header, full = whole[key]
     assert len(full) == 21  # the reference: ctl never discards
     _, rows = _run(tmp_path, system, "discarded", algorithm=algorithm, reached=reached, python=python)
     times = [r[0] for r in rows]
