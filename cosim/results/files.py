@@ -38,6 +38,8 @@ from typing import TYPE_CHECKING, Any, BinaryIO, TextIO
 
 from cosim.errors import CosimError, ResultsError
 
+from .line_writer import append_all
+
 if TYPE_CHECKING:
     from cosim.engine.result import RunResult
 
@@ -172,7 +174,7 @@ class LineFile:
                 self._failed(self._writer.outcome())
             self.lines += 1
             return
-        done, err = _append(self._fd, data)
+        done, err = append_all(self._fd, data)
         if err is not None:
             with contextlib.suppress(OSError):
                 os.ftruncate(self._fd, self.size)
@@ -203,21 +205,6 @@ class LineFile:
 
 def _reason(err: OSError) -> str:
     return err.strerror or str(err)
-
-
-def _append(fd: int, data: bytes) -> tuple[int, OSError | None]:
-    """Write all of ``data`` (repeated for what a short write left); (bytes written, the error or None)."""
-    view = memoryview(data)
-    done = 0
-    while done < len(view):
-        try:
-            written = os.write(fd, view[done:])
-        except OSError as err:
-            return done, err
-        if written <= 0:
-            return done, OSError(28, os.strerror(28))
-        done += written
-    return done, None
 
 
 class _LineWriter:
@@ -257,7 +244,7 @@ class _LineWriter:
         if self._poll.poll(0):
             return False
         try:
-            _, err = _append(self.data, data)
+            _, err = append_all(self.data, data)
         except BrokenPipeError:
             return False
         return err is None

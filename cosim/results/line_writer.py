@@ -19,12 +19,14 @@ import os
 import select
 import sys
 
+__all__ = ["append_all", "run"]
+
 CHUNK = 1 << 20  # bytes read from the pipe at a time, at most
 WAIT = 0.5  # s between two looks at whether the run is still there, while the pipe is quiet
 
 
-def _append(fd: int, data: bytes | bytearray) -> tuple[int, OSError | None]:
-    """Write ``data`` at the file's end; (bytes written, the error that stopped it or None)."""
+def append_all(fd: int, data: bytes | bytearray) -> tuple[int, OSError | None]:
+    """Write all of ``data`` (again for what a short write left); (bytes written, the error or None)."""
     view = memoryview(data)
     done = 0
     while done < len(view):
@@ -56,7 +58,7 @@ def run(data_fd: int, status_fd: int, file_fd: int, parent: int) -> int:
         end = pending.rfind(b"\n") + 1
         if not end:
             continue
-        written, err = _append(file_fd, pending[:end])
+        written, err = append_all(file_fd, pending[:end])
         if err is not None:  # a full disk: back to the last whole line, and no more
             keep = pending.rfind(b"\n", 0, written) + 1
             os.ftruncate(file_fd, size + keep)
