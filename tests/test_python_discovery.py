@@ -22,7 +22,6 @@ import subprocess
 import sys
 import sysconfig
 import textwrap
-import zipfile
 from pathlib import Path
 
 import pytest
@@ -44,11 +43,8 @@ def host(host) -> Path:  # noqa: ANN001 - conftest's host, where these cases hav
 
 
 @pytest.fixture(scope="module")
-def bicycle(fmus, tmp_path_factory) -> tuple[Path, Path]:
-    folder = tmp_path_factory.mktemp("Bicycle")
-    with zipfile.ZipFile(fmus["Bicycle"]) as z:
-        z.extractall(folder)
-    return fmus["Bicycle"], folder
+def bicycle(extracted_bicycle) -> tuple[Path, Path]:
+    return extracted_bicycle
 
 
 @pytest.fixture(scope="module")
@@ -67,8 +63,10 @@ def pythons(tmp_path_factory) -> dict[str, Path]:
                 Py_ENABLE_SHARED=0, MULTIARCH="")
     (static / "_static_sysconfigdata.py").write_text(f"build_time_vars = {data!r}\n")
     real = Path(sys.base_prefix) / "bin" / f"python{VERSION}"
+    # (the probe's -E would hide PYTHONPATH from it: this Python reads its environment whatever it is told)
     (static / "python3").write_text(textwrap.dedent(f"""\
         #!/bin/sh
+        [ "$1" = -E ] && shift
         PYTHONPATH={static} _PYTHON_SYSCONFIGDATA_NAME=_static_sysconfigdata exec {real} "$@"
         """))
     (static / "python3").chmod(0o755)
@@ -186,7 +184,7 @@ def test_nothing_usable_but_a_python_without_shared_libpython(host, bicycle, pyt
 @pytest.mark.parametrize(("value", "reason"), [
     ("/bin/true", "not a Python 3 that runs"),
     ("/bin/sh", "not a Python 3 that runs"),
-    ("/tmp", "not an executable file"),
+    ("/tmp", "a directory, not an executable file"),
     ("/nonexistent/python3", "not found"),
 ])
 def test_the_named_python_that_is_no_python(host, bicycle, value, reason):

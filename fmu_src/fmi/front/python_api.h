@@ -26,6 +26,7 @@ typedef int PyGILState_STATE; /* an enum in CPython: int-sized */
     X(Py_IsInitialized, int, (void)) \
     X(Py_InitializeEx, void, (int)) \
     X(Py_SetProgramName, void, (const wchar_t *)) \
+    X(Py_SetPythonHome, void, (const wchar_t *)) \
     X(Py_DecodeLocale, wchar_t *, (const char *, size_t *)) \
     X(Py_GetVersion, const char *, (void)) \
     X(PyEval_SaveThread, void *, (void)) \
@@ -38,6 +39,8 @@ typedef int PyGILState_STATE; /* an enum in CPython: int-sized */
     X(PyDict_SetItemString, int, (PyObject *, const char *, PyObject *)) \
     X(PyDict_GetItemString, PyObject *, (PyObject *, const char *)) \
     X(PyObject_GetAttrString, PyObject *, (PyObject *, const char *)) \
+    X(PyObject_SetAttrString, int, (PyObject *, const char *, PyObject *)) \
+    X(PyImport_ImportModule, PyObject *, (const char *)) \
     X(PyObject_CallObject, PyObject *, (PyObject *, PyObject *)) \
     X(PyTuple_New, PyObject *, (Py_ssize_t)) \
     X(PyTuple_SetItem, int, (PyObject *, Py_ssize_t, PyObject *)) \
