@@ -82,20 +82,25 @@ def test_the_titles_and_summary_name_the_speed_the_parameter_set_and_every_overr
     from cosim.engine.scenario import load_scenario
 
     result, files = run_scenario("lane-change", ssp=system, out=tmp_path, parameters=["browser"],
-                                 set=["bicycle.speed_start=3", "rider.targetSpeed=3"], animate=True)
+                                 set=["bicycle.speed_start=3", "rider.targetSpeed=3"], animate=True, html=True)
     assert result.series("bicycle.speed")[0] == 3.0
-    description = load_scenario("lane-change").description
+    assert "{rider.targetSpeed} m/s" in load_scenario("lane-change").description
+    description = "Lane change of 3.5 m to the left at 3 m/s, starting at t = 1 s"  # with the run's values
     for name in ("lane-change_time.png", "lane-change_path.png", "lane-change.gif"):
         title = plots.DRAWN[name]["title"] if name.endswith(".gif") else title_of(figures[name])
         flat = " ".join(title.split())
-        assert " ".join(description.split()) in flat, "the scenario's description kept, whole"
+        assert description in flat, "the scenario's description, with the values the run used, whole"
+        assert "5 m/s" not in flat and "{" not in flat
         assert re.search(r"\b3(\.0*)? m/s", flat), "the speed the run started at"
         assert browser_name() in flat
         assert "bicycle.speed_start = 3" in flat and "rider.targetSpeed = 3" in flat
         assert "\n" in title
         if name in figures:
             assert inside(figures[name], figures[name]._suptitle), "wrapped, inside the picture"  # noqa: SLF001
-    ran = json.loads(files.summary.read_text())["ran"]
+    assert f"<h1>lane-change: {description}</h1>" in files.page.read_text(encoding="utf-8")
+    summary = json.loads(files.summary.read_text())
+    assert summary["description"] == description
+    ran = summary["ran"]
     assert ran["speed_start"] == 3.0
     assert browser_name() in ran["parameter_set"]
     assert any("bicycle.speed_start" in o for o in ran["overrides"])
@@ -110,6 +115,102 @@ def test_a_run_of_the_scenario_as_it_is_names_the_benchmark_and_lists_no_overrid
     title = " ".join(title_of(figures["lane-change_time.png"]).split())
     assert "Meijaard" in title, "the system's own bicycle: the benchmark"
     assert "--set" not in title and "Browser" not in title
+
+
+def test_a_description_of_its_own_numbers_is_told_which_were_set_over_it(system, tmp_path, figures):
+    from cosim.run import run_scenario
+
+    scenario = tmp_path / "fixed.toml"
+    text = (ROOT / "cosim" / "scenarios" / "lane-change.toml").read_text()
+    scenario.write_text(re.sub(r'description = ".*"', 'description = "Lane change at 5 m/s"', text))
+    run_scenario(str(scenario), ssp=system, out=tmp_path / "out", stop_time=1.0,
+                 set=["bicycle.speed_start=3", "rider.targetSpeed=3"])
+    title = " ".join(title_of(figures["fixed_time.png"]).split())
+    assert "Lane change at 5 m/s" in title
+    assert "rider.targetSpeed = 3 (--set, over the scenario's 5)" in title
+    assert "bicycle.speed_start = 3 (--set, over the scenario's 5)" in title
+
+
+def test_a_placeholder_naming_nothing_is_one_line_and_list_fills_the_bundled_ones(workdir):
+    text = (ROOT / "cosim" / "scenarios" / "lane-change.toml").read_text()
+    (workdir / "typo.toml").write_text(re.sub(r'description = ".*"', 'description = "at {rider.targetSped} m/s"',
+                                              text))
+    done = cli("run", "typo.toml", "--no-plots", "--out", "typo", cwd=workdir)
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.count("\n") == 1 and "{rider.targetSped}" in done.stderr and "typo.toml" in done.stderr
+    assert not (workdir / "typo").exists() or not list((workdir / "typo").iterdir())
+    listed = cli("list", cwd=workdir).stdout
+    assert "Lane change of 3.5 m to the left at 5 m/s, starting at t = 1 s" in listed and "{" not in listed
+
+
+def test_dollars_and_tex_in_a_description_are_drawn_as_given(workdir, system, tmp_path, figures):
+    from cosim.run import run_scenario
+
+    text = (ROOT / "cosim" / "scenarios" / "lane-change.toml").read_text()
+    given = "costs $$ and $x^2$ or $a_1^2 at 100%"
+    (workdir / "dollars.toml").write_text(re.sub(r'description = ".*"', f'description = "{given}"', text))
+    done = cli("run", "dollars.toml", "--stop-time", "0.5", "--animate", "--out", "dollars", cwd=workdir)
+    assert done.returncode == 0, done.stderr  # drawn in the painter's process and here (the GIF)
+    for name in ("dollars_time.png", "dollars_path.png", "dollars.gif"):
+        assert (workdir / "dollars" / name).stat().st_size > 1000
+    run_scenario(str(workdir / "dollars.toml"), ssp=system, out=tmp_path, stop_time=0.5)
+    fig = figures["dollars_time.png"]
+    assert given in " ".join(title_of(fig).split())
+    assert not fig._suptitle.get_parse_math()  # noqa: SLF001 - drawn as given, not as mathtext
+
+
+TOKENS = ("bicycle.speed_start = 3 (--set, over the scenario's 5)", "rider.targetSpeed = 3 (--set, over the "
+          "scenario's 5)", "start speed 3 m/s", "3.5 m", "3 m/s", "t = 1 s", "0.05 rad")
+
+
+def test_titles_break_between_tokens_only(system, tmp_path, figures):
+    from cosim.pictures.caption import Caption, wrap
+
+    description = "Lane change of 3.5 m to the left at 3 m/s, starting at t = 1 s; leaning 0.05 rad"
+    caption = Caption("lane-change", description, 3.0, "the benchmark bicycle of Meijaard et al. (2007)",
+                      tuple(TOKENS[:2]))
+    for width in range(20, 101):
+        for text in (caption.wrapped(width), wrap(description, width)):
+            lines = text.splitlines()
+            assert " ".join(" ".join(lines).split()) == " ".join(text.split())
+            for token in TOKENS:
+                if token in " ".join(text.split()) and len(token) <= width:
+                    assert any(token in line for line in lines), (width, token, lines)
+    from cosim.run import run_scenario
+
+    run_scenario("lane-change", ssp=system, out=tmp_path, stop_time=1.0,
+                 set=["bicycle.speed_start=3", "rider.targetSpeed=3"])
+    for name in ("lane-change_time.png", "lane-change_path.png"):
+        lines = title_of(figures[name]).splitlines()
+        for token in ("bicycle.speed_start = 3", "rider.targetSpeed = 3", "3.5 m", "3 m/s", "t = 1 s"):
+            assert any(token in line for line in lines), (token, lines)
+
+
+@pytest.mark.parametrize(("scenario", "args"), [("lane-change", {"set": ["bicycle.speed_start=3",
+                                                                         "rider.targetSpeed=3"]}),
+                                                ("slow-balance", {})])
+def test_the_legends_lie_outside_the_data_and_angles_are_in_degrees(system, tmp_path, figures, scenario, args):
+    from cosim.run import run_scenario
+
+    result, _ = run_scenario(scenario, ssp=system, out=tmp_path, **args)
+    fig = figures[f"{scenario}_time.png"]
+    renderer = fig.canvas.get_renderer()
+    for ax in fig.axes:
+        legend = ax.get_legend()
+        assert legend is not None, ax.get_ylabel()
+        box, data = legend.get_window_extent(renderer), ax.get_window_extent(renderer)
+        assert box.y0 >= data.y1 - 1, f"{ax.get_ylabel()}: the legend hides no curve"
+        assert inside(fig, legend)
+        others = [o.get_window_extent(renderer) for o in fig.axes if o is not ax]
+        assert not any(box.overlaps(o) for o in others), "nor another panel"
+    roll, steer = fig.axes[0], fig.axes[1]
+    assert (roll.get_ylabel(), steer.get_ylabel()) == ("roll [deg]", "steer [deg]")
+    lines = {line.get_label(): line.get_ydata() for line in roll.get_lines() + steer.get_lines()}
+    np.testing.assert_allclose(lines["roll"], np.degrees(result.series("bicycle.roll")), rtol=1e-15, atol=0)
+    np.testing.assert_allclose(lines["steer"], np.degrees(result.series("bicycle.steer")), rtol=1e-15, atol=0)
+    header = (tmp_path / f"{scenario}.csv").read_text().splitlines()[1].split(",")
+    assert float(header[0]) == 0.0  # the files keep radians: the CSV's first roll is the run's, in rad
+    assert result.series("bicycle.roll")[0] == float(header[1 + result.columns.index("bicycle.roll")])
 
 
 def test_a_long_description_is_wrapped_in_the_titles_never_cut(system, tmp_path, figures):
